@@ -193,7 +193,7 @@ def check_wrench(wrench) -> np.ndarray:
     if w.dtype == bool or not (np.issubdtype(w.dtype, np.integer) or np.issubdtype(w.dtype, np.floating)):
         raise ValueError(f"wrench={wrench!r} must be two real numbers, got dtype {w.dtype}")
     w = w.astype(float)
-    for name, v in zip(("surge force", "yaw torque"), w):
+    for name, v in zip(("surge force", "yaw torque"), w.tolist()):
         if not math.isfinite(v):
             raise ValueError(f"wrench {name}={v!r} must be finite")
     return w
