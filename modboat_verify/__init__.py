@@ -7,6 +7,18 @@ __version__ = "0.1.0"
 
 from .errors import CommandError, ControlError, DesignError, LatticeError, ModboatVerifyError
 from .design import TailDesign, wrap_angle
+from .lattice import Lattice, config_names, fixed_polyominoes
+from .allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
+from .command import BoatCommand, CycleCommand, check_command
+from .waveform import boundary_angles, motor_angles
+from .controller import (
+    CollectiveController,
+    Observation,
+    Setpoint,
+    amplitudes_for_forces,
+    command_for_forces,
+    command_for_wrench,
+)
 
 __all__ = [
     "__version__",
@@ -17,4 +29,22 @@ __all__ = [
     "ControlError",
     "TailDesign",
     "wrap_angle",
+    "Lattice",
+    "config_names",
+    "fixed_polyominoes",
+    "DragCoefficients",
+    "allocate",
+    "drag_coefficients",
+    "structural_matrix",
+    "BoatCommand",
+    "CycleCommand",
+    "check_command",
+    "boundary_angles",
+    "motor_angles",
+    "CollectiveController",
+    "Observation",
+    "Setpoint",
+    "amplitudes_for_forces",
+    "command_for_forces",
+    "command_for_wrench",
 ]
