@@ -107,7 +107,7 @@ def drag_at_width(table, width: int, *, degree: int) -> tuple[float, bool]:
     like the fit, and never below ``C(M)`` (a fit that decreases beyond the
     table would otherwise make a bigger raft slip more easily).  With fewer
     than ``degree + 1`` points the fit is ``a n^degree`` through the origin.
-    For the paper's tables: ``C_L(6) = 16.46 kg/m``, ``C_R(6) = 534 g m^2``.
+    For the paper's tables: ``C_L(6) = 16.45 kg/m``, ``C_R(6) = 534.5 g m^2``.
 
     Examples
     --------
@@ -250,4 +250,7 @@ def allocate(lattice: Lattice, wrench) -> np.ndarray:
     # Two elementwise ufuncs (no reduction, no fused multiply-add): each element is the
     # same IEEE operations on the same operands wherever it sits in the array.
     out = a + c * np.asarray(lattice.x, dtype=float)
+    if not np.all(np.isfinite(out)):
+        # A finite but enormous wrench can overflow the solve; never hand inf/nan to the boats.
+        raise ValueError(f"wrench={w.tolist()!r} is too large: the module forces overflow float64")
     return out

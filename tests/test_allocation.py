@@ -110,6 +110,7 @@ def test_one_column_lattice_is_refused():
         ("ab", "must be two numbers"),
         ((True, False), "real numbers"),
         (("a", "b"), "real numbers"),
+        ((1e308, 1e308), "too large"),
     ],
 )
 def test_bad_wrench_raises_value_error_naming_it(wrench, match):
