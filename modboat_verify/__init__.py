@@ -11,6 +11,17 @@ from .lattice import Lattice, config_names, fixed_polyominoes
 from .allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
 from .command import BoatCommand, CycleCommand, check_command
 from .waveform import boundary_angles, motor_angles
+from .clearance import (
+    PAIRS,
+    CollisionMap,
+    collides,
+    collision_map,
+    kernel_error_bound,
+    lipschitz_constant,
+    pair_offset,
+    signed_clearance,
+    warmup,
+)
 from .controller import (
     CollectiveController,
     Observation,
@@ -41,6 +52,15 @@ __all__ = [
     "check_command",
     "boundary_angles",
     "motor_angles",
+    "PAIRS",
+    "CollisionMap",
+    "collides",
+    "collision_map",
+    "kernel_error_bound",
+    "lipschitz_constant",
+    "pair_offset",
+    "signed_clearance",
+    "warmup",
     "CollectiveController",
     "Observation",
     "Setpoint",
