@@ -1,0 +1,360 @@
+"""``modboat-verify map | clearance | bench``: the tail-geometry kernel on the command line.
+
+- ``map [DESIGN] --pair P --n N --out DIR``: the collision-space figure (PNG),
+  the grid (NPZ) and a short summary of one neighbour pair's clearance over
+  all motor angles.
+- ``clearance [DESIGN] --pair P --phi A B``: one signed clearance, in mm.
+- ``bench``: the kernel benchmark (:mod:`modboat_verify.benchmark`).
+
+Angles are read and printed in rad, or in degrees with ``--deg``; lengths
+print in mm; files and JSON hold SI values with the unit in every key.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ["register", "run_map", "run_clearance", "run_bench", "load_design", "contact_arc", "plot_map"]
+
+_PAIR_ROLES = {
+    "vertical": ("front boat", "rear boat"),
+    "horizontal": ("left boat", "right boat"),
+    "diagonal-right": ("front-left boat", "rear-right boat"),
+    "diagonal-left": ("front-right boat", "rear-left boat"),
+}
+_PAIR_HELP = (
+    "neighbour pair, named by the first boat's view of the second (SPEC §3): vertical (front, rear), "
+    "horizontal (left, right), diagonal-right (front-left, rear-right), diagonal-left (front-right, rear-left); "
+    "default vertical"
+)
+_DESIGN_HELP = "tail design file (TOML, e.g. geometry/modboat.toml); default the paper's Modboat"
+
+
+def register(subparsers) -> None:
+    """Add the ``map``, ``clearance`` and ``bench`` commands to the CLI's sub-parsers."""
+    p = subparsers.add_parser(
+        "map",
+        help="collision-space map of a neighbour pair: PNG, NPZ grid and a summary",
+        description=(
+            "Compute the signed clearance of a neighbour pair over an N x N grid of motor angles "
+            "(phi_a, phi_b) in (-pi, pi]^2 and write DIR/map-<design>-<pair>.png (axes in rad, or degrees with "
+            "--deg; contact region in red, colour bar in mm) and DIR/map-<design>-<pair>.npz (phi_rad, "
+            "clearance_m[i, j] at phi_a = phi_rad[i], phi_b = phi_rad[j], margin_m). Prints the fraction of the "
+            "grid in contact (clearance <= margin), the extent of the contact region and the least clearance "
+            "in mm. Motor angle 0 points the tail tip rearward, pi forward (SPEC §2)."
+        ),
+    )
+    p.add_argument("design", nargs="?", metavar="DESIGN", help=_DESIGN_HELP)
+    p.add_argument("--pair", default="vertical", metavar="P", help=_PAIR_HELP)
+    p.add_argument("--n", type=int, default=512, metavar="N", help="grid points per axis, 2..8192 (default 512)")
+    p.add_argument("--out", required=True, metavar="DIR", help="directory for the PNG and NPZ (created if missing)")
+    p.add_argument(
+        "--margin-mm", type=float, default=0.0, metavar="M",
+        help="contact means clearance <= M millimetres (default 0)",
+    )
+    p.add_argument("--deg", action="store_true", help="label the axes and print angles in degrees (default rad)")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units, unit in every key)")
+    p.set_defaults(func=run_map)
+
+    c = subparsers.add_parser(
+        "clearance",
+        help="signed clearance of a neighbour pair at two motor angles, in mm",
+        description=(
+            "Print the signed clearance (mm) between the bottom bodies of a neighbour pair at motor angles "
+            "phi_a (first boat) and phi_b (second boat): the distance between the outlines when apart, minus a "
+            "penetration depth when they overlap. Angles in rad, or degrees with --deg; 0 points the tail tip "
+            "rearward, pi forward, positive turns counter-clockwise seen from above (SPEC §2)."
+        ),
+    )
+    c.add_argument("design", nargs="?", metavar="DESIGN", help=_DESIGN_HELP)
+    c.add_argument("--pair", default="vertical", metavar="P", help=_PAIR_HELP)
+    c.add_argument(
+        "--phi", nargs=2, type=float, required=True, metavar=("A", "B"),
+        help="motor angles of the first and second boat (rad, or degrees with --deg)",
+    )
+    c.add_argument("--deg", action="store_true", help="--phi is in degrees")
+    c.add_argument("--json", action="store_true", help="print JSON (SI units, unit in every key)")
+    c.set_defaults(func=run_clearance)
+
+    b = subparsers.add_parser(
+        "bench",
+        help="kernel benchmark: clearance and collides per pair against shapely, a 1024^2 map, cold start",
+        description=(
+            "Time, on the same uniformly random motor angles: batched signed_clearance and collides (us per "
+            "pair), the shapely baseline (720-vertex polygons, vectorised distance + intersects, us per pair), "
+            "their ratios, a warm 1024 x 1024 collision map (s), and a fresh process's import and first call "
+            "(s, and whether it recompiled the kernels). Figures are printed, never asserted."
+        ),
+    )
+    b.add_argument("--pairs", type=int, default=200_000, metavar="N", help="random pairs for the kernel (default 200000)")
+    b.add_argument(
+        "--baseline-pairs", type=int, default=2_000, metavar="M",
+        help="of those, how many the slow shapely baseline runs on (default 2000)",
+    )
+    b.add_argument("--seed", type=int, default=0, help="seed of the random angles (default 0)")
+    b.add_argument("--no-fresh-process", action="store_true", help="skip the fresh-process cold-start check")
+    b.add_argument("--json", action="store_true", help="print JSON (times in the unit each key names)")
+    b.set_defaults(func=run_bench)
+
+
+def load_design(path):
+    """The design from a file, or the paper's design when ``path`` is None (DesignError on a bad file)."""
+    from ..design import TailDesign
+
+    return TailDesign.modboat() if path is None else TailDesign.from_toml(path)
+
+
+def _check_pair(pair: str) -> str:
+    from ..clearance import PAIRS
+
+    if pair not in PAIRS:
+        raise ValueError(f"--pair={pair!r} is unknown; use one of {', '.join(PAIRS)}")
+    return pair
+
+
+def contact_arc(mask: np.ndarray, phi: np.ndarray):
+    """Smallest circular arc of grid angles covering the ``True`` entries of ``mask``.
+
+    Parameters
+    ----------
+    mask : ndarray (n,) of bool
+        Which grid angles are in contact (the projection of the contact region on one axis).
+    phi : ndarray (n,), rad
+        The evenly spaced periodic grid (``phi[k] = -pi + 2 pi (k + 1) / n``).
+
+    Returns
+    -------
+    (float, float) or None, rad
+        ``(start, end)`` with ``start`` in (-pi, pi] and ``start <= end < start + 2 pi``:
+        the arc runs counter-clockwise from ``start`` to ``end`` (``end`` may exceed pi
+        when the arc wraps).  None when nothing is in contact.
+
+    Examples
+    --------
+    >>> phi = -math.pi + 2 * math.pi * np.arange(1, 9) / 8
+    >>> [round(math.degrees(v)) for v in contact_arc(np.isin(np.arange(8), [0, 6, 7]), phi)]
+    [90, 225]
+    """
+    mask = np.asarray(mask, dtype=bool)
+    n = mask.size
+    if not mask.any():
+        return None
+    h = 2.0 * math.pi / n
+    if mask.all():
+        return (float(phi[0]), float(phi[0] + (n - 1) * h))
+    idx = np.nonzero(mask)[0]
+    # the arc is the complement of the longest run of non-contact, found between consecutive contact indices
+    gaps = np.diff(np.concatenate([idx, [idx[0] + n]]))
+    g = int(np.argmax(gaps))
+    start = idx[(g + 1) % len(idx)]
+    end = idx[g]
+    width = ((end - start) % n) * h
+    s = float(phi[start])
+    return (s, s + width)
+
+
+def _fmt_angle(v: float, deg: bool) -> str:
+    return f"{math.degrees(v):.1f} deg" if deg else f"{v:.4f} rad"
+
+
+def _fmt_arc(arc, deg: bool) -> str:
+    if arc is None:
+        return "none"
+    s, e = arc
+    wrap = " (across +-180 deg)" if e > math.pi + 1e-12 and deg else (" (across +-pi)" if e > math.pi + 1e-12 else "")
+    return f"[{_fmt_angle(s, deg)}, {_fmt_angle(e, deg)}]{wrap}"
+
+
+def _slug(text: str) -> str:
+    return re.sub(r"[^A-Za-z0-9_.-]+", "_", text) or "design"
+
+
+def _window(arc) -> float:
+    """Start of the displayed axis window: -pi, or 0 when the contact arc crosses +-pi (kept whole)."""
+    if arc is not None and arc[1] > math.pi + 1e-12:
+        return 0.0
+    return -math.pi
+
+
+def plot_map(cmap, path, *, deg: bool = False) -> None:
+    """Write the collision-space figure of a :class:`~modboat_verify.clearance.CollisionMap` as a PNG.
+
+    Clearance above the margin is shaded green (colour bar in mm), the
+    contact region (clearance <= margin) is solid red with a black outline.
+    Each axis shows (-pi, pi], or (0, 2 pi] when the contact region crosses
+    +-pi on that axis, so the region is drawn whole.
+    """
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.colors import ListedColormap
+    from matplotlib.patches import Patch
+
+    phi = cmap.phi
+    n = len(phi)
+    h = 2.0 * math.pi / n
+    contact = cmap.contact
+    arcs = (contact_arc(contact.any(axis=1), phi), contact_arc(contact.any(axis=0), phi))
+    axes_phi = []
+    orders = []
+    for arc in arcs:
+        w0 = _window(arc)
+        shown = w0 + np.mod(phi - w0 - 1e-12, 2.0 * math.pi) + 1e-12  # in (w0, w0 + 2 pi]
+        order = np.argsort(shown)
+        axes_phi.append(shown[order])
+        orders.append(order)
+    grid_mm = 1e3 * cmap.clearance[np.ix_(orders[0], orders[1])]
+    hit = contact[np.ix_(orders[0], orders[1])]
+    scale = (180.0 / math.pi) if deg else 1.0
+    unit = "deg" if deg else "rad"
+    xa, ya = axes_phi
+    extent = [scale * (xa[0] - h / 2), scale * (xa[-1] + h / 2), scale * (ya[0] - h / 2), scale * (ya[-1] + h / 2)]
+
+    fig, ax = plt.subplots(figsize=(7.2, 6.0), dpi=120)
+    apart = np.ma.masked_where(hit.T, grid_mm.T)
+    im = ax.imshow(apart, origin="lower", extent=extent, cmap="Greens", aspect="equal", interpolation="nearest")
+    ax.imshow(
+        np.ma.masked_where(~hit.T, np.ones_like(grid_mm.T)), origin="lower", extent=extent,
+        cmap=ListedColormap(["#d62728"]), aspect="equal", interpolation="nearest", vmin=0, vmax=1,
+    )
+    if hit.any() and not hit.all():
+        ax.contour(scale * xa, scale * ya, grid_mm.T, levels=[1e3 * cmap.margin], colors="black", linewidths=0.8)
+    bar = fig.colorbar(im, ax=ax, shrink=0.85)
+    bar.set_label("clearance where apart [mm]")
+    roles = _PAIR_ROLES.get(cmap.pair, ("boat a", "boat b"))
+    ax.set_xlabel(f"phi_a, {roles[0]} motor angle [{unit}]")
+    ax.set_ylabel(f"phi_b, {roles[1]} motor angle [{unit}]")
+    if deg:
+        for setter, v in ((ax.set_xticks, xa), (ax.set_yticks, ya)):
+            start = 45.0 * math.ceil(scale * (v[0] - h / 2) / 45.0)
+            setter(np.arange(start, scale * (v[-1] + h / 2) + 1e-9, 45.0))
+    margin_txt = f", margin {1e3 * cmap.margin:g} mm" if cmap.margin > 0 else ""
+    ax.set_title(
+        f"{cmap.design.name}: {cmap.pair} pair, {100 * cmap.fraction_in_contact:.1f} % in contact{margin_txt}\n"
+        "(angle 0: tail tip rearward; pi: forward)",
+        fontsize=10,
+    )
+    ax.legend(
+        handles=[Patch(color="#d62728", label=f"contact (clearance <= {1e3 * cmap.margin:g} mm)")],
+        loc="upper right", fontsize=8, framealpha=0.9,
+    )
+    fig.tight_layout()
+    fig.savefig(path)
+    plt.close(fig)
+
+
+def _map_summary(cmap, png: Path, npz: Path) -> dict:
+    phi = cmap.phi
+    contact = cmap.contact
+    c = cmap.clearance
+    i, j = np.unravel_index(int(np.argmin(c)), c.shape)
+    arc_a = contact_arc(contact.any(axis=1), phi)
+    arc_b = contact_arc(contact.any(axis=0), phi)
+    return {
+        "design": cmap.design.name,
+        "design_sha256": cmap.design.content_hash(),
+        "pair": cmap.pair,
+        "n": int(len(phi)),
+        "margin_m": cmap.margin,
+        "fraction_in_contact": cmap.fraction_in_contact,
+        "contact_arc_phi_a_rad": list(arc_a) if arc_a else None,
+        "contact_arc_phi_b_rad": list(arc_b) if arc_b else None,
+        "min_clearance_m": float(c[i, j]),
+        "min_at_rad": [float(phi[i]), float(phi[j])],
+        "max_clearance_m": float(c.max()),
+        "png": str(png),
+        "npz": str(npz),
+    }
+
+
+def run_map(args) -> int:
+    """``modboat-verify map``: write the PNG and NPZ, print the summary; exit 0."""
+    from ..clearance import collision_map
+
+    design = load_design(args.design)
+    pair = _check_pair(args.pair)
+    if not math.isfinite(args.margin_mm) or args.margin_mm < 0:
+        raise ValueError(f"--margin-mm={args.margin_mm!r} must be a finite length >= 0 in mm")
+    if not 2 <= args.n <= 8192:
+        raise ValueError(f"--n={args.n!r} must be an integer in [2, 8192]")
+    out = Path(args.out)
+    if out.exists() and not out.is_dir():
+        raise ValueError(f"--out={str(out)!r} exists and is not a directory")
+    out.mkdir(parents=True, exist_ok=True)
+    cmap = collision_map(design, pair, n=args.n, margin=args.margin_mm / 1e3)
+    stem = f"map-{_slug(design.name)}-{pair}"
+    png = out / f"{stem}.png"
+    npz = out / f"{stem}.npz"
+    np.savez_compressed(
+        npz,
+        phi_rad=cmap.phi,
+        clearance_m=cmap.clearance,
+        margin_m=np.float64(cmap.margin),
+        pair=np.str_(pair),
+        design=np.str_(design.name),
+        design_sha256=np.str_(design.content_hash()),
+    )
+    plot_map(cmap, png, deg=args.deg)
+    s = _map_summary(cmap, png, npz)
+    if args.json:
+        print(json.dumps(s, indent=2))
+        return 0
+    a = s["contact_arc_phi_a_rad"]
+    b = s["contact_arc_phi_b_rad"]
+    print(f"{design.name}, {pair} pair, {s['n']} x {s['n']} grid, margin {1e3 * cmap.margin:g} mm")
+    print(f"  in contact: {100 * s['fraction_in_contact']:.2f} % of the grid")
+    print(f"  contact extent: phi_a {_fmt_arc(a, args.deg)}, phi_b {_fmt_arc(b, args.deg)}")
+    print(
+        f"  least clearance: {1e3 * s['min_clearance_m']:.3f} mm at (phi_a, phi_b) = "
+        f"({_fmt_angle(s['min_at_rad'][0], args.deg)}, {_fmt_angle(s['min_at_rad'][1], args.deg)})"
+    )
+    print(f"  wrote {png} and {npz}")
+    return 0
+
+
+def run_clearance(args) -> int:
+    """``modboat-verify clearance``: print one signed clearance in mm; exit 0."""
+    from ..clearance import kernel_error_bound, signed_clearance
+
+    design = load_design(args.design)
+    pair = _check_pair(args.pair)
+    unit = "deg" if args.deg else "rad"
+    for name, v in zip(("A", "B"), args.phi):
+        if not math.isfinite(v):
+            raise ValueError(f"--phi {name}={v!r} must be a finite angle in {unit}")
+    pa, pb = (math.radians(v) for v in args.phi) if args.deg else args.phi
+    c = signed_clearance(design, pair, pa, pb)
+    if args.json:
+        print(json.dumps({
+            "design": design.name,
+            "pair": pair,
+            "phi_a_rad": pa,
+            "phi_b_rad": pb,
+            "clearance_m": c,
+            "in_contact": c <= 0.0,
+            "kernel_error_bound_m": kernel_error_bound(design),
+        }, indent=2))
+    else:
+        print(f"{1e3 * c:.4f} mm")
+    return 0
+
+
+def run_bench(args) -> int:
+    """``modboat-verify bench``: run :func:`~modboat_verify.benchmark.kernel_benchmark`; exit 0."""
+    from ..benchmark import format_kernel_benchmark, kernel_benchmark
+
+    if args.pairs < 1:
+        raise ValueError(f"--pairs={args.pairs!r} must be >= 1")
+    if args.baseline_pairs < 1:
+        raise ValueError(f"--baseline-pairs={args.baseline_pairs!r} must be >= 1")
+    r = kernel_benchmark(
+        args.pairs, seed=args.seed, baseline_pairs=args.baseline_pairs, fresh_process=not args.no_fresh_process
+    )
+    print(json.dumps(r, indent=2) if args.json else format_kernel_benchmark(r))
+    return 0
