@@ -21,7 +21,7 @@ import math
 import numpy as np
 from numba import njit
 
-from ._kernels import _pair
+from ._kernels import _pair, _scratch
 
 SAFE = 0  # lower bound > margin: proven for the continuum
 UNSAFE = 1  # a point of the region has kernel clearance <= margin (a witness)
@@ -118,40 +118,36 @@ def _clip(rx, ry, nv, x0, x1, y0, y1, ox, oy, tx, ty):
 
 
 @njit(cache=True)
-def region_min(vx, vy, pq, sc, sec, bc, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+def region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
                margin, tol, ptol, stop_at_witness, max_evals, out):
     """Bracket the least clearance over one convex region (see :func:`_region_min`)."""
-    ns = len(sec) - 1
-    ws = np.empty(18 + ns * ns + 4 * ns + 8)
-    wi = np.empty(ns * ns, dtype=np.int64)
+    ws, wi = _scratch(sec)
     st = np.empty((_STACK, 5))
     cbuf = np.empty((4, 32))
-    _region_min(vx, vy, pq, sc, sec, bc, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+    _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
                 margin, tol, ptol, stop_at_witness, max_evals, out, ws, wi, st, cbuf)
 
 
 @njit(cache=True)
-def batch_region_min(vx, vy, pq, sc, sec, bc, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, rxs, rys, nvs,
+def batch_region_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, rxs, rys, nvs,
                      margin, tol, ptol, stop_at_witness, max_evals, out):
     """Many regions in one call: region r uses pair kind ``kind[r]`` with offset ``offs[kind]``,
     pyramid ``pyr[pyr_offs[kind, 0]:]`` (level offsets relative, ``pyr_ns[kind] == 0`` for none),
     and vertices ``rxs[r, :nvs[r]]``, ``rys[r, :nvs[r]]``.  ``out[r, :7]`` as for one region."""
-    ns = len(sec) - 1
-    ws = np.empty(18 + ns * ns + 4 * ns + 8)
-    wi = np.empty(ns * ns, dtype=np.int64)
+    ws, wi = _scratch(sec)
     st = np.empty((_STACK, 5))
     cbuf = np.empty((4, 32))
     res = np.empty(7)
     for r in range(len(kind)):
         k = kind[r]
-        _region_min(vx, vy, pq, sc, sec, bc, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
+        _region_min(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
                     rxs[r], rys[r], nvs[r], margin, tol, ptol, stop_at_witness, max_evals, res, ws, wi, st, cbuf)
         for q in range(7):
             out[r, q] = res[q]
 
 
 @njit(cache=True)
-def _region_min(vx, vy, pq, sc, sec, bc, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
                 margin, tol, ptol, stop_at_witness, max_evals, out, ws, wi, st, cbuf):
     """Bracket the least clearance over a convex region.
 
@@ -193,7 +189,7 @@ def _region_min(vx, vy, pq, sc, sec, bc, dx, dy, eps, lip, pyr, pyr_off, pyr_n, 
             else:
                 px = gx / nv
                 py = gy / nv
-            v = _pair(vx, vy, pq, sc, sec, bc, dx, dy, px, py, 0, 0.0, ws, wi)
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, px, py, 0, 0.0, ws, wi)
             evals += 1
             if v < ub:
                 ub = v
@@ -275,7 +271,7 @@ def _region_min(vx, vy, pq, sc, sec, bc, dx, dy, eps, lip, pyr, pyr_off, pyr_n, 
                 py += cy[k]
             px /= nc
             py /= nc
-            v = _pair(vx, vy, pq, sc, sec, bc, dx, dy, px, py, 0, 0.0, ws, wi)
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, px, py, 0, 0.0, ws, wi)
             evals += 1
             if v < ub:
                 ub = v

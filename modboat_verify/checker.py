@@ -165,7 +165,7 @@ def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
     dx, dy = pair_offset(design, kind)
     phi = -math.pi + 2.0 * math.pi * np.arange(n) / n
     out = np.empty((n, n))
-    _kernels.clearance_grid(t.vx, t.vy, t.pq, t.sc, t.sec_off, t.bc, dx, dy, phi, phi, out)
+    _kernels.clearance_grid(t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, dx, dy, phi, phi, out)
     if path is not None:
         tmp = path.with_suffix(f".{os.getpid()}.tmp")
         try:
@@ -291,7 +291,7 @@ def _region_min_raw(design, dx, dy, field, rx, ry, margin, tol, ptol, stop_at_wi
         pyr, off, n = field.pyr, field.pyr_off, field.n
     out = np.empty(7)
     _region.region_min(
-        t.vx, t.vy, t.pq, t.sc, t.sec_off, t.bc, dx, dy, eps, design.r_max, pyr, off, n,
+        t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, dx, dy, eps, design.r_max, pyr, off, n,
         rx, ry, len(rx), margin, tol, ptol, stop_at_witness, max_evaluations, out,
     )
     return RegionResult(
@@ -472,7 +472,7 @@ class PairChecker:
             sub = np.empty((len(idx), 7))
             t = self.table
             _region.batch_region_min(
-                t.vx, t.vy, t.pq, t.sc, t.sec_off, t.bc, self.offsets, self.eps, self.design.r_max,
+                t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, self.offsets, self.eps, self.design.r_max,
                 self._pyr, self._pyr_offs, self._pyr_ns, codes[idx], rxs[idx], rys[idx], nv[idx],
                 self.margin, float(tol), float(report_tol), bool(stop_at_witness), int(max_evaluations), sub,
             )

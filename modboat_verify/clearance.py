@@ -122,7 +122,7 @@ def _check_margin(margin) -> float:
 
 def _table_args(design: TailDesign):
     t = outline_table(design)
-    return t.vx, t.vy, t.pq, t.sc, t.sec_off, t.bc
+    return t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup
 
 
 def signed_clearance(design, pair, phi_a, phi_b):

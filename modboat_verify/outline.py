@@ -34,6 +34,8 @@ __all__ = ["OutlineTable", "outline_table"]
 
 DEFAULT_CHORD_ERROR = 2.5e-8  # m, per outline; the kernel's bound is twice this plus GJK tolerance
 DEFAULT_MAX_SECTOR_SPAN = math.pi / 2  # rad; smaller sectors give tighter bounding circles
+SUPPORT_BUCKETS = 2048  # per sector: pseudo-angle buckets that start the support search
+SUPPORT_SAMPLES = 2048  # per sector; interpolation slack r_max * pi / T = 0.14 mm for the paper's tail
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -56,6 +58,15 @@ class OutlineTable:
         Cosine and sine of each sector's first normal angle.
     bc : ndarray (S, 3) float64
         Bounding circle of each sector: centre x, y and radius (m).
+    bk : ndarray (S, B) int64
+        For pseudo-angle bucket ``b`` (of ``B`` over [0, 4)) of sector ``s``:
+        the largest vertex-edge index ``i`` of the sector with
+        ``pq[i] <= 4 b / B``; the support search starts there.
+    sup : ndarray (S, T) float64, m
+        Support function of each sector polygon sampled at tip-frame angles
+        ``2 pi t / T``, plus the interpolation slack ``R_s pi / T`` (a support
+        function is Lipschitz with the sector's largest radius ``R_s``), so
+        ``sup[s, round(theta T / 2 pi) % T]`` bounds the support at ``theta`` from above.
     chord_error : float, m
         Hausdorff distance bound between each true sector and its polygon.
     r_max : float, m
@@ -69,6 +80,8 @@ class OutlineTable:
     pq: np.ndarray
     sc: np.ndarray
     bc: np.ndarray
+    sup: np.ndarray
+    bk: np.ndarray
     chord_error: float
     r_max: float
 
@@ -186,6 +199,19 @@ def build_outline_table(
         rel = ang - ang[0]
         pq[o:e] = np.maximum.accumulate(_pseudo_angle(np.cos(rel), np.sin(rel)))
         sc[s] = (math.cos(ang[0]), math.sin(ang[0]))
+    theta = 2 * math.pi * np.arange(SUPPORT_SAMPLES) / SUPPORT_SAMPLES
+    ct, st_ = np.cos(theta), np.sin(theta)
+    sup = np.empty((len(offs) - 1, SUPPORT_SAMPLES))
+    for s in range(len(offs) - 1):
+        o, e = offs[s], offs[s + 1]
+        h = np.max(np.outer(ct, vx[o:e]) + np.outer(st_, vy[o:e]), axis=1)
+        rs = float(np.max(np.hypot(vx[o:e], vy[o:e])))
+        sup[s] = h + rs * math.pi / SUPPORT_SAMPLES * (1 + 1e-9) + 1e-15
+    bk = np.empty((len(offs) - 1, SUPPORT_BUCKETS), dtype=np.int64)
+    starts = 4.0 * np.arange(SUPPORT_BUCKETS) / SUPPORT_BUCKETS
+    for s in range(len(offs) - 1):
+        o, e = offs[s], offs[s + 1]
+        bk[s] = o + np.searchsorted(pq[o:e], starts, side="right") - 1
     return OutlineTable(
         sec_off=np.array(offs, dtype=np.int64),
         vx=vx,
@@ -194,6 +220,8 @@ def build_outline_table(
         pq=pq,
         sc=sc,
         bc=np.array(bcs, dtype=float),
+        sup=sup,
+        bk=bk,
         chord_error=float(worst),
         r_max=float(design.r_max),
     )
