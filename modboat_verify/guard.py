@@ -1,0 +1,782 @@
+"""The runtime guard: every outgoing cycle command is checked by the certificates' checker.
+
+A :class:`Guard` holds one configuration, one tail design, a margin and a
+declared motor model, and the state of the boats: the command released for
+the previous cycle (rest — every boat at ``phi = 0`` — before the first).
+:meth:`Guard.check` answers one cycle's command (SPEC §6) with a
+:class:`Decision`:
+
+``pass``
+    For every neighbour pair of the lattice, (1) the whole cycle's motion —
+    the segment :func:`~modboat_verify.checker.cycle_region` of the pair's
+    two waveforms — and (2) the cycle-boundary jump from the previous cycle's
+    boundary angles to this cycle's (:func:`~modboat_verify.checker.transition_region`
+    under ``transition="synchronized"`` or ``"independent"``, SPEC §5 X) are
+    proven to keep the clearance above the margin over the continuum
+    (``status == "safe"`` of the shared checker; ``undecided`` fails closed).
+    Diagonal pairs are settled by :func:`~modboat_verify.checker.diagonal_bound`
+    when it holds, and checked like the others when it does not.  The
+    geometry of the command as given is judged, whatever produced it (a
+    vertical pair with different centrelines is checked as such).
+``repaired`` (``mode="repair"`` only)
+    The offending boats — those in a failing pair — have their amplitudes
+    scaled by one common factor ``s`` in ``[0, 1)``, the largest that
+    bisection (``repair_steps`` halvings, default 12, so within ``2**-12``)
+    finds to make the whole command pass; ``Decision.changes`` says which
+    boats changed and how.  If even ``s = 0`` fails, the set of boats grows by
+    the boats of the pairs that still fail (at most ``repair_rounds`` times);
+    a repair that cannot be found becomes a rejection.
+``rejected``
+    Malformed input (SPEC §6: missing or unknown boats, NaN/inf, wrong types,
+    ``phi0`` not in {0, pi}, amplitude outside ``[0, A_max]``, a period that
+    is not one positive number, duplicate ids, unknown fields), a command
+    that fails the check, or any internal error.  The *safe stop* is released
+    instead: amplitude 0, every boat on its previous cycle's centreline
+    (``phi0 = 0`` before the first cycle), itself checked like any command.
+    Should the stop fail its check (possible under ``independent``, where the
+    slew from the previous boundary to the centreline sweeps a rectangle),
+    the previous cycle's command is repeated instead when that passes — its
+    motion was certified and its boundary jump has length zero — and if even
+    that fails the stop is released with a reason that says so (nothing
+    moves less).
+
+The guard's state advances only with what it releases: a rejected command
+never becomes "the previous cycle".  With ``observe=True`` (report only) the
+guard decides and logs exactly as usual, but what is released — and so the
+state — is the controller's own command whenever it parses.
+
+When an :class:`~modboat_verify.audit.AuditLog` is attached, each decision's
+record is on disk before :meth:`Guard.check` returns; if it cannot be written,
+the decision becomes the safe stop (``logged=False``): no motion command is
+ever released without its record.
+
+Speed: the checker's fields are built (or loaded from the disk cache) once
+at construction, and each check is one call of the batched region kernel
+over preallocated arrays.  Results are cached on the exact parameters of the
+cycle and of the jump (sound: the checker is deterministic), so a steady
+command costs almost nothing.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import time
+import traceback
+from collections import OrderedDict
+from collections.abc import Mapping
+
+import numpy as np
+
+from . import _region
+from .audit import AuditError, AuditLog, jsonable
+from .clearance import _table_args
+from .checker import KIND_CODES, TRANSITIONS, PairChecker
+from .command import CycleCommand, check_command
+from .design import TailDesign
+from .errors import CommandError
+from .lattice import Lattice
+
+__all__ = ["Guard", "Decision", "VERDICTS", "MODES"]
+
+#: verdicts of :meth:`Guard.check`, plus ``"stopped"`` for stops the guard originates (:meth:`Guard.safe_stop`)
+VERDICTS = ("pass", "repaired", "rejected", "stopped")
+MODES = ("reject", "repair")
+
+_SAFE = _region.SAFE
+_UNSAFE = _region.UNSAFE
+_MAX_REASONS = 8  # failing regions listed by name; the rest are counted
+_CACHE_ENTRIES = 32
+
+
+class Decision:
+    """The guard's answer to one cycle's command.
+
+    Attributes
+    ----------
+    verdict : {"pass", "repaired", "rejected", "stopped"}
+    command : dict
+        What may be sent, in the command's dict form (boats in lattice order).
+    released : dict or None
+        What the guard's state advanced with: ``command``, except in observe
+        mode, where it is the controller's own command (None if it did not parse).
+    reasons : tuple of str
+        Why the verdict, precise and human-readable (empty for a clean pass).
+    changes : tuple of str
+        For ``repaired``: what was changed, boat by boat.
+    pairs : tuple of (str, int, int)
+        The lattice's neighbour pairs; the clearance arrays follow this order.
+    cycle_clearance_m, transition_clearance_m : ndarray (P,), m
+        Per pair, for ``command``: over the whole cycle, and over the jump from
+        the previous cycle's boundary.  A certified lower bound where the pair
+        is safe; where it is not, the clearance at the witness found.
+    input_cycle_clearance_m, input_transition_clearance_m : ndarray (P,), m
+        The same for the command as submitted (NaN when it was malformed).
+    check_time_s : float, s
+        Wall time of the decision (not including the audit write).
+    cycle : int
+        1 for the first decision of this guard, then 2, 3, ...
+    logged : bool or None
+        True when the audit record was written, None without an audit log,
+        False when writing failed (the decision is then a safe stop).
+    observe : bool
+    input : object
+        The command as submitted (dict form if it was a CycleCommand).
+    """
+
+    __slots__ = (
+        "verdict", "reasons", "changes", "pairs", "cycle_clearance_m", "transition_clearance_m",
+        "input_cycle_clearance_m", "input_transition_clearance_m", "check_time_s", "cycle", "logged",
+        "observe", "input", "_out", "_rel", "_ids", "_cmd_dict", "_rel_dict", "origin",
+    )
+
+    def __init__(self, *, verdict, reasons, changes, pairs, ids, out, rel, cycle_clear, trans_clear,
+                 in_cycle, in_trans, check_time_s, cycle, observe, input, origin="controller"):
+        self.verdict = verdict
+        self.reasons = tuple(reasons)
+        self.changes = tuple(changes)
+        self.pairs = pairs
+        self._ids = ids
+        self._out = out  # (period_s, phi0 array, amplitude array) in lattice order
+        self._rel = rel  # same, or None
+        self.cycle_clearance_m = cycle_clear
+        self.transition_clearance_m = trans_clear
+        self.input_cycle_clearance_m = in_cycle
+        self.input_transition_clearance_m = in_trans
+        self.check_time_s = check_time_s
+        self.cycle = cycle
+        self.observe = observe
+        self.input = input
+        self.logged = None
+        self.origin = origin
+        self._cmd_dict = None
+        self._rel_dict = None
+
+    @staticmethod
+    def _as_dict(ids, triple) -> dict:
+        period, phi0, amp = triple
+        return {
+            "period_s": period,
+            "boats": [{"id": i, "phi0": p, "amplitude": a} for i, p, a in zip(ids, phi0.tolist(), amp.tolist())],
+        }
+
+    @property
+    def command(self) -> dict:
+        if self._cmd_dict is None:
+            self._cmd_dict = self._as_dict(self._ids, self._out)
+        return self._cmd_dict
+
+    @property
+    def released(self) -> dict | None:
+        if self._rel is None:
+            return None
+        if self._rel is self._out:
+            return self.command
+        if self._rel_dict is None:
+            self._rel_dict = self._as_dict(self._ids, self._rel)
+        return self._rel_dict
+
+    @property
+    def released_command(self) -> CycleCommand | None:
+        """:attr:`released` as a :class:`~modboat_verify.command.CycleCommand` (None if nothing)."""
+        if self._rel is None:
+            return None
+        period, phi0, amp = self._rel
+        return CycleCommand.from_arrays(self._ids, phi0.tolist(), amp.tolist(), period)
+
+    @property
+    def passed(self) -> bool:
+        return self.verdict == "pass"
+
+    @staticmethod
+    def _least(values, pairs):
+        if len(values) == 0 or np.all(np.isnan(values)):
+            return math.nan, None
+        k = int(np.nanargmin(values))
+        return float(values[k]), list(pairs[k])
+
+    def least_clearance(self) -> dict:
+        """Least clearance over all pairs, for ``command`` and for the input.
+
+        Returns
+        -------
+        dict
+            ``cycle_m``, ``cycle_pair``, ``transition_m``, ``transition_pair``
+            (what may be sent) and ``input_m``, ``input_pair`` (the least of
+            the submitted command's cycle and jump; NaN when malformed).
+        """
+        c, cp = self._least(self.cycle_clearance_m, self.pairs)
+        t, tp = self._least(self.transition_clearance_m, self.pairs)
+        both = np.fmin(self.input_cycle_clearance_m, self.input_transition_clearance_m)
+        i, ip = self._least(both, self.pairs)
+        return {"cycle_m": c, "cycle_pair": cp, "transition_m": t, "transition_pair": tp, "input_m": i, "input_pair": ip}
+
+    def clearances(self) -> dict:
+        """Per pair ``(kind, id_a, id_b)``: ``{"cycle_m": ..., "transition_m": ...}`` for ``command``."""
+        c = self.cycle_clearance_m.tolist()
+        t = self.transition_clearance_m.tolist()
+        return {p: {"cycle_m": c[k], "transition_m": t[k]} for k, p in enumerate(self.pairs)}
+
+    def to_record(self, latency_s: float | None = None) -> dict:
+        """The audit-log record of this decision (JSON-ready; see :mod:`modboat_verify.audit`)."""
+        least = self.least_clearance()
+        rec = {
+            "type": "decision",
+            "cycle": self.cycle,
+            "time_unix_s": time.time(),
+            "origin": self.origin,
+            "verdict": self.verdict,
+            "observe": self.observe,
+            "input": jsonable(self.input),
+            "output": self.command,
+            "released": self.released if self._rel is not self._out else "output",
+            "reasons": list(self.reasons),
+            "changes": list(self.changes),
+            "least_cycle_clearance_m": least["cycle_m"],
+            "least_cycle_pair": least["cycle_pair"],
+            "least_transition_clearance_m": least["transition_m"],
+            "least_transition_pair": least["transition_pair"],
+            "least_input_clearance_m": least["input_m"],
+            "least_input_pair": least["input_pair"],
+            "check_time_s": self.check_time_s,
+        }
+        if latency_s is not None:
+            rec["latency_s"] = latency_s
+        return jsonable(rec)
+
+    def __repr__(self) -> str:
+        why = f", reasons={list(self.reasons[:2])!r}" if self.reasons else ""
+        return f"Decision(cycle={self.cycle}, verdict={self.verdict!r}{why}, check_time_s={self.check_time_s:.2e})"
+
+
+class _Assessment:
+    """Raw checker output for one command against one previous state (internal)."""
+
+    __slots__ = ("cyc_status", "cyc_value", "cyc_witness", "tr_status", "tr_value", "tr_witness", "safe")
+
+    def __init__(self, cyc, tr):
+        self.cyc_status = cyc[:, 0]
+        self.tr_status = tr[:, 0]
+        # safe: the certified lower bound; unsafe: the clearance actually found at the witness
+        self.cyc_value = np.where(cyc[:, 0] == _UNSAFE, cyc[:, 2], cyc[:, 1])
+        self.tr_value = np.where(tr[:, 0] == _UNSAFE, tr[:, 2], tr[:, 1])
+        self.cyc_witness = cyc[:, 3:5]
+        self.tr_witness = tr[:, 3:5]
+        self.safe = bool(np.all(cyc[:, 0] == _SAFE) and np.all(tr[:, 0] == _SAFE))
+
+
+class Guard:
+    """Check every cycle command of one configuration before it is released (SPEC §6).
+
+    Parameters
+    ----------
+    lattice : Lattice
+        The configuration; its pitch must be the design's ``2 r_t``.
+    design : TailDesign or None
+        Default: the paper's Modboat.
+    margin : float, m
+        Safe means clearance > margin for every pair, at every instant.
+    transition : {"synchronized", "independent"}
+        Motor model of the cycle-boundary jump (SPEC §5 X).
+    mode : {"reject", "repair"}
+        What to do with a well-formed command that fails: release the safe
+        stop, or first try the documented repair (see the module docstring).
+    audit_log : AuditLog, str, path-like or None
+        Where to record every decision; a path is opened (append, fsync) and
+        closed by :meth:`close`.
+    observe : bool
+        Report only: decide and log, but release the controller's command.
+    initial : CycleCommand, dict or None
+        The command the boats are executing when the guard starts (None: at rest).
+    report_tol : float, m
+        How far the reported lower bounds may lie below the best the clearance
+        field gives (``inf``: whatever level of the field decides the pair;
+        decisions are exact either way — this only sharpens the report).
+    max_evaluations : int
+        Kernel budget per region; exhausting it is ``undecided``, which fails.
+    repair_steps, repair_rounds : int
+        Bisection halvings and set-growing rounds of the repair.
+    field_n : int
+        Grid of the checker's clearance fields (built once, cached on disk).
+
+    Raises
+    ------
+    ValueError, TypeError
+        Any parameter out of its domain (the message names it).
+
+    Examples
+    --------
+    >>> from modboat_verify import Lattice
+    >>> g = Guard(Lattice.from_ascii("##\\n##"))
+    >>> d = g.check({"period_s": 1.5, "boats": [{"id": i, "phi0": 0.0, "amplitude": 1.0} for i in (1, 2, 3, 4)]})
+    >>> d.verdict
+    'pass'
+    >>> g.check({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0}]}).verdict
+    'rejected'
+    """
+
+    def __init__(
+        self,
+        lattice,
+        design=None,
+        *,
+        margin: float = 0.0,
+        transition: str = "synchronized",
+        mode: str = "reject",
+        audit_log=None,
+        observe: bool = False,
+        initial=None,
+        report_tol: float = math.inf,
+        max_evaluations: int = 20_000,
+        repair_steps: int = 12,
+        repair_rounds: int = 3,
+        field_n: int = 1024,
+    ):
+        if not isinstance(lattice, Lattice):
+            raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
+        if design is None:
+            design = TailDesign.modboat()
+        if not isinstance(design, TailDesign):
+            raise TypeError(f"design={design!r} must be a TailDesign or None")
+        if abs(lattice.pitch - design.pitch) > 1e-12 * design.pitch:
+            raise ValueError(
+                f"lattice pitch {lattice.pitch!r} m does not match the design's 2 r_t = {design.pitch!r} m; "
+                "build the lattice with the same design"
+            )
+        if transition not in TRANSITIONS:
+            raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+        if mode not in MODES:
+            raise ValueError(f"mode={mode!r} is unknown; use one of {list(MODES)}")
+        if not isinstance(observe, bool):
+            raise TypeError(f"observe={observe!r} must be True or False")
+        if not (isinstance(report_tol, numbers.Real) and report_tol > 0):
+            raise ValueError(f"report_tol={report_tol!r} must be a positive length in m (inf allowed)")
+        for name, v, lo in (("max_evaluations", max_evaluations, 1), ("repair_steps", repair_steps, 1),
+                            ("repair_rounds", repair_rounds, 1)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
+                raise ValueError(f"{name}={v!r} must be an integer >= {lo}")
+        self.lattice = lattice
+        self.design = design
+        self.transition = transition
+        self.mode = mode
+        self.observe = observe
+        self.report_tol = float(report_tol)
+        self.max_evaluations = int(max_evaluations)
+        self.repair_steps = int(repair_steps)
+        self.repair_rounds = int(repair_rounds)
+        self.checker = PairChecker(design, margin=margin, field_n=field_n)
+        self.margin = self.checker.margin
+        self.pairs = lattice.pairs()
+        self._ids = lattice.ids
+        self._index = {b: i for i, b in enumerate(self._ids)}
+        n = len(self._ids)
+
+        codes = np.array([KIND_CODES[k] for k, _, _ in self.pairs], dtype=np.int64)
+        ia = np.array([self._index[a] for _, a, _ in self.pairs], dtype=np.int64)
+        ib = np.array([self._index[b] for _, _, b in self.pairs], dtype=np.int64)
+        settled = (codes >= 2) & bool(self.checker.diagonal["holds"])
+        self._work = np.nonzero(~settled)[0]
+        self._settled = np.nonzero(settled)[0]
+        self._codes = np.ascontiguousarray(codes[self._work])
+        self._ia = np.ascontiguousarray(ia[self._work])
+        self._ib = np.ascontiguousarray(ib[self._work])
+        w = len(self._work)
+        self._nv_cycle = np.full(w, 2, dtype=np.int64)
+        self._nv_trans = np.full(w, 2 if transition == "synchronized" else 4, dtype=np.int64)
+        self._pair_boats = [(self._index[a], self._index[b]) for _, a, b in self.pairs]
+        self._diag_value = float(self.checker.diagonal["bound_m"])
+        # Leading arguments of the batched kernel, as PairChecker.check passes them (the outline
+        # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
+        self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
+                       self.design.r_max, self.checker._pyr, self.checker._pyr_offs, self.checker._pyr_ns)
+        self._cyc_cache: OrderedDict = OrderedDict()
+        self._tr_cache: OrderedDict = OrderedDict()
+        self._n = n
+        self._rest = (float(design.period_s), np.zeros(n), np.zeros(n))
+        self._prev = self._rest
+        self._prev_boundary = np.zeros(n)
+        self._cycle = 0
+        self._own_log = False
+        if audit_log is None or isinstance(audit_log, AuditLog):
+            self.audit_log = audit_log
+        else:
+            self.audit_log = AuditLog(audit_log)
+            self._own_log = True
+        if initial is not None:
+            cmd = self._parse(initial)
+            self._prev = cmd
+            self._prev_boundary = self._boundary(cmd[1], cmd[2])
+        if self.audit_log is not None:
+            self.audit_log.write(self._open_record(initial is not None))
+        # Compile or load the kernel and touch every buffer once, so the first real check is warm.
+        self._assess(self._prev[1], self._prev[2])
+
+    # ------------------------------------------------------------------ state
+    @property
+    def cycle(self) -> int:
+        """Decisions made so far (the next decision is cycle ``cycle + 1``)."""
+        return self._cycle
+
+    @property
+    def previous(self) -> dict:
+        """The command released for the previous cycle (the rest pose before the first), dict form."""
+        return Decision._as_dict(self._ids, self._prev)
+
+    @property
+    def previous_boundary(self) -> np.ndarray:
+        """Motor angles (rad) at the end of the previous cycle, lattice order (zeros at rest)."""
+        return self._prev_boundary.copy()
+
+    @property
+    def period_s(self) -> float:
+        """Period of the last released command (the design's before the first), s."""
+        return self._prev[0]
+
+    def _open_record(self, resumed: bool) -> dict:
+        from . import __version__
+
+        return {
+            "type": "open",
+            "time_unix_s": time.time(),
+            "version": __version__,
+            "configuration": self.lattice.name,
+            "ascii": self.lattice.to_ascii(),
+            "ids": list(self._ids),
+            "design": self.design.name,
+            "design_hash": self.design.content_hash(),
+            "margin_m": self.margin,
+            "transition": self.transition,
+            "mode": self.mode,
+            "observe": self.observe,
+            "fsync": self.audit_log.fsync,
+            "initial": self.previous if resumed else "rest",
+        }
+
+    # ------------------------------------------------------------------ parsing
+    def _parse(self, command):
+        """Validated ``(period_s, phi0, amplitude)`` arrays in lattice order; CommandError otherwise."""
+        if isinstance(command, CycleCommand):
+            cmd = check_command(command, design=self.design, lattice=self.lattice)
+        elif isinstance(command, Mapping):
+            cmd = CycleCommand.from_dict(command, design=self.design, lattice=self.lattice)
+        else:
+            raise CommandError(
+                f"command of type {type(command).__name__} must be a CycleCommand or a dict "
+                '{"period_s": ..., "boats": [...]}'
+            )
+        phi0 = np.empty(self._n)
+        amp = np.empty(self._n)
+        index = self._index
+        for b in cmd.boats:
+            k = index[b.id]
+            phi0[k] = b.phi0
+            amp[k] = b.amplitude
+        return (cmd.period_s, phi0, amp)
+
+    @staticmethod
+    def _boundary(phi0, amp):
+        # phi0 is exactly 0.0 or math.pi, so cos(phi0) is exactly +1 or -1 (no rounding enters)
+        return np.where(phi0 == 0.0, phi0 + amp, phi0 - amp)
+
+    # ------------------------------------------------------------------ the check
+    def _run(self, rxs, rys, nvs, ptol):
+        out = np.empty((len(self._codes), 7))
+        if len(self._codes):
+            _region.batch_region_min(
+                *self._kargs, self._codes, rxs, rys, nvs, self.margin, math.inf, ptol, False,
+                self.max_evaluations, out,
+            )
+        return out
+
+    def _cycle_part(self, phi0, amp):
+        key = phi0.tobytes() + amp.tobytes()
+        hit = self._cyc_cache.get(key)
+        if hit is not None:
+            self._cyc_cache.move_to_end(key)
+            return hit
+        sign = np.where(phi0 == 0.0, 1.0, -1.0)
+        lo = phi0 - amp * sign
+        hi = phi0 + amp * sign
+        w = len(self._codes)
+        rxs = np.empty((w, 2))
+        rys = np.empty((w, 2))
+        rxs[:, 0] = lo[self._ia]
+        rxs[:, 1] = hi[self._ia]
+        rys[:, 0] = lo[self._ib]
+        rys[:, 1] = hi[self._ib]
+        out = self._run(rxs, rys, self._nv_cycle, self.report_tol)
+        self._remember(self._cyc_cache, key, out)
+        return out
+
+    def _transition_part(self, start, end):
+        key = start.tobytes() + end.tobytes()
+        hit = self._tr_cache.get(key)
+        if hit is not None:
+            self._tr_cache.move_to_end(key)
+            return hit
+        w = len(self._codes)
+        a0, a1 = start[self._ia], end[self._ia]
+        b0, b1 = start[self._ib], end[self._ib]
+        if self.transition == "synchronized":
+            rxs = np.empty((w, 2))
+            rys = np.empty((w, 2))
+            rxs[:, 0] = a0
+            rxs[:, 1] = a1
+            rys[:, 0] = b0
+            rys[:, 1] = b1
+        else:
+            x0, x1 = np.minimum(a0, a1), np.maximum(a0, a1)
+            y0, y1 = np.minimum(b0, b1), np.maximum(b0, b1)
+            rxs = np.stack([x0, x1, x1, x0], axis=1)
+            rys = np.stack([y0, y0, y1, y1], axis=1)
+        out = self._run(rxs, rys, self._nv_trans, self.report_tol)
+        self._remember(self._tr_cache, key, out)
+        return out
+
+    @staticmethod
+    def _remember(cache, key, value):
+        cache[key] = value
+        if len(cache) > _CACHE_ENTRIES:
+            cache.popitem(last=False)
+
+    def _assess(self, phi0, amp) -> _Assessment:
+        cyc = self._cycle_part(phi0, amp)
+        tr = self._transition_part(self._prev_boundary, self._boundary(phi0, amp))
+        return _Assessment(cyc, tr)
+
+    def _full(self, values) -> np.ndarray:
+        """Per-pair values (all pairs, lattice.pairs() order) from the values of the checked pairs."""
+        out = np.empty(len(self.pairs))
+        out[self._work] = values
+        out[self._settled] = self._diag_value
+        return out
+
+    def _failures(self, a: _Assessment) -> tuple[list[str], set[int]]:
+        """Reasons for every failing region (the first few by name) and the boats involved."""
+        reasons = []
+        boats: set[int] = set()
+        bad = 0
+        for label, status, value, wit in (
+            ("cycle motion", a.cyc_status, a.cyc_value, a.cyc_witness),
+            (f"cycle change ({self.transition} motors)", a.tr_status, a.tr_value, a.tr_witness),
+        ):
+            for j in np.nonzero(status != _SAFE)[0]:
+                p = int(self._work[j])
+                kind, ida, idb = self.pairs[p]
+                boats.update(self._pair_boats[p])
+                bad += 1
+                if len(reasons) >= _MAX_REASONS:
+                    continue
+                if status[j] == _UNSAFE:
+                    reasons.append(
+                        f"{kind} pair ({ida}, {idb}): {label} reaches clearance {value[j] * 1e3:.3f} mm "
+                        f"<= margin {self.margin * 1e3:.3f} mm at phi = ({wit[j, 0]:.4f}, {wit[j, 1]:.4f}) rad"
+                    )
+                else:
+                    reasons.append(
+                        f"{kind} pair ({ida}, {idb}): {label} not proven above margin {self.margin * 1e3:.3f} mm "
+                        f"within {self.max_evaluations} evaluations (lower bound {value[j] * 1e3:.3f} mm); "
+                        "failing closed"
+                    )
+        if bad > len(reasons):
+            reasons.append(f"... and {bad - len(reasons)} more failing pair regions")
+        return reasons, boats
+
+    def _safe_stop(self, reasons: list[str]):
+        """Choose the stop to release: ``(triple, assessment or None)``; appends to ``reasons``."""
+        period, prev_phi0, prev_amp = self._prev
+        stop = (period, prev_phi0.copy(), np.zeros(self._n))
+        try:
+            a = self._assess(stop[1], stop[2])
+        except Exception as exc:  # noqa: BLE001 — never fail open: the plain stop is still the least motion
+            reasons.append(f"the safe stop could not be checked ({type(exc).__name__}: {exc}); released unchecked")
+            return stop, None
+        if a.safe:
+            return stop, a
+        r, _ = self._failures(a)
+        reasons.append("the safe stop itself fails its check: " + "; ".join(r[:2]))
+        if np.any(prev_amp != 0.0):
+            try:
+                h = self._assess(prev_phi0, prev_amp)
+            except Exception:  # noqa: BLE001
+                h = None
+            if h is not None and h.safe:
+                reasons.append(
+                    "repeating the previous cycle's command instead (its motion passed; its boundary jump is zero)"
+                )
+                return self._prev, h
+        reasons.append("no command passes from this state; releasing the safe stop anyway (nothing moves less)")
+        return stop, a
+
+    def _repair(self, cmd, boats: set[int]):
+        """Scale the offending boats' amplitudes down; ``(triple, assessment, changes)`` or None."""
+        period, phi0, amp = cmd
+        mask = np.zeros(self._n, dtype=bool)
+        mask[list(boats)] = True
+        for _ in range(self.repair_rounds):
+            trial = np.where(mask, 0.0, amp)
+            a0 = self._assess(phi0, trial)
+            if a0.safe:
+                break
+            _, more = self._failures(a0)
+            if not more - set(np.nonzero(mask)[0].tolist()):
+                return None
+            mask[list(more)] = True
+        else:
+            return None
+        lo, best_amp, best_a = 0.0, trial, a0
+        hi = 1.0
+        for _ in range(self.repair_steps):
+            mid = 0.5 * (lo + hi)
+            trial = np.where(mask, amp * mid, amp)
+            a = self._assess(phi0, trial)
+            if a.safe:
+                lo, best_amp, best_a = mid, trial, a
+            else:
+                hi = mid
+        changes = [f"amplitudes of boats {[self._ids[k] for k in np.nonzero(mask)[0]]} scaled by {lo:.6f} "
+                   f"(largest safe common factor found by {self.repair_steps} bisection steps)"]
+        for k in np.nonzero(mask)[0]:
+            if amp[k] != best_amp[k]:
+                changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
+        return (period, phi0, best_amp), best_a, changes
+
+    def check(self, command) -> Decision:
+        """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
+
+        Parameters
+        ----------
+        command : CycleCommand or dict
+            ``{"period_s": float, "boats": [{"id": int, "phi0": 0 or pi, "amplitude": float}, ...]}``
+            naming every boat of the lattice exactly once.
+
+        Returns
+        -------
+        Decision
+            Never raises for bad input: malformed or unsafe commands and
+            internal errors all end in a released safe stop.
+
+        Examples
+        --------
+        >>> from modboat_verify import Lattice
+        >>> g = Guard(Lattice.from_ascii("##"))
+        >>> g.check({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0},
+        ...                                     {"id": 2, "phi0": 0.5, "amplitude": 1.0}]}).reasons[0]
+        'malformed command: boat 2: phi0=0.5 rad must be 0 or pi (within 1e-09 rad)'
+        """
+        t0 = time.perf_counter()
+        record_input = command.to_dict() if isinstance(command, CycleCommand) else command
+        try:
+            return self._decide(command, record_input, t0)
+        except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
+            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            reasons = [f"internal error in the guard ({tb}); safe stop released"]
+            stop, a = self._safe_stop(reasons)
+            nan = np.full(len(self.pairs), math.nan)
+            return self._finish("rejected", reasons, [], stop, stop, a, nan, nan, record_input, t0)
+
+    def _decide(self, command, record_input, t0) -> Decision:
+        nanp = np.full(len(self.pairs), math.nan)
+        try:
+            cmd = self._parse(command)
+        except CommandError as exc:
+            reasons = [f"malformed command: {exc}"]
+            stop, a = self._safe_stop(reasons)
+            return self._finish("rejected", reasons, [], stop, None if self.observe else stop, a, nanp, nanp,
+                                record_input, t0)
+        a = self._assess(cmd[1], cmd[2])
+        in_cyc, in_tr = self._full(a.cyc_value), self._full(a.tr_value)
+        if a.safe:
+            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
+        reasons, boats = self._failures(a)
+        if self.mode == "repair":
+            fixed = self._repair(cmd, boats)
+            if fixed is not None:
+                out, fa, changes = fixed
+                return self._finish("repaired", reasons, changes, out, cmd if self.observe else out, fa,
+                                    in_cyc, in_tr, record_input, t0)
+            reasons.append("no repair found (scaling the offending amplitudes to 0 does not make the command safe)")
+        stop, sa = self._safe_stop(reasons)
+        return self._finish("rejected", reasons, [], stop, cmd if self.observe else stop, sa, in_cyc, in_tr,
+                            record_input, t0)
+
+    def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
+        """Release the safe stop on the guard's own initiative (watchdog, shutdown); verdict ``"stopped"``.
+
+        In observe mode the stop is decided and logged but not released (the
+        state does not change).
+
+        Examples
+        --------
+        >>> from modboat_verify import Lattice
+        >>> Guard(Lattice.from_ascii("##")).safe_stop("operator").command["boats"][0]["amplitude"]
+        0.0
+        """
+        t0 = time.perf_counter()
+        reasons = [str(reason)]
+        stop, a = self._safe_stop(reasons)
+        nanp = np.full(len(self.pairs), math.nan)
+        d = self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0)
+        d.origin = origin
+        return d
+
+    def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0) -> Decision:
+        if a is None:
+            cyc = tr = np.full(len(self.pairs), math.nan)
+        elif verdict == "pass":
+            cyc, tr = in_cyc, in_tr
+        else:
+            cyc, tr = self._full(a.cyc_value), self._full(a.tr_value)
+        d = Decision(
+            verdict=verdict, reasons=reasons, changes=changes, pairs=self.pairs, ids=self._ids, out=out, rel=rel,
+            cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+            check_time_s=time.perf_counter() - t0, cycle=self._cycle + 1, observe=self.observe,
+            input=record_input,
+        )
+        if self.audit_log is not None:
+            try:
+                self.audit_log.write(d.to_record(latency_s=time.perf_counter() - t0))
+                d.logged = True
+            except AuditError as exc:
+                d = self._unlogged_stop(d, exc, t0)
+        self._cycle += 1
+        if d._rel is not None:
+            self._prev = d._rel
+            self._prev_boundary = self._boundary(d._rel[1], d._rel[2])
+        return d
+
+    def _unlogged_stop(self, d: Decision, exc: Exception, t0) -> Decision:
+        """The record could not be written: only a stop may go out without one."""
+        reasons = list(d.reasons) + [f"audit record not written ({exc}); releasing the safe stop instead"]
+        stop, a = self._safe_stop(reasons)
+        nanp = np.full(len(self.pairs), math.nan)
+        cyc = tr = nanp
+        if a is not None:
+            cyc, tr = self._full(a.cyc_value), self._full(a.tr_value)
+        s = Decision(
+            verdict="rejected" if d.verdict != "stopped" else "stopped", reasons=reasons, changes=[],
+            pairs=self.pairs, ids=self._ids, out=stop, rel=stop, cycle_clear=cyc, trans_clear=tr,
+            in_cycle=d.input_cycle_clearance_m, in_trans=d.input_transition_clearance_m,
+            check_time_s=time.perf_counter() - t0, cycle=d.cycle, observe=self.observe, input=d.input,
+        )
+        s.logged = False
+        return s
+
+    # ------------------------------------------------------------------ lifetime
+    def event(self, event: str, **detail) -> None:
+        """Append a non-decision record (a dropped datagram, the watchdog) to the audit log, if any."""
+        if self.audit_log is not None:
+            rec = {"type": "event", "time_unix_s": time.time(), "event": str(event), "cycle": self._cycle}
+            rec.update(detail)
+            self.audit_log.write(jsonable(rec))
+
+    def close(self) -> None:
+        """Close the audit log if the guard opened it (idempotent)."""
+        if self._own_log and self.audit_log is not None:
+            self.audit_log.close({"decisions": self._cycle})
+
+    def __enter__(self) -> "Guard":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
