@@ -297,9 +297,38 @@ def collision_map(design, pair, n: int = 512, *, margin: float = 0.0) -> Collisi
         raise ValueError(f"n={n!r} must be an integer in [2, 8192]")
     n = int(n)
     phi = -math.pi + 2.0 * math.pi * np.arange(1, n + 1) / n
-    out = np.empty((n, n))
-    _kernels.clearance_grid(*_table_args(design), dx, dy, phi, phi, out)
+    out = _grid(design, dx, dy, phi)
     return CollisionMap(phi=phi, clearance=out, pair=pair, margin=mg, design=design)
+
+
+def _mirror_symmetric(design: TailDesign) -> bool:
+    """Whether the outline is symmetric about the tip axis, r(delta) = r(-delta)."""
+    d = np.array([k[0] for k in design.knots])
+    return bool(np.allclose(design.radius(-d), design.radius(d), rtol=0.0, atol=1e-15))
+
+
+def _grid(design: TailDesign, dx: float, dy: float, phi: np.ndarray) -> np.ndarray:
+    """Clearance on phi x phi, using the mirror symmetry of a symmetric outline where it applies.
+
+    Reflecting the scene in the y axis maps a boat at motor angle phi to -phi
+    and the offset (dx, dy) to (-dx, dy).  For a symmetric outline this gives
+    ``c(a, b) = c(-a, -b)`` for vertical offsets (dx = 0), so half the rows
+    determine the rest; on this grid ``-phi[k] == phi[(n - k - 2) % n]``.
+    """
+    n = len(phi)
+    out = np.empty((n, n))
+    args = _table_args(design)
+    if dx == 0.0 and n % 2 == 0 and n >= 4 and _mirror_symmetric(design):
+        mirror = (n - np.arange(n) - 2) % n
+        rows = np.r_[np.arange(n // 2), n - 1]
+        part = np.empty((len(rows), n))
+        _kernels.clearance_grid(*args, dx, dy, np.ascontiguousarray(phi[rows]), phi, part)
+        out[rows] = part
+        rest = np.arange(n // 2 - 1)  # rows whose mirrors n-2 .. n/2 are not computed
+        out[mirror[rest]] = part[rest][:, mirror]
+        return out
+    _kernels.clearance_grid(*args, dx, dy, phi, phi, out)
+    return out
 
 
 def kernel_error_bound(design=None) -> float:
