@@ -354,3 +354,7 @@ def warmup() -> None:
     signed_clearance(d, "vertical", np.array([0.0, 3.0]), np.array([0.0, 0.1]))
     collides(d, "horizontal", np.array([0.0, 3.0]), np.array([0.0, 0.1]))
     collision_map(d, "vertical", n=4)
+    from . import checker  # the region kernels; imported here because checker imports this module
+
+    checker.region_min(d, "vertical", [(0.0, 0.0), (0.1, 0.1)], field=False, tol=1e-3)
+    checker.PairChecker(d, field_n=None).check(["vertical"], [[(0.0, 0.0), (0.1, 0.1)]], tol=1e-3)
