@@ -63,12 +63,11 @@ import math
 import numbers
 import time
 import traceback
-from collections import OrderedDict
 from collections.abc import Mapping
 
 import numpy as np
 
-from . import _region
+from . import _guard_kernels, _region
 from .audit import AuditError, AuditLog, jsonable
 from .clearance import _table_args
 from .checker import KIND_CODES, TRANSITIONS, PairChecker
@@ -86,7 +85,6 @@ MODES = ("reject", "repair")
 _SAFE = _region.SAFE
 _UNSAFE = _region.UNSAFE
 _MAX_REASONS = 8  # failing regions listed by name; the rest are counted
-_CACHE_ENTRIES = 32
 
 
 class Decision:
@@ -250,19 +248,50 @@ class Decision:
 
 
 class _Assessment:
-    """Raw checker output for one command against one previous state (internal)."""
+    """Checker output for one command against one previous state (internal).
 
-    __slots__ = ("cyc_status", "cyc_value", "cyc_witness", "tr_status", "tr_value", "tr_witness", "safe")
+    ``cyc`` and ``tr`` are (P, 4) arrays over all lattice pairs: status code,
+    clearance (m), witness angles (rad).
+    """
 
-    def __init__(self, cyc, tr):
-        self.cyc_status = cyc[:, 0]
-        self.tr_status = tr[:, 0]
-        # safe: the certified lower bound; unsafe: the clearance actually found at the witness
-        self.cyc_value = np.where(cyc[:, 0] == _UNSAFE, cyc[:, 2], cyc[:, 1])
-        self.tr_value = np.where(tr[:, 0] == _UNSAFE, tr[:, 2], tr[:, 1])
-        self.cyc_witness = cyc[:, 3:5]
-        self.tr_witness = tr[:, 3:5]
-        self.safe = bool(np.all(cyc[:, 0] == _SAFE) and np.all(tr[:, 0] == _SAFE))
+    __slots__ = ("cyc", "tr", "safe")
+
+    def __init__(self, cyc, tr, safe):
+        self.cyc = cyc
+        self.tr = tr
+        self.safe = safe
+
+
+def _build_cell_table(checker: PairChecker, kinds, cell_rad: float, ptol: float, max_evaluations: int):
+    """Certified lower bounds of every amplitude cell's cycle polygons (see :func:`_guard_kernels.cell_regions`)."""
+    a_max = checker.design.amplitude_max
+    q = int(math.ceil(a_max / cell_rad))
+    table = np.full((4, 4, q, q), -math.inf)
+    kinds = np.array(sorted(kinds), dtype=np.int64)
+    if len(kinds) == 0:
+        return table, q
+    rows = len(kinds) * 4 * q * q * 2
+    rxs = np.zeros((rows, 4))
+    rys = np.zeros((rows, 4))
+    kind_rows = np.zeros(rows, dtype=np.int64)
+    _guard_kernels.cell_regions(kinds, q, cell_rad, rxs, rys, kind_rows)
+    res = checker.check(kind_rows, np.stack([rxs, rys], axis=2), tol=math.inf, report_tol=ptol,
+                        max_evaluations=max_evaluations)
+    lb = np.where(res.status == "safe", res.lower_bound, -math.inf).reshape(len(kinds), 4, q, q, 2).min(axis=4)
+    table[kinds] = lb
+    return table, q
+
+
+_TABLES: dict = {}
+
+
+def _cell_table(checker, kinds, cell_rad, ptol, max_evaluations):
+    key = (checker.design.content_hash(), checker.margin, tuple(sorted(kinds)), cell_rad, ptol, max_evaluations,
+           tuple(f.n for f in checker.fields.values()))
+    hit = _TABLES.get(key)
+    if hit is None:
+        hit = _TABLES[key] = _build_cell_table(checker, kinds, cell_rad, ptol, max_evaluations)
+    return hit
 
 
 class Guard:
@@ -298,6 +327,10 @@ class Guard:
         Bisection halvings and set-growing rounds of the repair.
     field_n : int
         Grid of the checker's clearance fields (built once, cached on disk).
+    cell_rad : float or None, rad
+        Amplitude cell of the certified-cell table (a power of two; None: no
+        table, every cycle is checked exactly).  The table is built once per
+        design, margin and cell size (in memory, shared by guards).
 
     Raises
     ------
@@ -331,6 +364,7 @@ class Guard:
         repair_steps: int = 12,
         repair_rounds: int = 3,
         field_n: int = 1024,
+        cell_rad: float | None = 2.0**-5,
     ):
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
@@ -349,6 +383,10 @@ class Guard:
             raise ValueError(f"mode={mode!r} is unknown; use one of {list(MODES)}")
         if not isinstance(observe, bool):
             raise TypeError(f"observe={observe!r} must be True or False")
+        if cell_rad is not None and not (
+            isinstance(cell_rad, float) and 0 < cell_rad <= 0.5 and math.frexp(cell_rad)[0] == 0.5
+        ):
+            raise ValueError(f"cell_rad={cell_rad!r} must be a power of two <= 0.5 rad (or None for no cell table)")
         if not (isinstance(report_tol, numbers.Real) and report_tol > 0):
             raise ValueError(f"report_tol={report_tol!r} must be a positive length in m (inf allowed)")
         for name, v, lo in (("max_evaluations", max_evaluations, 1), ("repair_steps", repair_steps, 1),
@@ -371,27 +409,32 @@ class Guard:
         self._index = {b: i for i, b in enumerate(self._ids)}
         n = len(self._ids)
 
-        codes = np.array([KIND_CODES[k] for k, _, _ in self.pairs], dtype=np.int64)
-        ia = np.array([self._index[a] for _, a, _ in self.pairs], dtype=np.int64)
-        ib = np.array([self._index[b] for _, _, b in self.pairs], dtype=np.int64)
-        settled = (codes >= 2) & bool(self.checker.diagonal["holds"])
-        self._work = np.nonzero(~settled)[0]
-        self._settled = np.nonzero(settled)[0]
-        self._codes = np.ascontiguousarray(codes[self._work])
-        self._ia = np.ascontiguousarray(ia[self._work])
-        self._ib = np.ascontiguousarray(ib[self._work])
-        w = len(self._work)
-        self._nv_cycle = np.full(w, 2, dtype=np.int64)
-        self._nv_trans = np.full(w, 2 if transition == "synchronized" else 4, dtype=np.int64)
+        p = len(self.pairs)
+        self._codes = np.array([KIND_CODES[k] for k, _, _ in self.pairs], dtype=np.int64)
+        self._ia = np.array([self._index[a] for _, a, _ in self.pairs], dtype=np.int64)
+        self._ib = np.array([self._index[b] for _, _, b in self.pairs], dtype=np.int64)
+        self._settled = (self._codes >= 2) & bool(self.checker.diagonal["holds"])
         self._pair_boats = [(self._index[a], self._index[b]) for _, a, b in self.pairs]
         self._diag_value = float(self.checker.diagonal["bound_m"])
         # Leading arguments of the batched kernel, as PairChecker.check passes them (the outline
         # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
         self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
                        self.design.r_max, self.checker._pyr, self.checker._pyr_offs, self.checker._pyr_ns)
-        self._cyc_cache: OrderedDict = OrderedDict()
-        self._tr_cache: OrderedDict = OrderedDict()
+        if cell_rad is None:
+            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
+        else:
+            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s}
+            self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
+            self._inv_h = 1.0 / cell_rad
+        self._kbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rxbuf = np.zeros((2 * p, 4))
+        self._rybuf = np.zeros((2 * p, 4))
+        self._nvbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rbuf = np.zeros((2 * p, 7))
+        self._rowmap = np.zeros(2 * p, dtype=np.int64)
+        self._independent = transition == "independent"
         self._n = n
+        self._a_max = float(design.amplitude_max)
         self._rest = (float(design.period_s), np.zeros(n), np.zeros(n))
         self._prev = self._rest
         self._prev_boundary = np.zeros(n)
@@ -454,7 +497,17 @@ class Guard:
 
     # ------------------------------------------------------------------ parsing
     def _parse(self, command):
-        """Validated ``(period_s, phi0, amplitude)`` arrays in lattice order; CommandError otherwise."""
+        """Validated ``(period_s, phi0, amplitude)`` arrays in lattice order; CommandError otherwise.
+
+        A fast path accepts only what is plainly valid (exact types, ``phi0``
+        exactly 0.0 or pi, amplitude in range, every boat once, no other
+        fields); anything else goes to :meth:`CycleCommand.from_dict` /
+        :func:`check_command`, which accept the same commands (snapping
+        ``phi0`` within its tolerance) and word the reason for the rest.
+        """
+        fast = self._parse_fast(command)
+        if fast is not None:
+            return fast
         if isinstance(command, CycleCommand):
             cmd = check_command(command, design=self.design, lattice=self.lattice)
         elif isinstance(command, Mapping):
@@ -473,95 +526,79 @@ class Guard:
             amp[k] = b.amplitude
         return (cmd.period_s, phi0, amp)
 
+    def _parse_fast(self, command):
+        n = self._n
+        index = self._index
+        a_max = self._a_max
+        pi = math.pi
+        phi0 = np.empty(n)
+        amp = np.empty(n)
+        seen = bytearray(n)
+        if type(command) is dict:
+            if len(command) != 2:
+                return None
+            period = command.get("period_s")
+            boats = command.get("boats")
+            if type(period) is not float or not 0.0 < period < math.inf or type(boats) is not list or len(boats) != n:
+                return None
+            for item in boats:
+                if type(item) is not dict or len(item) != 3:
+                    return None
+                bid = item.get("id")
+                p = item.get("phi0")
+                a = item.get("amplitude")
+                if type(bid) is not int or type(p) is not float or type(a) is not float:
+                    return None
+                k = index.get(bid)
+                if k is None or seen[k] or not (p == 0.0 or p == pi) or not 0.0 <= a <= a_max:
+                    return None
+                seen[k] = 1
+                phi0[k] = 0.0 if p == 0.0 else pi  # -0.0 becomes 0.0, as check_phi0 does
+                amp[k] = a + 0.0
+            return (period, phi0, amp)
+        if type(command) is CycleCommand:
+            # A CycleCommand is validated on construction; what is left is the lattice and the cap.
+            boats = command.boats
+            if len(boats) != n:
+                return None
+            for b in boats:
+                k = index.get(b.id)
+                if k is None or seen[k] or not b.amplitude <= a_max:
+                    return None
+                seen[k] = 1
+                phi0[k] = b.phi0
+                amp[k] = b.amplitude
+            return (command.period_s, phi0, amp)
+        return None
+
     @staticmethod
     def _boundary(phi0, amp):
-        # phi0 is exactly 0.0 or math.pi, so cos(phi0) is exactly +1 or -1 (no rounding enters)
-        return np.where(phi0 == 0.0, phi0 + amp, phi0 - amp)
+        out = np.empty(len(phi0))
+        _guard_kernels.boundary(phi0, amp, out)
+        return out
 
     # ------------------------------------------------------------------ the check
-    def _run(self, rxs, rys, nvs, ptol):
-        out = np.empty((len(self._codes), 7))
-        if len(self._codes):
-            _region.batch_region_min(
-                *self._kargs, self._codes, rxs, rys, nvs, self.margin, math.inf, ptol, False,
-                self.max_evaluations, out,
-            )
-        return out
-
-    def _cycle_part(self, phi0, amp):
-        key = phi0.tobytes() + amp.tobytes()
-        hit = self._cyc_cache.get(key)
-        if hit is not None:
-            self._cyc_cache.move_to_end(key)
-            return hit
-        sign = np.where(phi0 == 0.0, 1.0, -1.0)
-        lo = phi0 - amp * sign
-        hi = phi0 + amp * sign
-        w = len(self._codes)
-        rxs = np.empty((w, 2))
-        rys = np.empty((w, 2))
-        rxs[:, 0] = lo[self._ia]
-        rxs[:, 1] = hi[self._ia]
-        rys[:, 0] = lo[self._ib]
-        rys[:, 1] = hi[self._ib]
-        out = self._run(rxs, rys, self._nv_cycle, self.report_tol)
-        self._remember(self._cyc_cache, key, out)
-        return out
-
-    def _transition_part(self, start, end):
-        key = start.tobytes() + end.tobytes()
-        hit = self._tr_cache.get(key)
-        if hit is not None:
-            self._tr_cache.move_to_end(key)
-            return hit
-        w = len(self._codes)
-        a0, a1 = start[self._ia], end[self._ia]
-        b0, b1 = start[self._ib], end[self._ib]
-        if self.transition == "synchronized":
-            rxs = np.empty((w, 2))
-            rys = np.empty((w, 2))
-            rxs[:, 0] = a0
-            rxs[:, 1] = a1
-            rys[:, 0] = b0
-            rys[:, 1] = b1
-        else:
-            x0, x1 = np.minimum(a0, a1), np.maximum(a0, a1)
-            y0, y1 = np.minimum(b0, b1), np.maximum(b0, b1)
-            rxs = np.stack([x0, x1, x1, x0], axis=1)
-            rys = np.stack([y0, y0, y1, y1], axis=1)
-        out = self._run(rxs, rys, self._nv_trans, self.report_tol)
-        self._remember(self._tr_cache, key, out)
-        return out
-
-    @staticmethod
-    def _remember(cache, key, value):
-        cache[key] = value
-        if len(cache) > _CACHE_ENTRIES:
-            cache.popitem(last=False)
-
     def _assess(self, phi0, amp) -> _Assessment:
-        cyc = self._cycle_part(phi0, amp)
-        tr = self._transition_part(self._prev_boundary, self._boundary(phi0, amp))
-        return _Assessment(cyc, tr)
-
-    def _full(self, values) -> np.ndarray:
-        """Per-pair values (all pairs, lattice.pairs() order) from the values of the checked pairs."""
-        out = np.empty(len(self.pairs))
-        out[self._work] = values
-        out[self._settled] = self._diag_value
-        return out
+        p = len(self.pairs)
+        cyc = np.empty((p, 4))
+        tr = np.empty((p, 4))
+        safe = _guard_kernels.assess(
+            self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
+            self._diag_value, phi0, amp, self._prev_boundary, self._independent, self.margin, self.report_tol,
+            self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
+            cyc, tr,
+        )
+        return _Assessment(cyc, tr, bool(safe))
 
     def _failures(self, a: _Assessment) -> tuple[list[str], set[int]]:
         """Reasons for every failing region (the first few by name) and the boats involved."""
         reasons = []
         boats: set[int] = set()
         bad = 0
-        for label, status, value, wit in (
-            ("cycle motion", a.cyc_status, a.cyc_value, a.cyc_witness),
-            (f"cycle change ({self.transition} motors)", a.tr_status, a.tr_value, a.tr_witness),
-        ):
+        for label, res in (("cycle motion", a.cyc), (f"cycle change ({self.transition} motors)", a.tr)):
+            status, value, wit = res[:, 0], res[:, 1], res[:, 2:4]
             for j in np.nonzero(status != _SAFE)[0]:
-                p = int(self._work[j])
+                p = int(j)
                 kind, ida, idb = self.pairs[p]
                 boats.update(self._pair_boats[p])
                 bad += 1
@@ -685,7 +722,7 @@ class Guard:
             return self._finish("rejected", reasons, [], stop, None if self.observe else stop, a, nanp, nanp,
                                 record_input, t0)
         a = self._assess(cmd[1], cmd[2])
-        in_cyc, in_tr = self._full(a.cyc_value), self._full(a.tr_value)
+        in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
         if a.safe:
             return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
         reasons, boats = self._failures(a)
@@ -726,7 +763,7 @@ class Guard:
         elif verdict == "pass":
             cyc, tr = in_cyc, in_tr
         else:
-            cyc, tr = self._full(a.cyc_value), self._full(a.tr_value)
+            cyc, tr = a.cyc[:, 1], a.tr[:, 1]
         d = Decision(
             verdict=verdict, reasons=reasons, changes=changes, pairs=self.pairs, ids=self._ids, out=out, rel=rel,
             cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
@@ -752,7 +789,7 @@ class Guard:
         nanp = np.full(len(self.pairs), math.nan)
         cyc = tr = nanp
         if a is not None:
-            cyc, tr = self._full(a.cyc_value), self._full(a.tr_value)
+            cyc, tr = a.cyc[:, 1], a.tr[:, 1]
         s = Decision(
             verdict="rejected" if d.verdict != "stopped" else "stopped", reasons=reasons, changes=[],
             pairs=self.pairs, ids=self._ids, out=stop, rel=stop, cycle_clear=cyc, trans_clear=tr,
