@@ -302,6 +302,22 @@ class ExperimentRun:
                 "seed": self.seed, "metrics": self.metrics}
 
 
+def _yaw_step_ends(tm, yaw, before: float, after: float, t_step: float) -> tuple[float, float]:
+    """Start and end of a yaw step on the unwrapped tracker yaw, in the direction the controller turns.
+
+    The controller steers along ``wrap(theta_des - theta)``; for a step of pi
+    the sign of that is decided by the heading at the step, so the boats may
+    legitimately turn either way.  The step then runs from the old set point's
+    representative nearest the heading at the step to that plus ``+-|step|``.
+    """
+    i = min(int(np.searchsorted(tm, t_step)), tm.size - 1)
+    here = float(yaw[i])
+    start = here + float(wrap_angle(before - here))
+    e0 = float(wrap_angle(after - here))
+    size = abs(float(wrap_angle(after - before))) or abs(after - before)
+    return start, start + (size if e0 >= 0 else -size)
+
+
 def run_metrics(result: SimResult, protocol: str, step: float, *, turn_at_s: float = TURN_AT_S) -> dict:
     """Rise time, RMS after settling, guard interventions, contacts and drift of one run.
 
@@ -323,8 +339,9 @@ def run_metrics(result: SimResult, protocol: str, step: float, *, turn_at_s: flo
         out["settled_s"] = ts
         out["v_rms_cm_s"] = 100.0 * rms_after(tm, step - v, ts)
     elif protocol == "yaw-step":
-        ts = settle_time(tm, yaw, 0.0, step)
-        out["rise_s"] = rise_time(tm, yaw, 0.0, step)
+        y0, y1 = _yaw_step_ends(tm, yaw, 0.0, step, 0.0)
+        ts = settle_time(tm, yaw, y0, y1)
+        out["rise_s"] = rise_time(tm, yaw, y0, y1)
         out["settled_s"] = ts
         out["yaw_rms_rad"] = rms_after(tm, wrap_angle(step - yaw), ts)
         if math.isfinite(ts):
@@ -336,8 +353,9 @@ def run_metrics(result: SimResult, protocol: str, step: float, *, turn_at_s: flo
         ts_v = settle_time(tm, v, 0.0, step)
         out["v_rise_s"] = rise_time(tm, v, 0.0, step)
         out["v_rms_cm_s"] = 100.0 * rms_after(tm, step - v, ts_v)
-        ts_turn = settle_time(tm, yaw, 0.0, TURN_RAD, t_from=turn_at_s)
-        out["rise_s"] = rise_time(tm, yaw, 0.0, TURN_RAD, t_from=turn_at_s)
+        y0, y1 = _yaw_step_ends(tm, yaw, 0.0, TURN_RAD, turn_at_s)
+        ts_turn = settle_time(tm, yaw, y0, y1, t_from=turn_at_s)
+        out["rise_s"] = rise_time(tm, yaw, y0, y1, t_from=turn_at_s)
         out["settled_s"] = ts_turn
         des = np.where(tm < turn_at_s, 0.0, TURN_RAD)
         err = wrap_angle(des - yaw)
@@ -538,7 +556,43 @@ def _variants(repeats, seed, design, plant, mocap) -> dict:
                     "rms_unit": "cm/s" if proto == "velocity-step" else "rad",
                 }
         out[label] = rows
-    return {"mismatched_drag": out, "controller_drag_n2": wrong.to_dict()}
+    return {"mismatched_drag": out, "controller_drag_n2": wrong.to_dict(),
+            "sensitivity": _sensitivity(min(repeats, 3), seed, d, plant, mocap)}
+
+
+#: Unmodelled-hydrodynamics stand-ins tried against the paper's numbers (see docs/sim.md).
+SENSITIVITY_PLANTS = {
+    "tank": {},
+    "yaw drag x5": {"c_r_scale": 5.0},
+    "thrust slope x0.5": {"thrust_scale": 0.5},
+    "added mass and inertia +100%": {"added_mass": 1.0, "added_inertia": 1.0},
+}
+SENSITIVITY_CONFIGS = ("parallel-2", "parallel-5", "L")
+
+
+def _sensitivity(repeats, seed, design, plant, mocap) -> dict:
+    design = design if design is not None else TailDesign.modboat()
+    base = plant if plant is not None else Plant.tank()
+    out = {}
+    for label, change in SENSITIVITY_PLANTS.items():
+        rows = {}
+        for ci, cfg in enumerate(SENSITIVITY_CONFIGS):
+            lat = Lattice.from_file(cfg, design=design)
+            fields = dict(base.to_dict())
+            c_r_scale = change.get("c_r_scale")
+            fields.update({k: v for k, v in change.items() if k != "c_r_scale"})
+            if c_r_scale is not None:
+                fields["c_r"] = c_r_scale * base.drag(lat, design)[1] / base.drag_scale
+            pl = Plant(**fields)
+            cell = {}
+            for pi_, (proto, step) in enumerate((("yaw-step", math.pi / 2), ("velocity-step", 0.06))):
+                ms = [run_protocol(lat, proto, step, design=design, seed=_seed(seed, 77, ci, pi_, rep), plant=pl,
+                                   mocap=mocap).metrics for rep in range(repeats)]
+                key = "yaw_rms_rad" if proto == "yaw-step" else "v_rms_cm_s"
+                cell[proto] = {"rise_s": iqr([m["rise_s"] for m in ms]), "rms": iqr([m[key] for m in ms])}
+            rows[cfg] = cell
+        out[label] = rows
+    return out
 
 
 def _findings(runs) -> dict:
@@ -610,6 +664,17 @@ def format_tables(out: dict) -> str:
         for label, rows in var.items():
             for k, v in rows.items():
                 lines.append(f"  {label:18s} {k:26s} rise {_fmt_pair(v['rise_s'], 1)} s   RMS {_fmt_pair(v['rms'], 3)} {v['rms_unit']}")
+        lines.append("")
+    sens = out.get("variants", {}).get("sensitivity")
+    if sens:
+        lines.append("Sensitivity to unmodelled hydrodynamics (yaw-only pi/2 step; velocity-only 6 cm/s step); "
+                     "paper rows for comparison above")
+        for label, rows in sens.items():
+            for cfg, cell in rows.items():
+                y, v = cell["yaw-step"], cell["velocity-step"]
+                lines.append(f"  {label:30s} {ROW_LABEL[cfg]:6s} yaw rise {_fmt_pair(y['rise_s'], 1)} s, "
+                             f"yaw RMS {_fmt_pair(y['rms'], 3)} rad | vel rise {_fmt_pair(v['rise_s'], 1)} s, "
+                             f"v RMS {_fmt_pair(v['rms'], 3)} cm/s")
         lines.append("")
     f = out.get("findings")
     if f:

@@ -218,6 +218,8 @@ class Plant:
 
     def drag(self, lattice: Lattice, design: TailDesign) -> tuple[float, float, float]:
         """True ``(C_L kg/m, C_R kg m^2, C_S kg/m)`` of a configuration."""
+        if not isinstance(design, TailDesign):
+            raise ValueError(f"design={design!r} must be a TailDesign")
         proj = drag_coefficients(lattice, design)
         c_l = self.c_l if self.c_l is not None else proj.c_l
         c_r = self.c_r if self.c_r is not None else proj.c_r

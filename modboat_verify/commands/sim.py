@@ -1,0 +1,248 @@
+"""``modboat-verify sim`` (one closed-loop run, with trajectory, plots, metrics) and ``experiments`` (the paper's tables)."""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+__all__ = ["register", "run_sim", "run_experiments_cmd", "parse_step", "write_plots"]
+
+
+def parse_step(text: str) -> float:
+    """A step value: a number, or a multiple of pi such as ``pi``, ``pi/2``, ``0.5pi`` (rad).
+
+    Raises
+    ------
+    ValueError
+        Anything else (the message quotes the text).
+    """
+    s = str(text).strip().lower().replace(" ", "")
+    try:
+        return float(s)
+    except ValueError:
+        pass
+    if "pi" in s:
+        head, _, tail = s.partition("pi")
+        num = 1.0
+        if head not in ("", "+", "-"):
+            num = float(head.rstrip("*"))
+        elif head == "-":
+            num = -1.0
+        if tail:
+            if not tail.startswith("/"):
+                raise ValueError(f"--step {text!r} must be a number or a multiple of pi such as pi/2")
+            num /= float(tail[1:])
+        return num * math.pi
+    raise ValueError(f"--step {text!r} must be a number (m/s or rad) or a multiple of pi such as pi/2")
+
+
+def register(subparsers) -> None:
+    from ..experiments import PROTOCOLS
+
+    p = subparsers.add_parser(
+        "sim",
+        help="run one closed-loop experiment (controller -> guard -> boats -> tank -> tracker) and write plots",
+        description=(
+            "Simulate one of the paper's experiments on a configuration: the collective controller at one decision "
+            "per cycle, every command through the runtime guard, planar rigid-body dynamics with the thrust map and "
+            "wake, simulated motion capture, and an independent tail-contact monitor. Writes the trajectory, plots "
+            "and metrics (rise time 0.3-0.9, RMS after settling, guard interventions, contacts)."
+        ),
+    )
+    p.add_argument("config", metavar="CONFIG", help="configuration file or embedded name (e.g. L, parallel-3)")
+    p.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
+    p.add_argument("--protocol", required=True, choices=PROTOCOLS)
+    p.add_argument("--step", help="velocity in m/s (velocity protocols; default 0.04) or yaw in rad (yaw-step; "
+                                  "default pi/2; 'pi', 'pi/2' accepted)")
+    p.add_argument("--seconds", type=float, help="simulated seconds (default 40; 90 for velocity-and-yaw)")
+    p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--ideal", action="store_true", help="noiseless plant and tracker (the controller's own model)")
+    p.add_argument("--walls", action="store_true", help="the 4.5 m x 3.0 m tank's walls end the run")
+    p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
+                   help="the guard's motor model for cycle-boundary jumps")
+    p.add_argument("--margin", type=float, default=0.0, help="clearance margin of guard and monitor (m)")
+    p.add_argument("--out", metavar="DIR", help="write trajectory, plots and metrics.json here")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
+    p.add_argument("--json", action="store_true", help="print the metrics as JSON")
+    p.set_defaults(func=run_sim)
+
+    e = subparsers.add_parser(
+        "experiments",
+        help="the paper's protocol on its configurations, printed next to the paper's tables",
+        description=(
+            "Velocity steps of 4 and 6 cm/s, yaw steps of pi/2 and pi, and velocity with a yaw step of pi, on the "
+            "paper's nine configurations with seeded noise and repeats; prints IQR tables in the paper's layout next "
+            "to the paper's values, the mismatched-drag variant, a sensitivity study and the loop's findings."
+        ),
+    )
+    e.add_argument("--repeats", type=int, default=5, help="runs per configuration, protocol and step (default 5)")
+    e.add_argument("--seed", type=int, default=0)
+    e.add_argument("--configs", nargs="+", metavar="NAME", help="a subset of the paper's configurations")
+    e.add_argument("--no-variants", action="store_true", help="skip the mismatched-drag and sensitivity runs")
+    e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
+    e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here")
+    e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
+    e.set_defaults(func=run_experiments_cmd)
+
+
+def _design(path):
+    from ..design import TailDesign
+
+    return TailDesign.from_toml(path) if path else TailDesign.modboat()
+
+
+def _jsonable(v):
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if hasattr(v, "item") and callable(v.item):
+        return _jsonable(v.item())
+    return v
+
+
+def write_plots(result, out_dir: Path, *, title: str = "") -> list[Path]:
+    """Write ``response.png`` (surge velocity and yaw against time, with set points) and ``track.png`` (x-y tracks)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    import numpy as np
+
+    out_dir = Path(out_dir)
+    tm = result.t_measured
+    meas = result.measured
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(8, 6), sharex=True)
+    a1.plot(tm, 100 * meas[:, 3], lw=0.8, label="surge v (tracker)")
+    a1.plot(result.t, 100 * result.v_d, "k--", lw=1.2, label="set point")
+    a1.set_ylabel("surge velocity [cm/s]")
+    a1.legend(loc="best", fontsize=8)
+    a2.plot(tm, np.unwrap(meas[:, 2]), lw=0.8, label="yaw (tracker)")
+    a2.plot(result.t, result.theta_des, "k--", lw=1.2, label="set point")
+    a2.set_ylabel("yaw [rad]")
+    a2.set_xlabel("time [s]")
+    a2.legend(loc="best", fontsize=8)
+    for d in result.interventions:
+        for ax in (a1, a2):
+            ax.axvline(d.time_s, color="r", lw=0.6, alpha=0.6)
+    fig.suptitle(title)
+    fig.tight_layout()
+    p1 = out_dir / "response.png"
+    fig.savefig(p1, dpi=120)
+    plt.close(fig)
+
+    fig, ax = plt.subplots(figsize=(6, 6))
+    tracks = result.boat_tracks()
+    for j, bid in enumerate(result.lattice.ids):
+        ax.plot(tracks[:, j, 0], tracks[:, j, 1], "--", lw=0.8, label=f"boat {bid}")
+    ax.plot(result.state[:, 0], result.state[:, 1], "k-", lw=1.6, label="COM")
+    ax.plot(result.state[0, 0], result.state[0, 1], "ko", ms=4)
+    tank = result.info.get("tank")
+    if tank:
+        ax.add_patch(plt.Rectangle((0, 0), tank["width_m"], tank["length_m"], fill=False, color="0.5"))
+    ax.set_aspect("equal", adjustable="datalim")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(loc="best", fontsize=7)
+    ax.set_title(title)
+    fig.tight_layout()
+    p2 = out_dir / "track.png"
+    fig.savefig(p2, dpi=120)
+    plt.close(fig)
+    return [p1, p2]
+
+
+def run_sim(args) -> int:
+    from ..experiments import DEFAULT_SECONDS, protocol_setpoints, run_metrics
+    from ..lattice import Lattice
+    from ..sim import MotionCapture, Plant, Simulator, Tank
+
+    design = _design(args.design)
+    lat = Lattice.from_file(args.config, design=design)
+    if args.step is None:
+        step = math.pi / 2 if args.protocol == "yaw-step" else 0.04
+    else:
+        step = parse_step(args.step)
+    seconds = args.seconds if args.seconds is not None else DEFAULT_SECONDS[args.protocol]
+    plant = Plant.ideal() if args.ideal else Plant.tank()
+    mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
+    sim = Simulator(lat, design, plant=plant, mocap=mocap, tank=Tank() if args.walls else None, seed=args.seed,
+                    margin=args.margin, transition=args.transition)
+    res = sim.run(protocol_setpoints(args.protocol, step), seconds)
+    met = run_metrics(res, args.protocol, step)
+    report = {
+        "config": lat.name, "protocol": args.protocol, "step": step,
+        "step_unit": "rad" if args.protocol == "yaw-step" else "m/s", "seconds": seconds,
+        "simulated_s": float(res.t[-1]), "metrics": met, "info": res.info,
+        "interventions": [d.to_dict() for d in res.interventions[:20]],
+        "contacts": [c.to_dict() for c in res.contacts[:20]],
+        "monitor": {k: v for k, v in res.monitor.items() if k != "events"},
+    }
+    files = []
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        traj = out / f"trajectory.{args.format}"
+        (res.to_csv if args.format == "csv" else res.to_npz)(traj)
+        files.append(traj)
+        files += write_plots(res, out, title=f"{lat.name}: {args.protocol} {args.step or step}")
+        mpath = out / "metrics.json"
+        mpath.write_text(json.dumps(_jsonable(report), indent=2) + "\n", encoding="utf-8")
+        files.append(mpath)
+        report["files"] = [str(f) for f in files]
+    if args.json:
+        print(json.dumps(_jsonable(report), indent=2))
+    else:
+        unit = "rad" if args.protocol == "yaw-step" else "cm/s"
+        shown = step if args.protocol == "yaw-step" else 100 * step
+        print(f"{lat.name}: {args.protocol}, step {shown:.4g} {unit}, {res.t[-1]:.1f} s simulated "
+              f"(ended by {res.ended_by}), seed {args.seed}")
+
+        def f(v, fmt, unit):
+            return "n/a (never reached 0.9 of the step)" if v is None or not math.isfinite(v) else f"{v:{fmt}} {unit}"
+
+        print(f"  rise time 0.3-0.9     {f(met['rise_s'], '.2f', 's')}")
+        if args.protocol == "velocity-and-yaw":
+            print(f"  velocity rise         {f(met['v_rise_s'], '.2f', 's')}")
+        if math.isfinite(met["v_rms_cm_s"]):
+            print(f"  surge RMS (settled)   {met['v_rms_cm_s']:.3f} cm/s")
+        if math.isfinite(met["yaw_rms_rad"]):
+            print(f"  yaw RMS (settled)     {met['yaw_rms_rad']:.3f} rad")
+        if math.isfinite(met["lateral_drift_m"]):
+            print(f"  lateral drift         {1000 * met['lateral_drift_m']:.0f} mm along body x after settling")
+        lc = met["least_clearance_m"]
+        print(f"  guard                 {met['decisions']} decisions, {met['interventions']} interventions")
+        print(f"  monitor               {met['contacts']} contacts, least tail clearance "
+              f"{'n/a' if lc is None else f'{1000 * lc:.1f} mm'}, {res.monitor.get('unresolved_intervals', 0)} unresolved intervals")
+        for d in res.interventions[:5]:
+            print(f"    t = {d.time_s:.2f} s: {d.verdict}: {d.reason}")
+        for c in res.contacts[:5]:
+            print(f"    contact t = {c.t_start_s:.3f} s, {c.kind} boats {c.boat_a}-{c.boat_b}, depth {1000 * c.depth_m:.2f} mm")
+        for p in files:
+            print(f"  wrote {p}")
+    return 1 if res.contacts else 0
+
+
+def run_experiments_cmd(args) -> int:
+    from ..experiments import PAPER_CONFIGS, format_tables, run_experiments
+
+    design = _design(args.design)
+    configs = tuple(args.configs) if args.configs else PAPER_CONFIGS
+    progress = None if args.json else (lambda s: print(s, file=sys.stderr))
+    out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design,
+                          variants=not args.no_variants, progress=progress)
+    text = format_tables(out)
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "tables.txt").write_text(text + "\n", encoding="utf-8")
+        (d / "experiments.json").write_text(json.dumps(_jsonable(out), indent=1) + "\n", encoding="utf-8")
+    if args.json:
+        print(json.dumps(_jsonable({k: v for k, v in out.items() if k != "runs"}), indent=1))
+    else:
+        print(text)
+    return 1 if out["findings"]["contacts"] else 0
