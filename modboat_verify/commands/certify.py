@@ -1,0 +1,95 @@
+"""``modboat-verify certify [DESIGN]``: check every safety claim of the paper for a design (SPEC §5).
+
+Exit codes: 0 every safety obligation holds, 1 one fails (or, with
+``--strict``, a finding exists), 2 bad input (one line on stderr).
+"""
+
+from __future__ import annotations
+
+import sys
+import time
+from pathlib import Path
+
+__all__ = ["register", "run"]
+
+
+def register(subparsers) -> None:
+    p = subparsers.add_parser(
+        "certify",
+        help="certify a tail design: every claim of the paper checked rigorously, with margins and pictures",
+        description=(
+            "Check the paper's safety claims (H horizontal, V vertical, A column sign sharing, B gamma_max, "
+            "D diagonal, K wake tables, X cycle changes, R reverse swimming) for a tail design and its wake tables, "
+            "rigorously over the continuum of motor angles, and sweep the controller's commands over "
+            "configurations. Default design: the paper's (embedded). Exit 0 when every safety obligation holds, "
+            "1 when one fails (or a finding exists, with --strict), 2 on bad input."
+        ),
+    )
+    p.add_argument("design", nargs="?", metavar="DESIGN", help="design file (TOML); default the paper's Modboat")
+    p.add_argument("--gamma", nargs="+", type=float, metavar="G", help="wake compensation factors gamma(1), gamma(2), ...")
+    p.add_argument("--alpha", nargs="+", type=float, metavar="A", help="thrust proportions alpha(1), alpha(2), ...")
+    p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
+    p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
+                   help="configuration to sweep (repeatable); default the paper's configurations")
+    p.add_argument("--max-boats", type=int, metavar="N", help="also sweep every fixed polyomino of up to N boats")
+    p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
+                   help="declared motor model at cycle changes (default synchronized)")
+    p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
+    p.add_argument("--out", metavar="DIR", help="also write certificate.json, a Markdown report and PNG figures to DIR")
+    p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
+    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    p.set_defaults(func=run)
+
+
+def _progress(quiet: bool):
+    if quiet:
+        return None
+    t0 = time.perf_counter()
+
+    def say(msg: str) -> None:
+        print(f"[{time.perf_counter() - t0:6.1f} s] {msg}", file=sys.stderr, flush=True)
+
+    return say
+
+
+def run(args) -> int:
+    import math
+
+    from ..certify import certify
+    from ..design import TailDesign
+    from ..errors import DesignError
+
+    design = None
+    if args.design is not None:
+        path = Path(args.design)
+        if not path.is_file():
+            raise DesignError(f"design file {args.design!r} does not exist")
+        design = TailDesign.from_toml(path)
+    m = args.margin_mm
+    if not (math.isfinite(m) and m >= 0):
+        raise ValueError(f"--margin-mm={m!r} must be a finite length >= 0 (mm)")
+    cert = certify(
+        design,
+        gammas=args.gamma,
+        alphas=args.alpha,
+        margin=m / 1000.0,
+        configurations=args.config,
+        max_boats=args.max_boats,
+        transition=args.transition,
+        progress=_progress(args.quiet),
+    )
+    if args.out:
+        from ..report import write_report
+
+        written = write_report(cert, args.out)
+        if not args.quiet:
+            print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
+    if args.json:
+        print(cert.to_json())
+    else:
+        print(cert.summary())
+    if not cert.safe:
+        return 1
+    if args.strict and cert.findings:
+        return 1
+    return 0
