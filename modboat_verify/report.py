@@ -213,8 +213,18 @@ def collision_figure(cert, kind: str, path, *, n: int = 512):
     return Path(path)
 
 
-def write_report(cert, out_dir) -> list[Path]:
-    """Write ``certificate.json``, ``report.md`` and ``collision-<kind>.png`` to ``out_dir``.
+def write_report(cert, out_dir, *, stem: str | None = None) -> list[Path]:
+    """Write the certificate JSON, the Markdown report and one PNG per pair kind to ``out_dir``.
+
+    Parameters
+    ----------
+    cert : Certificate
+    out_dir : path-like
+        Created if missing.
+    stem : str, optional
+        File names: ``certificate.json``, ``report.md``, ``collision-<kind>.png``
+        by default; with a stem ``<stem>.json``, ``<stem>.md``,
+        ``<stem>-collision-<kind>.png`` (how ``proofs/certificates/`` is written).
 
     Returns
     -------
@@ -222,19 +232,21 @@ def write_report(cert, out_dir) -> list[Path]:
         The files written.
     """
     out = Path(out_dir)
+    if stem is not None and (not stem or "/" in stem or "\\" in stem):
+        raise ValueError(f"stem={stem!r} must be a plain file name")
     try:
         out.mkdir(parents=True, exist_ok=True)
     except OSError as exc:
-        raise ValueError(f"--out {str(out)!r} cannot be created: {exc}") from None
+        raise ValueError(f"out directory {str(out)!r} cannot be created: {exc}") from None
     written = []
     figures = {}
     for kind in _KINDS:
-        p = out / f"collision-{kind}.png"
+        p = out / (f"{stem}-collision-{kind}.png" if stem else f"collision-{kind}.png")
         collision_figure(cert, kind, p)
         figures[kind] = p.name
         written.append(p)
-    md = out / "report.md"
+    md = out / (f"{stem}.md" if stem else "report.md")
     md.write_text(markdown_report(cert, figures), encoding="utf-8")
-    js = out / "certificate.json"
+    js = out / (f"{stem}.json" if stem else "certificate.json")
     js.write_text(json.dumps(cert.to_dict(), indent=2, allow_nan=False) + "\n", encoding="utf-8")
     return [js, md, *written]

@@ -36,6 +36,8 @@ def register(subparsers) -> None:
                    help="declared motor model at cycle changes (default synchronized)")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
     p.add_argument("--out", metavar="DIR", help="also write certificate.json, a Markdown report and PNG figures to DIR")
+    p.add_argument("--name", metavar="STEM",
+                   help="with --out: name the files STEM.json, STEM.md, STEM-collision-<kind>.png")
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     p.add_argument("--quiet", action="store_true", help="no progress on stderr")
     p.set_defaults(func=run)
@@ -81,7 +83,7 @@ def run(args) -> int:
     if args.out:
         from ..report import write_report
 
-        written = write_report(cert, args.out)
+        written = write_report(cert, args.out, stem=args.name)
         if not args.quiet:
             print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
     if args.json:

@@ -1,0 +1,165 @@
+"""certify(): the certificate, the configuration sweep, polyomino counts, the CLI's exit codes, the committed certificate."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import pytest
+
+from modboat_verify import Lattice, TailDesign
+from modboat_verify.certify import SCHEMA_VERSION, SweepSettings, certify, sweep_configuration
+from modboat_verify.checker import PairChecker
+from modboat_verify.cli import main
+from modboat_verify.reference import reference_clearance
+
+ROOT = Path(__file__).resolve().parents[1]
+COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
+COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
+# OEIS A001168, typed in here rather than read from the code under test
+FIXED_POLYOMINOES = {1: 1, 2: 2, 3: 6, 4: 19, 5: 63}
+
+
+def _strip_timings(obj):
+    if isinstance(obj, dict):
+        return {k: _strip_timings(v) for k, v in obj.items() if k not in ("timings_s", "seconds")}
+    if isinstance(obj, list):
+        return [_strip_timings(v) for v in obj]
+    return obj
+
+
+@pytest.fixture(scope="module")
+def small_cert():
+    return certify(configurations=["square", "L"], named_sweep=COARSE, tol=1e-5, precision=1e-3)
+
+
+def test_certificate_has_the_fields_of_the_schema(small_cert):
+    d = small_cert.to_dict()
+    for key in ("schema", "verdict", "design", "tool_version", "margin_m", "gamma_max", "obligations", "findings",
+                "configurations", "timings_s", "rigour"):
+        assert key in d, key
+    assert d["schema"] == SCHEMA_VERSION
+    assert d["design"]["sha256"] == TailDesign.modboat().content_hash()
+    assert [o["id"] for o in d["obligations"]] == ["H", "V", "A", "B", "D", "K", "X", "R"]
+    for o in d["obligations"]:
+        assert {"id", "holds", "min_clearance_m", "witness", "method", "bound"} <= set(o)
+    assert set(d["gamma_max"]) >= {"uncapped", "capped"}
+    assert d["configurations"]["certified"] == 2
+    json.loads(small_cert.to_json())  # strict JSON (no NaN / inf literals)
+
+
+def test_paper_design_is_safe_with_findings(small_cert):
+    assert small_cert.verdict == "safe"
+    ids = {f.id for f in small_cert.findings}
+    assert {"K", "B", "X", "R"} <= ids  # table mismatch, 1.9 vs ours, independent jumps, reverse wake order
+    text = small_cert.summary()
+    assert "verdict: SAFE" in text and "gamma_max" in text
+
+
+def test_gamma_above_gamma_max_makes_the_design_unsafe():
+    cert = certify(gammas=[1.0, 3.2, 1.07], configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
+    assert cert.verdict == "unsafe"
+    assert not cert.obligation("V").holds and not cert.obligation("B").holds
+    w = cert.obligation("V").witness
+    assert reference_clearance(cert.design, "vertical", w["phi_a_rad"], w["phi_b_rad"]) <= 1e-6
+
+
+def test_long_tail_fails_d_with_a_witness():
+    long_tail = TailDesign.piecewise_linear([(-math.pi, 0.05), (-0.3, 0.07), (0.0, 0.14), (0.3, 0.07), (math.pi, 0.05)])
+    cert = certify(long_tail, configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
+    d = cert.obligation("D")
+    assert not d.holds and cert.verdict == "unsafe"
+    assert reference_clearance(long_tail, d.witness["pair"], d.witness["phi_a_rad"], d.witness["phi_b_rad"]) <= 1e-6
+
+
+def test_independent_jump_counterexample_is_concrete(small_cert):
+    f = next(f for f in small_cert.findings if f.id == "X")
+    ce = f.data["counterexample"]
+    kind, a_id, b_id = ce["pair"]
+    # rebuild the pair's boundary angles from the two commands and check the witness lies in their rectangle
+    def bnd(cmd, boat_id):
+        b = next(b for b in cmd["boats"] if b["id"] == boat_id)
+        return b["phi0"] + math.cos(b["phi0"]) * b["amplitude"]
+
+    pa, pb = bnd(ce["from"], a_id), bnd(ce["from"], b_id)
+    qa, qb = bnd(ce["to"], a_id), bnd(ce["to"], b_id)
+    assert min(pa, qa) - 1e-9 <= ce["phi_a_rad"] <= max(pa, qa) + 1e-9
+    assert min(pb, qb) - 1e-9 <= ce["phi_b_rad"] <= max(pb, qb) + 1e-9
+    assert reference_clearance(TailDesign.modboat(), kind, ce["phi_a_rad"], ce["phi_b_rad"]) < 0
+
+
+def test_sweep_reports_a_reachable_least_clearance():
+    d = TailDesign.modboat()
+    s = sweep_configuration(Lattice.from_file("parallel-2"), d, PairChecker(d), settings=COARSE)
+    e = s["kinds"]["horizontal"]["cycle"]
+    ce = e["counterexample"]
+    # the least clearance is attained at the reported angles (shapely agrees to the kernel's precision)
+    assert reference_clearance(d, "horizontal", ce["phi_a_rad"], ce["phi_b_rad"]) == pytest.approx(
+        e["least_found_m"], abs=1e-6)
+    assert s["unsafe"] == {"cycle": 0, "jump": 0, "jump_other": 0}
+
+
+def test_polyomino_counts_and_controllable_subset():
+    cert = certify(configurations=[], max_boats=5, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2)
+    conf = cert.configurations
+    assert {int(k): v for k, v in conf["by_size"].items()} == FIXED_POLYOMINOES
+    # one-column polyominoes: exactly one per size (the straight column)
+    assert conf["one_column"] == 5
+    assert conf["certified"] == sum(FIXED_POLYOMINOES.values()) - 5
+    assert cert.verdict == "safe"
+
+
+def test_invalid_inputs_raise():
+    from modboat_verify.errors import DesignError, LatticeError
+
+    with pytest.raises(DesignError, match="gammas"):
+        certify(gammas=[1.0, -2.0], configurations=[])
+    with pytest.raises(ValueError, match="transition"):
+        certify(transition="maybe", configurations=[])
+    with pytest.raises(ValueError, match="max_boats"):
+        certify(max_boats=0, configurations=[])
+    with pytest.raises(LatticeError):
+        certify(configurations=["no-such-config"])
+
+
+# ---------------------------------------------------------------------- CLI
+def test_cli_exit_0_for_the_paper_design(capsys):
+    assert main(["certify", "--config", "square", "--quiet"]) == 0
+    out = capsys.readouterr().out
+    assert "verdict: SAFE" in out
+
+
+def test_cli_exit_1_when_an_obligation_fails(capsys):
+    assert main(["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--quiet"]) == 1
+
+
+def test_cli_strict_exit_1_on_findings(capsys):
+    assert main(["certify", "--config", "square", "--strict", "--quiet"]) == 1
+
+
+def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("[tail]\nr_t = -1.0\n")
+    assert main(["certify", str(bad), "--quiet"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "r_t" in err[0]
+    assert main(["certify", str(tmp_path / "missing.toml"), "--quiet"]) == 2
+    assert main(["certify", "--margin-mm", "-3", "--quiet"]) == 2
+
+
+def test_cli_json_and_out(tmp_path, capsys):
+    assert main(["certify", "--config", "square", "--json", "--quiet", "--out", str(tmp_path)]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["verdict"] == "safe"
+    for name in ("certificate.json", "report.md", "collision-vertical.png", "collision-horizontal.png"):
+        assert (tmp_path / name).stat().st_size > 0
+    assert "## Obligations" in (tmp_path / "report.md").read_text()
+
+
+# ---------------------------------------------------------------------- the committed certificate
+def test_committed_certificate_is_reproduced():
+    """Regenerates proofs/certificates/modboat.json: a kernel change that moves a number shows up here."""
+    committed = json.loads(COMMITTED.read_text())
+    fresh = json.loads(certify().to_json())
+    assert _strip_timings(fresh) == _strip_timings(committed)

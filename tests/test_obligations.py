@@ -1,0 +1,253 @@
+"""Proof obligations on designs built to pass and designs built to fail, checked against the shapely reference.
+
+Every witness an obligation reports is re-evaluated with ``reference_clearance``
+(shapely, no shared code with the kernel): a failing obligation must point at
+angles where the reference also finds contact, and a passing one must report a
+lower bound that the reference does not undercut at its witness.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from hypothesis import given, strategies as st
+
+from modboat_verify import Lattice, TailDesign, allocate
+from modboat_verify import obligations as ob
+from modboat_verify.controller import amplitudes_for_forces
+from modboat_verify.reference import reference_clearance, reference_error_bound
+from modboat_verify.clearance import kernel_error_bound
+
+PI = math.pi
+
+
+@pytest.fixture(scope="module")
+def paper():
+    return TailDesign.modboat()
+
+
+@pytest.fixture(scope="module")
+def long_tail():
+    """A spiky piecewise-linear tail so long that diagonal neighbours touch (r_max > sqrt(2) r_t)."""
+    return TailDesign.piecewise_linear([(-PI, 0.05), (-0.3, 0.07), (0.0, 0.14), (0.3, 0.07), (PI, 0.05)], name="long")
+
+
+def _slack(design):
+    """How far kernel and reference may disagree when apart: both error bounds."""
+    return kernel_error_bound(design) + reference_error_bound(design) + 1e-9
+
+
+def _ref(design, w):
+    return reference_clearance(design, w["pair"], w["phi_a_rad"], w["phi_b_rad"])
+
+
+# ---------------------------------------------------------------------- H
+def test_h_holds_on_paper_design_and_bound_is_not_undercut(paper):
+    r = ob.obligation_h(paper, tol=1e-5)
+    assert r.holds and r.safety and r.proven
+    ref = _ref(paper, r.witness)
+    # the certified bound may not exceed the true clearance at a point of the region
+    assert r.min_clearance_m <= ref + _slack(paper)
+    assert ref > 0.004  # a few mm: the horizontal pair's least clearance is about 4.9 mm (hand check)
+
+
+def test_h_fails_on_a_tail_that_reaches_its_side_neighbour(paper):
+    fat = paper.replace(tail={"r_p": 0.0185, "theta_w": 0.75})  # tip r = 94.7 mm; reaches past the side neighbour
+    r = ob.obligation_h(fat, tol=1e-5)
+    assert not r.holds
+    assert r.least_found_m <= 0
+    assert _ref(fat, r.witness) <= _slack(fat)
+
+
+def test_h_margin_larger_than_the_least_clearance_fails(paper):
+    r = ob.obligation_h(paper, margin=0.006, tol=1e-4)
+    assert not r.holds  # 6 mm > the 4.9 mm the pair actually keeps
+
+
+# ---------------------------------------------------------------------- V and B
+def test_v_holds_on_paper_design(paper):
+    r = ob.obligation_v(paper, tol=1e-5)
+    assert r.holds
+    ref = _ref(paper, r.witness)
+    assert r.min_clearance_m <= ref + _slack(paper)
+    ratios = {round(row["ratio"], 4) for row in r.details["ratios"]}
+    assert {1.49, 1.3889, 1.07, 1.0746} <= ratios  # table gammas and controller ratios are both checked
+
+
+def test_v_fails_for_a_gamma_above_gamma_max(paper):
+    bad = paper.replace(wake={"gamma": [1.0, 3.2, 1.07]})
+    r = ob.obligation_v(bad, tol=1e-5)
+    assert not r.holds
+    assert _ref(bad, r.witness) <= _slack(bad)
+    assert r.witness["ratio"] == 3.2
+
+
+def test_gamma_max_brackets_first_contact(paper):
+    g = ob.gamma_max(paper, capped=True, precision=1e-3)
+    lo, hi = g["bracket"]
+    assert hi - lo <= 1e-3
+    # the upper end has a contact that shapely confirms (within both error bounds)
+    a, b = g["witness_rad"]
+    assert reference_clearance(paper, "vertical", a, b) <= _slack(paper) + 1e-6
+    # and the ratio below the bracket is safe when re-checked from scratch
+    assert ob.obligation_v(paper.replace(wake={"gamma": [1.0, lo - 0.01]}), tol=1e-4).holds
+
+
+def test_gamma_max_uncapped_differs_from_paper_and_b_explains(paper):
+    r = ob.obligation_b(paper, precision=1e-3)
+    assert r.holds
+    gu = r.details["gamma_max"]["uncapped"]
+    assert 2.1 < gu < 2.3
+    assert any("1.9" in f.message for f in r.findings)
+    # the wedge at the paper's 1.9 really is clear: a point on the slope-1.9 line, checked with shapely
+    t = 1.5
+    assert reference_clearance(paper, "vertical", t, 1.9 * t) > 0
+
+
+def test_b_fails_when_a_gamma_exceeds_capped_gamma_max(paper):
+    r = ob.obligation_b(paper.replace(wake={"gamma": [1.0, 3.2, 1.07]}), precision=1e-2)
+    assert not r.holds
+
+
+# ---------------------------------------------------------------------- D
+def test_d_bound_settles_the_paper_design(paper):
+    r = ob.obligation_d(paper)
+    assert r.holds and r.min_clearance_m == pytest.approx(2 * math.sqrt(2) * 0.0762 - 2 * 0.0912)
+
+
+def test_d_fails_for_a_long_tail_with_a_reference_confirmed_witness(long_tail):
+    r = ob.obligation_d(long_tail, tol=1e-4)
+    assert not r.holds
+    assert _ref(long_tail, r.witness) <= _slack(long_tail)
+
+
+# ---------------------------------------------------------------------- K
+def test_k_reports_the_papers_inconsistent_table(paper):
+    r = ob.obligation_k(paper)
+    assert not r.holds and not r.safety
+    ks = sorted(f.data["k"] for f in r.findings)
+    assert ks == [2, 4]  # 1.49 vs 1/0.72; hold-last 1.07 vs 0.67/0.67
+    f2 = next(f for f in r.findings if f.data["k"] == 2)
+    assert f2.data["alpha_ratio"] == pytest.approx(1 / 0.72)
+
+
+def test_k_holds_for_a_consistent_table(paper):
+    d = paper.replace(wake={"alpha": [1.0, 0.8, 0.64], "gamma": [1.0, 1.25, 1.25]})
+    # beyond the table: alpha holds at 0.64 (ratio 1.0) but gamma at 1.25 -> still one finding, at k = 4
+    r = ob.obligation_k(d)
+    assert [f.data["k"] for f in r.findings] == [4]
+    d2 = paper.replace(wake={"alpha": [1.0, 0.8], "gamma": [1.0, 1.25, 1.0]})
+    assert ob.obligation_k(d2).holds
+
+
+# ---------------------------------------------------------------------- A
+def test_a_holds_for_the_allocation_code(paper):
+    r = ob.obligation_a(paper, [Lattice.from_file(n) for n in ("L", "square", "4LW")], n_random=24)
+    assert r.holds and r.details["allocations_checked"] > 50
+
+
+def test_a_catches_a_planted_allocation_bug(paper, monkeypatch):
+    def skewed(lattice, wrench):
+        f = allocate(lattice, wrench)
+        f[0] = np.nextafter(f[0], np.inf)  # one ulp off for the front boat of the long column
+        return f
+
+    monkeypatch.setattr(ob, "allocate", skewed)
+    r = ob.obligation_a(paper, [Lattice.from_file("L")], n_random=6)
+    assert not r.holds
+    assert r.witness["column_ids"]
+
+
+# ---------------------------------------------------------------------- X and R
+def test_x_synchronized_holds_independent_is_a_finding(paper):
+    r = ob.obligation_x(paper, tol=1e-4)
+    assert r.holds
+    assert r.details["other_model"]["holds"] is False
+    f = next(f for f in r.findings if f.id == "X")
+    assert f.data["pair"] == "vertical"
+    assert reference_clearance(paper, "vertical", f.data["phi_a_rad"], f.data["phi_b_rad"]) <= _slack(paper)
+
+
+def test_x_independent_declared_fails(paper):
+    r = ob.obligation_x(paper, transition="independent", tol=1e-4)
+    assert not r.holds
+
+
+def test_r_holds_and_reports_the_wake_order(paper):
+    r = ob.obligation_r(paper, tol=1e-4)
+    assert r.holds and not r.safety
+    assert r.findings and "direction of travel" in r.findings[0].message
+
+
+# ---------------------------------------------------------------------- the regions contain what the controller does
+def _inside(verts, p, eps=1e-9):
+    """Point in convex polygon (or on a segment) test, for the containment properties."""
+    v = np.asarray(verts)
+    if len(v) == 2:
+        d = v[1] - v[0]
+        t = np.clip(np.dot(np.asarray(p) - v[0], d) / max(np.dot(d, d), 1e-300), 0, 1)
+        return np.linalg.norm(v[0] + t * d - p) <= eps
+    for i in range(len(v)):
+        a, b = v[i], v[(i + 1) % len(v)]
+        if (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]) < -eps:
+            return False
+    return True
+
+
+@given(
+    st.sampled_from([0.0, PI]), st.sampled_from([0.0, PI]),
+    st.floats(0, 2.5), st.floats(0, 2.5), st.floats(-1, 1),
+)
+def test_horizontal_regions_contain_every_cycle_point(p0a, p0b, aa, ab, c):
+    """Catches: an H region builder that misses a centreline choice, a half-cycle or an amplitude range."""
+    p = (p0a + math.cos(p0a) * aa * c, p0b + math.cos(p0b) * ab * c)
+    assert any(_inside(r["vertices"], p) for r in ob.horizontal_regions())
+
+
+@given(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-1, 1), st.sampled_from(["L", "square", "3L", "P"]))
+def test_column_regions_contain_the_controllers_column_motions(fx, tau, c, name):
+    """Catches: a V fan that is too thin for the ratios the controller's amplitude rule produces."""
+    d = TailDesign.modboat()
+    lat = Lattice.from_file(name)
+    phi0, amp = amplitudes_for_forces(lat, d, allocate(lat, (fx, tau)))
+    ratio = max(w["alpha_ratio"] for w in ob.wake_ratios(d))
+    for a_id, b_id in lat.vertical:
+        i, j = lat.index_of(a_id), lat.index_of(b_id)
+        assert phi0[i] == phi0[j]
+        s = math.cos(phi0[i])
+        p = (phi0[i] + s * amp[i] * c, phi0[j] + s * amp[j] * c)
+        regs = ob.column_regions(d, ratio, phi0=float(phi0[i]))
+        assert any(_inside(r["vertices"], p, 1e-9) for r in regs), (name, fx, tau, p)
+
+
+@given(st.sampled_from(["synchronized", "independent"]), st.floats(0, 1), st.floats(0, 1),
+       st.floats(0, 2.5), st.floats(0, 2.5), st.floats(0, 2.5), st.floats(0, 2.5),
+       st.sampled_from([0.0, PI]), st.sampled_from([0.0, PI]), st.sampled_from([0.0, PI]), st.sampled_from([0.0, PI]))
+def test_transition_regions_contain_every_jump(model, s, t, a1, b1, a2, b2, pa, pb, qa, qb):
+    """Catches: an X region that misses part of a jump under either motor model (horizontal pairs)."""
+    def bnd(p0, a):
+        return p0 + math.cos(p0) * a
+
+    start = (bnd(pa, a1), bnd(pb, b1))
+    end = (bnd(qa, a2), bnd(qb, b2))
+    if model == "synchronized":
+        p = (start[0] + s * (end[0] - start[0]), start[1] + s * (end[1] - start[1]))
+    else:
+        p = (start[0] + s * (end[0] - start[0]), start[1] + t * (end[1] - start[1]))
+    regs = ob.transition_regions(kind="horizontal", transition=model)
+    assert any(_inside(r["vertices"], p, 1e-9) for r in regs)
+
+
+def test_invalid_inputs_are_rejected(paper):
+    with pytest.raises(ValueError, match="margin"):
+        ob.obligation_h(paper, margin=-1.0)
+    with pytest.raises(ValueError, match="transition"):
+        ob.obligation_x(paper, transition="sometimes")
+    with pytest.raises(ValueError, match="ratio"):
+        ob.column_regions(paper, -1.0)
+    with pytest.raises(ValueError, match="phi0"):
+        ob.column_regions(paper, 1.2, phi0=1.0)
+    with pytest.raises(TypeError):
+        ob.obligation_v("not a design")
