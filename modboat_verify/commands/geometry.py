@@ -97,6 +97,7 @@ def register(subparsers) -> None:
         help="of those, how many the slow shapely baseline runs on (default 2000)",
     )
     b.add_argument("--seed", type=int, default=0, help="seed of the random angles (default 0)")
+    b.add_argument("--map-n", type=int, default=1024, metavar="N", help="grid size of the timed map (default 1024)")
     b.add_argument("--no-fresh-process", action="store_true", help="skip the fresh-process cold-start check")
     b.add_argument("--json", action="store_true", help="print JSON (times in the unit each key names)")
     b.set_defaults(func=run_bench)
@@ -353,8 +354,11 @@ def run_bench(args) -> int:
         raise ValueError(f"--pairs={args.pairs!r} must be >= 1")
     if args.baseline_pairs < 1:
         raise ValueError(f"--baseline-pairs={args.baseline_pairs!r} must be >= 1")
+    if not 2 <= args.map_n <= 8192:
+        raise ValueError(f"--map-n={args.map_n!r} must be an integer in [2, 8192]")
     r = kernel_benchmark(
-        args.pairs, seed=args.seed, baseline_pairs=args.baseline_pairs, fresh_process=not args.no_fresh_process
+        args.pairs, seed=args.seed, baseline_pairs=args.baseline_pairs, map_n=args.map_n,
+        fresh_process=not args.no_fresh_process,
     )
     print(json.dumps(r, indent=2) if args.json else format_kernel_benchmark(r))
     return 0
