@@ -65,6 +65,7 @@ def test_gamma_above_gamma_max_makes_the_design_unsafe():
     assert reference_clearance(cert.design, "vertical", w["phi_a_rad"], w["phi_b_rad"]) <= 1e-6
 
 
+@pytest.mark.slow
 def test_long_tail_fails_d_with_a_witness():
     long_tail = TailDesign.piecewise_linear([(-math.pi, 0.05), (-0.3, 0.07), (0.0, 0.14), (0.3, 0.07), (math.pi, 0.05)])
     cert = certify(long_tail, configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
@@ -100,13 +101,14 @@ def test_sweep_reports_a_reachable_least_clearance():
     assert s["unsafe"] == {"cycle": 0, "jump": 0, "jump_other": 0}
 
 
-def test_polyomino_counts_and_controllable_subset():
-    cert = certify(configurations=[], max_boats=5, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2)
+@pytest.mark.parametrize("n", [4, pytest.param(5, marks=pytest.mark.slow)])
+def test_polyomino_counts_and_controllable_subset(n):
+    cert = certify(configurations=[], max_boats=n, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2)
     conf = cert.configurations
-    assert {int(k): v for k, v in conf["by_size"].items()} == FIXED_POLYOMINOES
+    assert {int(k): v for k, v in conf["by_size"].items()} == {k: FIXED_POLYOMINOES[k] for k in range(1, n + 1)}
     # one-column polyominoes: exactly one per size (the straight column)
-    assert conf["one_column"] == 5
-    assert conf["certified"] == sum(FIXED_POLYOMINOES.values()) - 5
+    assert conf["one_column"] == n
+    assert conf["certified"] == sum(FIXED_POLYOMINOES[k] for k in range(1, n + 1)) - n
     assert cert.verdict == "safe"
 
 
@@ -124,18 +126,18 @@ def test_invalid_inputs_raise():
 
 
 # ---------------------------------------------------------------------- CLI
-def test_cli_exit_0_for_the_paper_design(capsys):
-    assert main(["certify", "--config", "square", "--quiet"]) == 0
-    out = capsys.readouterr().out
-    assert "verdict: SAFE" in out
-
-
 def test_cli_exit_1_when_an_obligation_fails(capsys):
     assert main(["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--quiet"]) == 1
 
 
-def test_cli_strict_exit_1_on_findings(capsys):
-    assert main(["certify", "--config", "square", "--strict", "--quiet"]) == 1
+def test_cli_strict_exit_1_on_findings(small_cert, monkeypatch, capsys):
+    import modboat_verify.certify as certify_module
+
+    # the exit-code logic only: reuse the fixture's certificate (which has findings and holds)
+    monkeypatch.setattr(certify_module, "certify", lambda *a, **k: small_cert)
+    assert main(["certify", "--quiet"]) == 0
+    assert main(["certify", "--strict", "--quiet"]) == 1
+    assert "verdict: SAFE" in capsys.readouterr().out
 
 
 def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
@@ -148,7 +150,7 @@ def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
     assert main(["certify", "--margin-mm", "-3", "--quiet"]) == 2
 
 
-def test_cli_json_and_out(tmp_path, capsys):
+def test_cli_exit_0_json_and_out(tmp_path, capsys):
     assert main(["certify", "--config", "square", "--json", "--quiet", "--out", str(tmp_path)]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["verdict"] == "safe"
