@@ -139,7 +139,7 @@ def contact_arc(mask: np.ndarray, phi: np.ndarray):
     --------
     >>> phi = -math.pi + 2 * math.pi * np.arange(1, 9) / 8
     >>> [round(math.degrees(v)) for v in contact_arc(np.isin(np.arange(8), [0, 6, 7]), phi)]
-    [90, 225]
+    [135, 225]
     """
     mask = np.asarray(mask, dtype=bool)
     n = mask.size
