@@ -252,14 +252,13 @@ class KernelTarget(Target):
     def strategy(self):
         from hypothesis import strategies as st
 
-        from .strategies import designs
-
+        # The campaign's own design only: every new outline costs a polygon table (~70 ms), which
+        # the random search amortises over a batch and Hypothesis could not.
         finite = {"allow_nan": False, "allow_infinity": False}
         ang = st.floats(-math.pi, math.pi, **finite)
         return st.builds(
-            lambda d, p, a, b, t: {"tail": "paper" if d == self.ctx.design else d.to_sections()["tail"],
-                                   "pair": p, "phi_a": a, "phi_b": b, "theta": t, "oracle": "reference"},
-            designs(), st.sampled_from(_PAIR_KINDS), ang, ang, ang,
+            lambda p, a, b, t: {"tail": "paper", "pair": p, "phi_a": a, "phi_b": b, "theta": t, "oracle": "reference"},
+            st.sampled_from(_PAIR_KINDS), ang, ang, ang,
         )
 
     def shrink_candidates(self, example):
@@ -507,6 +506,13 @@ class GuardTarget(Target):
             importlib.import_module(".guard", __package__)  # ImportError: skipped by the campaign
         self.clearance = signed_clearance  # the oracle: kernel samples, each collision confirmed by shapely
         self.eps = kernel_error_bound(ctx.design)
+
+    def prepare(self):
+        from .lattice import Lattice
+
+        # Builds (or loads) the checker's fields and the guard's cell table, shared by later guards.
+        lat = Lattice.from_cells([(0, 0), (1, 0), (0, 1), (1, 1)], design=self.ctx.design)
+        self.factory(lat, self.ctx.design, margin=self.ctx.margin, transition=self.ctx.transition)
 
     # -- drawing
     def draw(self, rng):

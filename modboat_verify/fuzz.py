@@ -192,6 +192,9 @@ class Target:
     def __init__(self, ctx: Context):
         self.ctx = ctx
 
+    def prepare(self) -> None:
+        """One-time start-up (compilation, cached fields), run before the target's budget starts."""
+
     def draw(self, rng: np.random.Generator) -> dict:
         raise NotImplementedError
 
@@ -351,6 +354,8 @@ def _generic_simpler(v) -> list:
     if isinstance(v, float):
         if not math.isfinite(v):
             return [0.0]
+        if v == 0.0:
+            return [0.0] if math.copysign(1.0, v) < 0 else []
         out = [0.0]
         if v < 0:
             out.append(-v)
@@ -360,6 +365,13 @@ def _generic_simpler(v) -> list:
                 out.append(r)
         if abs(v) >= 1:
             out.append(float(math.trunc(v)))
+        # Step the leading digits toward zero (0.9 -> 0.8 -> ...), as an integer shrinker would.
+        e = math.floor(math.log10(abs(v)))
+        for sig in (1, 2, 3):
+            unit = 10.0 ** (e - sig + 1)
+            r = float(f"{v - math.copysign(unit, v):.{sig + 1}g}")
+            if r != v and (r == 0 or math.copysign(1.0, r) == math.copysign(1.0, v)):
+                out.append(r)
         h = v
         for _ in range(6):
             h /= 2.0
@@ -620,8 +632,9 @@ def run_campaign(
     target : str
         A registered target name or ``"all"`` (the budget split evenly).
     seconds : float, s
-        Search budget (shrinking each counterexample may take up to
-        ``shrink_seconds`` more).
+        Search budget, split evenly between targets (one-time start-up, such
+        as building the guard's clearance fields, is not counted; shrinking
+        each counterexample may take up to ``shrink_seconds`` more).
     seed : int, optional
         Default: drawn from the OS; always recorded in the result.
     max_boats : int
@@ -701,17 +714,24 @@ def run_campaign(
     per_target: dict[str, dict] = {}
     skipped: dict[str, str] = {}
     share = seconds / len(chosen)
+    spent = 0.0
     for i, name in enumerate(chosen):
-        # Unused time of earlier targets passes on to later ones.
-        remaining = seconds - (time.monotonic() - t_start)
-        budget = max(remaining / (len(chosen) - i), min(share, remaining))
         factory, _ = _REGISTRY[name]
+        t_prep = time.monotonic()
         try:
             tgt = factory(ctx)
+            tgt.prepare()
         except ImportError as exc:
             skipped[name] = f"not available: {exc}"
             continue
+        startup = time.monotonic() - t_prep
+        # Unused time of earlier targets passes on to later ones; an overrun is never made up by
+        # cutting a later target below a third of its share.
+        remaining = seconds - spent
+        budget = max(remaining / (len(chosen) - i), share / 3.0)
         stats = _run_target(tgt, name, ctx, budget, database, hypothesis_share, shrink_cap, progress, batch)
+        spent += stats["elapsed_s"]
+        stats["startup_s"] = startup
         per_target[name] = {k: v for k, v in stats.items() if k != "found"}
         for cx in stats["found"]:
             if outdir is not None:
@@ -833,7 +853,7 @@ def _hypothesis_phase(tgt, name, ctx, strat, stop_at, database, record) -> int:
         count[0] += 1
         return _safe_check(tgt, ex) is not None
 
-    chunk, size, per_example = 0, 10, None
+    chunk, size, per_example = 0, 4, None
     while time.monotonic() < stop_at:
         t0, n0 = time.monotonic(), count[0]
         s = settings(
