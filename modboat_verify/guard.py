@@ -753,11 +753,11 @@ class Guard:
         reasons = [str(reason)]
         stop, a = self._safe_stop(reasons)
         nanp = np.full(len(self.pairs), math.nan)
-        d = self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0)
-        d.origin = origin
-        return d
+        return self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0,
+                            origin=str(origin))
 
-    def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0) -> Decision:
+    def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0,
+                origin="controller") -> Decision:
         if a is None:
             cyc = tr = np.full(len(self.pairs), math.nan)
         elif verdict == "pass":
@@ -768,7 +768,7 @@ class Guard:
             verdict=verdict, reasons=reasons, changes=changes, pairs=self.pairs, ids=self._ids, out=out, rel=rel,
             cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
             check_time_s=time.perf_counter() - t0, cycle=self._cycle + 1, observe=self.observe,
-            input=record_input,
+            input=record_input, origin=origin,
         )
         if self.audit_log is not None:
             try:

@@ -1,0 +1,343 @@
+"""The UDP proxy on real loopback sockets, with fake boats that record what they receive."""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import signal
+import socket
+import subprocess
+import sys
+import threading
+import time
+
+import pytest
+
+from modboat_verify import Lattice
+from modboat_verify.audit import read_audit
+from modboat_verify.guard import Guard
+from modboat_verify.proxy import GuardProxy, format_boat_message, load_boats, parse_address
+
+PI = math.pi
+LAT = Lattice.from_ascii("##\n##")  # boats 1, 2 front; 3, 4 rear
+
+
+def cmd(amps, phis=None, period=1.5):
+    phis = phis or [0.0] * len(amps)
+    return {"period_s": period, "boats": [{"id": i + 1, "phi0": p, "amplitude": a}
+                                          for i, (p, a) in enumerate(zip(phis, amps))]}
+
+
+class FakeBoat:
+    """A boat's UDP listener in a thread: records every datagram (decoded JSON) with its arrival time."""
+
+    def __init__(self):
+        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.sock.bind(("127.0.0.1", 0))
+        self.sock.settimeout(0.05)
+        self.got = []
+        self._run = True
+        self.t = threading.Thread(target=self._loop, daemon=True)
+        self.t.start()
+
+    @property
+    def address(self):
+        return self.sock.getsockname()
+
+    def _loop(self):
+        while self._run:
+            try:
+                data, _ = self.sock.recvfrom(65536)
+            except (socket.timeout, OSError):
+                continue
+            self.got.append((time.monotonic(), json.loads(data)))
+
+    def close(self):
+        self._run = False
+        self.t.join(1)
+        self.sock.close()
+
+
+@pytest.fixture
+def boats():
+    bs = {i: FakeBoat() for i in LAT.ids}
+    yield bs
+    for b in bs.values():
+        b.close()
+
+
+@pytest.fixture
+def controller():
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    yield s
+    s.close()
+
+
+def wait_for(pred, timeout=5.0):
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.005)
+    return pred()
+
+
+def start(boats, tmp_path, **kw):
+    g = Guard(LAT, audit_log=tmp_path / "audit.jsonl", observe=kw.pop("observe", False),
+              mode=kw.pop("mode", "reject"))
+    px = GuardProxy(g, {i: b.address for i, b in boats.items()}, **kw)
+    t = px.run_in_thread()
+    return px, t
+
+
+def stop(px, t):
+    px.shutdown("test over")
+    t.join(5)
+    assert not t.is_alive()
+
+
+def amps_of(boats, cycle):
+    return {i: m["amplitude"] for i, b in boats.items() for _, m in b.got if m["cycle"] == cycle}
+
+
+def test_session_of_valid_commands(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path)
+    seq = [cmd([0.5, 0.6, 0.7, 0.8]), cmd([1.0, 1.0, 1.2, 1.2]), cmd([0.9, 0.9, 0.9, 0.9], [PI] * 4)]
+    for k, c in enumerate(seq, start=1):
+        controller.sendto(json.dumps(c).encode(), px.address)
+        assert wait_for(lambda: all(any(m["cycle"] == k for _, m in b.got) for b in boats.values()))
+    stop(px, t)
+    for k, c in enumerate(seq, start=1):
+        assert amps_of(boats, k) == {b["id"]: b["amplitude"] for b in c["boats"]}
+    msg = boats[3].got[2][1]
+    assert msg == {"id": 3, "session": px.session, "cycle": 3, "period_s": 1.5, "phi0": PI, "amplitude": 0.9}
+    # shutdown released the safe stop on the last centrelines, and the log was closed cleanly
+    assert all(b.got[-1][1]["amplitude"] == 0.0 and b.got[-1][1]["phi0"] == PI for b in boats.values())
+    c = read_audit(tmp_path / "audit.jsonl")
+    assert [d["verdict"] for d in c.decisions] == ["pass", "pass", "pass", "stopped"]
+    assert c.records[-1]["type"] == "close" and c.torn is None
+
+
+def test_hazard_never_reaches_the_boats(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path)
+    controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0])).encode(), px.address)
+    hazard = cmd([0.6, 1.0, 2.5, 1.0])  # boat 3 behind boat 1 at about 4x its amplitude
+    controller.sendto(json.dumps(hazard).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+    stop(px, t)
+    assert all(m["amplitude"] != 2.5 for b in boats.values() for _, m in b.got)
+    assert amps_of(boats, 2) == {1: 0.0, 2: 0.0, 3: 0.0, 4: 0.0}
+    rec = read_audit(tmp_path / "audit.jsonl").decisions[1]
+    assert rec["verdict"] == "rejected" and "vertical pair (1, 3)" in rec["reasons"][0]
+
+
+def test_repair_mode_sends_the_repaired_command(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path, mode="repair")
+    controller.sendto(json.dumps(cmd([0.6, 1.0, 2.5, 1.0])).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+    stop(px, t)
+    a = amps_of(boats, 1)
+    assert a[2] == 1.0 and a[4] == 1.0 and 0.0 <= a[3] < 2.5
+
+
+def test_garbage_and_oversized_datagrams_dropped(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path, max_bytes=2000)
+    bad = [b"\xff\xfe not utf-8", b"{not json", b"", b"[1, 2", json.dumps(cmd([1.0] * 4)).encode() + b" " * 3000]
+    for d in bad:
+        controller.sendto(d, px.address)
+    controller.sendto(json.dumps(cmd([0.4] * 4)).encode(), px.address)  # the proxy still works afterwards
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+    stop(px, t)
+    assert amps_of(boats, 1) == {1: 0.4, 2: 0.4, 3: 0.4, 4: 0.4}
+    ev = [r for r in read_audit(tmp_path / "audit.jsonl").records if r["type"] == "event"]
+    reasons = [e["reason"] for e in ev if e["event"] == "dropped"]
+    assert len(reasons) == len(bad)
+    assert sum("not UTF-8" in r for r in reasons) == 1 and sum("not JSON" in r for r in reasons) == 3
+    assert any("oversized" in r and "> max 2000" in r for r in reasons)
+
+
+def test_valid_json_but_malformed_command_is_rejected_and_stops(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path)
+    controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4)).encode(), px.address)
+    controller.sendto(json.dumps({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": float("nan")}]})
+                      .encode(), px.address)  # json.dumps writes NaN; the guard must refuse it
+    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+    stop(px, t)
+    assert amps_of(boats, 2) == {1: 0.0, 2: 0.0, 3: 0.0, 4: 0.0}
+    assert all(m["phi0"] == PI for b in boats.values() for _, m in b.got if m["cycle"] == 2)
+
+
+def test_foreign_sender_not_heard(boats, tmp_path):
+    px, t = start(boats, tmp_path)
+    foreign = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    foreign.bind(("127.0.0.2", 0))  # another loopback address: not on the allowlist
+    foreign.sendto(json.dumps(cmd([1.0] * 4)).encode(), px.address)
+    foreign.close()
+    assert wait_for(lambda: px.stats["dropped"] == 1)
+    stop(px, t)
+    assert all(m["amplitude"] == 0.0 for b in boats.values() for _, m in b.got)  # only the shutdown stop
+    ev = [r for r in read_audit(tmp_path / "audit.jsonl").records if r["type"] == "event"]
+    assert ev[0]["reason"] == "sender not on the allowlist" and ev[0]["sender"].startswith("127.0.0.2:")
+
+
+def test_silent_controller_triggers_watchdog(boats, controller, tmp_path):
+    period = 0.05
+    px, t = start(boats, tmp_path, watchdog_periods=2)
+    controller.sendto(json.dumps(cmd([1.0] * 4, period=period)).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+    t_cmd = boats[1].got[0][0]
+    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()), timeout=2)
+    t_stop = boats[1].got[1][0]
+    stop(px, t)
+    assert boats[1].got[1][1]["amplitude"] == 0.0
+    assert 2 * period * 0.9 <= t_stop - t_cmd <= 2 * period + 0.5
+    d = read_audit(tmp_path / "audit.jsonl").decisions
+    assert d[1]["verdict"] == "stopped" and d[1]["origin"] == "watchdog"
+
+
+def test_observe_mode_forwards_unchanged_and_never_stops(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path, observe=True, watchdog_periods=1)
+    controller.sendto(json.dumps(cmd([0.5] * 4, period=0.05)).encode(), px.address)
+    hazard = cmd([0.6, 1.0, 2.5, 1.0], period=0.05)
+    controller.sendto(json.dumps(hazard).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+    time.sleep(0.2)  # several watchdog periods
+    stop(px, t)
+    assert amps_of(boats, 2) == {1: 0.6, 2: 1.0, 3: 2.5, 4: 1.0}
+    assert all(len(b.got) == 2 for b in boats.values())  # no watchdog or shutdown stop was sent
+    c = read_audit(tmp_path / "audit.jsonl")
+    assert c.decisions[1]["verdict"] == "rejected" and c.decisions[1]["observe"] is True
+    assert any(r.get("event") == "watchdog" for r in c.records)
+
+
+def test_formatter_is_replaceable(boats, controller, tmp_path):
+    def csv(boat, *, period_s, cycle, session):
+        return f"{boat['id']},{boat['phi0']:.4f},{boat['amplitude']:.4f}".encode()
+
+    got = []
+    sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    sock.bind(("127.0.0.1", 0))
+    sock.settimeout(2)
+    g = Guard(LAT)
+    px = GuardProxy(g, {i: sock.getsockname() for i in LAT.ids}, formatter=csv)
+    t = px.run_in_thread()
+    controller.sendto(json.dumps(cmd([0.5] * 4)).encode(), px.address)
+    for _ in range(4):
+        got.append(sock.recvfrom(100)[0])
+    stop(px, t)
+    sock.close()
+    assert sorted(got) == [b"1,0.0000,0.5000", b"2,0.0000,0.5000", b"3,0.0000,0.5000", b"4,0.0000,0.5000"]
+
+
+def test_boats_file_and_address_validation(tmp_path):
+    p = tmp_path / "b.toml"
+    p.write_text('[boats]\n1 = "127.0.0.1:7001"\n2 = "127.0.0.1:7002"\n')
+    lat2 = Lattice.from_ascii("##")
+    assert load_boats(p, lat2) == {1: ("127.0.0.1", 7001), 2: ("127.0.0.1", 7002)}
+    with pytest.raises(ValueError, match=r"no address for boats \[3, 4\]"):
+        load_boats(p, LAT)
+    p.write_text('[boats]\n1 = "127.0.0.1:7001"\n2 = "127.0.0.1:7002"\n9 = "127.0.0.1:1"\n')
+    with pytest.raises(ValueError, match=r"\[9\] that are not in"):
+        load_boats(p, lat2)
+    p.write_text('[boats]\n1 = "127.0.0.1"\n')
+    with pytest.raises(ValueError, match="host:port"):
+        load_boats(p, lat2)
+    p.write_text('[boat]\n1 = "127.0.0.1:1"\n')
+    with pytest.raises(ValueError, match="unknown table"):
+        load_boats(p, lat2)
+    with pytest.raises(ValueError, match="port"):
+        parse_address("localhost:99999")
+    assert format_boat_message({"id": 1, "phi0": 0.0, "amplitude": 0.5}, period_s=1.5, cycle=2, session="s")
+
+
+def test_example_boats_file_matches_L():
+    root = os.path.dirname(os.path.dirname(os.path.abspath(__file__)))
+    b = load_boats(os.path.join(root, "geometry", "boats-example.toml"), Lattice.from_file("L"))
+    assert sorted(b) == [1, 2, 3, 4, 5]
+
+
+# ---------------------------------------------------------------------------------------------- a real process
+def _spawn(tmp_path, boats, *extra):
+    bt = tmp_path / "boats.toml"
+    bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{b.address[1]}"\n' for i, b in boats.items()))
+    cfg = tmp_path / "square.txt"
+    cfg.write_text("##\n##\n")
+    log = tmp_path / "proc.jsonl"
+    p = subprocess.Popen(
+        [sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg), "--boats", str(bt),
+         "--listen", "127.0.0.1:0", "--audit-log", str(log), *extra],
+        stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+    )
+    lines = []
+    port = None
+    end = time.monotonic() + 120
+    while time.monotonic() < end:
+        line = p.stderr.readline()
+        if not line:
+            break
+        lines.append(line)
+        if "listening on" in line:
+            port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+            break
+    assert port, "".join(lines)
+    threading.Thread(target=lambda: [lines.append(x) for x in p.stderr], daemon=True).start()
+    return p, port, log, lines
+
+
+def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
+    p, port, log, _ = _spawn(tmp_path, boats)
+    try:
+        k = 0
+        while len(boats[4].got) < 40 and k < 2000:
+            a = 0.3 + 0.01 * (k % 50)
+            controller.sendto(json.dumps(cmd([a, a, a, a])).encode(), ("127.0.0.1", port))
+            k += 1
+            time.sleep(0.002)
+        p.send_signal(signal.SIGKILL)
+        p.wait(10)
+    finally:
+        if p.poll() is None:
+            p.kill()
+    time.sleep(0.1)
+    c = read_audit(log)
+    assert c.corrupt == []
+    by_cycle = {d["cycle"]: d for d in c.decisions}
+    released = {}
+    for i, b in boats.items():
+        for _, m in b.got:
+            released.setdefault(m["cycle"], {})[i] = m["amplitude"]
+    assert len(released) >= 40
+    for cyc, amps in released.items():  # every command a boat received has its record
+        rec = by_cycle[cyc]
+        out = rec["output"] if rec["released"] == "output" else rec["released"]
+        assert {b["id"]: b["amplitude"] for b in out["boats"] if b["id"] in amps} == amps
+    assert c.records[-1]["type"] != "close"  # killed: no clean close
+
+
+def test_sigterm_sends_stop_and_closes_log(boats, controller, tmp_path):
+    p, port, log, lines = _spawn(tmp_path, boats, "--observe")
+    try:
+        assert any("OBSERVE MODE" in x for x in lines)  # announced before it listens
+    finally:
+        p.send_signal(signal.SIGTERM)
+        p.wait(10)
+    p2, port2, log2, _ = _spawn(tmp_path, boats)
+    controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4)).encode(), ("127.0.0.1", port2))
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+    p2.send_signal(signal.SIGTERM)
+    assert p2.wait(10) == 0
+    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+    assert all(b.got[-1][1]["amplitude"] == 0.0 and b.got[-1][1]["phi0"] == PI for b in boats.values())
+    c = read_audit(log2)
+    assert c.records[-1]["type"] == "close"
+    assert c.decisions[-1]["origin"] == "shutdown" and "SIGTERM" in c.decisions[-1]["reasons"][0]
+
+
+def test_cli_rejects_bad_boats_file(tmp_path):
+    from modboat_verify.cli import main
+
+    bt = tmp_path / "boats.toml"
+    bt.write_text('[boats]\n1 = "127.0.0.1:1"\n')
+    assert main(["guard", "serve", "--config", "L", "--boats", str(bt), "--listen", "127.0.0.1:0"]) == 2
