@@ -67,4 +67,10 @@ __all__ = [
     "amplitudes_for_forces",
     "command_for_forces",
     "command_for_wrench",
+    "run_campaign",
+    "register_target",
+    "replay",
 ]
+
+# Fuzz campaigns (the Hypothesis strategies stay in modboat_verify.strategies: hypothesis is a test dependency).
+from .fuzz import register_target, replay, run_campaign  # noqa: E402
