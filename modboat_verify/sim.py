@@ -908,3 +908,7 @@ def simulate(lattice, setpoints, seconds: float, **kwargs) -> SimResult:
     3.0
     """
     return Simulator(lattice, **kwargs).run(setpoints, seconds)
+
+
+# The fuzz engine imports this module to collect plugin targets; importing sim_fuzz registers "closed-loop".
+from . import sim_fuzz as _sim_fuzz  # noqa: E402,F401

@@ -248,3 +248,39 @@ def test_one_column_configuration_is_refused():
 
     with pytest.raises(ControlError):
         Simulator(Lattice.from_ascii("#\n#"))
+
+
+# ---------------------------------------------------------------------- the closed-loop fuzz target
+def _closed_loop_target(**hooks):
+    from modboat_verify.fuzz import Context, target_names
+    from modboat_verify.sim_fuzz import ClosedLoopTarget
+
+    assert "closed-loop" in target_names()
+    return ClosedLoopTarget(Context(design=D, seed=0, hooks=hooks))
+
+
+_EXAMPLE = {"cells": [[0, 1], [1, 1], [0, 0], [1, 0]], "design": 0, "setpoints": [[0.0, 0.04, 0.0], [4.0, None, 1.0]],
+            "seconds": 8.0, "seed": 3}
+
+
+class _ColumnClash(CollectiveController):
+    """Planted: front boats forward, rear boats reverse, small amplitudes — the tips of each column meet."""
+
+    def step(self, o, s):
+        super().step(o, s)
+        return CycleCommand.from_arrays(self.lattice.ids, [0.0, 0.0, math.pi, math.pi], [0.2] * 4, 1.5)
+
+
+def test_closed_loop_target_passes_our_controller_on_a_square():
+    assert _closed_loop_target().check(_EXAMPLE) is None
+
+
+def test_closed_loop_target_reports_a_planted_hazard_as_guard_intervention():
+    v = _closed_loop_target(controller_factory=lambda lat, d: _ColumnClash(lat, d)).check(_EXAMPLE)
+    assert v is not None and v.property == "guard-intervention"
+
+
+def test_closed_loop_target_reports_contacts_when_the_guard_is_planted_to_pass_everything():
+    v = _closed_loop_target(controller_factory=lambda lat, d: _ColumnClash(lat, d),
+                            closed_loop_guard_factory=lambda lat, d, m, t: RecordingGuard()).check(_EXAMPLE)
+    assert v is not None and v.property == "contact" and v.amount > 0
