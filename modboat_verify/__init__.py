@@ -70,7 +70,25 @@ __all__ = [
     "run_campaign",
     "register_target",
     "replay",
+    "Simulator",
+    "SimResult",
+    "Plant",
+    "MotionCapture",
+    "Tank",
+    "setpoint_schedule",
+    "simulate",
+    "ContactMonitor",
+    "Contact",
+    "run_protocol",
+    "run_experiments",
+    "rise_time",
+    "rms_after",
 ]
 
 # Fuzz campaigns (the Hypothesis strategies stay in modboat_verify.strategies: hypothesis is a test dependency).
 from .fuzz import register_target, replay, run_campaign  # noqa: E402
+
+# Closed-loop simulation, the contact monitor and the paper's experiments.
+from .monitor import Contact, ContactMonitor  # noqa: E402
+from .sim import MotionCapture, Plant, SimResult, Simulator, Tank, setpoint_schedule, simulate  # noqa: E402
+from .experiments import rise_time, rms_after, run_experiments, run_protocol  # noqa: E402
