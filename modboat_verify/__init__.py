@@ -30,6 +30,9 @@ from .controller import (
     command_for_forces,
     command_for_wrench,
 )
+from .guard import Decision, Guard
+from .audit import AuditLog, read_audit, summarize
+from .proxy import GuardProxy
 
 __all__ = [
     "__version__",
@@ -83,6 +86,12 @@ __all__ = [
     "run_experiments",
     "rise_time",
     "rms_after",
+    "Guard",
+    "Decision",
+    "AuditLog",
+    "read_audit",
+    "summarize",
+    "GuardProxy",
 ]
 
 # Fuzz campaigns (the Hypothesis strategies stay in modboat_verify.strategies: hypothesis is a test dependency).

@@ -188,10 +188,14 @@ class Decision:
 
     @staticmethod
     def _least(values, pairs):
-        if len(values) == 0 or np.all(np.isnan(values)):
+        vals = values.tolist()
+        best, k = math.inf, -1
+        for i, v in enumerate(vals):
+            if v < best:  # NaN never compares below
+                best, k = v, i
+        if k < 0:
             return math.nan, None
-        k = int(np.nanargmin(values))
-        return float(values[k]), list(pairs[k])
+        return best, list(pairs[k])
 
     def least_clearance(self) -> dict:
         """Least clearance over all pairs, for ``command`` and for the input.
@@ -205,8 +209,10 @@ class Decision:
         """
         c, cp = self._least(self.cycle_clearance_m, self.pairs)
         t, tp = self._least(self.transition_clearance_m, self.pairs)
-        both = np.fmin(self.input_cycle_clearance_m, self.input_transition_clearance_m)
-        i, ip = self._least(both, self.pairs)
+        if self.input_cycle_clearance_m is self.cycle_clearance_m:
+            i, ip = (c, cp) if c <= t else (t, tp)
+        else:
+            i, ip = self._least(np.fmin(self.input_cycle_clearance_m, self.input_transition_clearance_m), self.pairs)
         return {"cycle_m": c, "cycle_pair": cp, "transition_m": t, "transition_pair": tp, "input_m": i, "input_pair": ip}
 
     def clearances(self) -> dict:
@@ -216,7 +222,11 @@ class Decision:
         return {p: {"cycle_m": c[k], "transition_m": t[k]} for k, p in enumerate(self.pairs)}
 
     def to_record(self, latency_s: float | None = None) -> dict:
-        """The audit-log record of this decision (JSON-ready; see :mod:`modboat_verify.audit`)."""
+        """The audit-log record of this decision (see :mod:`modboat_verify.audit`).
+
+        The input is recorded as received; if it holds NaN or other values JSON
+        cannot carry, :meth:`AuditLog.write` records them as ``null`` / ``repr``.
+        """
         least = self.least_clearance()
         rec = {
             "type": "decision",
@@ -225,7 +235,7 @@ class Decision:
             "origin": self.origin,
             "verdict": self.verdict,
             "observe": self.observe,
-            "input": jsonable(self.input),
+            "input": self.input,
             "output": self.command,
             "released": self.released if self._rel is not self._out else "output",
             "reasons": list(self.reasons),
@@ -240,7 +250,10 @@ class Decision:
         }
         if latency_s is not None:
             rec["latency_s"] = latency_s
-        return jsonable(rec)
+        for k in ("least_cycle_clearance_m", "least_transition_clearance_m", "least_input_clearance_m"):
+            if not math.isfinite(rec[k]):
+                rec[k] = None  # JSON has no NaN; a non-finite input is made plain by AuditLog.write
+        return rec
 
     def __repr__(self) -> str:
         why = f", reasons={list(self.reasons[:2])!r}" if self.reasons else ""

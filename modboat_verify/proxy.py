@@ -86,11 +86,10 @@ def format_boat_message(boat: dict, *, period_s: float, cycle: int, session: str
     >>> format_boat_message({"id": 3, "phi0": 0.0, "amplitude": 1.2}, period_s=1.5, cycle=17, session="ab")
     b'{"id":3,"session":"ab","cycle":17,"period_s":1.5,"phi0":0.0,"amplitude":1.2}'
     """
-    return json.dumps(
-        {"id": boat["id"], "session": session, "cycle": cycle, "period_s": period_s, "phi0": boat["phi0"],
-         "amplitude": boat["amplitude"]},
-        separators=(",", ":"),
-        allow_nan=False,
+    # repr of a finite float is valid JSON and round-trips exactly; the guard only releases finite values
+    return (
+        f'{{"id":{int(boat["id"])},"session":{json.dumps(str(session))},"cycle":{int(cycle)},'
+        f'"period_s":{float(period_s)!r},"phi0":{float(boat["phi0"])!r},"amplitude":{float(boat["amplitude"])!r}}}'
     ).encode("utf-8")
 
 
