@@ -285,7 +285,8 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
             stopped = True
             break
         decide = lb <= margin and ub > margin
-        precise = lb < ub - tol
+        # precision may spend at most half the budget: the decision against the margin comes first
+        precise = lb < ub - tol and 2 * evals < max_evals
         if lev >= 1:
             refine = decide or precise or lb < lbg - ptol
         else:

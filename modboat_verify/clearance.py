@@ -15,7 +15,9 @@ exactly at first contact, and Lipschitz like the distance.
 
 Error bound.  The kernel computes on inscribed polygons, so when apart
 ``true <= value <= true + kernel_error_bound(design)`` (up to the GJK
-tolerance, included in the bound).  The clearance is Lipschitz in
+tolerance, included in the bound).  A value is reproducible to about 1e-11 m:
+GJK's first search direction is warm-started from the previous pair of a
+batch, and it stops once its two bounds agree to 1e-12 m.  The clearance is Lipschitz in
 ``(phi_a, phi_b)`` with constant ``r_max`` per angle: turning one outline by
 ``d`` rad moves each of its points by at most ``r_max * d``.  Together they
 turn samples into proofs: for any angles within ``(da, db)`` of a sample,
@@ -102,8 +104,10 @@ def pair_offset(design: TailDesign | None, pair) -> tuple[float, float]:
 
 
 def _angles(name: str, value) -> np.ndarray:
-    if isinstance(value, bool):
-        raise ValueError(f"{name}={value!r} must be an angle in rad, not a bool")
+    if isinstance(value, (bool, str, bytes)):
+        raise ValueError(f"{name}={value!r} must be an angle in rad, not a {type(value).__name__}")
+    if isinstance(value, np.ndarray) and value.dtype.kind not in "fiu":
+        raise ValueError(f"{name} has dtype {value.dtype}; angles must be real numbers in rad")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
@@ -176,8 +180,9 @@ def signed_clearance(design, pair, phi_a, phi_b):
 def collides(design, pair, phi_a, phi_b, *, margin: float = 0.0):
     """Whether the kernel's clearance is at most ``margin`` (the fast yes/no form).
 
-    Same answer as ``signed_clearance(...) <= margin`` but stops as soon as it
-    is decided.  It does not add :func:`kernel_error_bound`: rigorous callers
+    Same answer as ``signed_clearance(...) <= margin`` except within the GJK
+    tolerance (about 1e-11 m) of the margin, where the two may stop at
+    slightly different bounds; it stops as soon as the question is decided.  It does not add :func:`kernel_error_bound`: rigorous callers
     (the checker behind certificates and the guard) add it to the margin.
 
     Parameters
@@ -195,7 +200,7 @@ def collides(design, pair, phi_a, phi_b, *, margin: float = 0.0):
     --------
     >>> collides(None, "vertical", 0.0, 0.0)
     False
-    >>> collides(None, "vertical", math.pi, 0.0)   # front tip rearward, rear tip forward
+    >>> collides(None, "vertical", 0.0, math.pi)   # front tip rearward, rear tip forward
     True
     """
     design = _check_design(design)
@@ -335,12 +340,12 @@ def kernel_error_bound(design=None) -> float:
     """Bound (m) on |kernel clearance - true clearance| for this design's outline.
 
     Twice the polygons' chord error (one per outline) plus the GJK tolerance
-    and a rounding allowance.  When the outlines are apart the kernel never
-    under-reports by more than the GJK tolerance: ``true <= value + 1e-12``.
+    and a rounding allowance of 1e-11 m.  When the outlines are apart the
+    kernel never under-reports by more than that: ``true <= value + 2e-11``.
     """
     design = _check_design(design)
     t = outline_table(design)
-    return 2.0 * t.chord_error + _kernels._GJK_TOL + 1e-12
+    return 2.0 * t.chord_error + _kernels._GJK_TOL + 1e-11
 
 
 def lipschitz_constant(design=None) -> float:

@@ -228,7 +228,6 @@ def test_bracket_is_tight_when_asked(paper_design):
     assert r.lower_bound - GJK_SLACK <= dense and r.least_found <= dense + 1e-5 + 1e-12
 
 
-@pytest.mark.xfail(strict=True, reason="finding: refining for tol=1e-7 spends the budget before deciding")
 def test_asking_for_more_precision_does_not_lose_the_verdict(paper_design):
     """A region whose least clearance is 17.5 mm is safe at tol=1e-6; tol=1e-7 must not make it undecided."""
     region = [(0.0, 0.0), (1.0, 0.0), (1.0, 1.0), (0.0, 1.0)]

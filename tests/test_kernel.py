@@ -86,10 +86,8 @@ def test_non_finite_angles_raise(fn, bad):
     "bad",
     [
         "abc",
-        pytest.param(
-            "1.0",
-            marks=pytest.mark.xfail(strict=True, reason="finding: numpy coerces the string '1.0' to an angle"),
-        ),
+        "1.0",
+        np.array(["1.0"]),
         True,
         None,
         {"a": 1},
