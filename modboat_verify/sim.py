@@ -904,7 +904,7 @@ def simulate(lattice, setpoints, seconds: float, **kwargs) -> SimResult:
     Examples
     --------
     >>> r = simulate(Lattice.from_file("parallel-3"), Setpoint(None, 0.5), 3.0)
-    >>> r.t[-1]
+    >>> float(r.t[-1])
     3.0
     """
     return Simulator(lattice, **kwargs).run(setpoints, seconds)
