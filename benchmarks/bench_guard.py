@@ -50,22 +50,27 @@ def pct(ts) -> tuple[float, float, float]:
 
 
 def bench_check(sizes, count: int) -> None:
-    print("guard.check, warm, no audit log (us)")
-    print(f"{'lattice':>8} {'pairs':>6} {'commands':>16} {'p50':>9} {'p99':>9} {'max':>9} {'p99/pair':>9} verdicts")
+    print("guard.check, warm, no audit log (us): wall clock, and CPU time of the calling thread (which")
+    print("leaves out time slices lost to other processes)")
+    print(f"{'lattice':>8} {'pairs':>6} {'commands':>16} {'p50':>9} {'p99':>9} {'max':>9} {'cpu p50':>9} "
+          f"{'cpu p99':>9} {'cpu p99/pair':>12} verdicts")
     for n in sizes:
         lat = square(n)
         g = Guard(lat)
         cmds = controller_commands(lat, count + 20, seed=n)
         for label, seq in (("controller walk", cmds), ("repeated", [cmds[0]] * (count + 20))):
-            ts, verdicts = [], {}
+            ts, cpu, verdicts = [], [], {}
             for c in seq:
+                c0 = time.thread_time()
                 t0 = time.perf_counter()
                 d = g.check(c)
                 ts.append(time.perf_counter() - t0)
+                cpu.append(time.thread_time() - c0)
                 verdicts[d.verdict] = verdicts.get(d.verdict, 0) + 1
             p50, p99, mx = pct(ts[20:])
-            print(f"{lat.name:>8} {len(g.pairs):>6} {label:>16} {p50:9.1f} {p99:9.1f} {mx:9.1f} "
-                  f"{p99 / max(1, len(g.pairs)):9.3f} {verdicts}")
+            c50, c99, _ = pct(cpu[20:])
+            print(f"{lat.name:>8} {len(g.pairs):>6} {label:>16} {p50:9.1f} {p99:9.1f} {mx:9.1f} {c50:9.1f} "
+                  f"{c99:9.1f} {c99 / max(1, len(g.pairs)):12.3f} {verdicts}")
     lat = square(3)
     with tempfile.TemporaryDirectory() as tmp:
         for fsync in (True, False):
@@ -157,6 +162,37 @@ def bench_proxy(count: int, rate_hz: float) -> None:
                   f"({len(rt)} of {len(sent)} commands complete)")
 
 
+def bench_handle(count: int) -> None:
+    """The proxy's own work per datagram (decode, check, audit write without fsync, nine sends)."""
+    from modboat_verify.audit import AuditLog
+    from modboat_verify.proxy import GuardProxy
+
+    lat = square(3)
+    with tempfile.TemporaryDirectory() as tmp:
+        sinks = {i: socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for i in lat.ids}
+        for s in sinks.values():
+            s.bind(("127.0.0.1", 0))
+        log = AuditLog(Path(tmp) / "a.jsonl", fsync=False)
+        px = GuardProxy(Guard(lat, audit_log=log), {i: s.getsockname() for i, s in sinks.items()})
+        ts, cpu = [], []
+        for c in controller_commands(lat, count, seed=3):
+            data = json.dumps(c).encode()
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            px.handle(data, ("127.0.0.1", 1))
+            ts.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
+            for s in sinks.values():
+                s.recv(4096)
+        px.close()
+        for s in sinks.values():
+            s.close()
+    p50, p99, mx = pct(ts[20:])
+    c50, c99, _ = pct(cpu[20:])
+    print(f"\nproxy work per datagram, 3x3, in-process, no fsync (us): wall p50 {p50:.1f} p99 {p99:.1f}; "
+          f"cpu p50 {c50:.1f} p99 {c99:.1f}")
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer commands (for a smoke run)")
@@ -166,6 +202,7 @@ def main() -> None:
     Guard(square(3))
     print(f"guard construction (fields from the disk cache, cell table): {time.perf_counter() - t0:.2f} s\n")
     bench_check([3, 10, 20, 30], count)
+    bench_handle(count)
     bench_proxy(200 if args.quick else 1000, 100.0)
 
 
