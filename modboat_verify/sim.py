@@ -85,7 +85,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .allocation import DragCoefficients, drag_at_width, drag_coefficients
+from .allocation import drag_at_width, drag_coefficients
 from .command import CycleCommand
 from .controller import CollectiveController, Observation, Setpoint
 from .design import TailDesign, wrap_angle
@@ -360,19 +360,6 @@ def setpoint_schedule(steps: Sequence) -> Callable[[float], Setpoint]:
     return at
 
 
-class _PassGuard:
-    """Stand-in used only when no ``modboat_verify.guard`` module is importable."""
-
-    transition = "synchronized"
-
-    def __init__(self, lattice, design):
-        self.lattice = lattice
-        self.design = design
-
-    def check(self, command):
-        return dataclasses.make_dataclass("D", ["verdict", "command", "reason"])("pass", command.to_dict(), "")
-
-
 def _reason_of(decision) -> str:
     reasons = getattr(decision, "reasons", None)
     if reasons:
@@ -381,10 +368,8 @@ def _reason_of(decision) -> str:
 
 
 def _default_guard(lattice, design, margin, transition):
-    try:
-        from .guard import Guard
-    except ImportError:
-        return _PassGuard(lattice, design)
+    from .guard import Guard
+
     return Guard(lattice, design, margin=margin, transition=transition, mode="reject")
 
 
