@@ -25,7 +25,6 @@ from __future__ import annotations
 
 import math
 
-
 from . import fuzz as _f
 from .fuzz import Invalid, Target, Violation, register_target
 
