@@ -101,8 +101,8 @@ class AuditLog:
     >>> p = os.path.join(tempfile.mkdtemp(), "audit.jsonl")
     >>> with AuditLog(p) as log:
     ...     log.write({"type": "event", "event": "hello"})
-    >>> [r["event"] for r in read_audit(p).records]
-    ['hello']
+    >>> [r["type"] for r in read_audit(p).records]
+    ['event', 'close']
     """
 
     def __init__(self, path, *, fsync: bool = True):

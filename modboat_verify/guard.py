@@ -51,10 +51,12 @@ the decision becomes the safe stop (``logged=False``): no motion command is
 ever released without its record.
 
 Speed: the checker's fields are built (or loaded from the disk cache) once
-at construction, and each check is one call of the batched region kernel
-over preallocated arrays.  Results are cached on the exact parameters of the
-cycle and of the jump (sound: the checker is deterministic), so a steady
-command costs almost nothing.
+at construction, together with a table of certified amplitude cells (the
+shared checker proves the polygons that contain every cycle with amplitudes
+in a cell; a cycle inside a certified cell is safe by inclusion, any other is
+checked exactly), and each check is then one numba call of the shared batched
+region kernel over preallocated arrays.  The verdicts are exactly those of
+the checker without the table.
 """
 
 from __future__ import annotations

@@ -341,3 +341,17 @@ def test_cli_rejects_bad_boats_file(tmp_path):
     bt = tmp_path / "boats.toml"
     bt.write_text('[boats]\n1 = "127.0.0.1:1"\n')
     assert main(["guard", "serve", "--config", "L", "--boats", str(bt), "--listen", "127.0.0.1:0"]) == 2
+
+
+def test_resume_from_log_starts_from_the_last_released_command(tmp_path):
+    from modboat_verify.commands.guard import _last_released
+
+    p = tmp_path / "r.jsonl"
+    g = Guard(LAT, audit_log=p)
+    g.check(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4))
+    g.check(cmd([0.6, 1.0, 2.5, 1.0]))  # rejected: the stop on the pi centrelines is what went out
+    g.close()
+    last = _last_released(p, LAT)
+    assert last == cmd([0.0, 0.0, 0.0, 0.0], [PI] * 4)
+    g2 = Guard(LAT, initial=last)
+    assert g2.previous == last and list(g2.previous_boundary) == [PI] * 4
