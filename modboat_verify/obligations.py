@@ -1235,7 +1235,10 @@ def obligation_r(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
     tol = _check_tol(tol)
     v = obligation_v(design, margin=margin, tol=tol, front_larger_reverse=True, obligation_id="R")
     xh, xlb, xworst, xrows = _x_cases(design, "synchronized", margin, max(tol, 1e-5), front_larger_reverse=True)
-    g_rev = gamma_max(design, margin=margin, capped=True, front_larger_reverse=True)["gamma_max"]
+    # first contact of reverse columns alone with the reversed ordering (forward columns are V's business)
+    g_rev = _first_contact(
+        lambda lo, hi: _fan_safe(design, lo, hi, design.amplitude_max, margin, (_PI,), True), 1.0, 64.0, 1e-4
+    )[0]
     holds = v.holds and xh
     msg = (
         "In reverse (phi0 = pi) the paper still boosts the rear boats of a column, although a boat swimming "
