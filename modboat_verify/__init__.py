@@ -101,3 +101,9 @@ from .fuzz import register_target, replay, run_campaign  # noqa: E402
 from .monitor import Contact, ContactMonitor  # noqa: E402
 from .sim import MotionCapture, Plant, SimResult, Simulator, Tank, setpoint_schedule, simulate  # noqa: E402
 from .experiments import rise_time, rms_after, run_experiments, run_protocol  # noqa: E402
+
+# Certification: the proof obligations of SPEC §5 and the certificate.
+from .obligations import Finding, ObligationResult, gamma_max  # noqa: E402
+from .certify import Certificate, certify  # noqa: E402
+
+__all__ += ["Finding", "ObligationResult", "gamma_max", "Certificate", "certify"]
