@@ -479,10 +479,32 @@ class ControllerTarget(Target):
 
 
 # ====================================================================== guard
-def _default_guard_factory(lattice, design, *, margin, transition):
+def _fresh_guard(lattice, design, *, margin, transition):
     from .guard import Guard
 
     return Guard(lattice, design, margin=margin, transition=transition)
+
+
+_TEMPLATES: dict = {}
+
+
+def _default_guard_factory(lattice, design, *, margin, transition):
+    """A guard at rest: a shallow copy of one built for this lattice (construction costs ~3 ms, a copy ~0).
+
+    Sound because the guard replaces its state (previous command, boundary,
+    cycle count) rather than mutating it; the determinism re-runs use
+    :func:`_fresh_guard`, so a copy that behaved differently from a newly
+    built guard would be reported as ``guard-nondeterministic``.
+    """
+    import copy
+
+    key = (lattice, design.content_hash(), margin, transition)
+    t = _TEMPLATES.get(key)
+    if t is None:
+        if len(_TEMPLATES) > 512:
+            _TEMPLATES.clear()
+        t = _TEMPLATES[key] = _fresh_guard(lattice, design, margin=margin, transition=transition)
+    return copy.copy(t)
 
 
 class GuardTarget(Target):
@@ -493,13 +515,15 @@ class GuardTarget(Target):
     batch_size = 32
     segment_samples = 24
     rectangle_samples = 7
-    determinism_fraction = 0.05
+    determinism_fraction = 0.01
 
     def __init__(self, ctx):
         super().__init__(ctx)
         from .clearance import kernel_error_bound, signed_clearance
 
         self.factory = ctx.hook("guard_factory", _default_guard_factory)
+        self.fresh_factory = ctx.hooks.get("guard_factory", _fresh_guard)
+        self._pool: list = []
         if "guard_factory" not in ctx.hooks:
             import importlib
 
@@ -513,12 +537,23 @@ class GuardTarget(Target):
         # Builds (or loads) the checker's fields and the guard's cell table, shared by later guards.
         lat = Lattice.from_cells([(0, 0), (1, 0), (0, 1), (1, 1)], design=self.ctx.design)
         self.factory(lat, self.ctx.design, margin=self.ctx.margin, transition=self.ctx.transition)
+        # The first lattice pool and its guards, from a generator of its own (seeded like the search).
+        rng = _f._target_rng(self.ctx.seed, "guard-pool")
+        self._pool = [_f._random_cells(rng, int(rng.integers(2, self.ctx.max_boats + 1))) for _ in range(24)]
+        for cells in self._pool:
+            self.factory(_f._lattice(cells, self.ctx.design), self.ctx.design, margin=self.ctx.margin,
+                         transition=self.ctx.transition)
 
     # -- drawing
     def draw(self, rng):
         d = self.ctx.design
-        n = int(rng.integers(2, self.ctx.max_boats + 1))
-        cells = _f._random_cells(rng, n)
+        # A pool of lattices, renewed now and then: a guard per new lattice costs a checker (~3-80 ms).
+        if not self._pool:
+            self._pool = [_f._random_cells(rng, int(rng.integers(2, self.ctx.max_boats + 1))) for _ in range(24)]
+        elif rng.random() < 0.01:
+            self._pool[int(rng.integers(len(self._pool)))] = _f._random_cells(
+                rng, int(rng.integers(2, self.ctx.max_boats + 1)))
+        cells = self._pool[int(rng.integers(len(self._pool)))]
         lat = _f._lattice(cells, d)
         cycles = []
         # Entries of a cycle follow the order of ``cells`` (so a cell and its entries shrink together).
@@ -535,7 +570,18 @@ class GuardTarget(Target):
             if r < 0.08:
                 cycles.append({"raw": self._malformed(rng, lat)})
                 continue
-            if r < 0.55:
+            last = next((c for c in reversed(cycles) if "raw" not in c), None)
+            if last is not None and r < 0.4:
+                # A follow-on cycle: same centrelines, amplitudes jumping (to 0, to A_max, anywhere), the
+                # kind of step change whose boundary jump a guard must check on its own.
+                phi0 = list(last["phi0"])
+                amp = []
+                for a in last["amplitude"]:
+                    u = rng.random()
+                    amp.append(a if u < 0.25 else 0.0 if u < 0.45 else a_max if u < 0.6 else float(rng.uniform(0, a_max)))
+                cycles.append({"phi0": phi0, "amplitude": amp})
+                continue
+            if r < 0.6:
                 # Controller-like: one centreline per column, rear boats scaled by a wake factor.
                 g = float(rng.choice([1.0, d.gamma_of(2), float(rng.uniform(1.0, 2.6))]))
                 heads = [(float(rng.choice([0.0, math.pi])), float(rng.choice([0.0, a_max, rng.uniform(0, a_max)])))
@@ -547,7 +593,7 @@ class GuardTarget(Target):
                     amp.append(min(a * g ** (k_of[bid] - 1), a_max))
             else:
                 phi0 = [float(v) for v in rng.choice([0.0, math.pi], lat.n)]
-                amp = [float(v) for v in np.where(rng.random(lat.n) < 0.15, 0.0, rng.uniform(0, a_max, lat.n))]
+                amp = [float(v) for v in np.where(rng.random(lat.n) < 0.25, 0.0, rng.uniform(0, a_max, lat.n))]
             cycles.append({"phi0": phi0, "amplitude": amp})
         return {"cells": cells, "period_s": d.period_s, "cycles": cycles,
                 "repeat": bool(rng.random() < self.determinism_fraction)}
@@ -637,8 +683,9 @@ class GuardTarget(Target):
             cmds.append(("cycle", {"period_s": example["period_s"], "boats": boats}))
         return cmds
 
-    def _run(self, lat, cmds):
-        g = self.factory(lat, self.ctx.design, margin=self.ctx.margin, transition=self.ctx.transition)
+    def _run(self, lat, cmds, factory=None):
+        factory = factory or self.factory
+        g = factory(lat, self.ctx.design, margin=self.ctx.margin, transition=self.ctx.transition)
         decisions = []
         for kind, cmd in cmds:
             dec = g.check(cmd)
@@ -662,7 +709,7 @@ class GuardTarget(Target):
             v, emitted = self._decisions(lat, decisions)
             if v is None and ex.get("repeat"):
                 try:
-                    again = self._run(lat, cmds)
+                    again = self._run(lat, cmds, self.fresh_factory)
                 except Exception as exc:  # noqa: BLE001
                     again = exc
                 v = self._compare(decisions, again)

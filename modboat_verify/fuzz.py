@@ -822,8 +822,10 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
 
     # 3. Vectorised random search for the rest of the budget.
     rng = _target_rng(ctx.seed, name)
-    size = batch or getattr(tgt, "batch_size", 64)
+    cap = batch or getattr(tgt, "batch_size", 64)
+    size = 1 if batch is None else batch  # grow from 1 so that a slow target cannot overrun by a whole batch
     while time.monotonic() < deadline:
+        tb = time.monotonic()
         exs = tgt.draw_batch(rng, size)
         res = tgt.check_batch(exs)
         examples += len(exs)
@@ -831,6 +833,11 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
             if v is not None:
                 record(ex, v, "random-search")
         report()
+        if batch is None:
+            per_example = (time.monotonic() - tb) / max(len(exs), 1)
+            left = deadline - time.monotonic()
+            # About a quarter second per batch, never more than a tenth of what is left.
+            size = int(max(1, min(cap, 0.25 / max(per_example, 1e-7), 0.1 * left / max(per_example, 1e-7))))
     report(True)
     return {"examples": examples, "elapsed_s": time.monotonic() - t0, "budget_s": budget,
             "properties_violated": sorted(seen_props), "found": found}

@@ -65,9 +65,14 @@ class RatioOnlyGuard(_PlantedGuard):
 class NoTransitionGuard(_PlantedGuard):
     """Plant: checks every pair over the cycle with the real checker, but never the jump between cycles."""
 
+    _checkers: dict = {}  # one checker per design and margin: building one copies the clearance fields
+
     def __init__(self, *args, **kwargs):
         super().__init__(*args, **kwargs)
-        self.checker = PairChecker(self.design, margin=self.margin)
+        key = (self.design, self.margin)
+        if key not in self._checkers:
+            self._checkers[key] = PairChecker(self.design, margin=self.margin)
+        self.checker = self._checkers[key]
 
     def _safe(self, cmd):
         idx = {b: i for i, b in enumerate(self.lattice.ids)}
