@@ -162,6 +162,28 @@ def test_cli_exit_0_json_and_out(tmp_path, capsys):
 # ---------------------------------------------------------------------- the committed certificate
 def test_committed_certificate_is_reproduced():
     """Regenerates proofs/certificates/modboat.json: a kernel change that moves a number shows up here."""
-    committed = json.loads(COMMITTED.read_text())
-    fresh = json.loads(certify().to_json())
-    assert _strip_timings(fresh) == _strip_timings(committed)
+    committed = _strip_timings(json.loads(COMMITTED.read_text()))
+    fresh = _strip_timings(json.loads(certify().to_json()))
+    diffs = list(_differences(fresh, committed))
+    assert not diffs, f"{len(diffs)} differences, first: {diffs[:5]}; regenerate with " \
+        "`modboat-verify certify --out proofs/certificates --name modboat` if the change is intended"
+
+
+def _differences(a, b, path=""):
+    """Paths where two JSON values differ; floats within 1e-10 (the kernel reproduces to about 1e-11 m) agree."""
+    if isinstance(a, dict) and isinstance(b, dict):
+        for k in sorted(set(a) | set(b)):
+            if k not in a or k not in b:
+                yield f"{path}/{k} (missing)"
+            else:
+                yield from _differences(a[k], b[k], f"{path}/{k}")
+    elif isinstance(a, list) and isinstance(b, list):
+        if len(a) != len(b):
+            yield f"{path} (length {len(a)} vs {len(b)})"
+        for i, (x, y) in enumerate(zip(a, b)):
+            yield from _differences(x, y, f"{path}[{i}]")
+    elif isinstance(a, float) and isinstance(b, float):
+        if not math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-10):
+            yield f"{path}: {a!r} vs {b!r}"
+    elif a != b:
+        yield f"{path}: {a!r} vs {b!r}"
