@@ -387,6 +387,32 @@ class BatchResult:
         return bool(np.all(self.status == SAFE))
 
 
+@functools.lru_cache(maxsize=16)
+def _joined_pyramids(design: TailDesign, kinds: tuple, n):
+    """The fields of ``kinds`` concatenated for the batched kernel.
+
+    Cached because they are large (tens of MB at n = 1024) and every guard
+    needs the same ones; the arrays are shared, so nothing may write to them.
+    """
+    chunks, offs, ns = [], [], []
+    base = 0
+    nlev = 2
+    for k in _KINDS:
+        if k not in kinds:
+            ns.append(0)
+            offs.append(None)
+            continue
+        f = clearance_field(design, k, n)
+        chunks.append(f.pyr)
+        offs.append(f.pyr_off + base)
+        base += len(f.pyr)
+        ns.append(f.n)
+        nlev = len(f.pyr_off)
+    pyr = np.concatenate(chunks) if chunks else np.zeros(1)
+    pyr_offs = np.array([o if o is not None else np.zeros(nlev, dtype=np.int64) for o in offs], dtype=np.int64)
+    return pyr, pyr_offs, np.array(ns, dtype=np.int64)
+
+
 class PairChecker:
     """Batched rigorous checks of many neighbour-pair regions for one design and margin.
 
@@ -412,30 +438,12 @@ class PairChecker:
         self.table = outline_table(d)
         self.diagonal = diagonal_bound(d, margin=self.margin)
         self.offsets = np.array([pair_offset(d, k) for k in _KINDS], dtype=float)
-        need = [k for k in _KINDS if not (k.startswith("diagonal") and self.diagonal["holds"])]
-        fields = {}
-        if field_n is not None:
-            for k in need:
-                fields[k] = clearance_field(d, k, field_n)
-        self.fields = fields
-        nlev = None
-        chunks, offs, ns = [], [], []
-        base = 0
-        for k in _KINDS:
-            f = fields.get(k)
-            if f is None:
-                ns.append(0)
-                offs.append(None)
-                continue
-            chunks.append(f.pyr)
-            offs.append(f.pyr_off + base)
-            base += len(f.pyr)
-            ns.append(f.n)
-            nlev = len(f.pyr_off)
-        nlev = nlev or 2
-        self._pyr = np.concatenate(chunks) if chunks else np.zeros(1)
-        self._pyr_offs = np.array([o if o is not None else np.zeros(nlev, dtype=np.int64) for o in offs], dtype=np.int64)
-        self._pyr_ns = np.array(ns, dtype=np.int64)
+        need = tuple(k for k in _KINDS if not (k.startswith("diagonal") and self.diagonal["holds"]))
+        if field_n is None:
+            need = ()
+        self.fields = {k: clearance_field(d, k, field_n) for k in need}
+        self._pyr, self._pyr_offs, self._pyr_ns = _joined_pyramids(d, need, field_n)
+
 
     def check(self, kinds, regions, nverts=None, *, tol: float = math.inf, stop_at_witness: bool = False,
               max_evaluations: int = 20_000, report_tol: float = 1e-3) -> BatchResult:
