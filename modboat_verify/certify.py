@@ -627,7 +627,9 @@ def certify(
                 if not lat.controllable:
                     one_column += 1
                     continue
-                s = sweep_configuration(lat, design, checker, settings=polyomino_sweep, transition=transition)
+                # lower bounds only: the worst entries are refined once the sweep is done (see _worst)
+                s = sweep_configuration(lat, design, checker, settings=polyomino_sweep, transition=transition,
+                                        refine=False)
                 sweeps.append(s)
                 n_done += 1
                 if n_done % 250 == 0:
@@ -665,7 +667,7 @@ def certify(
 
     obligations = tuple(results[o] for o in _ob.OBLIGATION_IDS)
     findings = [f for o in obligations for f in o.findings]
-    worst = _worst(sweeps)
+    worst = _worst(sweeps, design, margin)
     sweep_unsafe = sum(s["unsafe"]["cycle"] + s["unsafe"]["jump"] for s in sweeps)
     if sweep_unsafe:
         w = min((e for k in worst.values() if k for e in (k["cycle"], k["jump"]) if e["least_found_m"] is not None),
@@ -747,8 +749,8 @@ def _named_row(lat: Lattice, s: dict) -> dict:
     return row
 
 
-def _worst(sweeps: list[dict]) -> dict:
-    """Per pair kind, the configuration and motion with the least sampled clearance."""
+def _worst(sweeps: list[dict], design: TailDesign, margin: float) -> dict:
+    """Per pair kind and motion, the configuration with the least sampled clearance (refined if it was not)."""
     out = {}
     for kind in _KINDS:
         best = {}
@@ -756,10 +758,15 @@ def _worst(sweeps: list[dict]) -> dict:
             cand = None
             for s in sweeps:
                 e = s["kinds"].get(kind, {}).get(motion)
-                if e is None or e["least_found_m"] is None:
+                if e is None:
                     continue
-                if cand is None or e["least_found_m"] < cand["least_found_m"]:
-                    cand = {**e, "configuration": s["name"]}
-            best[motion] = cand
+                if cand is None or e["lower_bound_m"] < cand[0]["lower_bound_m"]:
+                    cand = (e, s)
+            if cand is None:
+                best[motion] = None
+                continue
+            e, s = cand
+            refine_entry(design, e, margin)
+            best[motion] = {**e, "configuration": s["name"]}
         out[kind] = best if best.get("cycle") else None
     return out

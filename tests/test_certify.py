@@ -131,8 +131,9 @@ def test_cli_exit_1_when_an_obligation_fails(capsys):
 
 
 def test_cli_strict_exit_1_on_findings(small_cert, monkeypatch, capsys):
-    import modboat_verify.certify as certify_module
+    import sys
 
+    certify_module = sys.modules["modboat_verify.certify"]  # the package attribute `certify` is the function
     # the exit-code logic only: reuse the fixture's certificate (which has findings and holds)
     monkeypatch.setattr(certify_module, "certify", lambda *a, **k: small_cert)
     assert main(["certify", "--quiet"]) == 0
