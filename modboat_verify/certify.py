@@ -41,7 +41,7 @@ import numpy as np
 from . import __version__
 from .allocation import allocate
 from .checker import PairChecker, clearance_field, region_min
-from .clearance import _check_margin, kernel_error_bound, signed_clearance
+from .clearance import _check_margin, kernel_error_bound
 from .controller import amplitudes_for_forces
 from .design import TailDesign
 from .errors import DesignError, LatticeError

@@ -45,14 +45,14 @@ from __future__ import annotations
 import dataclasses
 import math
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Iterable
 
 import numpy as np
 
 from .allocation import allocate
 from .checker import diagonal_bound, region_min
 from .clearance import _check_design, _check_margin, kernel_error_bound, signed_clearance
-from .controller import WAKE_DIRECTIONS, amplitudes_for_forces
+from .controller import amplitudes_for_forces
 from .design import TailDesign
 from .lattice import Lattice
 
@@ -550,7 +550,7 @@ def obligation_h(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
     Examples
     --------
     >>> r = obligation_h(tol=1e-4)
-    >>> r.holds, round(r.min_clearance_m * 1000, 1)
+    >>> r.holds, round(r.least_found_m * 1000, 1)
     (True, 4.9)
     """
     t0 = time.perf_counter()
@@ -638,7 +638,7 @@ def obligation_v(design=None, *, margin: float = 0.0, tol: float = 1e-6, front_l
     Examples
     --------
     >>> r = obligation_v(tol=1e-4)
-    >>> r.holds, round(r.min_clearance_m * 1000, 1)
+    >>> r.holds, round(r.least_found_m * 1000, 1)
     (True, 17.6)
     """
     t0 = time.perf_counter()
