@@ -104,6 +104,6 @@ from .experiments import rise_time, rms_after, run_experiments, run_protocol  # 
 
 # Certification: the proof obligations of SPEC §5 and the certificate.
 from .obligations import Finding, ObligationResult, gamma_max  # noqa: E402
-from .certify import Certificate, certify  # noqa: E402
+from .certification import Certificate, certify  # noqa: E402
 
 __all__ += ["Finding", "ObligationResult", "gamma_max", "Certificate", "certify"]

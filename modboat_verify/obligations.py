@@ -1145,7 +1145,7 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str = "synchro
     counterexample : callable or None
         ``counterexample(model) -> dict or None``: a concrete reachable jump
         (configuration, commands, angles, clearance) to attach to a hazard;
-        :func:`~modboat_verify.certify.certify` passes one from its sweep.
+        :func:`~modboat_verify.certification.certify` passes one from its sweep.
 
     Examples
     --------

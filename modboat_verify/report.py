@@ -1,4 +1,4 @@
-"""Markdown report and collision-space figures for a :class:`~modboat_verify.certify.Certificate`.
+"""Markdown report and collision-space figures for a :class:`~modboat_verify.certification.Certificate`.
 
 ``write_report(cert, out_dir)`` writes ``certificate.json``, ``report.md`` and
 one PNG per pair kind: the clearance of the pair over motor-angle space (the
@@ -42,7 +42,7 @@ def markdown_report(cert, figures: dict | None = None) -> str:
 
     Examples
     --------
-    >>> from modboat_verify.certify import certify          # doctest: +SKIP
+    >>> from modboat_verify.certification import certify          # doctest: +SKIP
     >>> markdown_report(certify()).splitlines()[0]           # doctest: +SKIP
     '# Certificate: modboat'
     """

@@ -9,7 +9,7 @@ from pathlib import Path
 import pytest
 
 from modboat_verify import Lattice, TailDesign
-from modboat_verify.certify import SCHEMA_VERSION, SweepSettings, certify, sweep_configuration
+from modboat_verify.certification import SCHEMA_VERSION, SweepSettings, certify, sweep_configuration
 from modboat_verify.checker import PairChecker
 from modboat_verify.cli import main
 from modboat_verify.reference import reference_clearance
@@ -133,7 +133,7 @@ def test_cli_exit_1_when_an_obligation_fails(capsys):
 def test_cli_strict_exit_1_on_findings(small_cert, monkeypatch, capsys):
     import sys
 
-    certify_module = sys.modules["modboat_verify.certify"]  # the package attribute `certify` is the function
+    certify_module = sys.modules["modboat_verify.certification"]
     # the exit-code logic only: reuse the fixture's certificate (which has findings and holds)
     monkeypatch.setattr(certify_module, "certify", lambda *a, **k: small_cert)
     assert main(["certify", "--quiet"]) == 0

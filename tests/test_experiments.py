@@ -52,9 +52,11 @@ def test_rise_time_ignores_samples_before_the_step():
 @given(a=st.floats(0.01, 10.0), f=st.floats(0.1, 5.0))
 def test_rms_after_of_a_sine_is_amplitude_over_root_two(a, f):
     # Catches: mean instead of RMS, the window not applied (the huge value before t_from).
+    # The window holds a whole number of periods, so the exact RMS is a / sqrt(2).
     t = np.linspace(0.0, 50.0, 200001)
     err = np.where(t < 10.0, 1e3, a * np.sin(2 * math.pi * f * t))
-    assert rms_after(t, err, 10.0) == pytest.approx(a / math.sqrt(2.0), rel=1e-2)
+    t_to = 10.0 + math.floor(40.0 * f) / f
+    assert rms_after(t, err, 10.0, t_to) == pytest.approx(a / math.sqrt(2.0), rel=1e-2)
 
 
 def test_rms_after_edge_cases_and_iqr():

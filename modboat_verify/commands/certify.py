@@ -57,7 +57,7 @@ def _progress(quiet: bool):
 def run(args) -> int:
     import math
 
-    from ..certify import certify
+    from ..certification import certify
     from ..design import TailDesign
     from ..errors import DesignError
 
