@@ -6,9 +6,12 @@ each piece is an arc of an Archimedean spiral with positive curvature
 everywhere except at knots where the slope ``r'`` increases (reflex knots; the
 tent has one, opposite the tip).  We therefore cut the region into *convex
 sectors* ``{(rho, delta): delta in [d0, d1], rho <= r(delta)}`` at every
-reflex knot and so that no sector spans more than ``max_sector_span``; each
-sector is convex (a convex arc closed by two radii meeting at an angle below
-pi).  Each sector is approximated by its inscribed polygon: the centre plus
+reflex knot and so that no sector spans more than ``max_sector_span`` (pi by
+default; the arc holding the tip is cut so the tip lies mid-sector, where
+contacts happen).  Each sector is convex: a convex arc closed by two radii
+meeting at an angle of at most pi (at exactly pi they form one straight edge
+through the centre).  The paper's tent becomes three sectors: the front half
+``[-pi/2, pi/2]`` and two back quarters.  Each sector is approximated by its inscribed polygon: the centre plus
 arc vertices that include every knot, with the arc pieces subdivided evenly.
 
 Error bound.  On a linear piece, ``p(delta) = r(delta) (cos delta, sin delta)``
@@ -33,7 +36,7 @@ from .design import TailDesign
 __all__ = ["OutlineTable", "outline_table"]
 
 DEFAULT_CHORD_ERROR = 2.5e-8  # m, per outline; the kernel's bound is twice this plus GJK tolerance
-DEFAULT_MAX_SECTOR_SPAN = math.pi / 2  # rad; smaller sectors give tighter bounding circles
+DEFAULT_MAX_SECTOR_SPAN = math.pi  # rad; the tent becomes three sectors, the tip in the middle of one
 SUPPORT_BUCKETS = 2048  # per sector: pseudo-angle buckets that start the support search
 SUPPORT_SAMPLES = 2048  # per sector; interpolation slack r_max * pi / T = 0.14 mm for the paper's tail
 
@@ -95,7 +98,13 @@ class OutlineTable:
 
 
 def _split_points(kd: np.ndarray, kr: np.ndarray, max_span: float) -> list[float]:
-    """Sector boundaries over one turn starting at a reflex knot (or at kd[0])."""
+    """Sector boundaries over one turn starting at a reflex knot (or at kd[0]).
+
+    Cuts go at every reflex knot, and the arcs between are split evenly into
+    spans of at most ``max_span`` — except that the arc holding the tip (the
+    largest radius) is split so the tip lies in the middle of a sector: contacts
+    happen at the tip, and one sector there means one GJK run instead of two.
+    """
     n = len(kd) - 1  # pieces
     slopes = np.diff(kr) / np.diff(kd)
     reflex = []
@@ -107,11 +116,23 @@ def _split_points(kd: np.ndarray, kr: np.ndarray, max_span: float) -> list[float
     start = reflex[0] if reflex else kd[0]
     cuts = sorted({start + math.fmod(c - start + 4 * math.pi, 2 * math.pi) for c in reflex} | {start})
     cuts.append(start + 2 * math.pi)
+    tip = float(kd[int(np.argmax(kr[:-1]))])
+    tip = start + math.fmod(tip - start + 4 * math.pi, 2 * math.pi)
     out = [cuts[0]]
-    for a, b in zip(cuts[:-1], cuts[1:]):
+
+    def even(a, b):
         k = max(1, math.ceil((b - a) / max_span - 1e-12))
         for j in range(1, k + 1):
             out.append(a + (b - a) * j / k)
+
+    for a, b in zip(cuts[:-1], cuts[1:]):
+        half = 0.5 * max_span
+        if a + half < tip < b - half:
+            even(a, tip - half)
+            even(tip - half, tip + half)
+            even(tip + half, b)
+        else:
+            even(a, b)
     return out
 
 

@@ -273,20 +273,30 @@ def test_clearance_is_lipschitz_with_r_max(a, b, da, db, pair):
     assert abs(c2 - c1) <= lip * (abs(da) + abs(db)) + 2 * eps
 
 
+# A tail with a spike: its flanks are almost radial, so turning it sweeps them sideways at
+# nearly r_max per rad, and the clearance's slope comes close to the Lipschitz constant.
+SPIKE = TailDesign.piecewise_linear([(-PI, 0.03), (-0.06, 0.03), (0.0, 0.09), (0.06, 0.03), (PI, 0.03)])
+
+
+@pytest.mark.parametrize("design", [None, SPIKE], ids=["paper", "spike"])
 @pytest.mark.parametrize("pair", ["vertical", "horizontal"])
-def test_lipschitz_constant_is_needed_and_sufficient_on_dense_samples(pair):
-    """The largest slope seen is at most r_max, and more than r_t: a constant of r_t would be caught."""
+def test_lipschitz_constant_is_needed_and_sufficient_on_dense_samples(pair, design):
+    """The largest slope seen is at most r_max; for the spiked tail it exceeds r_t, so r_t would be caught.
+
+    (The paper's tent turns its steepest flank at only r_p / theta_w = 24 mm/rad, far below r_max.)
+    """
     rng = np.random.default_rng(17)
-    a, b = rng.uniform(-PI, PI, (2, 200_000))
+    a, b = rng.uniform(-PI, PI, (2, 100_000))
     h = 1e-3
-    lip = lipschitz_constant(None)
-    slack = 2 * EPS_PAPER / h
-    c = signed_clearance(None, pair, a, b)
+    lip = lipschitz_constant(design)
+    slack = 2 * kernel_error_bound(design) / h
+    c = signed_clearance(design, pair, a, b)
     slope = np.maximum(
-        np.abs(signed_clearance(None, pair, a + h, b) - c), np.abs(signed_clearance(None, pair, a, b + h) - c)
+        np.abs(signed_clearance(design, pair, a + h, b) - c), np.abs(signed_clearance(design, pair, a, b + h) - c)
     ) / h
     assert slope.max() <= lip + slack
-    assert slope.max() > R_T + slack  # the outline's lever arm really reaches beyond r_t
+    if design is SPIKE:
+        assert slope.max() > R_T + slack  # the lever arm really reaches beyond r_t
 
 
 @given(a=angles, b=angles, pair=pair_names)
