@@ -33,9 +33,8 @@ _MIN_BOX = 1e-9  # rad
 
 
 @njit(cache=True)
-def _intersects(x0, x1, y0, y1, rx, ry, nv):
-    """Separating-axis test: does the box meet the convex polygon (rx, ry)[:nv]?"""
-    # box axes
+def _bbox(rx, ry, nv):
+    """Bounding box (x min, x max, y min, y max) of the polygon (rx, ry)[:nv]."""
     mnx = rx[0]
     mxx = rx[0]
     mny = ry[0]
@@ -45,6 +44,14 @@ def _intersects(x0, x1, y0, y1, rx, ry, nv):
         mxx = max(mxx, rx[k])
         mny = min(mny, ry[k])
         mxy = max(mxy, ry[k])
+    return mnx, mxx, mny, mxy
+
+
+@njit(cache=True)
+def _intersects(x0, x1, y0, y1, rx, ry, nv):
+    """Separating-axis test: does the box meet the convex polygon (rx, ry)[:nv]?"""
+    # box axes
+    mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
     if mxx < x0 or mnx > x1 or mxy < y0 or mny > y1:
         return False
     # polygon edge normals
@@ -195,15 +202,7 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
                 ub = v
                 wa = px
                 wb = py
-    mnx = rx[0]
-    mxx = rx[0]
-    mny = ry[0]
-    mxy = ry[0]
-    for k in range(1, nv):
-        mnx = min(mnx, rx[k])
-        mxx = max(mxx, rx[k])
-        mny = min(mny, ry[k])
-        mxy = max(mxy, ry[k])
+    mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
     # stack entries: level (>= 0 pyramid level, -1 raw box), x0, x1, y0, y1
     sp = 0
     nlev = len(pyr_off) - 1

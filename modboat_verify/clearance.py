@@ -118,6 +118,19 @@ def _angles(name: str, value) -> np.ndarray:
     return arr
 
 
+def _flat_angles(phi_a, phi_b):
+    """Checked, broadcast, flattened float64 copies of both angle arguments, and their shape."""
+    a = _angles("phi_a", phi_a)
+    b = _angles("phi_b", phi_b)
+    try:
+        a2, b2 = np.broadcast_arrays(a, b)
+    except ValueError:
+        raise ValueError(f"phi_a shape {a.shape} and phi_b shape {b.shape} do not broadcast") from None
+    fa = np.ascontiguousarray(a2, dtype=float).ravel()
+    fb = np.ascontiguousarray(b2, dtype=float).ravel()
+    return fa, fb, a2.shape
+
+
 def _check_margin(margin) -> float:
     if isinstance(margin, bool) or not isinstance(margin, numbers.Real) or not math.isfinite(margin) or margin < 0:
         raise ValueError(f"margin={margin!r} must be a finite length >= 0 in m")
@@ -162,19 +175,12 @@ def signed_clearance(design, pair, phi_a, phi_b):
     """
     design = _check_design(design)
     dx, dy = pair_offset(design, pair)
-    a = _angles("phi_a", phi_a)
-    b = _angles("phi_b", phi_b)
-    try:
-        a2, b2 = np.broadcast_arrays(a, b)
-    except ValueError:
-        raise ValueError(f"phi_a shape {a.shape} and phi_b shape {b.shape} do not broadcast") from None
-    fa = np.ascontiguousarray(a2, dtype=float).ravel()
-    fb = np.ascontiguousarray(b2, dtype=float).ravel()
+    fa, fb, shape = _flat_angles(phi_a, phi_b)
     out = np.empty(fa.shape[0])
     _kernels.clearance_many(*_table_args(design), dx, dy, fa, fb, out)
-    if a2.ndim == 0:
+    if not shape:
         return float(out[0])
-    return out.reshape(a2.shape)
+    return out.reshape(shape)
 
 
 def collides(design, pair, phi_a, phi_b, *, margin: float = 0.0):
@@ -206,19 +212,12 @@ def collides(design, pair, phi_a, phi_b, *, margin: float = 0.0):
     design = _check_design(design)
     dx, dy = pair_offset(design, pair)
     m = _check_margin(margin)
-    a = _angles("phi_a", phi_a)
-    b = _angles("phi_b", phi_b)
-    try:
-        a2, b2 = np.broadcast_arrays(a, b)
-    except ValueError:
-        raise ValueError(f"phi_a shape {a.shape} and phi_b shape {b.shape} do not broadcast") from None
-    fa = np.ascontiguousarray(a2, dtype=float).ravel()
-    fb = np.ascontiguousarray(b2, dtype=float).ravel()
+    fa, fb, shape = _flat_angles(phi_a, phi_b)
     out = np.empty(fa.shape[0], dtype=np.bool_)
     _kernels.collides_many(*_table_args(design), dx, dy, fa, fb, m, out)
-    if a2.ndim == 0:
+    if not shape:
         return bool(out[0])
-    return out.reshape(a2.shape)
+    return out.reshape(shape)
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
