@@ -334,8 +334,10 @@ class Guard:
         The command the boats are executing when the guard starts (None: at rest).
     report_tol : float, m
         How far the reported lower bounds may lie below the best the clearance
-        field gives (``inf``: whatever level of the field decides the pair;
-        decisions are exact either way — this only sharpens the report).
+        field gives.  The default, 5 mm, keeps the reports informative (a pair
+        that clears by 20 mm is not reported as clearing by 0.02 mm) at a few
+        microseconds per check; ``inf`` reports whatever level of the field
+        decided the pair (fastest).  Decisions are exact either way.
     max_evaluations : int
         Kernel budget per region; exhausting it is ``undecided``, which fails.
     repair_steps, repair_rounds : int
@@ -374,7 +376,7 @@ class Guard:
         audit_log=None,
         observe: bool = False,
         initial=None,
-        report_tol: float = math.inf,
+        report_tol: float = 5e-3,
         max_evaluations: int = 20_000,
         repair_steps: int = 12,
         repair_rounds: int = 3,
