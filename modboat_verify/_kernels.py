@@ -388,8 +388,10 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
         i = k // ns
         j = k - i * ns
         cut = 0.0 if overlap else best
-        v0x = wcx[i] - wcx[ns + j]
-        v0y = wcy[i] - wcy[ns + j]
+        # GJK's first search direction: along the line of centres (A - B), where the closest
+        # points of far pairs lie; a warm start from the previous pair of a batch overrides it
+        v0x = -dx
+        v0y = -dy
         if ws[nws - 3] == k:
             v0x = ws[nws - 2]
             v0y = ws[nws - 1]
