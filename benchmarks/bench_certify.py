@@ -31,7 +31,7 @@ def main() -> None:
     ap.add_argument("--max-boats", type=int, default=8)
     ap.add_argument("--skip-polyominoes", action="store_true")
     args = ap.parse_args()
-    from modboat_verify.certification import certify
+    from modboat_verify.proof.certification import certify
 
     cold = _cold_run()
     print(f"paper design, paper configurations, cold process (fields rebuilt): {cold:.1f} s (target 30 s)")

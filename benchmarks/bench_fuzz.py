@@ -11,7 +11,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from modboat_verify.fuzz import run_campaign
+from modboat_verify.testing.fuzz import run_campaign
 
 __all__ = ["main", "FLOORS"]
 

@@ -11,7 +11,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import math
 import socket
 import tempfile
 import threading
@@ -21,8 +20,8 @@ from pathlib import Path
 import numpy as np
 
 from modboat_verify import Lattice, TailDesign
-from modboat_verify.controller import command_for_wrench
-from modboat_verify.guard import Guard
+from modboat_verify.model.controller import command_for_wrench
+from modboat_verify.runtime.guard import Guard
 
 DESIGN = TailDesign.modboat()
 
@@ -74,7 +73,7 @@ def bench_check(sizes, count: int) -> None:
     lat = square(3)
     with tempfile.TemporaryDirectory() as tmp:
         for fsync in (True, False):
-            from modboat_verify.audit import AuditLog
+            from modboat_verify.runtime.audit import AuditLog
 
             log = AuditLog(Path(tmp) / f"a{fsync}.jsonl", fsync=fsync)
             g = Guard(lat, audit_log=log)
@@ -164,8 +163,8 @@ def bench_proxy(count: int, rate_hz: float) -> None:
 
 def bench_handle(count: int) -> None:
     """The proxy's own work per datagram (decode, check, audit write without fsync, nine sends)."""
-    from modboat_verify.audit import AuditLog
-    from modboat_verify.proxy import GuardProxy
+    from modboat_verify.runtime.audit import AuditLog
+    from modboat_verify.runtime.proxy import GuardProxy
 
     lat = square(3)
     with tempfile.TemporaryDirectory() as tmp:

@@ -17,9 +17,10 @@ __all__ = ["main"]
 def main(argv=None) -> int:
     args = list(sys.argv[1:] if argv is None else argv)
     from modboat_verify import Lattice, Setpoint
-    from modboat_verify.clearance import warmup
-    from modboat_verify.experiments import run_experiments
-    from modboat_verify.sim import MotionCapture, Plant, Simulator, setpoint_schedule
+    from modboat_verify.kernel.warmup import warmup
+    from modboat_verify.sim.experiments import run_experiments
+    from modboat_verify.sim.plant import MotionCapture, Plant
+    from modboat_verify.sim.simulator import Simulator, setpoint_schedule
 
     warmup()
     lat = Lattice.from_file("L")

@@ -1,17 +1,36 @@
 """modboat-verify: proofs, tests and a runtime guard for docked Modboats.
 
+The package is layered; each layer may import only the layers before it:
+
+==============  =========================================================
+``model``       tail designs, lattices, allocation, controller, waveform,
+                one cycle's command
+``kernel``      tail outlines, the numba clearance kernels, the rigorous
+                region checker, the shapely reference
+``proof``       the paper's claims as obligations, ``certify``, certificates
+``runtime``     the guard, its audit log and the UDP proxy
+``testing``     fuzz campaigns, targets and Hypothesis strategies
+``sim``         the simulated tank, the contact monitor, the experiments
+``commands``    the command line
+==============  =========================================================
+
 The public names are re-exported here; everything else is internal.
 """
 
-__version__ = "0.1.0"
+import importlib as _importlib
+import importlib.abc as _abc
+import importlib.util as _util
+import sys as _sys
+import types as _types
 
+from ._version import __version__
 from .errors import CommandError, ControlError, DesignError, LatticeError, ModboatVerifyError
-from .design import TailDesign, wrap_angle
-from .lattice import Lattice, config_names, fixed_polyominoes
-from .allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
-from .command import BoatCommand, CycleCommand, check_command
-from .waveform import boundary_angles, motor_angles
-from .clearance import (
+from .model.design import TailDesign, wrap_angle
+from .model.lattice import Lattice, config_names, fixed_polyominoes
+from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
+from .model.command import BoatCommand, CycleCommand, check_command
+from .model.waveform import boundary_angles, motor_angles
+from .kernel.clearance import (
     PAIRS,
     CollisionMap,
     collides,
@@ -20,9 +39,9 @@ from .clearance import (
     lipschitz_constant,
     pair_offset,
     signed_clearance,
-    warmup,
 )
-from .controller import (
+from .kernel.warmup import warmup
+from .model.controller import (
     CollectiveController,
     Observation,
     Setpoint,
@@ -30,9 +49,21 @@ from .controller import (
     command_for_forces,
     command_for_wrench,
 )
-from .guard import Decision, Guard
-from .audit import AuditLog, read_audit, summarize
-from .proxy import GuardProxy
+from .proof.results import Finding, ObligationResult
+from .proof.gamma import gamma_max
+from .proof.certificate import Certificate
+from .proof.certification import certify
+from .runtime.decision import Decision
+from .runtime.guard import Guard
+from .runtime.audit import AuditLog, read_audit, summarize
+from .runtime.proxy import GuardProxy
+from .testing.fuzz import replay, run_campaign
+from .testing.campaign import register_target
+from .sim.monitor import Contact, ContactMonitor
+from .sim.plant import MotionCapture, Plant, Tank
+from .sim.simulator import SimResult, Simulator, setpoint_schedule, simulate
+from .sim.metrics import rise_time, rms_after
+from .sim.experiments import run_experiments, run_protocol
 
 __all__ = [
     "__version__",
@@ -92,18 +123,72 @@ __all__ = [
     "read_audit",
     "summarize",
     "GuardProxy",
+    "Finding",
+    "ObligationResult",
+    "gamma_max",
+    "Certificate",
+    "certify",
 ]
 
-# Fuzz campaigns (the Hypothesis strategies stay in modboat_verify.strategies: hypothesis is a test dependency).
-from .fuzz import register_target, replay, run_campaign  # noqa: E402
+# Module paths of the flat layout before the layers (``modboat_verify.checker`` and so on) keep
+# working for users' scripts: each resolves to its new module, or, where one module became
+# several, to a read-only module that holds the public and private names of all of them.
+_OLD_MODULES = {
+    "design": ('model.design',),
+    "lattice": ('model.lattice',),
+    "allocation": ('model.allocation',),
+    "controller": ('model.controller',),
+    "waveform": ('model.waveform',),
+    "command": ('model.command',),
+    "outline": ('kernel.outline',),
+    "_kernels": ('kernel._kernels',),
+    "_region": ('kernel._region',),
+    "clearance": ('kernel.clearance', 'kernel.warmup'),
+    "checker": ('kernel.checker',),
+    "reference": ('kernel.reference',),
+    "benchmark": ('kernel.benchmark',),
+    "obligations": ('proof.obligations', 'proof.gamma', 'proof.regions', 'proof.results'),
+    "certification": ('proof.certification', 'proof.certificate', 'proof.configurations'),
+    "report": ('proof.report',),
+    "guard": ('runtime.guard', 'runtime.decision'),
+    "_guard_kernels": ('runtime._guard_kernels',),
+    "audit": ('runtime.audit',),
+    "proxy": ('runtime.proxy',),
+    "strategies": ('testing.strategies',),
+    "fuzz": ('testing.fuzz', 'testing.campaign', 'testing.shrink'),
+    "_fuzz_targets": ('testing.targets.guard', 'testing.targets.allocation', 'testing.targets.controller', 'testing.targets.kernel'),
+    "monitor": ('sim.monitor',),
+    "experiments": ('sim.experiments', 'sim.metrics'),
+    "sim_fuzz": ('sim.target',),
+}
 
-# Closed-loop simulation, the contact monitor and the paper's experiments.
-from .monitor import Contact, ContactMonitor  # noqa: E402
-from .sim import MotionCapture, Plant, SimResult, Simulator, Tank, setpoint_schedule, simulate  # noqa: E402
-from .experiments import rise_time, rms_after, run_experiments, run_protocol  # noqa: E402
 
-# Certification: the proof obligations of SPEC §5 and the certificate.
-from .obligations import Finding, ObligationResult, gamma_max  # noqa: E402
-from .certification import Certificate, certify  # noqa: E402
+class _OldPathFinder(_abc.MetaPathFinder, _abc.Loader):
+    _specs: dict = {}
 
-__all__ += ["Finding", "ObligationResult", "gamma_max", "Certificate", "certify"]
+    def find_spec(self, fullname, path=None, target=None):
+        head, _, tail = fullname.partition(".")
+        if head != __name__ or tail not in _OLD_MODULES:
+            return None
+        return _util.spec_from_loader(fullname, self)
+
+    def create_module(self, spec):
+        parts = [_importlib.import_module(f"{__name__}.{m}") for m in _OLD_MODULES[spec.name.partition(".")[2]]]
+        if len(parts) == 1:
+            # the import system stamps the alias's spec on the module it gets; exec_module puts the real one back
+            self._specs[spec.name] = parts[0].__spec__
+            return parts[0]
+        merged = _types.ModuleType(spec.name, parts[0].__doc__)
+        for part in reversed(parts):
+            merged.__dict__.update({k: v for k, v in vars(part).items() if not k.startswith("__")})
+        merged.__all__ = [n for part in parts for n in getattr(part, "__all__", ())]
+        return merged
+
+    def exec_module(self, module):
+        real = self._specs.pop(module.__spec__.name, None)
+        if real is not None:
+            module.__spec__ = real
+
+
+if not any(isinstance(f, _OldPathFinder) for f in _sys.meta_path):
+    _sys.meta_path.append(_OldPathFinder())

@@ -40,7 +40,7 @@ def build_parser() -> argparse.ArgumentParser:
             "offers --deg; lengths print in mm, everything inside is SI."
         ),
     )
-    from . import __version__
+    from ._version import __version__
 
     parser.add_argument("--version", action="version", version=f"modboat-verify {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Parser)

@@ -2,17 +2,16 @@
 
 from __future__ import annotations
 
-import math
 
 import numpy as np
 import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import modboat_verify.allocation as allocation_mod
+import modboat_verify.model.allocation as allocation_mod
 from modboat_verify import ControlError, Lattice, TailDesign, allocate, drag_coefficients, structural_matrix
-from modboat_verify.allocation import drag_at_width
-from modboat_verify.strategies import lattices, wrenches
+from modboat_verify.model.allocation import drag_at_width
+from modboat_verify.testing.strategies import lattices, wrenches
 
 PAPER_C_L = [2.48, 4.67, 7.00, 9.75, 13.7]
 PAPER_C_R = [0.00040, 0.00650, 0.0320, 0.107, 0.307]

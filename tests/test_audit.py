@@ -9,9 +9,9 @@ import os
 import pytest
 
 from modboat_verify import Lattice
-from modboat_verify.audit import AuditError, AuditLog, format_summary, jsonable, read_audit, summarize
+from modboat_verify.runtime.audit import AuditError, AuditLog, format_summary, jsonable, read_audit, summarize
 from modboat_verify.cli import main
-from modboat_verify.guard import Guard
+from modboat_verify.runtime.guard import Guard
 
 PI = math.pi
 

@@ -9,10 +9,12 @@ from pathlib import Path
 import pytest
 
 from modboat_verify import Lattice, TailDesign
-from modboat_verify.certification import SCHEMA_VERSION, SweepSettings, certify, sweep_configuration
-from modboat_verify.checker import PairChecker
+from modboat_verify.proof.certificate import SCHEMA_VERSION
+from modboat_verify.proof.configurations import SweepSettings, sweep_configuration
+from modboat_verify.proof.certification import certify
+from modboat_verify.kernel.checker import PairChecker
 from modboat_verify.cli import main
-from modboat_verify.reference import reference_clearance
+from modboat_verify.kernel.reference import reference_clearance
 
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
@@ -133,7 +135,7 @@ def test_cli_exit_1_when_an_obligation_fails(capsys):
 def test_cli_strict_exit_1_on_findings(small_cert, monkeypatch, capsys):
     import sys
 
-    certify_module = sys.modules["modboat_verify.certification"]
+    certify_module = sys.modules["modboat_verify.proof.certification"]
     # the exit-code logic only: reuse the fixture's certificate (which has findings and holds)
     monkeypatch.setattr(certify_module, "certify", lambda *a, **k: small_cert)
     assert main(["certify", "--quiet"]) == 0

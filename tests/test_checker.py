@@ -23,15 +23,9 @@ from hypothesis import given, note, settings
 from hypothesis import strategies as st
 
 from modboat_verify import CycleCommand, TailDesign, kernel_error_bound, motor_angles, signed_clearance
-from modboat_verify import _region
-from modboat_verify.checker import (
-    PairChecker,
-    cycle_region,
-    diagonal_bound,
-    region_min,
-    transition_region,
-)
-from modboat_verify.reference import reference_clearance
+from modboat_verify.kernel import _region
+from modboat_verify.kernel.checker import PairChecker, cycle_region, diagonal_bound, region_min, transition_region
+from modboat_verify.kernel.reference import reference_clearance
 
 PI = math.pi
 GJK_SLACK = 1e-11  # the kernel may read up to GJK's gap (1e-12 m, plus rounding) below the true value
@@ -162,7 +156,7 @@ CASES = [
 @pytest.mark.parametrize("use_field", [False, True], ids=["no-field", "field"])
 @pytest.mark.parametrize("pair, region, margin", CASES)
 def test_verdict_is_never_contradicted_by_dense_sampling(pair, region, margin, use_field):
-    from modboat_verify.checker import clearance_field
+    from modboat_verify.kernel.checker import clearance_field
 
     field = clearance_field(None, pair, FIELD_N) if use_field else False
     r = region_min(None, pair, region, margin=margin, field=field)
@@ -172,7 +166,7 @@ def test_verdict_is_never_contradicted_by_dense_sampling(pair, region, margin, u
 
 @pytest.mark.parametrize("pair, region, margin", CASES)
 def test_results_agree_with_and_without_a_field(pair, region, margin):
-    from modboat_verify.checker import clearance_field
+    from modboat_verify.kernel.checker import clearance_field
 
     with_f = region_min(None, pair, region, margin=margin, field=clearance_field(None, pair, FIELD_N))
     without = region_min(None, pair, region, margin=margin, field=False)
@@ -257,7 +251,7 @@ def regions(draw):
        margin=st.sampled_from([0.0, 0.001, 0.01]), use_field=st.booleans(), seed=st.integers(0, 2**16))
 def test_random_regions_are_never_contradicted(region, pair, margin, use_field, seed):
     """Catches an unsound bound (safe where the kernel finds contact) or a witness outside its region."""
-    from modboat_verify.checker import clearance_field
+    from modboat_verify.kernel.checker import clearance_field
 
     field = clearance_field(None, pair, FIELD_N) if use_field else False
     r = region_min(None, pair, region, margin=margin, field=field)

@@ -20,7 +20,7 @@ from modboat_verify import (
     command_for_wrench,
     drag_coefficients,
 )
-from modboat_verify.strategies import lattices, wrenches
+from modboat_verify.testing.strategies import lattices, wrenches
 
 D = TailDesign.modboat()
 lattice_and_wrench = lattices(min_columns=2).flatmap(lambda lat: wrenches(lat).map(lambda w: (lat, w)))

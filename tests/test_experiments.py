@@ -11,17 +11,14 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from modboat_verify.cli import main
-from modboat_verify.experiments import (
+from modboat_verify.sim.experiments import (
     PAPER_TABLES,
     format_tables,
-    iqr,
     protocol_setpoints,
-    rise_time,
-    rms_after,
     run_experiments,
     run_protocol,
-    settle_time,
 )
+from modboat_verify.sim.metrics import iqr, rise_time, rms_after, settle_time
 
 
 @given(tau=st.floats(0.2, 20.0), gain=st.floats(-5.0, 5.0).filter(lambda g: abs(g) > 1e-3))

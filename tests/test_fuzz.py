@@ -8,18 +8,9 @@ import math
 import pytest
 
 from modboat_verify import cli
-from modboat_verify.fuzz import (
-    COUNTEREXAMPLE_FORMAT,
-    Target,
-    Violation,
-    decode_json,
-    encode_json,
-    register_target,
-    replay,
-    run_campaign,
-    shrink,
-    target_names,
-)
+from modboat_verify.testing.campaign import COUNTEREXAMPLE_FORMAT, Target, Violation, register_target, target_names
+from modboat_verify.testing.shrink import decode_json, encode_json, shrink
+from modboat_verify.testing.fuzz import replay, run_campaign
 
 
 class _Threshold(Target):

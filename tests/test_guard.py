@@ -14,10 +14,10 @@ import pytest
 from hypothesis import given, note, strategies as st
 
 from modboat_verify import CycleCommand, Lattice, TailDesign
-from modboat_verify.controller import command_for_wrench
-from modboat_verify.guard import Guard
-from modboat_verify.reference import reference_clearance, reference_error_bound
-from modboat_verify.strategies import lattices
+from modboat_verify.model.controller import command_for_wrench
+from modboat_verify.runtime.guard import Guard
+from modboat_verify.kernel.reference import reference_clearance, reference_error_bound
+from modboat_verify.testing.strategies import lattices
 
 PI = math.pi
 DESIGN = TailDesign.modboat()
@@ -404,7 +404,7 @@ def test_decisions_deterministic_and_table_matches_exact_checker(session):
 def test_cell_polygons_cover_the_cycles_they_certify():
     # Every cycle segment with amplitudes in a cell lies in the union of the cell's two polygons.
     shapely = pytest.importorskip("shapely")
-    from modboat_verify import _guard_kernels
+    from modboat_verify.runtime import _guard_kernels
 
     h = 2.0**-5
     q = 4

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import math
 from pathlib import Path
 
 import numpy as np
@@ -11,8 +10,8 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from modboat_verify import ControlError, Lattice, LatticeError, TailDesign, fixed_polyominoes
-from modboat_verify.lattice import NEIGHBOUR_KINDS, PAPER_CONFIGS, POLYOMINO_COUNTS, config_names
-from modboat_verify.strategies import lattices
+from modboat_verify.model.lattice import NEIGHBOUR_KINDS, PAPER_CONFIGS, POLYOMINO_COUNTS, config_names
+from modboat_verify.testing.strategies import lattices
 
 ROOT = Path(__file__).resolve().parents[1]
 

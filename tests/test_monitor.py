@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from modboat_verify import CollectiveController, CycleCommand, Lattice, Setpoint, TailDesign
-from modboat_verify.monitor import ContactMonitor
-from modboat_verify.reference import reference_clearance
-from modboat_verify.sim import Simulator
+from modboat_verify.sim.monitor import ContactMonitor
+from modboat_verify.kernel.reference import reference_clearance
+from modboat_verify.sim.simulator import Simulator
 
 D = TailDesign.modboat()
 COLUMN = Lattice.from_ascii("#\n#")  # one vertical pair: boat 1 in front of boat 2

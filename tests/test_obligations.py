@@ -15,10 +15,12 @@ import pytest
 from hypothesis import given, strategies as st
 
 from modboat_verify import Lattice, TailDesign, allocate
-from modboat_verify import obligations as ob
-from modboat_verify.controller import amplitudes_for_forces
-from modboat_verify.reference import reference_clearance, reference_error_bound
-from modboat_verify.clearance import kernel_error_bound
+from modboat_verify.proof.gamma import gamma_max, obligation_b
+from modboat_verify.proof.obligations import obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
+from modboat_verify.proof.regions import column_regions, horizontal_regions, transition_regions, wake_ratios
+from modboat_verify.model.controller import amplitudes_for_forces
+from modboat_verify.kernel.reference import reference_clearance, reference_error_bound
+from modboat_verify.kernel.clearance import kernel_error_bound
 
 PI = math.pi
 
@@ -45,7 +47,7 @@ def _ref(design, w):
 
 # ---------------------------------------------------------------------- H
 def test_h_holds_on_paper_design_and_bound_is_not_undercut(paper):
-    r = ob.obligation_h(paper, tol=1e-5)
+    r = obligation_h(paper, tol=1e-5)
     assert r.holds and r.safety and r.proven
     ref = _ref(paper, r.witness)
     # the certified bound may not exceed the true clearance at a point of the region
@@ -55,20 +57,20 @@ def test_h_holds_on_paper_design_and_bound_is_not_undercut(paper):
 
 def test_h_fails_on_a_tail_that_reaches_its_side_neighbour(paper):
     fat = paper.replace(tail={"r_p": 0.0185, "theta_w": 0.75})  # tip r = 94.7 mm; reaches past the side neighbour
-    r = ob.obligation_h(fat, tol=1e-5)
+    r = obligation_h(fat, tol=1e-5)
     assert not r.holds
     assert r.least_found_m <= 0
     assert _ref(fat, r.witness) <= _slack(fat)
 
 
 def test_h_margin_larger_than_the_least_clearance_fails(paper):
-    r = ob.obligation_h(paper, margin=0.006, tol=1e-4)
+    r = obligation_h(paper, margin=0.006, tol=1e-4)
     assert not r.holds  # 6 mm > the 4.9 mm the pair actually keeps
 
 
 # ---------------------------------------------------------------------- V and B
 def test_v_holds_on_paper_design(paper):
-    r = ob.obligation_v(paper, tol=1e-5)
+    r = obligation_v(paper, tol=1e-5)
     assert r.holds
     ref = _ref(paper, r.witness)
     assert r.min_clearance_m <= ref + _slack(paper)
@@ -78,25 +80,25 @@ def test_v_holds_on_paper_design(paper):
 
 def test_v_fails_for_a_gamma_above_gamma_max(paper):
     bad = paper.replace(wake={"gamma": [1.0, 3.2, 1.07]})
-    r = ob.obligation_v(bad, tol=1e-5)
+    r = obligation_v(bad, tol=1e-5)
     assert not r.holds
     assert _ref(bad, r.witness) <= _slack(bad)
     assert r.witness["ratio"] == 3.2
 
 
 def test_gamma_max_brackets_first_contact(paper):
-    g = ob.gamma_max(paper, capped=True, precision=1e-3)
+    g = gamma_max(paper, capped=True, precision=1e-3)
     lo, hi = g["bracket"]
     assert hi - lo <= 1e-3
     # the upper end has a contact that shapely confirms (within both error bounds)
     a, b = g["witness_rad"]
     assert reference_clearance(paper, "vertical", a, b) <= _slack(paper) + 1e-6
     # and the ratio below the bracket is safe when re-checked from scratch
-    assert ob.obligation_v(paper.replace(wake={"gamma": [1.0, lo - 0.01]}), tol=1e-4).holds
+    assert obligation_v(paper.replace(wake={"gamma": [1.0, lo - 0.01]}), tol=1e-4).holds
 
 
 def test_gamma_max_uncapped_differs_from_paper_and_b_explains(paper):
-    r = ob.obligation_b(paper, precision=1e-3)
+    r = obligation_b(paper, precision=1e-3)
     assert r.holds
     gu = r.details["gamma_max"]["uncapped"]
     assert 2.1 < gu < 2.3
@@ -107,25 +109,25 @@ def test_gamma_max_uncapped_differs_from_paper_and_b_explains(paper):
 
 
 def test_b_fails_when_a_gamma_exceeds_capped_gamma_max(paper):
-    r = ob.obligation_b(paper.replace(wake={"gamma": [1.0, 3.2, 1.07]}), precision=1e-2)
+    r = obligation_b(paper.replace(wake={"gamma": [1.0, 3.2, 1.07]}), precision=1e-2)
     assert not r.holds
 
 
 # ---------------------------------------------------------------------- D
 def test_d_bound_settles_the_paper_design(paper):
-    r = ob.obligation_d(paper)
+    r = obligation_d(paper)
     assert r.holds and r.min_clearance_m == pytest.approx(2 * math.sqrt(2) * 0.0762 - 2 * 0.0912)
 
 
 def test_d_fails_for_a_long_tail_with_a_reference_confirmed_witness(long_tail):
-    r = ob.obligation_d(long_tail, tol=1e-4)
+    r = obligation_d(long_tail, tol=1e-4)
     assert not r.holds
     assert _ref(long_tail, r.witness) <= _slack(long_tail)
 
 
 # ---------------------------------------------------------------------- K
 def test_k_reports_the_papers_inconsistent_table(paper):
-    r = ob.obligation_k(paper)
+    r = obligation_k(paper)
     assert not r.holds and not r.safety
     ks = sorted(f.data["k"] for f in r.findings)
     assert ks == [2, 4]  # 1.49 vs 1/0.72; hold-last 1.07 vs 0.67/0.67
@@ -136,15 +138,15 @@ def test_k_reports_the_papers_inconsistent_table(paper):
 def test_k_holds_for_a_consistent_table(paper):
     d = paper.replace(wake={"alpha": [1.0, 0.8, 0.64], "gamma": [1.0, 1.25, 1.25]})
     # beyond the table: alpha holds at 0.64 (ratio 1.0) but gamma at 1.25 -> still one finding, at k = 4
-    r = ob.obligation_k(d)
+    r = obligation_k(d)
     assert [f.data["k"] for f in r.findings] == [4]
     d2 = paper.replace(wake={"alpha": [1.0, 0.8], "gamma": [1.0, 1.25, 1.0]})
-    assert ob.obligation_k(d2).holds
+    assert obligation_k(d2).holds
 
 
 # ---------------------------------------------------------------------- A
 def test_a_holds_for_the_allocation_code(paper):
-    r = ob.obligation_a(paper, [Lattice.from_file(n) for n in ("L", "square", "4LW")], n_random=24)
+    r = obligation_a(paper, [Lattice.from_file(n) for n in ("L", "square", "4LW")], n_random=24)
     assert r.holds and r.details["allocations_checked"] > 50
 
 
@@ -154,15 +156,15 @@ def test_a_catches_a_planted_allocation_bug(paper, monkeypatch):
         f[0] = np.nextafter(f[0], np.inf)  # one ulp off for the front boat of the long column
         return f
 
-    monkeypatch.setattr(ob, "allocate", skewed)
-    r = ob.obligation_a(paper, [Lattice.from_file("L")], n_random=6)
+    monkeypatch.setattr("modboat_verify.proof.obligations.allocate", skewed)
+    r = obligation_a(paper, [Lattice.from_file("L")], n_random=6)
     assert not r.holds
     assert r.witness["column_ids"]
 
 
 # ---------------------------------------------------------------------- X and R
 def test_x_synchronized_holds_independent_is_a_finding(paper):
-    r = ob.obligation_x(paper, tol=1e-4)
+    r = obligation_x(paper, tol=1e-4)
     assert r.holds
     assert r.details["other_model"]["holds"] is False
     f = next(f for f in r.findings if f.id == "X")
@@ -171,12 +173,12 @@ def test_x_synchronized_holds_independent_is_a_finding(paper):
 
 
 def test_x_independent_declared_fails(paper):
-    r = ob.obligation_x(paper, transition="independent", tol=1e-4)
+    r = obligation_x(paper, transition="independent", tol=1e-4)
     assert not r.holds
 
 
 def test_r_holds_and_reports_the_wake_order(paper):
-    r = ob.obligation_r(paper, tol=1e-4)
+    r = obligation_r(paper, tol=1e-4)
     assert r.holds and not r.safety
     assert r.findings and "direction of travel" in r.findings[0].message
 
@@ -203,7 +205,7 @@ def _inside(verts, p, eps=1e-9):
 def test_horizontal_regions_contain_every_cycle_point(p0a, p0b, aa, ab, c):
     """Catches: an H region builder that misses a centreline choice, a half-cycle or an amplitude range."""
     p = (p0a + math.cos(p0a) * aa * c, p0b + math.cos(p0b) * ab * c)
-    assert any(_inside(r["vertices"], p) for r in ob.horizontal_regions())
+    assert any(_inside(r["vertices"], p) for r in horizontal_regions())
 
 
 @given(st.floats(-0.2, 0.2), st.floats(-0.2, 0.2), st.floats(-1, 1), st.sampled_from(["L", "square", "3L", "P"]))
@@ -212,13 +214,13 @@ def test_column_regions_contain_the_controllers_column_motions(fx, tau, c, name)
     d = TailDesign.modboat()
     lat = Lattice.from_file(name)
     phi0, amp = amplitudes_for_forces(lat, d, allocate(lat, (fx, tau)))
-    ratio = max(w["alpha_ratio"] for w in ob.wake_ratios(d))
+    ratio = max(w["alpha_ratio"] for w in wake_ratios(d))
     for a_id, b_id in lat.vertical:
         i, j = lat.index_of(a_id), lat.index_of(b_id)
         assert phi0[i] == phi0[j]
         s = math.cos(phi0[i])
         p = (phi0[i] + s * amp[i] * c, phi0[j] + s * amp[j] * c)
-        regs = ob.column_regions(d, ratio, phi0=float(phi0[i]))
+        regs = column_regions(d, ratio, phi0=float(phi0[i]))
         assert any(_inside(r["vertices"], p, 1e-9) for r in regs), (name, fx, tau, p)
 
 
@@ -236,18 +238,18 @@ def test_transition_regions_contain_every_jump(model, s, t, a1, b1, a2, b2, pa, 
         p = (start[0] + s * (end[0] - start[0]), start[1] + s * (end[1] - start[1]))
     else:
         p = (start[0] + s * (end[0] - start[0]), start[1] + t * (end[1] - start[1]))
-    regs = ob.transition_regions(kind="horizontal", transition=model)
+    regs = transition_regions(kind="horizontal", transition=model)
     assert any(_inside(r["vertices"], p, 1e-9) for r in regs)
 
 
 def test_invalid_inputs_are_rejected(paper):
     with pytest.raises(ValueError, match="margin"):
-        ob.obligation_h(paper, margin=-1.0)
+        obligation_h(paper, margin=-1.0)
     with pytest.raises(ValueError, match="transition"):
-        ob.obligation_x(paper, transition="sometimes")
+        obligation_x(paper, transition="sometimes")
     with pytest.raises(ValueError, match="ratio"):
-        ob.column_regions(paper, -1.0)
+        column_regions(paper, -1.0)
     with pytest.raises(ValueError, match="phi0"):
-        ob.column_regions(paper, 1.2, phi0=1.0)
+        column_regions(paper, 1.2, phi0=1.0)
     with pytest.raises(TypeError):
-        ob.obligation_v("not a design")
+        obligation_v("not a design")

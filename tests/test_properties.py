@@ -11,19 +11,18 @@ import functools
 import math
 
 import numpy as np
-import pytest
 from hypothesis import given, note, settings
 from hypothesis import strategies as st
 
-from modboat_verify import CycleCommand, Lattice, TailDesign, allocate, structural_matrix
-from modboat_verify.checker import cycle_region, region_min, transition_region
-from modboat_verify.clearance import kernel_error_bound, signed_clearance
-from modboat_verify.controller import CollectiveController, Observation
-from modboat_verify.guard import Guard
-from modboat_verify.obligations import gamma_max
-from modboat_verify.reference import reference_clearance, reference_error_bound
-from modboat_verify.strategies import commands, designs, lattices, setpoints, wrenches
-from modboat_verify.waveform import boundary_angles
+from modboat_verify import CycleCommand, TailDesign, allocate, structural_matrix
+from modboat_verify.kernel.checker import cycle_region, region_min, transition_region
+from modboat_verify.kernel.clearance import kernel_error_bound, signed_clearance
+from modboat_verify.model.controller import CollectiveController, Observation
+from modboat_verify.runtime.guard import Guard
+from modboat_verify.proof.gamma import gamma_max
+from modboat_verify.kernel.reference import reference_clearance, reference_error_bound
+from modboat_verify.testing.strategies import commands, designs, lattices, setpoints, wrenches
+from modboat_verify.model.waveform import boundary_angles
 
 PAPER = TailDesign.modboat()
 A_MAX = PAPER.amplitude_max

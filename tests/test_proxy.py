@@ -15,9 +15,9 @@ import time
 import pytest
 
 from modboat_verify import Lattice
-from modboat_verify.audit import read_audit
-from modboat_verify.guard import Guard
-from modboat_verify.proxy import GuardProxy, format_boat_message, load_boats, parse_address
+from modboat_verify.runtime.audit import read_audit
+from modboat_verify.runtime.guard import Guard
+from modboat_verify.runtime.proxy import GuardProxy, format_boat_message, load_boats, parse_address
 
 PI = math.pi
 LAT = Lattice.from_ascii("##\n##")  # boats 1, 2 front; 3, 4 rear

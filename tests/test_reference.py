@@ -22,7 +22,7 @@ from hypothesis import assume, given, note, settings
 from hypothesis import strategies as st
 
 from modboat_verify import PAIRS, TailDesign, collides, collision_map, kernel_error_bound, pair_offset, signed_clearance
-from modboat_verify.reference import reference_clearance, reference_error_bound
+from modboat_verify.kernel.reference import reference_clearance, reference_error_bound
 
 PI = math.pi
 TOL = 1e-5  # m: 0.01 mm, the agreement the issue asks for

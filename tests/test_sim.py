@@ -8,8 +8,9 @@ import numpy as np
 import pytest
 
 from modboat_verify import CollectiveController, CycleCommand, Lattice, Setpoint, TailDesign
-from modboat_verify.allocation import drag_coefficients
-from modboat_verify.sim import MotionCapture, Plant, Simulator, Tank, setpoint_schedule
+from modboat_verify.model.allocation import drag_coefficients
+from modboat_verify.sim.plant import MotionCapture, Plant, Tank
+from modboat_verify.sim.simulator import Simulator, setpoint_schedule
 
 D = TailDesign.modboat()
 
@@ -106,7 +107,7 @@ def test_only_the_guards_command_reaches_the_boats():
 
 
 def test_default_guard_is_the_real_guard():
-    from modboat_verify.guard import Guard
+    from modboat_verify.runtime.guard import Guard
 
     sim = Simulator(Lattice.from_file("parallel-2"))
     assert isinstance(sim.guard, Guard)
@@ -252,8 +253,8 @@ def test_one_column_configuration_is_refused():
 
 # ---------------------------------------------------------------------- the closed-loop fuzz target
 def _closed_loop_target(**hooks):
-    from modboat_verify.fuzz import Context, target_names
-    from modboat_verify.sim_fuzz import ClosedLoopTarget
+    from modboat_verify.testing.campaign import Context, target_names
+    from modboat_verify.sim.target import ClosedLoopTarget
 
     assert "closed-loop" in target_names()
     return ClosedLoopTarget(Context(design=D, seed=0, hooks=hooks))

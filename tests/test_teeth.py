@@ -15,12 +15,12 @@ import types
 import numpy as np
 import pytest
 
-from modboat_verify.allocation import check_wrench, structural_matrix
-from modboat_verify.checker import PairChecker, cycle_region
-from modboat_verify.clearance import signed_clearance
-from modboat_verify.command import CycleCommand
+from modboat_verify.model.allocation import check_wrench, structural_matrix
+from modboat_verify.kernel.checker import PairChecker, cycle_region
+from modboat_verify.kernel.clearance import signed_clearance
+from modboat_verify.model.command import CycleCommand
 from modboat_verify.errors import CommandError
-from modboat_verify.fuzz import replay, run_campaign
+from modboat_verify.testing.fuzz import replay, run_campaign
 
 BUDGET_S = 4.0
 

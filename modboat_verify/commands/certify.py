@@ -57,9 +57,9 @@ def _progress(quiet: bool):
 def run(args) -> int:
     import math
 
-    from ..certification import certify
-    from ..design import TailDesign
     from ..errors import DesignError
+    from ..model.design import TailDesign
+    from ..proof.certification import certify
 
     design = None
     if args.design is not None:
@@ -81,7 +81,7 @@ def run(args) -> int:
         progress=_progress(args.quiet),
     )
     if args.out:
-        from ..report import write_report
+        from ..proof.report import write_report
 
         written = write_report(cert, args.out, stem=args.name)
         if not args.quiet:

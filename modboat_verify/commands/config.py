@@ -35,7 +35,7 @@ def register(subparsers) -> None:
 
 def describe(lattice, design, wrench=None, *, wake_rule="amplitude", wake_direction="forward") -> dict:
     """The JSON-ready model of a configuration (SI units; the key names carry them)."""
-    from ..allocation import allocate, check_wrench, drag_coefficients
+    from ..model.allocation import allocate, check_wrench, drag_coefficients
 
     drag = drag_coefficients(lattice, design)
     boats = []
@@ -73,7 +73,7 @@ def describe(lattice, design, wrench=None, *, wake_rule="amplitude", wake_direct
         "boats": boats,
     }
     if wrench is not None:
-        from ..controller import amplitudes_for_forces
+        from ..model.controller import amplitudes_for_forces
 
         w = check_wrench(wrench)
         f = allocate(lattice, w)
@@ -129,8 +129,8 @@ def _text(d: dict) -> str:
 
 
 def run(args) -> int:
-    from ..design import TailDesign
-    from ..lattice import Lattice
+    from ..model.design import TailDesign
+    from ..model.lattice import Lattice
 
     design = TailDesign.from_toml(args.design) if args.design else TailDesign.modboat()
     lattice = Lattice.from_file(args.config, design=design)

@@ -45,7 +45,7 @@ def _boats(text: str) -> int:
 
 
 def register(subparsers) -> None:
-    from ..fuzz import target_names
+    from ..testing.campaign import target_names
 
     names = list(target_names())
     p = subparsers.add_parser(
@@ -69,7 +69,7 @@ def register(subparsers) -> None:
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="motor model of the cycle-boundary jump (default synchronized)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
-                   help="import MODULE first (it may call modboat_verify.fuzz.register_target); repeatable")
+                   help="import MODULE first (it may call modboat_verify.testing.fuzz.register_target); repeatable")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     p.set_defaults(func=run_fuzz)
 
@@ -121,8 +121,8 @@ def _format_cx(c: dict) -> str:
 
 
 def run_fuzz(args) -> int:
-    from ..design import TailDesign
-    from ..fuzz import run_campaign
+    from ..model.design import TailDesign
+    from ..testing.fuzz import run_campaign
 
     _import_plugins(args.plugin)
     design = TailDesign.from_toml(args.design) if args.design else None
@@ -154,7 +154,7 @@ def run_fuzz(args) -> int:
 
 
 def run_replay(args) -> int:
-    from ..fuzz import replay
+    from ..testing.fuzz import replay
 
     _import_plugins(args.plugin)
     r = replay(args.file)

@@ -4,7 +4,7 @@
   the grid (NPZ) and a short summary of one neighbour pair's clearance over
   all motor angles.
 - ``clearance [DESIGN] --pair P --phi A B``: one signed clearance, in mm.
-- ``bench``: the kernel benchmark (:mod:`modboat_verify.benchmark`).
+- ``bench``: the kernel benchmark (:mod:`modboat_verify.kernel.benchmark`).
 
 Angles are read and printed in rad, or in degrees with ``--deg``; lengths
 print in mm; files and JSON hold SI values with the unit in every key.
@@ -105,13 +105,13 @@ def register(subparsers) -> None:
 
 def load_design(path):
     """The design from a file, or the paper's design when ``path`` is None (DesignError on a bad file)."""
-    from ..design import TailDesign
+    from ..model.design import TailDesign
 
     return TailDesign.modboat() if path is None else TailDesign.from_toml(path)
 
 
 def _check_pair(pair: str) -> str:
-    from ..clearance import PAIRS
+    from ..kernel.clearance import PAIRS
 
     if pair not in PAIRS:
         raise ValueError(f"--pair={pair!r} is unknown; use one of {', '.join(PAIRS)}")
@@ -183,7 +183,7 @@ def _window(arc) -> float:
 
 
 def plot_map(cmap, path, *, deg: bool = False) -> None:
-    """Write the collision-space figure of a :class:`~modboat_verify.clearance.CollisionMap` as a PNG.
+    """Write the collision-space figure of a :class:`~modboat_verify.kernel.clearance.CollisionMap` as a PNG.
 
     Clearance above the margin is shaded green (colour bar in mm), the
     contact region (clearance <= margin) is solid red with a black outline.
@@ -276,7 +276,7 @@ def _map_summary(cmap, png: Path, npz: Path) -> dict:
 
 def run_map(args) -> int:
     """``modboat-verify map``: write the PNG and NPZ, print the summary; exit 0."""
-    from ..clearance import collision_map
+    from ..kernel.clearance import collision_map
 
     design = load_design(args.design)
     pair = _check_pair(args.pair)
@@ -321,7 +321,7 @@ def run_map(args) -> int:
 
 def run_clearance(args) -> int:
     """``modboat-verify clearance``: print one signed clearance in mm; exit 0."""
-    from ..clearance import kernel_error_bound, signed_clearance
+    from ..kernel.clearance import kernel_error_bound, signed_clearance
 
     design = load_design(args.design)
     pair = _check_pair(args.pair)
@@ -347,8 +347,8 @@ def run_clearance(args) -> int:
 
 
 def run_bench(args) -> int:
-    """``modboat-verify bench``: run :func:`~modboat_verify.benchmark.kernel_benchmark`; exit 0."""
-    from ..benchmark import format_kernel_benchmark, kernel_benchmark
+    """``modboat-verify bench``: run :func:`~modboat_verify.kernel.benchmark.kernel_benchmark`; exit 0."""
+    from ..kernel.benchmark import format_kernel_benchmark, kernel_benchmark
 
     if args.pairs < 1:
         raise ValueError(f"--pairs={args.pairs!r} must be >= 1")

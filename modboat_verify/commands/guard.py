@@ -62,7 +62,7 @@ def register(subparsers) -> None:
 
 
 def _last_released(path, lattice):
-    from ..audit import read_audit
+    from ..runtime.audit import read_audit
 
     last = None
     for r in read_audit(path).records:
@@ -77,11 +77,18 @@ def _last_released(path, lattice):
 
 
 def run_serve(args) -> int:
-    from ..audit import AuditLog
-    from ..design import TailDesign
-    from ..guard import Guard
-    from ..lattice import Lattice
-    from ..proxy import DEFAULT_MAX_BYTES, GuardProxy, format_boat_message, load_boats, load_formatter, parse_address
+    from ..model.design import TailDesign
+    from ..model.lattice import Lattice
+    from ..runtime.audit import AuditLog
+    from ..runtime.guard import Guard
+    from ..runtime.proxy import (
+        DEFAULT_MAX_BYTES,
+        GuardProxy,
+        format_boat_message,
+        load_boats,
+        load_formatter,
+        parse_address,
+    )
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s",
                         stream=sys.stderr)
@@ -125,7 +132,7 @@ def run_serve(args) -> int:
 
 
 def run_audit(args) -> int:
-    from ..audit import format_summary, summarize
+    from ..runtime.audit import format_summary, summarize
 
     s = summarize(args.file)
     if args.json:

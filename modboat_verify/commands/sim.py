@@ -39,7 +39,7 @@ def parse_step(text: str) -> float:
 
 
 def register(subparsers) -> None:
-    from ..experiments import PROTOCOLS
+    from ..sim.experiments import PROTOCOLS
 
     p = subparsers.add_parser(
         "sim",
@@ -88,7 +88,7 @@ def register(subparsers) -> None:
 
 
 def _design(path):
-    from ..design import TailDesign
+    from ..model.design import TailDesign
 
     return TailDesign.from_toml(path) if path else TailDesign.modboat()
 
@@ -157,9 +157,10 @@ def write_plots(result, out_dir: Path, *, title: str = "") -> list[Path]:
 
 
 def run_sim(args) -> int:
-    from ..experiments import DEFAULT_SECONDS, protocol_setpoints, run_metrics
-    from ..lattice import Lattice
-    from ..sim import MotionCapture, Plant, Simulator, Tank
+    from ..model.lattice import Lattice
+    from ..sim.experiments import DEFAULT_SECONDS, protocol_setpoints, run_metrics
+    from ..sim.plant import MotionCapture, Plant, Tank
+    from ..sim.simulator import Simulator
 
     design = _design(args.design)
     lat = Lattice.from_file(args.config, design=design)
@@ -228,7 +229,7 @@ def run_sim(args) -> int:
 
 
 def run_experiments_cmd(args) -> int:
-    from ..experiments import PAPER_CONFIGS, format_tables, run_experiments
+    from ..sim.experiments import PAPER_CONFIGS, format_tables, run_experiments
 
     design = _design(args.design)
     configs = tuple(args.configs) if args.configs else PAPER_CONFIGS

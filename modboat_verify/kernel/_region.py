@@ -1,0 +1,363 @@
+"""numba kernels: rigorous minimum of the clearance over a convex region of angle space.
+
+A *region* is a convex polygon (1 to 8 vertices; a segment or a point is
+allowed) in unwrapped motor-angle coordinates ``(phi_a, phi_b)``.  The least
+clearance over it is bracketed by branch and bound over boxes:
+
+- a box's lower bound comes either from a precomputed min-pyramid of grid
+  cell bounds (see :mod:`modboat_verify.kernel.checker`) or from one kernel
+  evaluation at a point ``p`` of region-and-box, minus the kernel's error
+  bound, minus ``r_max`` times the largest L1 distance from ``p`` to the
+  clipped region (the Lipschitz bound of SPEC §3);
+- every kernel evaluation at a point of the region is also an upper bound on
+  the minimum, and a witness.
+
+The search refines a box while its lower bound is more than ``tol`` below the
+best value found, or while it does not yet decide ``clearance > margin``.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernels import _pair, _scratch
+
+__all__: list[str] = []
+
+SAFE = 0  # lower bound > margin: proven for the continuum
+UNSAFE = 1  # a point of the region has kernel clearance <= margin (a witness)
+UNDECIDED = 2  # budget or resolution exhausted between the two
+
+_PI = math.pi
+_STACK = 4096
+_MIN_BOX = 1e-9  # rad
+
+
+@njit(cache=True)
+def _bbox(rx, ry, nv):
+    """Bounding box (x min, x max, y min, y max) of the polygon (rx, ry)[:nv]."""
+    mnx = rx[0]
+    mxx = rx[0]
+    mny = ry[0]
+    mxy = ry[0]
+    for k in range(1, nv):
+        mnx = min(mnx, rx[k])
+        mxx = max(mxx, rx[k])
+        mny = min(mny, ry[k])
+        mxy = max(mxy, ry[k])
+    return mnx, mxx, mny, mxy
+
+
+@njit(cache=True)
+def _intersects(x0, x1, y0, y1, rx, ry, nv):
+    """Separating-axis test: does the box meet the convex polygon (rx, ry)[:nv]?"""
+    # box axes
+    mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
+    if mxx < x0 or mnx > x1 or mxy < y0 or mny > y1:
+        return False
+    # polygon edge normals
+    for k in range(nv):
+        m = k + 1 if k + 1 < nv else 0
+        ex = rx[m] - rx[k]
+        ey = ry[m] - ry[k]
+        if ex == 0.0 and ey == 0.0:
+            continue
+        nx = -ey
+        ny = ex
+        pmin = np.inf
+        pmax = -np.inf
+        for q in range(nv):
+            p = nx * rx[q] + ny * ry[q]
+            pmin = min(pmin, p)
+            pmax = max(pmax, p)
+        b0 = nx * x0 + ny * y0
+        b1 = nx * x1 + ny * y0
+        b2 = nx * x0 + ny * y1
+        b3 = nx * x1 + ny * y1
+        bmin = min(min(b0, b1), min(b2, b3))
+        bmax = max(max(b0, b1), max(b2, b3))
+        if bmax < pmin or bmin > pmax:
+            return False
+    return True
+
+
+@njit(cache=True)
+def _clip(rx, ry, nv, x0, x1, y0, y1, ox, oy, tx, ty):
+    """Sutherland-Hodgman clip of the polygon to the box; result in (ox, oy), count returned."""
+    n = nv
+    for k in range(n):
+        ox[k] = rx[k]
+        oy[k] = ry[k]
+    for side in range(4):
+        m = 0
+        for k in range(n):
+            px = ox[k]
+            py = oy[k]
+            qx = ox[k + 1] if k + 1 < n else ox[0]
+            qy = oy[k + 1] if k + 1 < n else oy[0]
+            if side == 0:
+                dp = px - x0
+                dq = qx - x0
+            elif side == 1:
+                dp = x1 - px
+                dq = x1 - qx
+            elif side == 2:
+                dp = py - y0
+                dq = qy - y0
+            else:
+                dp = y1 - py
+                dq = y1 - qy
+            if dp >= 0.0:
+                tx[m] = px
+                ty[m] = py
+                m += 1
+            if (dp >= 0.0) != (dq >= 0.0):
+                t = dp / (dp - dq)
+                tx[m] = px + t * (qx - px)
+                ty[m] = py + t * (qy - py)
+                m += 1
+        n = m
+        for k in range(n):
+            ox[k] = tx[k]
+            oy[k] = ty[k]
+        if n == 0:
+            return 0
+    return n
+
+
+@njit(cache=True)
+def region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+               margin, tol, ptol, stop_at_witness, max_evals, out):
+    """Bracket the least clearance over one convex region (see :func:`_region_min`)."""
+    ws, wi = _scratch(sec)
+    st = np.empty((_STACK, 5))
+    cbuf = np.empty((4, 32))
+    _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+                margin, tol, ptol, stop_at_witness, max_evals, out, ws, wi, st, cbuf)
+
+
+@njit(cache=True)
+def batch_region_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, rxs, rys, nvs,
+                     margin, tol, ptol, stop_at_witness, max_evals, out):
+    """Many regions in one call: region r uses pair kind ``kind[r]`` with offset ``offs[kind]``,
+    pyramid ``pyr[pyr_offs[kind, 0]:]`` (level offsets relative, ``pyr_ns[kind] == 0`` for none),
+    and vertices ``rxs[r, :nvs[r]]``, ``rys[r, :nvs[r]]``.  ``out[r, :7]`` as for one region."""
+    ws, wi = _scratch(sec)
+    st = np.empty((_STACK, 5))
+    cbuf = np.empty((4, 32))
+    res = np.empty(7)
+    for r in range(len(kind)):
+        k = kind[r]
+        _region_min(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
+                    rxs[r], rys[r], nvs[r], margin, tol, ptol, stop_at_witness, max_evals, res, ws, wi, st, cbuf)
+        for q in range(7):
+            out[r, q] = res[q]
+
+
+@njit(cache=True)
+def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
+                margin, tol, ptol, stop_at_witness, max_evals, out, ws, wi, st, cbuf):
+    """Bracket the least clearance over a convex region.
+
+    Parameters: kernel table (vx..bc), pair offset (dx, dy), kernel error
+    bound ``eps`` (m), Lipschitz constant ``lip`` (m/rad), the min-pyramid
+    (``pyr`` flat, ``pyr_off`` level offsets, ``pyr_n`` cells per axis at
+    level 0; ``pyr_n == 0`` for none), the region, ``margin`` and ``tol`` (m),
+    ``stop_at_witness`` (stop at the first witness <= margin), ``max_evals``.
+    ``ptol`` (m): pyramid boxes are refined while their bound is more than
+    ``ptol`` below the best leaf bound so far (a cheap, tighter report).
+
+    The reported lower bound is the least bound over the leaf boxes, and the
+    region lies in their union.  A box is refined when it must be to decide
+    against the margin (bound <= margin, no witness yet), or to bring the bound
+    within ``tol`` of the least value found; pyramid boxes, which cost no
+    kernel work, are also refined whenever they could lower the reported bound.
+
+    ``out`` receives: status, lower bound, least value found, witness phi_a,
+    witness phi_b, kernel evaluations, boxes visited.
+    """
+    cx = cbuf[0]
+    cy = cbuf[1]
+    tx = cbuf[2]
+    ty = cbuf[3]
+    ub = np.inf
+    wa = np.nan
+    wb = np.nan
+    evals = 0
+    if tol < np.inf or pyr_n == 0:
+        # early upper bounds from the region's vertices and centroid, for the precision rule
+        gx = 0.0
+        gy = 0.0
+        for k in range(nv + 1):
+            if k < nv:
+                px = rx[k]
+                py = ry[k]
+                gx += px
+                gy += py
+            else:
+                px = gx / nv
+                py = gy / nv
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, px, py, 0, 0.0, ws, wi)
+            evals += 1
+            if v < ub:
+                ub = v
+                wa = px
+                wb = py
+    mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
+    # stack entries: level (>= 0 pyramid level, -1 raw box), x0, x1, y0, y1
+    sp = 0
+    nlev = len(pyr_off) - 1
+    if pyr_n > 0:
+        top = nlev - 1
+        ntop = pyr_n >> top
+        h = 2.0 * _PI / ntop
+        i0 = int(math.floor((mnx + _PI) / h))
+        i1 = int(math.floor((mxx + _PI) / h))
+        j0 = int(math.floor((mny + _PI) / h))
+        j1 = int(math.floor((mxy + _PI) / h))
+        for i in range(i0, i1 + 1):
+            for j in range(j0, j1 + 1):
+                if sp < _STACK:
+                    st[sp, 0] = top
+                    st[sp, 1] = -_PI + i * h
+                    st[sp, 2] = -_PI + (i + 1) * h
+                    st[sp, 3] = -_PI + j * h
+                    st[sp, 4] = -_PI + (j + 1) * h
+                    sp += 1
+    else:
+        w = max(mxx - mnx, mxy - mny, 1e-12)
+        h = min(w, _PI / 8.0)
+        ni = max(1, int(math.ceil((mxx - mnx) / h)))
+        nj = max(1, int(math.ceil((mxy - mny) / h)))
+        for i in range(ni):
+            for j in range(nj):
+                if sp < _STACK:
+                    st[sp, 0] = -1
+                    st[sp, 1] = mnx + i * h
+                    st[sp, 2] = mxx if i + 1 == ni else mnx + (i + 1) * h
+                    st[sp, 3] = mny + j * h
+                    st[sp, 4] = mxy if j + 1 == nj else mny + (j + 1) * h
+                    sp += 1
+    lbg = np.inf
+    undecided = False
+    visited = 0
+    stopped = False
+    clb = np.empty(4)
+    order = np.empty(4, dtype=np.int64)
+    while sp > 0:
+        sp -= 1
+        lev = int(st[sp, 0])
+        x0 = st[sp, 1]
+        x1 = st[sp, 2]
+        y0 = st[sp, 3]
+        y1 = st[sp, 4]
+        if not _intersects(x0, x1, y0, y1, rx, ry, nv):
+            continue
+        visited += 1
+        if lev >= 0:
+            nk = pyr_n >> lev
+            hk = 2.0 * _PI / nk
+            i = int(math.floor((x0 + _PI) / hk + 0.5)) % nk
+            j = int(math.floor((y0 + _PI) / hk + 0.5)) % nk
+            lb = pyr[pyr_off[lev] + i * nk + j]
+        else:
+            nc = _clip(rx, ry, nv, x0, x1, y0, y1, cx, cy, tx, ty)
+            if nc == 0:
+                continue
+            px = 0.0
+            py = 0.0
+            for k in range(nc):
+                px += cx[k]
+                py += cy[k]
+            px /= nc
+            py /= nc
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, px, py, 0, 0.0, ws, wi)
+            evals += 1
+            if v < ub:
+                ub = v
+                wa = px
+                wb = py
+            rad = 0.0
+            for k in range(nc):
+                rad = max(rad, abs(cx[k] - px) + abs(cy[k] - py))
+            lb = v - eps - lip * rad
+        if stop_at_witness and ub <= margin:
+            stopped = True
+            break
+        decide = lb <= margin and ub > margin
+        # precision may spend at most half the budget: the decision against the margin comes first
+        precise = lb < ub - tol and 2 * evals < max_evals
+        if lev >= 1:
+            refine = decide or precise or lb < lbg - ptol
+        else:
+            refine = decide or precise
+        small = lev < 0 and max(x1 - x0, y1 - y0) < _MIN_BOX
+        if not refine or small or evals >= max_evals or sp + 4 > _STACK:
+            if refine and decide:
+                undecided = True
+            lbg = min(lbg, lb)
+            continue
+        xm = 0.5 * (x0 + x1)
+        ym = 0.5 * (y0 + y1)
+        child = lev - 1 if lev > 0 else -1
+        if child >= 0:
+            nc2 = pyr_n >> child
+            hc = 2.0 * _PI / nc2
+            for q in range(4):
+                cx0 = x0 if q < 2 else xm
+                cy0 = y0 if q % 2 == 0 else ym
+                ii = int(math.floor((cx0 + _PI) / hc + 0.5)) % nc2
+                jj = int(math.floor((cy0 + _PI) / hc + 0.5)) % nc2
+                clb[q] = pyr[pyr_off[child] + ii * nc2 + jj]
+                order[q] = q
+            # push the largest bound first so the smallest is explored first
+            for a in range(1, 4):
+                key = order[a]
+                b = a - 1
+                while b >= 0 and clb[order[b]] < clb[key]:
+                    order[b + 1] = order[b]
+                    b -= 1
+                order[b + 1] = key
+        else:
+            for q in range(4):
+                order[q] = q
+        for a in range(4):
+            q = order[a]
+            st[sp, 0] = child
+            st[sp, 1] = x0 if q < 2 else xm
+            st[sp, 2] = xm if q < 2 else x1
+            st[sp, 3] = y0 if q % 2 == 0 else ym
+            st[sp, 4] = ym if q % 2 == 0 else y1
+            sp += 1
+    if stopped:
+        lbg = -np.inf
+    elif lbg == np.inf:
+        lbg = ub - eps  # nothing left to bound: the region is a point already evaluated
+    if ub <= margin:
+        status = UNSAFE
+    elif lbg > margin and not undecided:
+        status = SAFE
+    else:
+        status = UNDECIDED
+    out[0] = status
+    out[1] = min(lbg, ub)
+    out[2] = ub
+    out[3] = wa
+    out[4] = wb
+    out[5] = evals
+    out[6] = visited
+
+
+@njit(cache=True)
+def cell_lower_bounds(samples, eps, lip, h, out):
+    """Level-0 pyramid: each cell's least corner sample minus eps and the Lipschitz slack lip * h."""
+    n = samples.shape[0]
+    for i in range(n):
+        i1 = i + 1 if i + 1 < n else 0
+        for j in range(n):
+            j1 = j + 1 if j + 1 < n else 0
+            m = min(min(samples[i, j], samples[i1, j]), min(samples[i, j1], samples[i1, j1]))
+            out[i, j] = m - eps - lip * h

@@ -1,0 +1,488 @@
+"""The one checker behind certificates and the runtime guard.
+
+Every safety question the suite asks reduces to: *over this set of motor
+angles of one neighbour pair, is the clearance always above the margin, and
+what is its least value?*  The sets that occur are convex polygons in the
+``(phi_a, phi_b)`` plane (SPEC §5):
+
+- one cycle of the waveform (phase-locked, ``phi0 in {0, pi}``) is the
+  segment from ``phi0 - A cos(phi0)`` to ``phi0 + A cos(phi0)`` in each angle,
+  traversed back and forth (:func:`cycle_region`);
+- a cycle-boundary jump under the ``synchronized`` motor model (every motor
+  slews linearly over the same interval) is the segment between the two
+  boundary points; under ``independent`` (any timing) it is the rectangle they
+  span (:func:`transition_region`);
+- the claims of the paper are unions of such sets (rectangles for H, fans of
+  segments for V, lines for B).
+
+:func:`region_min` brackets the least clearance over a region rigorously (see
+:mod:`modboat_verify.kernel._region`): the lower bound holds for the continuum, with
+the kernel's error bound and the Lipschitz constant ``r_max`` per angle
+(SPEC §3) accounted for.  A :class:`ClearanceField` (a min-pyramid of cell
+lower bounds on a periodic grid) makes most decisions without evaluating the
+kernel at all; it is built once per design and pair kind, cached in memory
+and on disk.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import functools
+import hashlib
+import math
+import numbers
+import os
+from pathlib import Path
+
+import numpy as np
+
+from ..kernel import _kernels, _region
+from ..model.design import TailDesign
+from .clearance import (
+    PAIRS,
+    _check_design,
+    _check_margin,
+    kernel_error_bound,
+    pair_offset,
+)
+from .outline import outline_table
+
+__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES']
+
+SAFE = "safe"
+UNSAFE = "unsafe"
+UNDECIDED = "undecided"
+_STATUS = {_region.SAFE: SAFE, _region.UNSAFE: UNSAFE, _region.UNDECIDED: UNDECIDED}
+TRANSITIONS = ("synchronized", "independent")
+
+#: kinds whose field is the axial / diagonal field turned by a quarter turn (exact rotation symmetry)
+_BASE_KIND = {
+    "horizontal": ("horizontal", 0),
+    "vertical": ("horizontal", 1),  # vertical(a, b) = horizontal(a + pi/2, b + pi/2)
+    "diagonal-right": ("diagonal-right", 0),
+    "diagonal-left": ("diagonal-right", 1),  # diagonal-left(a, b) = diagonal-right(a + pi/2, b + pi/2)
+}
+_KERNEL_VERSION = "gjk-sectors-2"
+
+
+@dataclasses.dataclass(frozen=True)
+class RegionResult:
+    """Bracket of the least clearance over a region of angle space.
+
+    Attributes
+    ----------
+    status : {"safe", "unsafe", "undecided"}
+        ``safe``: the true clearance exceeds the margin everywhere in the
+        region (a proof for the continuum).  ``unsafe``: the kernel finds
+        clearance <= margin at ``witness``.  ``undecided``: neither within
+        the budget (treat as unsafe).
+    lower_bound : float, m
+        Certified: the true clearance is >= this everywhere in the region
+        (``-inf`` when the search stopped at the first witness).
+    least_found : float, m
+        Least kernel clearance found at a point of the region (the true value
+        there is within the kernel error bound of it).
+    witness : (float, float), rad
+        Where ``least_found`` occurs.
+    evaluations, boxes : int
+        Kernel evaluations and boxes visited (cost).
+    """
+
+    status: str
+    lower_bound: float
+    least_found: float
+    witness: tuple[float, float]
+    evaluations: int
+    boxes: int
+
+    @property
+    def safe(self) -> bool:
+        return self.status == SAFE
+
+
+class ClearanceField:
+    """Min-pyramid of rigorous cell lower bounds of one pair kind's clearance on a periodic grid.
+
+    The grid has ``n`` nodes per axis at ``-pi + k 2 pi / n``.  A cell's
+    level-0 bound is its least corner sample minus the kernel error bound
+    minus ``r_max * h`` (every point of a cell is within L1 distance ``h`` of
+    a corner); level ``k`` holds minima of 2 x 2 blocks of level ``k - 1``.
+    """
+
+    def __init__(self, design: TailDesign, kind: str, samples: np.ndarray):
+        n = samples.shape[0]
+        self.design = design
+        self.kind = kind
+        self.n = n
+        self.samples = samples
+        eps = kernel_error_bound(design)
+        h = 2.0 * math.pi / n
+        lev0 = np.empty((n, n))
+        _region.cell_lower_bounds(samples, eps, design.r_max, h, lev0)
+        levels = [lev0]
+        while levels[-1].shape[0] > 8:
+            a = levels[-1]
+            m = a.shape[0] // 2
+            levels.append(a.reshape(m, 2, m, 2).min(axis=(1, 3)))
+        self.pyr = np.concatenate([lv.ravel() for lv in levels])
+        self.pyr_off = np.cumsum([0] + [lv.size for lv in levels]).astype(np.int64)
+        self.min_lower_bound = float(levels[-1].min())
+
+
+def _cache_dir() -> Path | None:
+    env = os.environ.get("MODBOAT_VERIFY_CACHE")
+    if env == "":
+        return None
+    base = Path(env) if env else Path.home() / ".cache" / "modboat-verify"
+    try:
+        base.mkdir(parents=True, exist_ok=True)
+    except OSError:
+        return None
+    return base
+
+
+def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
+    key = hashlib.sha256(f"{design.content_hash()}|{kind}|{n}|{_KERNEL_VERSION}".encode()).hexdigest()[:24]
+    cache = _cache_dir()
+    path = cache / f"field-{key}.npy" if cache else None
+    if path is not None and path.exists():
+        try:
+            arr = np.load(path, allow_pickle=False)
+            if arr.shape == (n, n) and arr.dtype == np.float64:
+                return arr
+        except (OSError, ValueError):
+            pass  # a torn or foreign file: recompute
+    t = outline_table(design)
+    dx, dy = pair_offset(design, kind)
+    phi = -math.pi + 2.0 * math.pi * np.arange(n) / n
+    out = np.empty((n, n))
+    _kernels.clearance_grid(t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, dx, dy, phi, phi, out)
+    if path is not None:
+        tmp = path.with_suffix(f".{os.getpid()}.tmp")
+        try:
+            with open(tmp, "wb") as fh:
+                np.save(fh, out)
+            os.replace(tmp, path)
+        except OSError:
+            pass
+    return out
+
+
+@functools.lru_cache(maxsize=16)
+def _field(design: TailDesign, kind: str, n: int) -> ClearanceField:
+    base, quarter = _BASE_KIND[kind]
+    if quarter:
+        s = _field(design, base, n).samples
+        return ClearanceField(design, kind, np.roll(s, (-(n // 4), -(n // 4)), axis=(0, 1)))
+    return ClearanceField(design, kind, _grid_samples(design, kind, n))
+
+
+def clearance_field(design=None, kind: str = "vertical", n: int = 1024) -> ClearanceField:
+    """The (cached) :class:`ClearanceField` of a design and pair kind.
+
+    Parameters
+    ----------
+    design : TailDesign or None
+    kind : str
+        One of the four pair names.
+    n : int
+        Grid nodes per axis; a power of two >= 16 (the pyramid halves it).
+        1024 costs about a million kernel evaluations once per design
+        (the samples are cached under ``$MODBOAT_VERIFY_CACHE``, default
+        ``~/.cache/modboat-verify``; set it empty to disable).
+    """
+    design = _check_design(design)
+    if kind not in PAIRS:
+        raise ValueError(f"kind={kind!r} is unknown; use one of {sorted(PAIRS)}")
+    if isinstance(n, bool) or not isinstance(n, numbers.Integral) or n < 16 or n & (n - 1):
+        raise ValueError(f"n={n!r} must be a power of two >= 16")
+    return _field(design, kind, int(n))
+
+
+def _region_arrays(region) -> tuple[np.ndarray, np.ndarray]:
+    pts = np.asarray(region, dtype=float)
+    if pts.ndim == 1 and pts.shape == (2,):
+        pts = pts[None, :]
+    if pts.ndim != 2 or pts.shape[1] != 2 or not 1 <= pts.shape[0] <= 8:
+        raise ValueError(f"region={region!r} must be 1 to 8 (phi_a, phi_b) vertices of a convex polygon, rad")
+    if not np.all(np.isfinite(pts)):
+        raise ValueError(f"region={region!r} has non-finite angles")
+    return np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+
+
+def region_min(
+    design,
+    pair,
+    region,
+    *,
+    margin: float = 0.0,
+    tol: float = 1e-6,
+    stop_at_witness: bool = False,
+    field: ClearanceField | bool | None = True,
+    max_evaluations: int = 200_000,
+    report_tol: float | None = None,
+) -> RegionResult:
+    """Rigorously bracket the least clearance of a pair over a convex region of angle space.
+
+    Parameters
+    ----------
+    design : TailDesign or None
+    pair : str or (float, float)
+        A pair name or an explicit offset (m); a field is used only for names.
+    region : array-like (k, 2), rad
+        Vertices of a convex polygon (a segment for k = 2, a point for k = 1)
+        in unwrapped ``(phi_a, phi_b)``, in order around the polygon.
+    margin : float, m
+        Clearance that counts as safe: safe means clearance > margin.
+    tol : float, m
+        Refine until the lower bound is within ``tol`` of the least value found.
+    stop_at_witness : bool
+        Return at the first point with clearance <= margin (fast rejection).
+    field : ClearanceField, True, False or None
+        True: the cached default field of the pair kind; False/None: none.
+    max_evaluations : int
+        Kernel-evaluation budget; exhausting it undecided gives ``undecided``.
+    report_tol : float or None, m
+        With a field: refine its cells (no kernel work) until the lower bound
+        is within this of the best the field can give; default ``min(tol, 0.5 mm)``.
+
+    Examples
+    --------
+    >>> r = region_min(None, "vertical", [(0.0, 0.0), (0.5, 0.5)], field=False)
+    >>> r.status, r.lower_bound > 0.03
+    ('safe', True)
+    """
+    design = _check_design(design)
+    dx, dy = pair_offset(design, pair)
+    margin = _check_margin(margin)
+    if not (isinstance(tol, numbers.Real) and tol > 0 and not math.isnan(tol)):
+        raise ValueError(f"tol={tol!r} must be a positive length in m (inf allowed)")
+    rx, ry = _region_arrays(region)
+    if field is True:
+        field = clearance_field(design, pair) if isinstance(pair, str) else None
+    elif field is False:
+        field = None
+    elif field is not None and not isinstance(field, ClearanceField):
+        raise TypeError(f"field={field!r} must be a ClearanceField, True, False or None")
+    if field is not None and (field.design != design or not isinstance(pair, str) or field.kind != pair):
+        raise ValueError(f"field for {field.kind!r} does not match pair={pair!r} and this design")
+    ptol = min(float(tol), 5e-4) if report_tol is None else float(report_tol)
+    return _region_min_raw(
+        design, dx, dy, field, rx, ry, margin, float(tol), ptol, bool(stop_at_witness), int(max_evaluations)
+    )
+
+
+def _region_min_raw(design, dx, dy, field, rx, ry, margin, tol, ptol, stop_at_witness, max_evaluations) -> RegionResult:
+    """Unchecked core of :func:`region_min` (callers have validated everything)."""
+    t = outline_table(design)
+    eps = kernel_error_bound(design)
+    if field is None:
+        pyr, off, n = _EMPTY_PYR, _EMPTY_OFF, 0
+    else:
+        pyr, off, n = field.pyr, field.pyr_off, field.n
+    out = np.empty(7)
+    _region.region_min(
+        t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, dx, dy, eps, design.r_max, pyr, off, n,
+        rx, ry, len(rx), margin, tol, ptol, stop_at_witness, max_evaluations, out,
+    )
+    return RegionResult(
+        status=_STATUS[int(out[0])],
+        lower_bound=float(out[1]),
+        least_found=float(out[2]),
+        witness=(float(out[3]), float(out[4])),
+        evaluations=int(out[5]),
+        boxes=int(out[6]),
+    )
+
+
+_EMPTY_PYR = np.zeros(1)
+_EMPTY_OFF = np.zeros(2, dtype=np.int64)
+
+
+def cycle_region(phi0_a: float, amp_a: float, phi0_b: float, amp_b: float) -> np.ndarray:
+    """The angles one cycle visits: a segment through ``(phi0_a, phi0_b)`` (phase lock, SPEC §4).
+
+    ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``; as ``cos(wt)`` runs over
+    [-1, 1] the pair moves along the segment from the ``cos(wt) = -1`` end to
+    the ``cos(wt) = 1`` end (the cycle boundary) and back.
+
+    Returns
+    -------
+    ndarray (2, 2), rad
+        Rows: the ``cos(wt) = -1`` point, the boundary point.
+    """
+    ca = math.cos(phi0_a)
+    cb = math.cos(phi0_b)
+    return np.array(
+        [[phi0_a - amp_a * ca, phi0_b - amp_b * cb], [phi0_a + amp_a * ca, phi0_b + amp_b * cb]],
+        dtype=float,
+    )
+
+
+def transition_region(start, end, transition: str = "synchronized") -> np.ndarray:
+    """Angles visited by a cycle-boundary jump from ``start`` to ``end`` (each ``(phi_a, phi_b)``).
+
+    ``synchronized``: both motors slew linearly over the same interval, so the
+    pair moves along the segment.  ``independent``: each motor moves
+    monotonically at its own timing, so any point of the spanned rectangle may
+    be visited.  Angles are unwrapped motor angles; a motor moves the direct
+    way between them, never around the other side.
+    """
+    (a0, b0), (a1, b1) = start, end
+    if transition == "synchronized":
+        return np.array([[a0, b0], [a1, b1]], dtype=float)
+    if transition == "independent":
+        xa, xb = min(a0, a1), max(a0, a1)
+        ya, yb = min(b0, b1), max(b0, b1)
+        return np.array([[xa, ya], [xb, ya], [xb, yb], [xa, yb]], dtype=float)
+    raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+
+
+def diagonal_bound(design=None, *, margin: float = 0.0) -> dict:
+    """The simple bound that settles diagonal pairs: ``2 sqrt(2) r_t - 2 r_max`` (SPEC §5 D).
+
+    Each outline lies in the disc of radius ``r_max`` about its centre, and
+    diagonal centres are ``2 sqrt(2) r_t`` apart, so the clearance is at least
+    the returned ``bound_m`` at every pair of angles.
+    """
+    design = _check_design(design)
+    margin = _check_margin(margin)
+    b = 2.0 * math.sqrt(2.0) * design.r_t - 2.0 * design.r_max
+    return {"bound_m": b, "holds": b > margin, "margin_left_m": b - margin}
+
+
+#: integer codes of the pair kinds in batched checks
+KIND_CODES = {"vertical": 0, "horizontal": 1, "diagonal-right": 2, "diagonal-left": 3}
+_KINDS = tuple(KIND_CODES)
+
+
+@dataclasses.dataclass(frozen=True, eq=False)
+class BatchResult:
+    """Results of :meth:`PairChecker.check`, one entry per region (arrays of equal length).
+
+    ``status`` holds the strings ``"safe"``, ``"unsafe"``, ``"undecided"``;
+    the other fields are as in :class:`RegionResult` (float arrays, m and rad).
+    """
+
+    status: np.ndarray
+    lower_bound: np.ndarray
+    least_found: np.ndarray
+    witness: np.ndarray  # (m, 2)
+    evaluations: np.ndarray
+
+    def __len__(self) -> int:
+        return len(self.status)
+
+    @property
+    def all_safe(self) -> bool:
+        return bool(np.all(self.status == SAFE))
+
+
+@functools.lru_cache(maxsize=16)
+def _joined_pyramids(design: TailDesign, kinds: tuple, n):
+    """The fields of ``kinds`` concatenated for the batched kernel.
+
+    Cached because they are large (tens of MB at n = 1024) and every guard
+    needs the same ones; the arrays are shared, so nothing may write to them.
+    """
+    chunks, offs, ns = [], [], []
+    base = 0
+    nlev = 2
+    for k in _KINDS:
+        if k not in kinds:
+            ns.append(0)
+            offs.append(None)
+            continue
+        f = clearance_field(design, k, n)
+        chunks.append(f.pyr)
+        offs.append(f.pyr_off + base)
+        base += len(f.pyr)
+        ns.append(f.n)
+        nlev = len(f.pyr_off)
+    pyr = np.concatenate(chunks) if chunks else np.zeros(1)
+    pyr_offs = np.array([o if o is not None else np.zeros(nlev, dtype=np.int64) for o in offs], dtype=np.int64)
+    return pyr, pyr_offs, np.array(ns, dtype=np.int64)
+
+
+class PairChecker:
+    """Batched rigorous checks of many neighbour-pair regions for one design and margin.
+
+    This is the object the guard holds: the kernel tables, one
+    :class:`ClearanceField` per pair kind that needs one, and the diagonal
+    bound.  Diagonal regions are settled by :func:`diagonal_bound` when it
+    exceeds the margin (no kernel work); otherwise like the other kinds.
+
+    Parameters
+    ----------
+    design : TailDesign or None
+    margin : float, m
+    field_n : int or None
+        Grid size of the fields (power of two); None for no fields (slower
+        queries, no start-up cost).
+    """
+
+    def __init__(self, design=None, *, margin: float = 0.0, field_n: int | None = 1024):
+        self.design = _check_design(design)
+        self.margin = _check_margin(margin)
+        d = self.design
+        self.eps = kernel_error_bound(d)
+        self.table = outline_table(d)
+        self.diagonal = diagonal_bound(d, margin=self.margin)
+        self.offsets = np.array([pair_offset(d, k) for k in _KINDS], dtype=float)
+        need = tuple(k for k in _KINDS if not (k.startswith("diagonal") and self.diagonal["holds"]))
+        if field_n is None:
+            need = ()
+        self.fields = {k: clearance_field(d, k, field_n) for k in need}
+        self._pyr, self._pyr_offs, self._pyr_ns = _joined_pyramids(d, need, field_n)
+
+
+    def check(self, kinds, regions, nverts=None, *, tol: float = math.inf, stop_at_witness: bool = False,
+              max_evaluations: int = 20_000, report_tol: float = 1e-3) -> BatchResult:
+        """Bracket the least clearance over each region.
+
+        Parameters
+        ----------
+        kinds : sequence of str or int
+            Pair kind of each region (names or :data:`KIND_CODES`).
+        regions : ndarray (m, k, 2), rad
+            Convex polygons, ``k <= 8`` vertices each, in unwrapped angles.
+        nverts : ndarray (m,) of int or None
+            Vertices used per region (default: all ``k``).
+        tol, stop_at_witness, max_evaluations, report_tol
+            As for :func:`region_min`; ``tol=inf`` only decides against the margin
+            (with a field, the bound is still brought within ``report_tol`` of
+            the field's best at no kernel cost).
+        """
+        codes = np.array([KIND_CODES[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
+        reg = np.asarray(regions, dtype=float)
+        if reg.ndim != 3 or reg.shape[2] != 2 or reg.shape[1] > 8 or reg.shape[0] != len(codes):
+            raise ValueError(f"regions of shape {reg.shape} must be (m, k<=8, 2) with m={len(codes)}")
+        if not np.all(np.isfinite(reg)):
+            raise ValueError("regions contain non-finite angles")
+        m = len(codes)
+        nv = np.full(m, reg.shape[1], dtype=np.int64) if nverts is None else np.asarray(nverts, dtype=np.int64)
+        rxs = np.ascontiguousarray(reg[:, :, 0])
+        rys = np.ascontiguousarray(reg[:, :, 1])
+        out = np.empty((m, 7))
+        diag = (codes >= 2) & self.diagonal["holds"]
+        work = ~diag
+        if work.any():
+            idx = np.nonzero(work)[0]
+            sub = np.empty((len(idx), 7))
+            t = self.table
+            _region.batch_region_min(
+                t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup, self.offsets, self.eps, self.design.r_max,
+                self._pyr, self._pyr_offs, self._pyr_ns, codes[idx], rxs[idx], rys[idx], nv[idx],
+                self.margin, float(tol), float(report_tol), bool(stop_at_witness), int(max_evaluations), sub,
+            )
+            out[idx] = sub
+        if diag.any():
+            out[diag] = (_region.SAFE, self.diagonal["bound_m"], np.nan, np.nan, np.nan, 0, 0)
+        names = np.array([SAFE, UNSAFE, UNDECIDED], dtype=object)
+        return BatchResult(
+            status=names[out[:, 0].astype(int)],
+            lower_bound=out[:, 1].copy(),
+            least_found=out[:, 2].copy(),
+            witness=out[:, 3:5].copy(),
+            evaluations=out[:, 5].astype(np.int64),
+        )

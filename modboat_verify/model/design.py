@@ -1,0 +1,473 @@
+"""Tail designs: the bottom-body outline of a Modboat and the paper's other parameters.
+
+A :class:`TailDesign` is one immutable value that carries everything the suite
+needs to know about a boat: the polar outline of its bottom body (SPEC §3), the
+waveform limits, the thrust map, the wake tables, mass and inertia, controller
+gains and drag tables (SPEC §4).  ``TailDesign.modboat()`` is the paper's
+design; ``TailDesign.from_toml(path)`` reads a design file such as
+``geometry/modboat.toml``.  A file may give only ``[tail]``: every other
+section then takes the paper's values.
+
+Outline convention (SPEC §3): ``delta`` is the angle about the boat's centre
+measured from the tail-tip direction ``psi = phi - pi/2``, counter-clockwise
+positive, wrapped to (-pi, pi].  The tent profile is
+``r(delta) = r_t + r_p * (1 - |delta| / theta_w)`` for every delta; a
+piecewise-linear profile interpolates knots ``(delta_k, r_k)`` periodically.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import tomllib
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..errors import DesignError
+
+__all__ = ['TailDesign', 'wrap_angle']
+
+_PI = math.pi
+_ANGLE_SNAP = 1e-9  # knots within this of +-pi are taken to be exactly +-pi
+
+
+def wrap_angle(angle):
+    """Wrap angles to (-pi, pi].
+
+    Parameters
+    ----------
+    angle : float or ndarray, rad
+
+    Returns
+    -------
+    float or ndarray, rad
+        Same shape, in (-pi, pi].
+
+    Examples
+    --------
+    >>> round(wrap_angle(3 * math.pi / 2), 6)
+    -1.570796
+    >>> wrap_angle(-math.pi) == math.pi
+    True
+    """
+    a = np.asarray(angle, dtype=float)
+    w = np.pi - np.mod(np.pi - a, 2.0 * np.pi)
+    if w.ndim == 0:
+        return float(w)
+    return w
+
+
+# The paper's values; every section of a design file defaults to these.
+_PAPER: dict[str, dict[str, Any]] = {
+    "tail": {  # Appendix B, table "Tail parameters"
+        "profile": "tent",
+        "r_t": 0.0762,
+        "r_p": 0.015,
+        "theta_w": 0.62,
+    },
+    "waveform": {  # Sec. III: T = 1.5 s, amplitudes capped at 2.5 rad, dead zone below 0.75 rad
+        "period_s": 1.5,
+        "amplitude_max_rad": 2.5,
+        "amplitude_deadzone_rad": 0.75,
+    },
+    "thrust": {  # Sec. III, figure "force vs amplitude": linear on [0.75, 2.75] rad; slope not printed
+        "slope_n_per_rad": 0.02,
+        "slope_is_estimate": True,
+    },
+    "wake": {  # Sec. IV, table "Thrust proportions alpha and wake compensation gamma"
+        "alpha": [1.0, 0.72, 0.67],
+        "gamma": [1.0, 1.49, 1.07],
+        "beyond_table": "hold-last",
+    },
+    "boat": {  # Sec. II, table "Mass and inertia" (N = 1)
+        "mass_kg": 0.66,
+        "inertia_kg_m2": 0.00205,
+    },
+    "gains": {  # Sec. V, table "Controller coefficients"
+        "k_pv": 0.6,
+        "k_dv": 0.1,
+        "k_ptheta": 1.0,
+        "k_dtheta": 0.2,
+    },
+    "drag": {  # Sec. II-B, table "Mass and inertia" (parallel configurations, N = 1..5)
+        "c_l_kg_per_m": [2.48, 4.67, 7.00, 9.75, 13.7],
+        "c_r_kg_m2": [0.00040, 0.00650, 0.0320, 0.107, 0.307],
+    },
+}
+
+_TAIL_KEYS = {
+    "tent": {"profile", "r_t", "r_p", "theta_w"},
+    "piecewise-linear": {"profile", "r_t", "knots"},
+}
+_WAKE_RULES = ("hold-last",)
+
+
+def _number(section: str, key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
+    if isinstance(value, bool) or not isinstance(value, (int, float)):
+        raise DesignError(f"[{section}] {key}={value!r} must be a number")
+    v = float(value)
+    if not math.isfinite(v):
+        raise DesignError(f"[{section}] {key}={value!r} must be finite")
+    if positive and not v > 0:
+        raise DesignError(f"[{section}] {key}={v!r} must be > 0")
+    if nonneg and not v >= 0:
+        raise DesignError(f"[{section}] {key}={v!r} must be >= 0")
+    return v
+
+
+def _numbers(section: str, key: str, value: Any, *, positive: bool = True, min_len: int = 1) -> tuple[float, ...]:
+    if not isinstance(value, (list, tuple)) or len(value) < min_len:
+        raise DesignError(f"[{section}] {key}={value!r} must be a list of at least {min_len} numbers")
+    return tuple(_number(section, f"{key}[{i}]", v, positive=positive) for i, v in enumerate(value))
+
+
+def _check_knots(value: Any) -> tuple[tuple[float, float], ...]:
+    if not isinstance(value, (list, tuple)) or len(value) < 2:
+        raise DesignError(f"[tail] knots={value!r} must be a list of at least two [delta_rad, r_m] pairs")
+    out: list[tuple[float, float]] = []
+    for i, k in enumerate(value):
+        if not isinstance(k, (list, tuple)) or len(k) != 2:
+            raise DesignError(f"[tail] knots[{i}]={k!r} must be a pair [delta_rad, r_m]")
+        d = _number("tail", f"knots[{i}].delta", k[0])
+        r = _number("tail", f"knots[{i}].r", k[1])
+        if abs(d - _PI) < _ANGLE_SNAP:
+            d = _PI
+        elif abs(d + _PI) < _ANGLE_SNAP:
+            d = -_PI
+        if not -_PI <= d <= _PI:
+            raise DesignError(f"[tail] knots[{i}].delta={d!r} must be in [-pi, pi] rad")
+        if not r > 0:
+            raise DesignError(f"[tail] knots[{i}].r={r!r} must be > 0 m (the outline radius must be positive everywhere)")
+        out.append((d, r))
+    for i in range(1, len(out)):
+        if not out[i][0] > out[i - 1][0]:
+            raise DesignError(
+                f"[tail] knots out of order: knots[{i}].delta={out[i][0]!r} must be greater than "
+                f"knots[{i - 1}].delta={out[i - 1][0]!r}"
+            )
+    if out[0][0] == -_PI and out[-1][0] == _PI and abs(out[0][1] - out[-1][1]) > 1e-12:
+        raise DesignError(
+            f"[tail] knots at delta=-pi and delta=pi are the same direction but give r={out[0][1]!r} "
+            f"and r={out[-1][1]!r}"
+        )
+    return tuple(out)
+
+
+@dataclasses.dataclass(frozen=True)
+class TailDesign:
+    """An immutable Modboat design: tail outline plus the paper's other parameters.
+
+    Build one with :meth:`modboat`, :meth:`from_toml` or :meth:`from_dict`;
+    derive variants with :meth:`replace`.  All values are SI (m, rad, s, kg, N).
+
+    Attributes
+    ----------
+    profile : {"tent", "piecewise-linear"}
+    r_t : float, m
+        Top-body radius; docked neighbours sit ``2 r_t`` apart.
+    r_p, theta_w : float (m, rad) or None
+        Tent parameters (None for a piecewise-linear profile).
+    knots : tuple of (delta rad, r m)
+        The outline as polar knots relative to the tail-tip direction, in
+        increasing delta over [-pi, pi], interpolated linearly and periodically.
+        For the tent these are ``(-pi, r_back), (0, r_t + r_p), (pi, r_back)``.
+    period_s, amplitude_max, amplitude_deadzone : float (s, rad, rad)
+    thrust_slope : float, N/rad
+        Slope ``k`` of the thrust map ``f0(A) = k (A - A_dz)``.
+    thrust_slope_is_estimate : bool
+    alpha, gamma : tuple of float
+        Wake thrust proportions ``alpha(k)`` and compensation factors
+        ``gamma(k)`` for k = 1, 2, ...; beyond the table the last value holds.
+    mass, inertia : float (kg, kg m^2)
+        One boat's mass and yaw inertia about its own centre.
+    k_pv, k_dv, k_ptheta, k_dtheta : float
+        Controller gains (1/s, -, 1/s^2, 1/s).
+    drag_c_l, drag_c_r : tuple of float (kg/m, kg m^2)
+        Parallel-configuration drag tables for widths 1, 2, ...
+    name : str
+    """
+
+    profile: str
+    r_t: float
+    r_p: float | None
+    theta_w: float | None
+    knots: tuple[tuple[float, float], ...]
+    period_s: float
+    amplitude_max: float
+    amplitude_deadzone: float
+    thrust_slope: float
+    thrust_slope_is_estimate: bool
+    alpha: tuple[float, ...]
+    gamma: tuple[float, ...]
+    wake_beyond_table: str
+    mass: float
+    inertia: float
+    k_pv: float
+    k_dv: float
+    k_ptheta: float
+    k_dtheta: float
+    drag_c_l: tuple[float, ...]
+    drag_c_r: tuple[float, ...]
+    name: str = "modboat"
+
+    # ------------------------------------------------------------------ construction
+    @classmethod
+    def modboat(cls) -> "TailDesign":
+        """The paper's design (tent tail, Table of tail parameters), embedded in the package.
+
+        Examples
+        --------
+        >>> d = TailDesign.modboat()
+        >>> round(d.r_max, 4)
+        0.0912
+        """
+        return cls.from_dict({}, name="modboat")
+
+    @classmethod
+    def from_toml(cls, path) -> "TailDesign":
+        """Read a design file; sections other than ``[tail]`` default to the paper's values.
+
+        Raises
+        ------
+        DesignError
+            Unreadable file, TOML syntax error, unknown section or key, wrong
+            type, or an invalid value (the message names the field and value).
+        """
+        p = Path(path)
+        try:
+            text = p.read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise DesignError(f"design file {str(p)!r} cannot be read: {exc}") from None
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise DesignError(f"design file {str(p)!r} is not valid TOML: {exc}") from None
+        name = data.pop("name", p.stem)
+        if not isinstance(name, str):
+            raise DesignError(f"name={name!r} must be a string")
+        return cls.from_dict(data, name=name)
+
+    @classmethod
+    def from_dict(cls, data: dict, *, name: str = "custom") -> "TailDesign":
+        """Build a design from the sections of a design file, as a dict of dicts."""
+        if not isinstance(data, dict):
+            raise DesignError(f"design={data!r} must be a table of sections")
+        unknown = set(data) - set(_PAPER)
+        if unknown:
+            raise DesignError(f"unknown design section(s) {sorted(unknown)}; known: {sorted(_PAPER)}")
+        sec: dict[str, dict[str, Any]] = {}
+        for s, defaults in _PAPER.items():
+            given = data.get(s, {})
+            if not isinstance(given, dict):
+                raise DesignError(f"[{s}]={given!r} must be a table")
+            if s == "tail" and given:
+                profile = given.get("profile", "tent")
+                if profile not in _TAIL_KEYS:
+                    raise DesignError(f"[tail] profile={profile!r} is unknown; known: {sorted(_TAIL_KEYS)}")
+                bad = set(given) - _TAIL_KEYS[profile]
+                if bad:
+                    raise DesignError(f"[tail] unknown key(s) {sorted(bad)} for profile={profile!r}")
+                merged = {"profile": profile}
+                if profile == "tent":
+                    merged.update({k: defaults[k] for k in ("r_t", "r_p", "theta_w")})
+                else:
+                    merged["r_t"] = defaults["r_t"]
+                merged.update(given)
+                sec[s] = merged
+                continue
+            bad = set(given) - set(defaults)
+            if bad:
+                raise DesignError(f"[{s}] unknown key(s) {sorted(bad)}; known: {sorted(defaults)}")
+            sec[s] = {**defaults, **given}
+
+        t = sec["tail"]
+        r_t = _number("tail", "r_t", t["r_t"], positive=True)
+        if t["profile"] == "tent":
+            r_p = _number("tail", "r_p", t["r_p"], nonneg=True)
+            theta_w = _number("tail", "theta_w", t["theta_w"])
+            if not 0 < theta_w <= _PI:
+                raise DesignError(f"[tail] theta_w={theta_w!r} must be in (0, pi] rad")
+            r_back = r_t + r_p * (1.0 - _PI / theta_w)
+            if not r_back > 0:
+                raise DesignError(
+                    f"[tail] r_t={r_t!r}, r_p={r_p!r}, theta_w={theta_w!r} give radius {r_back!r} m "
+                    "opposite the tip; the outline radius must be positive everywhere"
+                )
+            knots = ((-_PI, r_back), (0.0, r_t + r_p), (_PI, r_back))
+        else:
+            r_p = theta_w = None
+            if "knots" not in t:
+                raise DesignError("[tail] profile='piecewise-linear' needs knots = [[delta_rad, r_m], ...]")
+            knots = _check_knots(t["knots"])
+
+        w = sec["waveform"]
+        period = _number("waveform", "period_s", w["period_s"], positive=True)
+        a_max = _number("waveform", "amplitude_max_rad", w["amplitude_max_rad"], positive=True)
+        a_dz = _number("waveform", "amplitude_deadzone_rad", w["amplitude_deadzone_rad"], nonneg=True)
+        if not a_max <= _PI:
+            raise DesignError(f"[waveform] amplitude_max_rad={a_max!r} must be <= pi rad")
+        if not a_dz < a_max:
+            raise DesignError(f"[waveform] amplitude_deadzone_rad={a_dz!r} must be below amplitude_max_rad={a_max!r}")
+        th = sec["thrust"]
+        slope = _number("thrust", "slope_n_per_rad", th["slope_n_per_rad"], positive=True)
+        est = th["slope_is_estimate"]
+        if not isinstance(est, bool):
+            raise DesignError(f"[thrust] slope_is_estimate={est!r} must be true or false")
+        wk = sec["wake"]
+        alpha = _numbers("wake", "alpha", wk["alpha"])
+        gamma = _numbers("wake", "gamma", wk["gamma"])
+        if any(a > 1.0 for a in alpha):
+            raise DesignError(f"[wake] alpha={list(alpha)!r}: every thrust proportion must be in (0, 1]")
+        if wk["beyond_table"] not in _WAKE_RULES:
+            raise DesignError(f"[wake] beyond_table={wk['beyond_table']!r} is unknown; known: {list(_WAKE_RULES)}")
+        b = sec["boat"]
+        g = sec["gains"]
+        dr = sec["drag"]
+        c_l = _numbers("drag", "c_l_kg_per_m", dr["c_l_kg_per_m"], min_len=2)
+        c_r = _numbers("drag", "c_r_kg_m2", dr["c_r_kg_m2"], min_len=2)
+        return cls(
+            profile=t["profile"],
+            r_t=r_t,
+            r_p=r_p,
+            theta_w=theta_w,
+            knots=knots,
+            period_s=period,
+            amplitude_max=a_max,
+            amplitude_deadzone=a_dz,
+            thrust_slope=slope,
+            thrust_slope_is_estimate=est,
+            alpha=alpha,
+            gamma=gamma,
+            wake_beyond_table=wk["beyond_table"],
+            mass=_number("boat", "mass_kg", b["mass_kg"], positive=True),
+            inertia=_number("boat", "inertia_kg_m2", b["inertia_kg_m2"], positive=True),
+            k_pv=_number("gains", "k_pv", g["k_pv"], nonneg=True),
+            k_dv=_number("gains", "k_dv", g["k_dv"], nonneg=True),
+            k_ptheta=_number("gains", "k_ptheta", g["k_ptheta"], nonneg=True),
+            k_dtheta=_number("gains", "k_dtheta", g["k_dtheta"], nonneg=True),
+            drag_c_l=c_l,
+            drag_c_r=c_r,
+            name=name,
+        )
+
+    @classmethod
+    def piecewise_linear(cls, knots, *, r_t: float = 0.0762, name: str = "custom", **sections) -> "TailDesign":
+        """A design with a piecewise-linear tail given as ``[(delta_rad, r_m), ...]``.
+
+        Examples
+        --------
+        >>> d = TailDesign.piecewise_linear([(-math.pi, 0.02), (0.0, 0.09), (math.pi, 0.02)])
+        >>> d.profile
+        'piecewise-linear'
+        """
+        data = {"tail": {"profile": "piecewise-linear", "r_t": r_t, "knots": [list(k) for k in knots]}}
+        data.update(sections)
+        return cls.from_dict(data, name=name)
+
+    def replace(self, **changes) -> "TailDesign":
+        """A copy with some section values changed, re-validated (keys as in the design file).
+
+        ``changes`` maps section names to dicts, e.g.
+        ``design.replace(wake={"gamma": [1.0, 2.1, 1.07]})``.
+        """
+        data = self.to_sections()
+        for s, vals in changes.items():
+            if s not in data:
+                raise DesignError(f"unknown design section {s!r}; known: {sorted(data)}")
+            if not isinstance(vals, dict):
+                raise DesignError(f"[{s}]={vals!r} must be a dict of keys to values")
+            if s == "tail" and "profile" in vals and vals["profile"] != data["tail"]["profile"]:
+                data["tail"] = dict(vals)
+            else:
+                data[s] = {**data[s], **vals}
+        return TailDesign.from_dict(data, name=self.name)
+
+    # ------------------------------------------------------------------ derived quantities
+    @property
+    def r_max(self) -> float:
+        """Largest outline radius (m); the Lipschitz constant of the clearance per angle (SPEC §3)."""
+        return max(r for _, r in self.knots)
+
+    @property
+    def r_min(self) -> float:
+        """Smallest outline radius (m)."""
+        return min(r for _, r in self.knots)
+
+    @property
+    def pitch(self) -> float:
+        """Lattice pitch ``2 r_t`` (m)."""
+        return 2.0 * self.r_t
+
+    def knot_arrays(self) -> tuple[np.ndarray, np.ndarray]:
+        """Knots closed periodically: delta strictly increasing over one full turn, r matching.
+
+        The first knot is repeated at ``delta + 2 pi`` (unless both -pi and pi
+        are knots already), so consecutive entries are the linear pieces.
+        """
+        d = [k[0] for k in self.knots]
+        r = [k[1] for k in self.knots]
+        if not (d[0] == -_PI and d[-1] == _PI):
+            d.append(d[0] + 2.0 * _PI)
+            r.append(r[0])
+        return np.array(d, dtype=float), np.array(r, dtype=float)
+
+    def radius(self, delta):
+        """Outline radius (m) at angle ``delta`` (rad) from the tail-tip direction.
+
+        Examples
+        --------
+        >>> d = TailDesign.modboat()
+        >>> round(float(d.radius(0.62)), 4)   # r_t at +-theta_w
+        0.0762
+        """
+        kd, kr = self.knot_arrays()
+        x = np.asarray(delta, dtype=float)
+        u = kd[0] + np.mod(x - kd[0], 2.0 * _PI)
+        out = np.interp(u, kd, kr)
+        return float(out) if out.ndim == 0 else out
+
+    def alpha_of(self, k: int) -> float:
+        """Wake thrust proportion ``alpha(k)`` for a boat with ``k - 1`` boats ahead (last value beyond the table)."""
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise DesignError(f"k={k!r} must be an integer >= 1")
+        return self.alpha[min(int(k), len(self.alpha)) - 1]
+
+    def gamma_of(self, k: int) -> float:
+        """Wake compensation factor ``gamma(k)`` from the design's table (last value beyond it)."""
+        if isinstance(k, bool) or not isinstance(k, (int, np.integer)) or k < 1:
+            raise DesignError(f"k={k!r} must be an integer >= 1")
+        return self.gamma[min(int(k), len(self.gamma)) - 1]
+
+    # ------------------------------------------------------------------ serialisation
+    def to_sections(self) -> dict[str, dict[str, Any]]:
+        """The design as design-file sections (round-trips through :meth:`from_dict`)."""
+        if self.profile == "tent":
+            tail = {"profile": "tent", "r_t": self.r_t, "r_p": self.r_p, "theta_w": self.theta_w}
+        else:
+            tail = {"profile": self.profile, "r_t": self.r_t, "knots": [list(k) for k in self.knots]}
+        return {
+            "tail": tail,
+            "waveform": {
+                "period_s": self.period_s,
+                "amplitude_max_rad": self.amplitude_max,
+                "amplitude_deadzone_rad": self.amplitude_deadzone,
+            },
+            "thrust": {"slope_n_per_rad": self.thrust_slope, "slope_is_estimate": self.thrust_slope_is_estimate},
+            "wake": {"alpha": list(self.alpha), "gamma": list(self.gamma), "beyond_table": self.wake_beyond_table},
+            "boat": {"mass_kg": self.mass, "inertia_kg_m2": self.inertia},
+            "gains": {"k_pv": self.k_pv, "k_dv": self.k_dv, "k_ptheta": self.k_ptheta, "k_dtheta": self.k_dtheta},
+            "drag": {"c_l_kg_per_m": list(self.drag_c_l), "c_r_kg_m2": list(self.drag_c_r)},
+        }
+
+    def to_dict(self) -> dict[str, Any]:
+        """JSON-ready dict: name, sections and a content hash."""
+        return {"name": self.name, **self.to_sections(), "sha256": self.content_hash()}
+
+    def content_hash(self) -> str:
+        """SHA-256 of the canonical JSON of the sections (the name does not count)."""
+        blob = json.dumps(self.to_sections(), sort_keys=True, separators=(",", ":")).encode()
+        return hashlib.sha256(blob).hexdigest()

@@ -1,0 +1,173 @@
+"""The certificate: what certify returns, its JSON form and its text summary."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+
+import numpy as np
+
+from .._version import __version__
+from ..kernel.clearance import kernel_error_bound
+from ..model.design import TailDesign
+
+__all__ = ['Certificate', 'SCHEMA_VERSION', 'format_summary']
+
+SCHEMA_VERSION = "modboat-verify.certificate/1"
+
+
+# ---------------------------------------------------------------------- certificate
+@dataclasses.dataclass(frozen=True)
+class Certificate:
+    """The outcome of :func:`certify`.
+
+    Attributes
+    ----------
+    verdict : {"safe", "unsafe"}
+        ``safe`` when every safety obligation (H, V, A, B, D, X) holds and the
+        sweep found no contact under the declared motor model.
+    design : TailDesign
+    margin_m : float
+    transition : str
+    obligations : tuple of ObligationResult
+    findings : tuple of Finding
+    configurations : dict
+        ``by_size``, ``certified``, ``worst`` per pair kind, ``named`` rows.
+    gamma_max : dict
+        ``uncapped`` and ``capped`` (None: no contact up to the search limit).
+    timings_s : dict
+    """
+
+    verdict: str
+    design: TailDesign
+    margin_m: float
+    transition: str
+    obligations: tuple
+    findings: tuple
+    configurations: dict
+    gamma_max: dict
+    rigour: dict
+    timings_s: dict
+
+    @property
+    def safe(self) -> bool:
+        return self.verdict == "safe"
+
+    def obligation(self, oid: str):
+        """The :class:`~modboat_verify.obligations.ObligationResult` with this id."""
+        for o in self.obligations:
+            if o.id == oid:
+                return o
+        raise KeyError(f"no obligation {oid!r}; have {[o.id for o in self.obligations]}")
+
+    def to_dict(self, *, timings: bool = True) -> dict:
+        """JSON-ready certificate in the versioned schema of ``proofs/schema.md``.
+
+        Parameters
+        ----------
+        timings : bool
+            Include wall-clock timings (leave them out to compare certificates).
+        """
+        out = {
+            "schema": SCHEMA_VERSION,
+            "tool_version": __version__,
+            "verdict": self.verdict,
+            "design": self.design.to_dict(),
+            "margin_m": self.margin_m,
+            "transition": self.transition,
+            "gamma_max": self.gamma_max,
+            "rigour": self.rigour,
+            "obligations": [o.to_dict(timings=timings) for o in self.obligations],
+            "findings": [f.to_dict() for f in self.findings],
+            "configurations": self.configurations,
+        }
+        if timings:
+            out["timings_s"] = {k: round(v, 3) for k, v in self.timings_s.items()}
+        return _jsonable(out)
+
+    def to_json(self, *, timings: bool = True, indent: int | None = 2) -> str:
+        return json.dumps(self.to_dict(timings=timings), indent=indent, allow_nan=False)
+
+    def summary(self) -> str:
+        """A readable plain-text certificate (lengths in mm, angles in rad)."""
+        return format_summary(self)
+
+
+def _jsonable(obj):
+    """Replace non-finite floats by strings / None and numpy scalars by Python ones, recursively."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, (np.floating, float)):
+        v = float(obj)
+        if math.isnan(v):
+            return None
+        if math.isinf(v):
+            return "inf" if v > 0 else "-inf"
+        return v
+    if isinstance(obj, (np.integer,)):
+        return int(obj)
+    if isinstance(obj, np.bool_):
+        return bool(obj)
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    return obj
+
+
+def _mm(v) -> str:
+    if v is None:
+        return "n/a"
+    if isinstance(v, str):
+        return v
+    return f"{v * 1000:.3f} mm"
+
+
+def format_summary(cert: Certificate) -> str:
+    """Plain-text rendering of a certificate (what ``modboat-verify certify`` prints)."""
+    d = cert.design
+    lines = [
+        f"modboat-verify {__version__} certificate for design {d.name!r} (sha256 {d.content_hash()[:12]})",
+        f"verdict: {cert.verdict.upper()}   margin {cert.margin_m * 1000:g} mm   motors at cycle changes: "
+        f"{cert.transition}",
+        f"rigour: Lipschitz {d.r_max * 1000:.1f} mm/rad per angle, kernel error <= "
+        f"{kernel_error_bound(d) * 1e6:.3f} um; region checks are proofs over the continuum, the configuration "
+        "sweep is sampled",
+        "",
+        "obligations:",
+    ]
+    for o in cert.obligations:
+        tag = "holds" if o.holds else ("FAILS" if o.safety else "fails (finding)")
+        how = "proof" if o.proven else "sampled"
+        extra = ""
+        if o.min_clearance_m is not None:
+            extra = f"  min clearance {_mm(o.min_clearance_m)} (certified lower bound)"
+            if o.witness:
+                extra += f" at ({o.witness['phi_a_rad']:.3f}, {o.witness['phi_b_rad']:.3f}) rad"
+        if o.id == "B":
+            g = cert.gamma_max
+            cap = "none" if g["capped"] is None else f"{g['capped']:.4f}"
+            unc = "none" if g["uncapped"] is None else f"{g['uncapped']:.4f}"
+            extra = (f"  gamma_max uncapped {unc}, capped {cap} (+-{g['precision']:g}); largest ratio in use "
+                     f"{o.details['largest_ratio_in_use']:.4f}; paper ~1.9")
+        if o.id == "A":
+            extra = f"  {o.details['allocations_checked']} allocations, bitwise per column"
+        lines.append(f"  {o.id}  {tag:<16} [{how}]{extra}")
+    conf = cert.configurations
+    lines += ["", f"configurations: {conf['certified']} swept ({conf['commands']} commands, sampled), "
+                  f"{conf['one_column']} one-column skipped; by size {conf['by_size']}"]
+    for kind, w in conf["worst"].items():
+        if w is None:
+            continue
+        lines.append(
+            f"  {kind:<15} least clearance cycle {_mm(w['cycle']['least_found_m'])} ({w['cycle']['configuration']}), "
+            f"jump {_mm(w['jump']['least_found_m'])} ({w['jump']['configuration']})"
+        )
+    if cert.findings:
+        lines += ["", f"findings ({len(cert.findings)}):"]
+        for f in cert.findings:
+            lines.append(f"  [{f.id}] {f.message}")
+    lines.append("")
+    lines.append("timings: " + ", ".join(f"{k} {v:.1f} s" for k, v in cert.timings_s.items()))
+    return "\n".join(lines)

@@ -1,0 +1,265 @@
+"""The configuration sweep: every command the controller can give a lattice, checked pair by pair."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from ..kernel.checker import PairChecker, region_min
+from ..model.allocation import allocate
+from ..model.controller import amplitudes_for_forces
+from ..model.design import TailDesign
+from ..model.lattice import Lattice
+from .results import _PI
+
+__all__ = ['sweep_configuration', 'refine_entry', 'SweepSettings']
+_KINDS = ("vertical", "horizontal", "diagonal-right", "diagonal-left")
+
+
+@dataclasses.dataclass(frozen=True)
+class SweepSettings:
+    """How densely the configuration sweep samples the controller's commands.
+
+    Attributes
+    ----------
+    directions : int
+        Wrench directions, evenly spaced on the ellipse ``(F_ref cos t, tau_ref sin t)``.
+    magnitudes : tuple of float
+        Multiples of the reference wrench per direction; values above 1 drive
+        most boats into saturation (amplitude ``A_max``).
+    random_jumps : int
+        Extra cycle-boundary jumps per command to a seeded random other command.
+    seed : int
+    report_tol : float, m
+        Precision of the per-region lower bounds (decided against the margin
+        exactly; bounds brought within this of the best the field gives).
+    """
+
+    directions: int = 24
+    magnitudes: tuple[float, ...] = (0.1, 0.35, 0.7, 1.0, 1.5, 4.0)
+    random_jumps: int = 1
+    seed: int = 0
+    report_tol: float = 1e-3
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+NAMED_SWEEP = SweepSettings()
+POLYOMINO_SWEEP = SweepSettings(directions=12, magnitudes=(0.2, 0.7, 1.5, 4.0), random_jumps=0)
+
+
+# ---------------------------------------------------------------------- sweep
+def _wrenches(lattice: Lattice, design: TailDesign, settings: SweepSettings) -> np.ndarray:
+    """Sampled wrenches (F N, tau N m): an ellipse of directions x magnitudes, column-zero lines, and zero."""
+    f_ref = design.thrust_slope * (design.amplitude_max - design.amplitude_deadzone)
+    x = np.asarray(lattice.x, dtype=float)
+    big_f = lattice.n * f_ref
+    big_t = f_ref * float(np.sum(np.abs(x)))
+    th = 2.0 * _PI * np.arange(settings.directions) / settings.directions
+    out = [np.zeros(2)]
+    for s in settings.magnitudes:
+        out.extend(np.column_stack([s * big_f * np.cos(th), s * big_t * np.sin(th)]))
+    n = float(lattice.n)
+    sx = math.fsum(float(v) for v in x)
+    sxx = math.fsum(float(v) * float(v) for v in x)
+    for x0 in sorted(set(x.tolist())):
+        # force line through zero at this column: that column stops while the others swim
+        for c in (f_ref / lattice.pitch, -f_ref / lattice.pitch):
+            a = -c * x0
+            out.append(np.array([n * a + sx * c, sx * a + sxx * c]))
+    return np.array(out, dtype=float)
+
+
+def _pair_index(lattice: Lattice, kinds: Sequence[str]):
+    rows = [(k, lattice.index_of(a), lattice.index_of(b)) for k, a, b in lattice.pairs() if k in kinds]
+    if not rows:
+        return np.zeros(0, np.int64), np.zeros(0, np.int64), np.zeros(0, np.int64), []
+    kc = np.array([_KINDS.index(k) for k, _, _ in rows], dtype=np.int64)
+    ia = np.array([r[1] for r in rows], dtype=np.int64)
+    ib = np.array([r[2] for r in rows], dtype=np.int64)
+    return kc, ia, ib, rows
+
+
+def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_tol: float):
+    """Check regions, each distinct (kind, region) once."""
+    if len(kinds) == 0:
+        return None
+    key = np.concatenate([kinds[:, None].astype(float), regions.reshape(len(kinds), -1)], axis=1)
+    uniq, inv = np.unique(key, axis=0, return_inverse=True)
+    inv = np.asarray(inv).reshape(-1)
+    res = checker.check(uniq[:, 0].astype(np.int64), uniq[:, 1:].reshape(len(uniq), -1, 2),
+                        tol=math.inf, report_tol=report_tol)
+    return res, inv
+
+
+def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairChecker, *,
+                        settings: SweepSettings | None = None, transition: str = "synchronized",
+                        refine: bool = True) -> dict:
+    """Sample the controller's commands on one configuration and check every neighbour pair's motion.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        At least two columns wide.
+    design : TailDesign
+    checker : PairChecker
+        For this design and the certificate's margin.
+    settings : SweepSettings, optional
+    transition : {"synchronized", "independent"}
+        The declared motor model; jumps are also checked under the other one.
+    refine : bool
+        Re-check the worst region of each pair kind and motion with a tight
+        tolerance, for its least clearance and the angles where it occurs
+        (see :func:`refine_entry`); without it only lower bounds are reported.
+
+    Returns
+    -------
+    dict
+        ``commands`` (number), and per pair kind and motion (``cycle``, ``jump``
+        under the declared model, ``jump_other``): the least clearance found,
+        its certified lower bound, the number of unsafe regions and a concrete
+        counterexample for the least one.
+
+    Examples
+    --------
+    >>> d = TailDesign.modboat()
+    >>> s = sweep_configuration(Lattice.from_file("square"), d, PairChecker(d))
+    >>> s["unsafe"]["cycle"], s["unsafe"]["jump"]
+    (0, 0)
+    """
+    settings = settings or NAMED_SWEEP
+    if transition not in ("synchronized", "independent"):
+        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    lattice.check_controllable()
+    other = "independent" if transition == "synchronized" else "synchronized"
+    kinds = _KINDS if not checker.diagonal["holds"] else ("vertical", "horizontal")
+    kc, ia, ib, rows = _pair_index(lattice, kinds)
+    wr = _wrenches(lattice, design, settings)
+    m = len(wr)
+    phi0 = np.empty((m, lattice.n))
+    amp = np.empty((m, lattice.n))
+    for i, w in enumerate(wr):
+        phi0[i], amp[i] = amplitudes_for_forces(lattice, design, allocate(lattice, w))
+    sign = np.where(phi0 == 0.0, 1.0, -1.0)
+    bnd = phi0 + amp * sign  # cycle-boundary angles (cos(wt) = 1)
+    low = phi0 - amp * sign  # half-cycle angles (cos(wt) = -1)
+    out = {"name": lattice.name or lattice.to_ascii(), "ascii": lattice.to_ascii(), "n_boats": lattice.n,
+           "commands": m, "pairs": len(rows), "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
+    if not rows:
+        return out
+    npair = len(rows)
+
+    # cycles: segment from the cos(wt) = -1 point to the boundary point, per command and pair
+    cyc = np.empty((m, npair, 2, 2))
+    cyc[:, :, 0, 0] = low[:, ia]
+    cyc[:, :, 0, 1] = low[:, ib]
+    cyc[:, :, 1, 0] = bnd[:, ia]
+    cyc[:, :, 1, 1] = bnd[:, ib]
+
+    # jumps: (from, to) command pairs; "stop" rows are commands with amplitude 0 on the same centrelines
+    rng = np.random.default_rng(settings.seed + lattice.n)
+    neg = _negation_index(wr)
+    jf, jt, jlabel = [], [], []
+    stop = phi0  # boundary angle of a stopped boat is its centreline
+    starts = {"cmd": bnd, "stop": stop}
+    for i in range(m):
+        for (fa, fi), (ta, ti), lab in (
+            (("cmd", i), ("cmd", neg[i]), "reverse the wrench"),
+            (("cmd", i), ("stop", i), "safe stop"),
+            (("stop", neg[i]), ("cmd", i), "start from a stop"),
+            (("cmd", i), ("cmd", (i + 1) % m), "next sample"),
+            *((("cmd", i), ("cmd", int(j)), "random") for j in rng.integers(0, m, settings.random_jumps)),
+        ):
+            jf.append((fa, fi))
+            jt.append((ta, ti))
+            jlabel.append(lab)
+    nj = len(jf)
+    pa = np.empty((nj, npair))
+    pb = np.empty((nj, npair))
+    qa = np.empty((nj, npair))
+    qb = np.empty((nj, npair))
+    for r, ((fa, fi), (ta, ti)) in enumerate(zip(jf, jt)):
+        pa[r], pb[r] = starts[fa][fi, ia], starts[fa][fi, ib]
+        qa[r], qb[r] = starts[ta][ti, ia], starts[ta][ti, ib]
+    seg = np.stack([np.stack([pa, pb], -1), np.stack([qa, qb], -1)], axis=2)  # (nj, npair, 2, 2)
+    x0, x1 = np.minimum(pa, qa), np.maximum(pa, qa)
+    y0, y1 = np.minimum(pb, qb), np.maximum(pb, qb)
+    box = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1),
+                    np.stack([x0, y1], -1)], axis=2)  # (nj, npair, 4, 2)
+    jump_regions = {"synchronized": seg, "independent": box}
+
+    def describe_cmd(src, idx):
+        if src == "stop":
+            return {"wrench": None, "stop_after_wrench": [float(v) for v in wr[idx]],
+                    "boats": [{"id": b, "phi0": float(phi0[idx, k]), "amplitude": 0.0} for k, b in enumerate(lattice.ids)]}
+        return {"wrench": [float(v) for v in wr[idx]],
+                "boats": [{"id": b, "phi0": float(phi0[idx, k]), "amplitude": float(amp[idx, k])}
+                          for k, b in enumerate(lattice.ids)]}
+
+    for motion, regions, nrep in (("cycle", cyc, m), ("jump", jump_regions[transition], nj),
+                                  ("jump_other", jump_regions[other], nj)):
+        kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
+        reg = regions.reshape(nrep * npair, regions.shape[2], 2)
+        br, inv = _batch(checker, kk, reg, settings.report_tol)
+        lb = br.lower_bound[inv]
+        lf = br.least_found[inv]
+        st = br.status[inv]
+        out["unsafe"][motion] = int(np.sum(st != "safe"))
+        for code in np.unique(kc):
+            sel = np.nonzero(kk == code)[0]
+            j = sel[np.argmin(lb[sel])]
+            rep, p = divmod(int(j), npair)
+            kind, a_id, b_id = rows[p][0], lattice.ids[rows[p][1]], lattice.ids[rows[p][2]]
+            ce = {"configuration": out["name"], "ascii": out["ascii"], "pair": [kind, a_id, b_id],
+                  "region_rad": reg[j].tolist()}
+            if motion == "cycle":
+                ce["command"] = describe_cmd("cmd", rep)
+            else:
+                (fa, fi), (ta, ti) = jf[rep], jt[rep]
+                ce["jump"] = jlabel[rep]
+                ce["transition"] = transition if motion == "jump" else other
+                ce["from"] = describe_cmd(fa, fi)
+                ce["to"] = describe_cmd(ta, ti)
+            entry = out["kinds"].setdefault(kind, {})
+            entry[motion] = {
+                "lower_bound_m": float(lb[j]),
+                "least_found_m": None,
+                "unsafe": int(np.sum(st[sel] != "safe")),
+                "counterexample": ce,
+            }
+            if refine:
+                refine_entry(design, entry[motion], checker.margin)
+    return out
+
+
+def refine_entry(design: TailDesign, entry: dict, margin: float, tol: float = 1e-6) -> dict:
+    """Bracket the least clearance of a sweep entry's worst region tightly; add angles and the kernel value.
+
+    Sets ``least_found_m``, ``lower_bound_m`` (tight) and the counterexample's
+    ``phi_a_rad``, ``phi_b_rad`` and ``clearance_m`` in place; returns ``entry``.
+    """
+    ce = entry["counterexample"]
+    if "phi_a_rad" in ce:
+        return entry
+    kind = ce["pair"][0]
+    res = region_min(design, kind, np.asarray(ce["region_rad"]), margin=margin, tol=tol)
+    entry["least_found_m"] = float(res.least_found)
+    entry["lower_bound_m"] = float(res.lower_bound)
+    ce["phi_a_rad"], ce["phi_b_rad"] = (float(v) for v in res.witness)
+    ce["clearance_m"] = float(res.least_found)
+    return entry
+
+
+def _negation_index(wr: np.ndarray) -> np.ndarray:
+    """For each sampled wrench, the index of its negation among the samples (itself if absent)."""
+    idx = {tuple(w.tolist()): i for i, w in enumerate(wr)}
+    out = np.arange(len(wr))
+    for i, w in enumerate(wr):
+        j = idx.get(tuple((-w).tolist()))
+        if j is not None:
+            out[i] = j
+    return out

@@ -1,0 +1,321 @@
+"""The sets of motor angles that the obligations hand to the checker (convex polygons in (phi_a, phi_b), rad)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..kernel.checker import region_min
+from ..kernel.clearance import _check_design
+from ..model.design import TailDesign
+from .results import _PI, _check_amax, _check_ratio, _num
+
+__all__ = ['wake_ratios', 'horizontal_regions', 'column_regions', 'wedge_region', 'boundary_sets', 'transition_regions']
+
+
+def _hull(points) -> np.ndarray:
+    """Convex hull (counter-clockwise, no repeated points) of a few 2-D points; degenerate hulls allowed."""
+    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float).reshape(-1, 2)})
+    if len(pts) <= 2:
+        return np.array(pts, dtype=float)
+
+    def cross(o, a, b):
+        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+
+    lower: list = []
+    for p in pts:
+        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
+            lower.pop()
+        lower.append(p)
+    upper: list = []
+    for p in reversed(pts):
+        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
+            upper.pop()
+        upper.append(p)
+    hull = lower[:-1] + upper[:-1]
+    if len(hull) < 2:  # all points equal after dedup cannot happen here; keep the segment case
+        hull = [pts[0], pts[-1]]
+    return np.array(hull, dtype=float)
+
+
+def _bbox(points) -> np.ndarray:
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    x0, y0 = p.min(axis=0)
+    x1, y1 = p.max(axis=0)
+    return _hull([(x0, y0), (x1, y0), (x1, y1), (x0, y1)])
+
+
+# ---------------------------------------------------------------------- regions
+def horizontal_regions(design=None, *, a_max: float | None = None) -> list[dict]:
+    """The eight sets of angles a phase-locked pair can visit: 4 centreline choices x 2 half-cycles.
+
+    Parameters
+    ----------
+    design : TailDesign or None
+    a_max : float, rad, optional
+        Amplitude cap; default the design's ``amplitude_max``.
+
+    Returns
+    -------
+    list of dict
+        Each with ``label``, ``phi0`` (pair of rad), ``half`` (+1: ``cos(wt) >= 0``,
+        -1: ``cos(wt) <= 0``) and ``vertices`` (ndarray (4, 2), rad): the square
+        ``{(phi0_a + s_a u, phi0_b + s_b v) : u, v in half * [0, a_max]}``.
+
+    Examples
+    --------
+    >>> regs = horizontal_regions()
+    >>> len(regs), regs[0]["vertices"].shape
+    (8, (4, 2))
+    """
+    design = _check_design(design)
+    amax = _check_amax(design, a_max)
+    out = []
+    for p0a in (0.0, _PI):
+        for p0b in (0.0, _PI):
+            sa, sb = (1.0 if p0a == 0.0 else -1.0), (1.0 if p0b == 0.0 else -1.0)
+            for half in (1, -1):
+                u = half * amax
+                verts = [(p0a, p0b), (p0a + sa * u, p0b), (p0a + sa * u, p0b + sb * u), (p0a, p0b + sb * u)]
+                out.append(
+                    {
+                        "label": f"phi0=({_pname(p0a)}, {_pname(p0b)}), cos(wt){'>=' if half > 0 else '<='}0",
+                        "phi0": (p0a, p0b),
+                        "half": half,
+                        "vertices": _hull(verts),
+                    }
+                )
+    return out
+
+
+def _pname(p0: float) -> str:
+    return "0" if p0 == 0.0 else "pi"
+
+
+def _fan(a_max: float, ratio: float, front_larger: bool) -> list[tuple[float, float]]:
+    """Triangle of boundary offsets ``(u_front, u_rear) >= 0`` for a column pair, before placing it."""
+    if front_larger:
+        # front = ratio x rear (the wake ordering reversed, claim R)
+        corner = (a_max, a_max / ratio) if ratio >= 1 else (ratio * a_max, a_max)
+    else:
+        corner = (a_max / ratio, a_max) if ratio >= 1 else (a_max, ratio * a_max)
+    return [(0.0, 0.0), corner, (a_max, a_max)]
+
+
+def column_regions(design=None, ratio: float = 1.0, *, phi0: float = 0.0, a_max: float | None = None,
+                   front_larger: bool = False) -> list[dict]:
+    """The fan of angles a column pair visits, for amplitude ratios between 1 and ``ratio``.
+
+    Parameters
+    ----------
+    design : TailDesign or None
+    ratio : float
+        Largest ratio of the downstream boat's amplitude to the upstream one's
+        (``gamma``).  Both amplitudes are clipped to ``a_max``.
+    phi0 : {0.0, pi}, rad
+        The column's shared centreline.
+    a_max : float, rad, optional
+    front_larger : bool
+        False (the paper): the rear boat has the larger amplitude.  True: the
+        front boat does (wake counted along the direction of travel in reverse).
+
+    Returns
+    -------
+    list of dict
+        Two regions (``half`` = +1, -1), each a triangle ``vertices`` (3, 2) in
+        (front, rear) angles, containing every cycle segment of the pair.
+
+    Examples
+    --------
+    >>> [r["vertices"].round(3).tolist() for r in column_regions(None, 1.25)][0]
+    [[0.0, 0.0], [2.5, 2.5], [2.0, 2.5]]
+    """
+    design = _check_design(design)
+    amax = _check_amax(design, a_max)
+    r = _check_ratio(ratio)
+    if phi0 not in (0.0, _PI):
+        raise ValueError(f"phi0={phi0!r} must be 0 or pi rad")
+    s = 1.0 if phi0 == 0.0 else -1.0
+    tri = _fan(amax, r, front_larger)
+    out = []
+    for half in (1, -1):
+        verts = [(phi0 + s * half * u, phi0 + s * half * v) for u, v in tri]
+        out.append(
+            {
+                "label": f"column phi0={_pname(phi0)}, ratio<={r:.4g}, cos(wt){'>=' if half > 0 else '<='}0",
+                "phi0": (phi0, phi0),
+                "half": half,
+                "ratio": r,
+                "vertices": _hull(verts),
+            }
+        )
+    return out
+
+
+def wedge_region(slope: float, *, centre=(0.0, 0.0), half: int = 1, low_slope: float = 0.0) -> np.ndarray:
+    """Union of the lines through ``centre`` with slopes in ``[low_slope, slope]``, inside the square of half-side pi.
+
+    This is the paper's construction (App. B) made into one convex set: the
+    line ``phi_b = slope * phi_a`` through the centreline point, amplitudes
+    uncapped, drawn inside the plotted square ``[-pi, pi]^2`` about it.
+    ``half`` = +1 takes the ``phi_a >= 0`` half, -1 the other.
+
+    Returns
+    -------
+    ndarray (k, 2), rad
+
+    Examples
+    --------
+    >>> wedge_region(2.0).round(3).tolist()
+    [[0.0, 0.0], [3.142, 0.0], [3.142, 3.142], [1.571, 3.142]]
+    """
+    g = float(slope)
+    lo = float(low_slope)
+    if not (math.isfinite(g) and math.isfinite(lo) and 0 <= lo <= g):
+        raise ValueError(f"slopes low_slope={low_slope!r}, slope={slope!r} must satisfy 0 <= low_slope <= slope")
+
+    def edge(s):
+        return (_PI, s * _PI) if s <= 1 else (_PI / s, _PI)
+
+    pts = [(0.0, 0.0), edge(lo)]
+    if lo < 1 < g:
+        pts.append((_PI, _PI))
+    pts.append(edge(g))
+    cx, cy = centre
+    return _hull([(cx + half * x, cy + half * y) for x, y in pts])
+
+
+def boundary_sets(design=None, *, kind: str = "horizontal", ratio: float = 1.0, a_max: float | None = None,
+                  front_larger_reverse: bool = False) -> list[tuple[str, np.ndarray]]:
+    """Angles a pair can hold at a cycle boundary (``cos(wt) = 1``), as a list of convex pieces.
+
+    A boat on ``phi0 = 0`` sits at ``A`` in ``[0, a_max]``, one on ``pi`` at
+    ``pi - A``.  A horizontal (or diagonal) pair's boats choose independently:
+    four rectangles.  A column pair shares ``phi0`` (claim A) and its
+    amplitudes lie in the fan (:func:`column_regions`): two triangles.
+
+    Returns
+    -------
+    list of (label, vertices (k, 2) rad)
+    """
+    design = _check_design(design)
+    amax = _check_amax(design, a_max)
+    if kind == "vertical":
+        r = _check_ratio(ratio)
+        t0 = _fan(amax, r, False)
+        tpi_off = _fan(amax, r, front_larger_reverse)
+        return [
+            ("column phi0=0", _hull(t0)),
+            ("column phi0=pi", _hull([(_PI - u, _PI - v) for u, v in tpi_off])),
+        ]
+    if kind not in ("horizontal", "diagonal-right", "diagonal-left"):
+        raise ValueError(f"kind={kind!r} must be a pair name")
+    seg = {0.0: (0.0, amax), _PI: (_PI - amax, _PI)}
+    out = []
+    for p0a in (0.0, _PI):
+        for p0b in (0.0, _PI):
+            (a0, a1), (b0, b1) = seg[p0a], seg[p0b]
+            out.append((f"phi0=({_pname(p0a)}, {_pname(p0b)})", _hull([(a0, b0), (a1, b0), (a1, b1), (a0, b1)])))
+    return out
+
+
+def transition_regions(design=None, *, kind: str = "horizontal", transition: str = "synchronized",
+                       ratio: float = 1.0, a_max: float | None = None,
+                       front_larger_reverse: bool = False) -> list[dict]:
+    """Every angle a cycle-boundary jump of one pair can pass through, as convex regions.
+
+    Between boundary sets ``S_i`` and ``S_j`` (see :func:`boundary_sets`),
+    ``synchronized`` jumps (both motors slew linearly over the same interval)
+    sweep the segments from ``S_i`` to ``S_j``, whose union is the convex hull
+    of ``S_i`` and ``S_j``; ``independent`` jumps (any timing) sweep the
+    rectangles spanned by a point of each, whose union is the bounding box of
+    ``S_i`` and ``S_j``.  All ordered choices ``i <= j`` are returned (the
+    sets do not depend on the direction of the jump).
+
+    Returns
+    -------
+    list of dict with ``label`` and ``vertices`` (k <= 8, 2), rad
+
+    Examples
+    --------
+    >>> len(transition_regions(kind="horizontal")), len(transition_regions(kind="vertical", ratio=1.4))
+    (10, 3)
+    """
+    if transition not in ("synchronized", "independent"):
+        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
+    out = []
+    for i in range(len(sets)):
+        for j in range(i, len(sets)):
+            (li, si), (lj, sj) = sets[i], sets[j]
+            pts = np.vstack([si, sj])
+            verts = _hull(pts) if transition == "synchronized" else _bbox(pts)
+            out.append({"label": f"{li} -> {lj}", "vertices": verts, "from": li, "to": lj})
+    return out
+
+
+# ---------------------------------------------------------------------- checks
+def _check_regions(design, kind, regions, *, margin, tol, max_evaluations=400_000):
+    """region_min over each region; the least lower bound, the least found value and its region."""
+    results = []
+    for reg in regions:
+        res = region_min(design, kind, reg["vertices"], margin=margin, tol=tol, max_evaluations=max_evaluations)
+        results.append((reg, res))
+    worst_lb = min(results, key=lambda t: t[1].lower_bound)
+    worst_found = min(results, key=lambda t: t[1].least_found)
+    holds = all(r.status == "safe" for _, r in results)
+    return holds, worst_lb[1].lower_bound, worst_found, results
+
+
+def _region_rows(results) -> list[dict]:
+    return [
+        {
+            "region": reg["label"],
+            "vertices_rad": np.round(reg["vertices"], 12).tolist(),
+            "status": res.status,
+            "lower_bound_m": _num(res.lower_bound),
+            "least_found_m": _num(res.least_found),
+            "witness_rad": [float(res.witness[0]), float(res.witness[1])],
+        }
+        for reg, res in results
+    ]
+
+
+def wake_ratios(design=None, *, k_max: int | None = None) -> list[dict]:
+    """The amplitude ratios a column pair can have, per wake position k >= 2.
+
+    For each ``k``: the design's tabulated ``gamma(k)`` (what the paper's
+    Thm 1 checks) and the controller's ratio ``alpha(k-1) / alpha(k)`` (what
+    the amplitude rule actually produces; the ``thrust`` rule produces ratios
+    between 1 and it).  ``k`` runs to one past the longer table, so the
+    hold-last rule beyond the table shows.
+
+    Returns
+    -------
+    list of dict with ``k``, ``gamma_table``, ``alpha_ratio``
+
+    Examples
+    --------
+    >>> [round(w["alpha_ratio"], 4) for w in wake_ratios()]
+    [1.3889, 1.0746, 1.0]
+    """
+    design = _check_design(design)
+    kmax = max(len(design.alpha), len(design.gamma)) + 1 if k_max is None else int(k_max)
+    if kmax < 2:
+        raise ValueError(f"k_max={k_max!r} must be >= 2")
+    return [
+        {"k": k, "gamma_table": design.gamma_of(k), "alpha_ratio": design.alpha_of(k - 1) / design.alpha_of(k)}
+        for k in range(2, kmax + 1)
+    ]
+
+
+def _ratio_cases(design: TailDesign) -> list[dict]:
+    """Distinct (ratio, source) cases for V and X: table gammas and controller ratios."""
+    cases: dict[float, dict] = {}
+    for w in wake_ratios(design):
+        for src, key in (("table gamma", "gamma_table"), ("controller alpha(k-1)/alpha(k)", "alpha_ratio")):
+            r = float(w[key])
+            c = cases.setdefault(r, {"ratio": r, "sources": []})
+            c["sources"].append(f"{src}, k={w['k']}")
+    return sorted(cases.values(), key=lambda c: -c["ratio"])

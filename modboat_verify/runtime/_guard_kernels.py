@@ -1,0 +1,180 @@
+"""numba kernels of the runtime guard: every pair's cycle and cycle change in one call.
+
+The regions are those of :func:`modboat_verify.kernel.checker.cycle_region` and
+:func:`modboat_verify.kernel.checker.transition_region`; every exact decision is made
+by the shared checker's batched kernel (:func:`modboat_verify.kernel._region.batch_region_min`).
+The only shortcut is a table of *certified cells* (see :func:`cell_regions`):
+a cycle whose amplitudes fall in a cell the checker has proven safe is safe,
+because its segment lies inside the cell's certified polygons.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ..kernel._region import SAFE, UNSAFE, batch_region_min
+
+__all__ = ['cell_regions', 'assess', 'boundary']
+
+
+@njit(cache=True)
+def cell_regions(kinds, q, h, rxs, rys, kind_out):
+    """Polygons covering every cycle segment whose amplitudes lie in one cell.
+
+    For centrelines ``(p_a, p_b)`` (signs ``s = cos p``) and amplitudes
+    ``(A_a, A_b)`` in the cell ``[q_a h, (q_a + 1) h] x [q_b h, (q_b + 1) h]``,
+    the cycle visits ``(p_a + t s_a A_a, p_b + t s_b A_b)``, ``t in [-1, 1]``.
+    Its ``t >= 0`` half, over the whole cell, is the convex hull of the centre
+    and the cell box ``B = [a0, a1] x [b0, b1]`` (scaled by the signs): as
+    ``a0, b0 >= 0`` that hull is the quadrilateral ``0, (a1, b0), (a1, b1),
+    (a0, b1)`` (the corner ``(a0, b0)`` lies inside it).  The ``t <= 0`` half
+    is its mirror image through the centre.
+
+    Rows are written for every kind of ``kinds``, centreline combination
+    ``c = 2 [p_a = pi] + [p_b = pi]``, ``q_a``, ``q_b`` in ``range(q)`` and half,
+    in that order (row ``((((k * 4 + c) * q + q_a) * q + q_b) * 2 + half``
+    with ``k`` the position in ``kinds``).
+    """
+    r = 0
+    for ki in range(len(kinds)):
+        for c in range(4):
+            pa = math.pi if c >= 2 else 0.0
+            pb = math.pi if c % 2 == 1 else 0.0
+            sa = 1.0 if c < 2 else -1.0
+            sb = 1.0 if c % 2 == 0 else -1.0
+            for qa in range(q):
+                a0 = qa * h
+                a1 = (qa + 1) * h
+                for qb in range(q):
+                    b0 = qb * h
+                    b1 = (qb + 1) * h
+                    for half in range(2):
+                        m = 1.0 if half == 0 else -1.0
+                        us = (0.0, a1, a1, a0)
+                        vs = (0.0, b0, b1, b1)
+                        # a reflection in one axis reverses the vertex order; keep it counter-clockwise
+                        flip = sa * sb < 0.0
+                        for v in range(4):
+                            src = 3 - v if flip else v
+                            rxs[r, v] = pa + m * sa * us[src]
+                            rys[r, v] = pb + m * sb * vs[src]
+                        kind_out[r] = kinds[ki]
+                        r += 1
+    return r
+
+
+@njit(cache=True)
+def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, independent,
+           margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr):
+    """Decide every pair's cycle and cycle change; True when all are safe.
+
+    Per pair ``j`` (lattice pair order) ``cyc[j]`` and ``tr[j]`` receive
+    ``(status, clearance, witness_a, witness_b)``: the certified lower bound
+    when safe, the clearance at the witness when unsafe.  ``settled[j]``
+    pairs (diagonals under the diagonal bound) get ``settled_value``.
+    ``table[kind, c, q_a, q_b]`` holds certified lower bounds of cells
+    (``-inf`` when not certified); ``q == 0`` disables it.
+    """
+    m = 0
+    for j in range(len(codes)):
+        if settled[j]:
+            for o in (cyc, tr):
+                o[j, 0] = SAFE
+                o[j, 1] = settled_value
+                o[j, 2] = np.nan
+                o[j, 3] = np.nan
+            continue
+        a = ia[j]
+        b = ib[j]
+        k = codes[j]
+        pa = phi0[a]
+        pb = phi0[b]
+        sa = 1.0 if pa == 0.0 else -1.0
+        sb = 1.0 if pb == 0.0 else -1.0
+        ea = pa + sa * amp[a]
+        eb = pb + sb * amp[b]
+        from_table = False
+        if q > 0:
+            qa = int(amp[a] * inv_h)  # exact: inv_h is a power of two
+            qb = int(amp[b] * inv_h)
+            if qa >= q and amp[a] <= q / inv_h:
+                qa = q - 1
+            if qb >= q and amp[b] <= q / inv_h:
+                qb = q - 1
+            if qa < q and qb < q:
+                lb = table[k, (2 if sa < 0.0 else 0) + (1 if sb < 0.0 else 0), qa, qb]
+                if lb > margin:
+                    cyc[j, 0] = SAFE
+                    cyc[j, 1] = lb
+                    cyc[j, 2] = np.nan
+                    cyc[j, 3] = np.nan
+                    from_table = True
+        if not from_table:
+            kbuf[m] = k
+            rxbuf[m, 0] = pa - sa * amp[a]
+            rxbuf[m, 1] = ea
+            rybuf[m, 0] = pb - sb * amp[b]
+            rybuf[m, 1] = eb
+            nvbuf[m] = 2
+            rowmap[m] = j
+            m += 1
+        a0 = prevb[a]
+        b0 = prevb[b]
+        if a0 == ea and b0 == eb and from_table:
+            # no jump: the pair stays at this cycle's boundary point, which the certified cycle covers
+            tr[j, 0] = SAFE
+            tr[j, 1] = cyc[j, 1]
+            tr[j, 2] = np.nan
+            tr[j, 3] = np.nan
+            continue
+        kbuf[m] = k
+        if independent:
+            x0 = min(a0, ea)
+            x1 = max(a0, ea)
+            y0 = min(b0, eb)
+            y1 = max(b0, eb)
+            rxbuf[m, 0] = x0
+            rxbuf[m, 1] = x1
+            rxbuf[m, 2] = x1
+            rxbuf[m, 3] = x0
+            rybuf[m, 0] = y0
+            rybuf[m, 1] = y0
+            rybuf[m, 2] = y1
+            rybuf[m, 3] = y1
+            nvbuf[m] = 4
+        else:
+            rxbuf[m, 0] = a0
+            rxbuf[m, 1] = ea
+            rybuf[m, 0] = b0
+            rybuf[m, 1] = eb
+            nvbuf[m] = 2
+        rowmap[m] = len(codes) + j
+        m += 1
+    if m > 0:
+        batch_region_min(*kargs, kbuf[:m], rxbuf[:m], rybuf[:m], nvbuf[:m], margin, np.inf, ptol, False,
+                         max_evals, rbuf[:m])
+    n = len(codes)
+    for r in range(m):
+        j = rowmap[r]
+        o = cyc if j < n else tr
+        if j >= n:
+            j -= n
+        st = rbuf[r, 0]
+        o[j, 0] = st
+        o[j, 1] = rbuf[r, 2] if st == UNSAFE else rbuf[r, 1]
+        o[j, 2] = rbuf[r, 3]
+        o[j, 3] = rbuf[r, 4]
+    for j in range(n):
+        if cyc[j, 0] != SAFE or tr[j, 0] != SAFE:
+            return False
+    return True
+
+
+@njit(cache=True)
+def boundary(phi0, amp, out):
+    """Cycle-boundary angles ``phi0 + A cos(phi0)`` for ``phi0`` exactly 0 or pi (no rounding)."""
+    for i in range(len(phi0)):
+        out[i] = phi0[i] + amp[i] if phi0[i] == 0.0 else phi0[i] - amp[i]

@@ -1,0 +1,656 @@
+"""The runtime guard: every outgoing cycle command is checked by the certificates' checker.
+
+A :class:`Guard` holds one configuration, one tail design, a margin and a
+declared motor model, and the state of the boats: the command released for
+the previous cycle (rest — every boat at ``phi = 0`` — before the first).
+:meth:`Guard.check` answers one cycle's command (SPEC §6) with a
+:class:`Decision`:
+
+``pass``
+    For every neighbour pair of the lattice, (1) the whole cycle's motion —
+    the segment :func:`~modboat_verify.kernel.checker.cycle_region` of the pair's
+    two waveforms — and (2) the cycle-boundary jump from the previous cycle's
+    boundary angles to this cycle's (:func:`~modboat_verify.kernel.checker.transition_region`
+    under ``transition="synchronized"`` or ``"independent"``, SPEC §5 X) are
+    proven to keep the clearance above the margin over the continuum
+    (``status == "safe"`` of the shared checker; ``undecided`` fails closed).
+    Diagonal pairs are settled by :func:`~modboat_verify.kernel.checker.diagonal_bound`
+    when it holds, and checked like the others when it does not.  The
+    geometry of the command as given is judged, whatever produced it (a
+    vertical pair with different centrelines is checked as such).
+``repaired`` (``mode="repair"`` only)
+    The offending boats — those in a failing pair — have their amplitudes
+    scaled by one common factor ``s`` in ``[0, 1)``, the largest that
+    bisection (``repair_steps`` halvings, default 12, so within ``2**-12``)
+    finds to make the whole command pass; ``Decision.changes`` says which
+    boats changed and how.  If even ``s = 0`` fails, the set of boats grows by
+    the boats of the pairs that still fail (at most ``repair_rounds`` times);
+    a repair that cannot be found becomes a rejection.
+``rejected``
+    Malformed input (SPEC §6: missing or unknown boats, NaN/inf, wrong types,
+    ``phi0`` not in {0, pi}, amplitude outside ``[0, A_max]``, a period that
+    is not one positive number, duplicate ids, unknown fields), a command
+    that fails the check, or any internal error.  The *safe stop* is released
+    instead: amplitude 0, every boat on its previous cycle's centreline
+    (``phi0 = 0`` before the first cycle), itself checked like any command.
+    Should the stop fail its check (possible under ``independent``, where the
+    slew from the previous boundary to the centreline sweeps a rectangle),
+    the previous cycle's command is repeated instead when that passes — its
+    motion was certified and its boundary jump has length zero — and if even
+    that fails the stop is released with a reason that says so (nothing
+    moves less).
+
+The guard's state advances only with what it releases: a rejected command
+never becomes "the previous cycle".  With ``observe=True`` (report only) the
+guard decides and logs exactly as usual, but what is released — and so the
+state — is the controller's own command whenever it parses.
+
+When an :class:`~modboat_verify.runtime.audit.AuditLog` is attached, each decision's
+record is on disk before :meth:`Guard.check` returns; if it cannot be written,
+the decision becomes the safe stop (``logged=False``): no motion command is
+ever released without its record.
+
+Speed: the checker's fields are built (or loaded from the disk cache) once
+at construction, together with a table of certified amplitude cells (the
+shared checker proves the polygons that contain every cycle with amplitudes
+in a cell; a cycle inside a certified cell is safe by inclusion, any other is
+checked exactly), and each check is then one numba call of the shared batched
+region kernel over preallocated arrays.  The verdicts are exactly those of
+the checker without the table.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+import time
+import traceback
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..errors import CommandError
+from ..kernel.checker import KIND_CODES, TRANSITIONS, PairChecker
+from ..kernel.clearance import _table_args
+from ..model.command import CycleCommand, check_command
+from ..model.design import TailDesign
+from ..model.lattice import Lattice
+from ..runtime import _guard_kernels
+from .audit import AuditError, AuditLog, jsonable
+from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
+
+__all__ = ['Guard']
+
+
+class _Assessment:
+    """Checker output for one command against one previous state (internal).
+
+    ``cyc`` and ``tr`` are (P, 4) arrays over all lattice pairs: status code,
+    clearance (m), witness angles (rad).
+    """
+
+    __slots__ = ("cyc", "tr", "safe")
+
+    def __init__(self, cyc, tr, safe):
+        self.cyc = cyc
+        self.tr = tr
+        self.safe = safe
+
+
+def _build_cell_table(checker: PairChecker, kinds, cell_rad: float, ptol: float, max_evaluations: int):
+    """Certified lower bounds of every amplitude cell's cycle polygons (see :func:`_guard_kernels.cell_regions`)."""
+    a_max = checker.design.amplitude_max
+    q = int(math.ceil(a_max / cell_rad))
+    table = np.full((4, 4, q, q), -math.inf)
+    kinds = np.array(sorted(kinds), dtype=np.int64)
+    if len(kinds) == 0:
+        return table, q
+    rows = len(kinds) * 4 * q * q * 2
+    rxs = np.zeros((rows, 4))
+    rys = np.zeros((rows, 4))
+    kind_rows = np.zeros(rows, dtype=np.int64)
+    _guard_kernels.cell_regions(kinds, q, cell_rad, rxs, rys, kind_rows)
+    res = checker.check(kind_rows, np.stack([rxs, rys], axis=2), tol=math.inf, report_tol=ptol,
+                        max_evaluations=max_evaluations)
+    lb = np.where(res.status == "safe", res.lower_bound, -math.inf).reshape(len(kinds), 4, q, q, 2).min(axis=4)
+    table[kinds] = lb
+    return table, q
+
+
+_TABLES: dict = {}
+
+
+def _cell_table(checker, kinds, cell_rad, ptol, max_evaluations):
+    key = (checker.design.content_hash(), checker.margin, tuple(sorted(kinds)), cell_rad, ptol, max_evaluations,
+           tuple(f.n for f in checker.fields.values()))
+    hit = _TABLES.get(key)
+    if hit is None:
+        hit = _TABLES[key] = _build_cell_table(checker, kinds, cell_rad, ptol, max_evaluations)
+    return hit
+
+
+class Guard:
+    """Check every cycle command of one configuration before it is released (SPEC §6).
+
+    Parameters
+    ----------
+    lattice : Lattice
+        The configuration; its pitch must be the design's ``2 r_t``.
+    design : TailDesign or None
+        Default: the paper's Modboat.
+    margin : float, m
+        Safe means clearance > margin for every pair, at every instant.
+    transition : {"synchronized", "independent"}
+        Motor model of the cycle-boundary jump (SPEC §5 X).
+    mode : {"reject", "repair"}
+        What to do with a well-formed command that fails: release the safe
+        stop, or first try the documented repair (see the module docstring).
+    audit_log : AuditLog, str, path-like or None
+        Where to record every decision; a path is opened (append, fsync) and
+        closed by :meth:`close`.
+    observe : bool
+        Report only: decide and log, but release the controller's command.
+    initial : CycleCommand, dict or None
+        The command the boats are executing when the guard starts (None: at rest).
+    report_tol : float, m
+        How far the reported lower bounds may lie below the best the clearance
+        field gives.  The default, 5 mm, keeps the reports informative (a pair
+        that clears by 20 mm is not reported as clearing by 0.02 mm) at a few
+        microseconds per check; ``inf`` reports whatever level of the field
+        decided the pair (fastest).  Decisions are exact either way.
+    max_evaluations : int
+        Kernel budget per region; exhausting it is ``undecided``, which fails.
+    repair_steps, repair_rounds : int
+        Bisection halvings and set-growing rounds of the repair.
+    field_n : int
+        Grid of the checker's clearance fields (built once, cached on disk).
+    cell_rad : float or None, rad
+        Amplitude cell of the certified-cell table (a power of two; None: no
+        table, every cycle is checked exactly).  The table is built once per
+        design, margin and cell size (in memory, shared by guards).
+
+    Raises
+    ------
+    ValueError, TypeError
+        Any parameter out of its domain (the message names it).
+
+    Examples
+    --------
+    >>> from modboat_verify import Lattice
+    >>> g = Guard(Lattice.from_ascii("##\\n##"))
+    >>> d = g.check({"period_s": 1.5, "boats": [{"id": i, "phi0": 0.0, "amplitude": 1.0} for i in (1, 2, 3, 4)]})
+    >>> d.verdict
+    'pass'
+    >>> g.check({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0}]}).verdict
+    'rejected'
+    """
+
+    def __init__(
+        self,
+        lattice,
+        design=None,
+        *,
+        margin: float = 0.0,
+        transition: str = "synchronized",
+        mode: str = "reject",
+        audit_log=None,
+        observe: bool = False,
+        initial=None,
+        report_tol: float = 5e-3,
+        max_evaluations: int = 20_000,
+        repair_steps: int = 12,
+        repair_rounds: int = 3,
+        field_n: int = 1024,
+        cell_rad: float | None = 2.0**-5,
+    ):
+        if not isinstance(lattice, Lattice):
+            raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
+        if design is None:
+            design = TailDesign.modboat()
+        if not isinstance(design, TailDesign):
+            raise TypeError(f"design={design!r} must be a TailDesign or None")
+        if abs(lattice.pitch - design.pitch) > 1e-12 * design.pitch:
+            raise ValueError(
+                f"lattice pitch {lattice.pitch!r} m does not match the design's 2 r_t = {design.pitch!r} m; "
+                "build the lattice with the same design"
+            )
+        if transition not in TRANSITIONS:
+            raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+        if mode not in MODES:
+            raise ValueError(f"mode={mode!r} is unknown; use one of {list(MODES)}")
+        if not isinstance(observe, bool):
+            raise TypeError(f"observe={observe!r} must be True or False")
+        if cell_rad is not None and not (
+            isinstance(cell_rad, float) and 0 < cell_rad <= 0.5 and math.frexp(cell_rad)[0] == 0.5
+        ):
+            raise ValueError(f"cell_rad={cell_rad!r} must be a power of two <= 0.5 rad (or None for no cell table)")
+        if not (isinstance(report_tol, numbers.Real) and report_tol > 0):
+            raise ValueError(f"report_tol={report_tol!r} must be a positive length in m (inf allowed)")
+        for name, v, lo in (("max_evaluations", max_evaluations, 1), ("repair_steps", repair_steps, 1),
+                            ("repair_rounds", repair_rounds, 1)):
+            if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
+                raise ValueError(f"{name}={v!r} must be an integer >= {lo}")
+        self.lattice = lattice
+        self.design = design
+        self.transition = transition
+        self.mode = mode
+        self.observe = observe
+        self.report_tol = float(report_tol)
+        self.max_evaluations = int(max_evaluations)
+        self.repair_steps = int(repair_steps)
+        self.repair_rounds = int(repair_rounds)
+        self.checker = PairChecker(design, margin=margin, field_n=field_n)
+        self.margin = self.checker.margin
+        self.pairs = lattice.pairs()
+        self._ids = lattice.ids
+        self._index = {b: i for i, b in enumerate(self._ids)}
+        n = len(self._ids)
+
+        p = len(self.pairs)
+        self._codes = np.array([KIND_CODES[k] for k, _, _ in self.pairs], dtype=np.int64)
+        self._ia = np.array([self._index[a] for _, a, _ in self.pairs], dtype=np.int64)
+        self._ib = np.array([self._index[b] for _, _, b in self.pairs], dtype=np.int64)
+        self._settled = (self._codes >= 2) & bool(self.checker.diagonal["holds"])
+        self._pair_boats = [(self._index[a], self._index[b]) for _, a, b in self.pairs]
+        self._diag_value = float(self.checker.diagonal["bound_m"])
+        # Leading arguments of the batched kernel, as PairChecker.check passes them (the outline
+        # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
+        self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
+                       self.design.r_max, self.checker._pyr, self.checker._pyr_offs, self.checker._pyr_ns)
+        if cell_rad is None:
+            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
+        else:
+            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s}
+            self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
+            self._inv_h = 1.0 / cell_rad
+        self._kbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rxbuf = np.zeros((2 * p, 4))
+        self._rybuf = np.zeros((2 * p, 4))
+        self._nvbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rbuf = np.zeros((2 * p, 7))
+        self._rowmap = np.zeros(2 * p, dtype=np.int64)
+        self._independent = transition == "independent"
+        self._n = n
+        self._a_max = float(design.amplitude_max)
+        self._rest = (float(design.period_s), np.zeros(n), np.zeros(n))
+        self._prev = self._rest
+        self._prev_boundary = np.zeros(n)
+        self._cycle = 0
+        self._own_log = False
+        if audit_log is None or isinstance(audit_log, AuditLog):
+            self.audit_log = audit_log
+        else:
+            self.audit_log = AuditLog(audit_log)
+            self._own_log = True
+        if initial is not None:
+            cmd = self._parse(initial)
+            self._prev = cmd
+            self._prev_boundary = self._boundary(cmd[1], cmd[2])
+        if self.audit_log is not None:
+            self.audit_log.write(self._open_record(initial is not None))
+        # Compile or load the kernel and touch every buffer once, so the first real check is warm.
+        self._assess(self._prev[1], self._prev[2])
+
+    # ------------------------------------------------------------------ state
+    @property
+    def cycle(self) -> int:
+        """Decisions made so far (the next decision is cycle ``cycle + 1``)."""
+        return self._cycle
+
+    @property
+    def previous(self) -> dict:
+        """The command released for the previous cycle (the rest pose before the first), dict form."""
+        return Decision._as_dict(self._ids, self._prev)
+
+    @property
+    def previous_boundary(self) -> np.ndarray:
+        """Motor angles (rad) at the end of the previous cycle, lattice order (zeros at rest)."""
+        return self._prev_boundary.copy()
+
+    @property
+    def period_s(self) -> float:
+        """Period of the last released command (the design's before the first), s."""
+        return self._prev[0]
+
+    def _open_record(self, resumed: bool) -> dict:
+        from .._version import __version__
+
+        return {
+            "type": "open",
+            "time_unix_s": time.time(),
+            "version": __version__,
+            "configuration": self.lattice.name,
+            "ascii": self.lattice.to_ascii(),
+            "ids": list(self._ids),
+            "design": self.design.name,
+            "design_hash": self.design.content_hash(),
+            "margin_m": self.margin,
+            "transition": self.transition,
+            "mode": self.mode,
+            "observe": self.observe,
+            "fsync": self.audit_log.fsync,
+            "initial": self.previous if resumed else "rest",
+        }
+
+    # ------------------------------------------------------------------ parsing
+    def _parse(self, command):
+        """Validated ``(period_s, phi0, amplitude)`` arrays in lattice order; CommandError otherwise.
+
+        A fast path accepts only what is plainly valid (exact types, ``phi0``
+        exactly 0.0 or pi, amplitude in range, every boat once, no other
+        fields); anything else goes to :meth:`CycleCommand.from_dict` /
+        :func:`check_command`, which accept the same commands (snapping
+        ``phi0`` within its tolerance) and word the reason for the rest.
+        """
+        fast = self._parse_fast(command)
+        if fast is not None:
+            return fast
+        if isinstance(command, CycleCommand):
+            cmd = check_command(command, design=self.design, lattice=self.lattice)
+        elif isinstance(command, Mapping):
+            cmd = CycleCommand.from_dict(command, design=self.design, lattice=self.lattice)
+        else:
+            raise CommandError(
+                f"command of type {type(command).__name__} must be a CycleCommand or a dict "
+                '{"period_s": ..., "boats": [...]}'
+            )
+        phi0 = np.empty(self._n)
+        amp = np.empty(self._n)
+        index = self._index
+        for b in cmd.boats:
+            k = index[b.id]
+            phi0[k] = b.phi0
+            amp[k] = b.amplitude
+        return (cmd.period_s, phi0, amp)
+
+    def _parse_fast(self, command):
+        n = self._n
+        index = self._index
+        a_max = self._a_max
+        pi = math.pi
+        phi0 = np.empty(n)
+        amp = np.empty(n)
+        seen = bytearray(n)
+        if type(command) is dict:
+            if len(command) != 2:
+                return None
+            period = command.get("period_s")
+            boats = command.get("boats")
+            if type(period) is not float or not 0.0 < period < math.inf or type(boats) is not list or len(boats) != n:
+                return None
+            for item in boats:
+                if type(item) is not dict or len(item) != 3:
+                    return None
+                bid = item.get("id")
+                p = item.get("phi0")
+                a = item.get("amplitude")
+                if type(bid) is not int or type(p) is not float or type(a) is not float:
+                    return None
+                k = index.get(bid)
+                if k is None or seen[k] or not (p == 0.0 or p == pi) or not 0.0 <= a <= a_max:
+                    return None
+                seen[k] = 1
+                phi0[k] = 0.0 if p == 0.0 else pi  # -0.0 becomes 0.0, as check_phi0 does
+                amp[k] = a + 0.0
+            return (period, phi0, amp)
+        if type(command) is CycleCommand:
+            # A CycleCommand is validated on construction; what is left is the lattice and the cap.
+            boats = command.boats
+            if len(boats) != n:
+                return None
+            for b in boats:
+                k = index.get(b.id)
+                if k is None or seen[k] or not b.amplitude <= a_max:
+                    return None
+                seen[k] = 1
+                phi0[k] = b.phi0
+                amp[k] = b.amplitude
+            return (command.period_s, phi0, amp)
+        return None
+
+    @staticmethod
+    def _boundary(phi0, amp):
+        out = np.empty(len(phi0))
+        _guard_kernels.boundary(phi0, amp, out)
+        return out
+
+    # ------------------------------------------------------------------ the check
+    def _assess(self, phi0, amp) -> _Assessment:
+        p = len(self.pairs)
+        cyc = np.empty((p, 4))
+        tr = np.empty((p, 4))
+        safe = _guard_kernels.assess(
+            self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
+            self._diag_value, phi0, amp, self._prev_boundary, self._independent, self.margin, self.report_tol,
+            self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
+            cyc, tr,
+        )
+        return _Assessment(cyc, tr, bool(safe))
+
+    def _failures(self, a: _Assessment) -> tuple[list[str], set[int]]:
+        """Reasons for every failing region (the first few by name) and the boats involved."""
+        reasons = []
+        boats: set[int] = set()
+        bad = 0
+        for label, res in (("cycle motion", a.cyc), (f"cycle change ({self.transition} motors)", a.tr)):
+            status, value, wit = res[:, 0], res[:, 1], res[:, 2:4]
+            for j in np.nonzero(status != _SAFE)[0]:
+                p = int(j)
+                kind, ida, idb = self.pairs[p]
+                boats.update(self._pair_boats[p])
+                bad += 1
+                if len(reasons) >= _MAX_REASONS:
+                    continue
+                if status[j] == _UNSAFE:
+                    reasons.append(
+                        f"{kind} pair ({ida}, {idb}): {label} reaches clearance {value[j] * 1e3:.3f} mm "
+                        f"<= margin {self.margin * 1e3:.3f} mm at phi = ({wit[j, 0]:.4f}, {wit[j, 1]:.4f}) rad"
+                    )
+                else:
+                    reasons.append(
+                        f"{kind} pair ({ida}, {idb}): {label} not proven above margin {self.margin * 1e3:.3f} mm "
+                        f"within {self.max_evaluations} evaluations (lower bound {value[j] * 1e3:.3f} mm); "
+                        "failing closed"
+                    )
+        if bad > len(reasons):
+            reasons.append(f"... and {bad - len(reasons)} more failing pair regions")
+        return reasons, boats
+
+    def _safe_stop(self, reasons: list[str]):
+        """Choose the stop to release: ``(triple, assessment or None)``; appends to ``reasons``."""
+        period, prev_phi0, prev_amp = self._prev
+        stop = (period, prev_phi0.copy(), np.zeros(self._n))
+        try:
+            a = self._assess(stop[1], stop[2])
+        except Exception as exc:  # noqa: BLE001 — never fail open: the plain stop is still the least motion
+            reasons.append(f"the safe stop could not be checked ({type(exc).__name__}: {exc}); released unchecked")
+            return stop, None
+        if a.safe:
+            return stop, a
+        r, _ = self._failures(a)
+        reasons.append("the safe stop itself fails its check: " + "; ".join(r[:2]))
+        if np.any(prev_amp != 0.0):
+            try:
+                h = self._assess(prev_phi0, prev_amp)
+            except Exception:  # noqa: BLE001
+                h = None
+            if h is not None and h.safe:
+                reasons.append(
+                    "repeating the previous cycle's command instead (its motion passed; its boundary jump is zero)"
+                )
+                return self._prev, h
+        reasons.append("no command passes from this state; releasing the safe stop anyway (nothing moves less)")
+        return stop, a
+
+    def _repair(self, cmd, boats: set[int]):
+        """Scale the offending boats' amplitudes down; ``(triple, assessment, changes)`` or None."""
+        period, phi0, amp = cmd
+        mask = np.zeros(self._n, dtype=bool)
+        mask[list(boats)] = True
+        for _ in range(self.repair_rounds):
+            trial = np.where(mask, 0.0, amp)
+            a0 = self._assess(phi0, trial)
+            if a0.safe:
+                break
+            _, more = self._failures(a0)
+            if not more - set(np.nonzero(mask)[0].tolist()):
+                return None
+            mask[list(more)] = True
+        else:
+            return None
+        lo, best_amp, best_a = 0.0, trial, a0
+        hi = 1.0
+        for _ in range(self.repair_steps):
+            mid = 0.5 * (lo + hi)
+            trial = np.where(mask, amp * mid, amp)
+            a = self._assess(phi0, trial)
+            if a.safe:
+                lo, best_amp, best_a = mid, trial, a
+            else:
+                hi = mid
+        changes = [f"amplitudes of boats {[self._ids[k] for k in np.nonzero(mask)[0]]} scaled by {lo:.6f} "
+                   f"(largest safe common factor found by {self.repair_steps} bisection steps)"]
+        for k in np.nonzero(mask)[0]:
+            if amp[k] != best_amp[k]:
+                changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
+        return (period, phi0, best_amp), best_a, changes
+
+    def check(self, command) -> Decision:
+        """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
+
+        Parameters
+        ----------
+        command : CycleCommand or dict
+            ``{"period_s": float, "boats": [{"id": int, "phi0": 0 or pi, "amplitude": float}, ...]}``
+            naming every boat of the lattice exactly once.
+
+        Returns
+        -------
+        Decision
+            Never raises for bad input: malformed or unsafe commands and
+            internal errors all end in a released safe stop.
+
+        Examples
+        --------
+        >>> from modboat_verify import Lattice
+        >>> g = Guard(Lattice.from_ascii("##"))
+        >>> g.check({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0},
+        ...                                     {"id": 2, "phi0": 0.5, "amplitude": 1.0}]}).reasons[0]
+        'malformed command: boat 2: phi0=0.5 rad must be 0 or pi (within 1e-09 rad)'
+        """
+        t0 = time.perf_counter()
+        record_input = command.to_dict() if isinstance(command, CycleCommand) else command
+        try:
+            return self._decide(command, record_input, t0)
+        except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
+            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            reasons = [f"internal error in the guard ({tb}); safe stop released"]
+            stop, a = self._safe_stop(reasons)
+            nan = np.full(len(self.pairs), math.nan)
+            return self._finish("rejected", reasons, [], stop, stop, a, nan, nan, record_input, t0)
+
+    def _decide(self, command, record_input, t0) -> Decision:
+        nanp = np.full(len(self.pairs), math.nan)
+        try:
+            cmd = self._parse(command)
+        except CommandError as exc:
+            reasons = [f"malformed command: {exc}"]
+            stop, a = self._safe_stop(reasons)
+            return self._finish("rejected", reasons, [], stop, None if self.observe else stop, a, nanp, nanp,
+                                record_input, t0)
+        a = self._assess(cmd[1], cmd[2])
+        in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
+        if a.safe:
+            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
+        reasons, boats = self._failures(a)
+        if self.mode == "repair":
+            fixed = self._repair(cmd, boats)
+            if fixed is not None:
+                out, fa, changes = fixed
+                return self._finish("repaired", reasons, changes, out, cmd if self.observe else out, fa,
+                                    in_cyc, in_tr, record_input, t0)
+            reasons.append("no repair found (scaling the offending amplitudes to 0 does not make the command safe)")
+        stop, sa = self._safe_stop(reasons)
+        return self._finish("rejected", reasons, [], stop, cmd if self.observe else stop, sa, in_cyc, in_tr,
+                            record_input, t0)
+
+    def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
+        """Release the safe stop on the guard's own initiative (watchdog, shutdown); verdict ``"stopped"``.
+
+        In observe mode the stop is decided and logged but not released (the
+        state does not change).
+
+        Examples
+        --------
+        >>> from modboat_verify import Lattice
+        >>> Guard(Lattice.from_ascii("##")).safe_stop("operator").command["boats"][0]["amplitude"]
+        0.0
+        """
+        t0 = time.perf_counter()
+        reasons = [str(reason)]
+        stop, a = self._safe_stop(reasons)
+        nanp = np.full(len(self.pairs), math.nan)
+        return self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0,
+                            origin=str(origin))
+
+    def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0,
+                origin="controller") -> Decision:
+        if a is None:
+            cyc = tr = np.full(len(self.pairs), math.nan)
+        elif verdict == "pass":
+            cyc, tr = in_cyc, in_tr
+        else:
+            cyc, tr = a.cyc[:, 1], a.tr[:, 1]
+        d = Decision(
+            verdict=verdict, reasons=reasons, changes=changes, pairs=self.pairs, ids=self._ids, out=out, rel=rel,
+            cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+            check_time_s=time.perf_counter() - t0, cycle=self._cycle + 1, observe=self.observe,
+            input=record_input, origin=origin,
+        )
+        if self.audit_log is not None:
+            try:
+                self.audit_log.write(d.to_record(latency_s=time.perf_counter() - t0))
+                d.logged = True
+            except AuditError as exc:
+                d = self._unlogged_stop(d, exc, t0)
+        self._cycle += 1
+        if d._rel is not None:
+            self._prev = d._rel
+            self._prev_boundary = self._boundary(d._rel[1], d._rel[2])
+        return d
+
+    def _unlogged_stop(self, d: Decision, exc: Exception, t0) -> Decision:
+        """The record could not be written: only a stop may go out without one."""
+        reasons = list(d.reasons) + [f"audit record not written ({exc}); releasing the safe stop instead"]
+        stop, a = self._safe_stop(reasons)
+        nanp = np.full(len(self.pairs), math.nan)
+        cyc = tr = nanp
+        if a is not None:
+            cyc, tr = a.cyc[:, 1], a.tr[:, 1]
+        s = Decision(
+            verdict="rejected" if d.verdict != "stopped" else "stopped", reasons=reasons, changes=[],
+            pairs=self.pairs, ids=self._ids, out=stop, rel=stop, cycle_clear=cyc, trans_clear=tr,
+            in_cycle=d.input_cycle_clearance_m, in_trans=d.input_transition_clearance_m,
+            check_time_s=time.perf_counter() - t0, cycle=d.cycle, observe=self.observe, input=d.input,
+        )
+        s.logged = False
+        return s
+
+    # ------------------------------------------------------------------ lifetime
+    def event(self, event: str, **detail) -> None:
+        """Append a non-decision record (a dropped datagram, the watchdog) to the audit log, if any."""
+        if self.audit_log is not None:
+            rec = {"type": "event", "time_unix_s": time.time(), "event": str(event), "cycle": self._cycle}
+            rec.update(detail)
+            self.audit_log.write(jsonable(rec))
+
+    def close(self) -> None:
+        """Close the audit log if the guard opened it (idempotent)."""
+        if self._own_log and self.audit_log is not None:
+            self.audit_log.close({"decisions": self._cycle})
+
+    def __enter__(self) -> "Guard":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()

@@ -1,0 +1,17 @@
+"""The simulation layer: the paper's controller swimming in a simulated tank.
+
+The plant, motion capture and tank (:mod:`.plant`), the closed-loop
+simulator (:mod:`.simulator`), the independent contact monitor
+(:mod:`.monitor`), step-response metrics (:mod:`.metrics`), the paper's
+experiments (:mod:`.experiments`) and the ``closed-loop`` fuzz target
+(:mod:`.target`).
+
+May import: every layer below it (model, kernel, proof, runtime, testing).
+"""
+
+from .plant import WAKE_MODELS, MotionCapture, Plant, Tank
+from .simulator import DEFAULT_DT, Decision, SimResult, Simulator, setpoint_schedule, simulate
+from . import target as _target  # noqa: F401  (registers the "closed-loop" fuzz target)
+
+__all__ = ["Plant", "MotionCapture", "Tank", "Simulator", "SimResult", "Decision", "setpoint_schedule", "simulate",
+           "DEFAULT_DT", "WAKE_MODELS"]

@@ -1,0 +1,212 @@
+"""The simulated water: the raft's plant, the motion-capture model and the tank."""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+
+import numpy as np
+
+from ..model.allocation import drag_at_width, drag_coefficients
+from ..model.design import TailDesign
+from ..model.lattice import Lattice
+
+__all__ = ['WAKE_MODELS', 'Plant', 'MotionCapture', 'Tank']
+
+#: How the wake is ordered: by the raft's forward axis, by the direction of travel, or not at all.
+WAKE_MODELS = ("forward", "travel", "none")
+
+
+def _num(name: str, v, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
+        raise ValueError(f"{name}={v!r} must be a number")
+    v = float(v)
+    if not math.isfinite(v):
+        raise ValueError(f"{name}={v!r} must be finite")
+    if lo is not None and (v <= lo if lo_open else v < lo):
+        raise ValueError(f"{name}={v!r} must be {'>' if lo_open else '>='} {lo!r}")
+    if hi is not None and v > hi:
+        raise ValueError(f"{name}={v!r} must be <= {hi!r}")
+    return v
+
+
+@dataclasses.dataclass(frozen=True)
+class Plant:
+    """What the simulated water and boats do (everything the controller does not know).
+
+    Attributes
+    ----------
+    c_l, c_r, c_s : float or None (kg/m, kg m^2, kg/m)
+        True surge, yaw and sway drag; None: by projection (``C_L`` at
+        ``width_x``, ``C_R`` at ``max(width_x, width_y)``, ``C_S`` = the
+        ``C_L`` table at ``width_y``).
+    drag_scale : float
+        Multiplies all three (e.g. 1.2 for a configuration whose real drag the
+        projection underestimates, as the paper reports for non-parallel ones).
+    thrust_scale : float
+        True thrust slope / the design's slope (the slope is an estimate).
+    thrust_noise : float
+        Relative standard deviation of each boat's per-cycle thrust.
+    thrust_oscillation : float in [0, 1]
+        Intra-cycle thrust modulation ``1 - a cos(2 w t)``.
+    switch_force_n, switch_torque_nm : float (N, N m)
+        Centreline-change disturbance during a flipping boat's slew.
+    switch_noise : float
+        Relative standard deviation of each disturbance.
+    wake : {"forward", "travel", "none"}
+        Which boats' thrust the wake reduces: ``"forward"`` (the paper's
+        table, counted from the front of each column), ``"travel"`` (counted
+        along each boat's direction of travel), ``"none"``.
+    motor_speed : float, rad/s
+        Slew speed of a motor between cycles.
+    added_mass, added_inertia : float
+        Hydrodynamic added mass and yaw inertia as fractions of ``m`` and
+        ``I`` (the water the raft drags along; the controller's model has
+        none).  Default 0.
+
+    Examples
+    --------
+    >>> Plant.ideal().thrust_noise, Plant.tank().thrust_oscillation
+    (0.0, 1.0)
+    """
+
+    c_l: float | None = None
+    c_r: float | None = None
+    c_s: float | None = None
+    drag_scale: float = 1.0
+    thrust_scale: float = 1.0
+    thrust_noise: float = 0.0
+    thrust_oscillation: float = 0.0
+    switch_force_n: float = 0.0
+    switch_torque_nm: float = 0.0
+    switch_noise: float = 0.0
+    wake: str = "forward"
+    motor_speed: float = 10.0
+    added_mass: float = 0.0
+    added_inertia: float = 0.0
+
+    def __post_init__(self):
+        for f in ("c_l", "c_r", "c_s"):
+            v = getattr(self, f)
+            if v is not None:
+                object.__setattr__(self, f, _num(f, v, lo=0.0, lo_open=True))
+        object.__setattr__(self, "drag_scale", _num("drag_scale", self.drag_scale, lo=0.0, lo_open=True))
+        object.__setattr__(self, "thrust_scale", _num("thrust_scale", self.thrust_scale, lo=0.0))
+        object.__setattr__(self, "thrust_noise", _num("thrust_noise", self.thrust_noise, lo=0.0, hi=1.0))
+        object.__setattr__(
+            self, "thrust_oscillation", _num("thrust_oscillation", self.thrust_oscillation, lo=0.0, hi=1.0)
+        )
+        object.__setattr__(self, "switch_force_n", _num("switch_force_n", self.switch_force_n, lo=0.0))
+        object.__setattr__(self, "switch_torque_nm", _num("switch_torque_nm", self.switch_torque_nm, lo=0.0))
+        object.__setattr__(self, "switch_noise", _num("switch_noise", self.switch_noise, lo=0.0, hi=1.0))
+        object.__setattr__(self, "motor_speed", _num("motor_speed", self.motor_speed, lo=0.0, lo_open=True))
+        object.__setattr__(self, "added_mass", _num("added_mass", self.added_mass, lo=0.0, hi=10.0))
+        object.__setattr__(self, "added_inertia", _num("added_inertia", self.added_inertia, lo=0.0, hi=10.0))
+        if self.wake not in WAKE_MODELS:
+            raise ValueError(f"wake={self.wake!r} is unknown; choose one of {', '.join(WAKE_MODELS)}")
+
+    @classmethod
+    def ideal(cls) -> "Plant":
+        """The controller's own model, noiseless: projection drag, the design's thrust map, no disturbances."""
+        return cls()
+
+    @classmethod
+    def tank(cls) -> "Plant":
+        """Our stand-in for the paper's tank: 10 % thrust noise, full stroke modulation, flip disturbances."""
+        return cls(
+            thrust_noise=0.10,
+            thrust_oscillation=1.0,
+            switch_force_n=0.05,
+            switch_torque_nm=0.002,
+            switch_noise=0.3,
+        )
+
+    def drag(self, lattice: Lattice, design: TailDesign) -> tuple[float, float, float]:
+        """True ``(C_L kg/m, C_R kg m^2, C_S kg/m)`` of a configuration."""
+        if not isinstance(design, TailDesign):
+            raise ValueError(f"design={design!r} must be a TailDesign")
+        proj = drag_coefficients(lattice, design)
+        c_l = self.c_l if self.c_l is not None else proj.c_l
+        c_r = self.c_r if self.c_r is not None else proj.c_r
+        c_s = self.c_s if self.c_s is not None else drag_at_width(design.drag_c_l, lattice.width_y, degree=1)[0]
+        return c_l * self.drag_scale, c_r * self.drag_scale, c_s * self.drag_scale
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class MotionCapture:
+    """The simulated tracker (the paper's OptiTrack: planar pose and velocity at 120 Hz).
+
+    Attributes
+    ----------
+    rate_hz : float, Hz
+    position_noise_m, yaw_noise_rad, velocity_noise_m_s, yaw_rate_noise_rad_s : float
+        Standard deviations of independent Gaussian noise per sample.
+
+    Examples
+    --------
+    >>> MotionCapture.ideal().position_noise_m
+    0.0
+    """
+
+    rate_hz: float = 120.0
+    position_noise_m: float = 0.0
+    yaw_noise_rad: float = 0.0
+    velocity_noise_m_s: float = 0.0
+    yaw_rate_noise_rad_s: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "rate_hz", _num("rate_hz", self.rate_hz, lo=0.0, lo_open=True))
+        for f in ("position_noise_m", "yaw_noise_rad", "velocity_noise_m_s", "yaw_rate_noise_rad_s"):
+            object.__setattr__(self, f, _num(f, getattr(self, f), lo=0.0))
+
+    @classmethod
+    def ideal(cls) -> "MotionCapture":
+        """Noiseless 120 Hz tracking."""
+        return cls()
+
+    @classmethod
+    def optitrack(cls) -> "MotionCapture":
+        """Typical marker-tracking noise: 0.5 mm, 0.005 rad, 2 mm/s, 0.02 rad/s."""
+        return cls(position_noise_m=0.0005, yaw_noise_rad=0.005, velocity_noise_m_s=0.002, yaw_rate_noise_rad_s=0.02)
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+@dataclasses.dataclass(frozen=True)
+class Tank:
+    """A rectangular tank whose walls end a run (the paper's is 4.5 m x 3.0 m).
+
+    World frame: x in ``[0, width_m]``, y in ``[0, length_m]``; the run starts
+    with the COM at ``start_m`` and yaw ``start_yaw_rad`` (0: surge along +y).
+
+    Examples
+    --------
+    >>> Tank().length_m, Tank().start_m
+    (4.5, (1.5, 0.75))
+    """
+
+    width_m: float = 3.0
+    length_m: float = 4.5
+    start_m: tuple[float, float] = (1.5, 0.75)
+    start_yaw_rad: float = 0.0
+
+    def __post_init__(self):
+        object.__setattr__(self, "width_m", _num("width_m", self.width_m, lo=0.0, lo_open=True))
+        object.__setattr__(self, "length_m", _num("length_m", self.length_m, lo=0.0, lo_open=True))
+        try:
+            sx, sy = self.start_m
+        except (TypeError, ValueError):
+            raise ValueError(f"start_m={self.start_m!r} must be (x, y) in m") from None
+        sx, sy = _num("start_m[0]", sx), _num("start_m[1]", sy)
+        if not (0 < sx < self.width_m and 0 < sy < self.length_m):
+            raise ValueError(f"start_m={(sx, sy)!r} must lie inside the tank [0, {self.width_m}] x [0, {self.length_m}] m")
+        object.__setattr__(self, "start_m", (sx, sy))
+        object.__setattr__(self, "start_yaw_rad", _num("start_yaw_rad", self.start_yaw_rad))
+
+    def to_dict(self) -> dict:
+        return {"width_m": self.width_m, "length_m": self.length_m, "start_m": list(self.start_m),
+                "start_yaw_rad": self.start_yaw_rad}

@@ -1,0 +1,688 @@
+"""A closed-loop tank simulator: controller → guard → boats → water → motion capture → controller.
+
+One run couples the paper's :class:`~modboat_verify.model.controller.CollectiveController`,
+the runtime :class:`~modboat_verify.runtime.guard.Guard`, a planar rigid-body model of
+the docked configuration and a simulated motion-capture system; an
+independent :class:`~modboat_verify.sim.monitor.ContactMonitor` watches the tails.
+
+The loop (one decision per waveform cycle, as in the paper's Sec. V)
+-------------------------------------------------------------------
+1. At a cycle boundary the controller reads the latest motion-capture sample
+   (surge velocity, yaw, yaw rate) and proposes a :class:`CycleCommand`.
+2. The guard checks it against the previous command and answers pass,
+   repaired or rejected; **only the guard's command reaches the boats**.
+3. The motors move from the previous cycle's end angles to the new cycle's
+   start angles (:func:`~modboat_verify.model.waveform.boundary_angles`) under the
+   guard's declared motor model (``synchronized``: every moving motor slews
+   linearly over one common interval, as long as the largest jump needs at
+   ``motor_speed``; ``independent``: each motor slews at ``motor_speed``
+   after its own seeded random delay).  No thrust is produced while the
+   tails slew; this is where the centreline-change disturbance acts.
+4. The motors then follow the waveform ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``
+   for one period ``T`` while the boats produce thrust.
+
+Dynamics (SPEC §4, paper eqs. eom-y, eom-yaw, plus sway)
+-------------------------------------------------------
+The configuration is one rigid body with mass ``m = N m_1`` and inertia ``I``
+about the COM (parallel axis).  In the body frame S (+y surge, +x starboard),
+with surge velocity ``v``, sway velocity ``u`` and yaw rate ``Omega``::
+
+    m dV/dt = R(theta) [F_x - C_S |u| u,  F_y - C_L |v| v]
+    I dOmega/dt = tau - C_R |Omega| Omega
+
+integrated in the world frame (so no Coriolis terms are needed).  ``C_L``
+and ``C_R`` are, by default, the controller's own drag by projection; the
+sway drag has no measurement in the paper, so we use the same projection
+rule turned a quarter: **``C_S`` is the parallel ``C_L`` table at
+``width_y``** (the boats a sideways motion pushes against).  Each can be
+overridden in :class:`Plant` (e.g. a plant whose true drag differs from the
+controller's model).
+
+Thrust.  Boat ``i`` on centreline ``phi0_i`` with amplitude ``A_i`` produces,
+along +y, ``s_i alpha(k_i) k_thrust (A_i - A_dz)_+ (1 + sigma eps_i)`` with
+``s_i = +1`` for ``phi0 = 0`` and ``-1`` for ``phi0 = pi`` (SPEC §4's thrust
+map and wake table; ``eps_i`` standard normal, drawn once per boat and
+cycle).  With ``thrust_oscillation = a`` the thrust within a cycle is
+``f_i (1 - a cos(2 w t))``: two strokes per cycle, the mean unchanged
+(``a = 1`` is the ``sin^2`` profile of a flapping tail whose thrust follows
+the tail speed).  The module forces act at the boats' ``x_i``, so the
+configuration feels ``F_y = sum f_i`` and ``tau = sum x_i f_i``.
+
+Centreline-change disturbance (paper Sec. VI).  When a boat's centreline
+flips, its tail sweeps through the water; the paper reports sideways forces
+and yaw torques that make a turning-in-place configuration drift along its
+x axis.  We model it phenomenologically: during the boat's slew a lateral
+force ``-switch_force_n sign(sin phi_mid)`` along x_S acts at the boat (the
+reaction of the water the tip pushes aside; the paper's waveform keeps every
+boundary angle in ``[0, pi]``, so every flip sweeps the starboard side and
+the push is always to port — a systematic drift), and a yaw torque
+``-switch_torque_nm sign(delta phi)`` (the reaction of spinning the bottom
+body), both scaled by ``(1 + sigma eps)``.  Defaults are off in
+:meth:`Plant.ideal` and moderate in :meth:`Plant.tank`; they are not
+calibrated against the tank.
+
+Integration.  Classical RK4 with a fixed step ``dt`` (default ``1/120 s``,
+one motion-capture frame; the paper's ``T = 1.5 s`` is exactly 180 steps).
+A transition lasts a whole number of steps (rounded up).  The monitor sees
+every step, and bisects between steps where the Lipschitz bound demands it.
+
+Motion capture.  At ``rate_hz`` (default 120 Hz, a multiple of the step) the
+tracker reports world position, yaw and velocities with independent Gaussian
+noise (:class:`MotionCapture`); the surge velocity the controller sees is the
+measured world velocity projected on the measured heading.
+
+Tank.  Optionally (:class:`Tank`) the run ends when any boat's top body
+(radius ``r_t``) touches a wall of the ``4.5 m x 3.0 m`` tank.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+
+from ..model.command import CycleCommand
+from ..model.controller import CollectiveController, Observation, Setpoint
+from ..model.design import TailDesign, wrap_angle
+from ..model.lattice import Lattice
+from ..model.waveform import boundary_angles
+from .monitor import ContactMonitor
+from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num
+
+__all__ = ['Simulator', 'SimResult', 'Decision', 'setpoint_schedule', 'simulate', 'DEFAULT_DT', 'WAKE_MODELS']
+
+#: The integrator's default fixed step (s): one motion-capture frame at 120 Hz.
+DEFAULT_DT = 1.0 / 120.0
+_TRANSITIONS = ("synchronized", "independent")
+
+
+@dataclasses.dataclass(frozen=True)
+class Decision:
+    """One cycle's decision as the simulator logs it."""
+
+    time_s: float
+    verdict: str
+    reason: str
+    proposed: dict
+    applied: dict
+
+    def to_dict(self) -> dict:
+        return dataclasses.asdict(self)
+
+
+def setpoint_schedule(steps: Sequence) -> Callable[[float], Setpoint]:
+    """A piecewise-constant set point from ``[(t_start_s, Setpoint), ...]``.
+
+    Before the first ``t_start`` the first set point holds.
+
+    Raises
+    ------
+    ValueError
+        Empty, unsorted, or not (time, Setpoint) pairs.
+
+    Examples
+    --------
+    >>> f = setpoint_schedule([(0.0, Setpoint(0.04, 0.0)), (45.0, Setpoint(0.04, math.pi))])
+    >>> f(50.0).theta_des == math.pi
+    True
+    """
+    items = list(steps)
+    if not items:
+        raise ValueError("steps=[] must hold at least one (t_start_s, Setpoint)")
+    times = []
+    for i, it in enumerate(items):
+        if not (isinstance(it, (tuple, list)) and len(it) == 2 and isinstance(it[1], Setpoint)):
+            raise ValueError(f"steps[{i}]={it!r} must be (t_start_s, Setpoint)")
+        times.append(_num(f"steps[{i}].t_start_s", it[0]))
+    if any(b < a for a, b in zip(times, times[1:])):
+        raise ValueError(f"step times {times!r} s must be non-decreasing")
+    sps = [it[1] for it in items]
+
+    def at(t: float) -> Setpoint:
+        k = 0
+        for j, ts in enumerate(times):
+            if t >= ts:
+                k = j
+        return sps[k]
+
+    at.steps = list(zip(times, sps))  # type: ignore[attr-defined]
+    return at
+
+
+def _reason_of(decision) -> str:
+    reasons = getattr(decision, "reasons", None)
+    if reasons:
+        return "; ".join(str(r) for r in reasons)
+    return str(getattr(decision, "reason", "") or "")
+
+
+def _default_guard(lattice, design, margin, transition):
+    from ..runtime.guard import Guard
+
+    return Guard(lattice, design, margin=margin, transition=transition, mode="reject")
+
+
+# ---------------------------------------------------------------------- dynamics
+def _rk4_segment(s, n, dt, t0, p):
+    """Integrate ``n`` fixed RK4 steps from state ``s``; returns the (n + 1, 6) states.
+
+    ``p``: (m, I, c_l, c_s, c_r, Fy0, tau0, Fx0, taux, osc_a, w2, tc) with thrust
+    ``(Fy0, tau0) * (1 - osc_a cos(w2 (t - tc)))`` and constant ``Fx0, taux``.
+    Plain floats and the math module: ~10 us a step, no compilation.
+    """
+    m, inertia, c_l, c_s, c_r, fy0, tau0, fx0, taux, osc, w2, tc = p
+    cos, sin = math.cos, math.sin
+
+    def deriv(t, x, y, th, vx, vy, om):
+        c, sn = cos(th), sin(th)
+        u = vx * c + vy * sn
+        v = -vx * sn + vy * c
+        g = 1.0 - osc * cos(w2 * (t - tc)) if osc else 1.0
+        fx = fx0 - c_s * abs(u) * u
+        fy = fy0 * g - c_l * abs(v) * v
+        tq = tau0 * g + taux - c_r * abs(om) * om
+        return vx, vy, om, (fx * c - fy * sn) / m, (fx * sn + fy * c) / m, tq / inertia
+
+    out = np.empty((n + 1, 6))
+    x, y, th, vx, vy, om = (float(v) for v in s)
+    out[0] = (x, y, th, vx, vy, om)
+    h = dt
+    for i in range(n):
+        t = t0 + i * h
+        k1 = deriv(t, x, y, th, vx, vy, om)
+        a = 0.5 * h
+        k2 = deriv(t + a, x + a * k1[0], y + a * k1[1], th + a * k1[2], vx + a * k1[3], vy + a * k1[4], om + a * k1[5])
+        k3 = deriv(t + a, x + a * k2[0], y + a * k2[1], th + a * k2[2], vx + a * k2[3], vy + a * k2[4], om + a * k2[5])
+        k4 = deriv(t + h, x + h * k3[0], y + h * k3[1], th + h * k3[2], vx + h * k3[3], vy + h * k3[4], om + h * k3[5])
+        b = h / 6.0
+        x += b * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        y += b * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        th += b * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+        vx += b * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
+        vy += b * (k1[4] + 2 * k2[4] + 2 * k3[4] + k4[4])
+        om += b * (k1[5] + 2 * k2[5] + 2 * k3[5] + k4[5])
+        out[i + 1] = (x, y, th, vx, vy, om)
+    return out
+
+
+# ---------------------------------------------------------------------- result
+@dataclasses.dataclass
+class SimResult:
+    """Everything one run produced.
+
+    Attributes
+    ----------
+    t : ndarray (T,), s
+    state : ndarray (T, 6)
+        True ``x, y (m), theta (rad, unwrapped), vx, vy (m/s, world), omega (rad/s)`` of the COM.
+    measured : ndarray (M, 6)
+        Motion-capture samples ``x, y, theta (wrapped), surge v, sway u, omega`` at ``t_measured``.
+    t_measured : ndarray (M,), s
+    phi : ndarray (T, N), rad
+        Motor angles, boats in lattice order.
+    v_d, theta_des : ndarray (T,)
+        Set points (NaN where the loop is off).
+    decisions : list of Decision
+    contacts : list of Contact
+    monitor : dict
+        :meth:`ContactMonitor.summary`.
+    ended_by : {"time", "wall"}
+    lattice : Lattice
+    info : dict
+        Parameters of the run (JSON-ready).
+    """
+
+    t: np.ndarray
+    state: np.ndarray
+    t_measured: np.ndarray
+    measured: np.ndarray
+    phi: np.ndarray
+    v_d: np.ndarray
+    theta_des: np.ndarray
+    decisions: list
+    contacts: list
+    monitor: dict
+    ended_by: str
+    lattice: Lattice
+    info: dict
+
+    @property
+    def surge(self) -> np.ndarray:
+        """True surge velocity (m/s) along the body +y axis."""
+        th = self.state[:, 2]
+        return -self.state[:, 3] * np.sin(th) + self.state[:, 4] * np.cos(th)
+
+    @property
+    def sway(self) -> np.ndarray:
+        """True sway velocity (m/s) along the body +x axis."""
+        th = self.state[:, 2]
+        return self.state[:, 3] * np.cos(th) + self.state[:, 4] * np.sin(th)
+
+    @property
+    def interventions(self) -> list:
+        """Decisions the guard did not pass unchanged."""
+        return [d for d in self.decisions if d.verdict != "pass"]
+
+    def boat_tracks(self) -> np.ndarray:
+        """World positions of every boat centre, shape (T, N, 2), m."""
+        th = self.state[:, 2][:, None]
+        bx = np.asarray(self.lattice.x)[None, :]
+        by = np.asarray(self.lattice.y)[None, :]
+        wx = self.state[:, 0][:, None] + bx * np.cos(th) - by * np.sin(th)
+        wy = self.state[:, 1][:, None] + bx * np.sin(th) + by * np.cos(th)
+        return np.stack([wx, wy], axis=-1)
+
+    def to_npz(self, path) -> Path:
+        """Write the trajectory arrays to ``path`` (NumPy ``.npz``)."""
+        path = Path(path)
+        np.savez_compressed(
+            path, t_s=self.t, state=self.state, t_measured_s=self.t_measured, measured=self.measured,
+            phi_rad=self.phi, v_d_m_s=self.v_d, theta_des_rad=self.theta_des, boat_ids=np.array(self.lattice.ids),
+            boat_tracks_m=self.boat_tracks(),
+        )
+        return path
+
+    def to_csv(self, path) -> Path:
+        """Write one row per step: time, COM state, surge, set points, motor angles (SI units in the header)."""
+        path = Path(path)
+        with open(path, "w", newline="", encoding="utf-8") as fh:
+            w = csv.writer(fh)
+            w.writerow(["t_s", "x_m", "y_m", "theta_rad", "vx_m_s", "vy_m_s", "omega_rad_s", "surge_m_s",
+                        "sway_m_s", "v_d_m_s", "theta_des_rad"] + [f"phi_{b}_rad" for b in self.lattice.ids])
+            surge, sway = self.surge, self.sway
+            for i in range(self.t.size):
+                w.writerow([f"{self.t[i]:.6f}"] + [f"{v:.9g}" for v in self.state[i]]
+                           + [f"{surge[i]:.9g}", f"{sway[i]:.9g}", f"{self.v_d[i]:.9g}", f"{self.theta_des[i]:.9g}"]
+                           + [f"{v:.9g}" for v in self.phi[i]])
+        return path
+
+
+# ---------------------------------------------------------------------- simulator
+class Simulator:
+    """The closed loop of one configuration in the simulated tank.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        At least two columns wide (the controller needs it).
+    design : TailDesign, optional
+        Default the paper's.
+    controller : CollectiveController, optional
+        Default ``CollectiveController(lattice, design)``.
+    guard : object with ``check(command) -> decision``, optional
+        Default ``Guard(lattice, design, margin=margin, transition=transition,
+        mode="reject")``.  Its ``transition`` attribute, when present, is the
+        motor model the simulator follows.
+    plant : Plant, optional
+        Default :meth:`Plant.ideal`.
+    mocap : MotionCapture, optional
+        Default :meth:`MotionCapture.ideal`.
+    tank : Tank, optional
+        Walls that end the run; default none (open water, start at the origin).
+    dt : float, s
+        Integrator step; ``mocap.rate_hz * dt`` must make the tracker period a
+        whole number of steps.
+    seed : int
+        Seeds every random draw (thrust noise, disturbances, tracker noise,
+        independent slew delays): equal seeds give equal runs.
+    margin : float, m
+        Clearance margin of the default guard and of the monitor.
+    transition : {"synchronized", "independent"}
+        Motor model of the default guard.
+    monitor : bool
+        Run the contact monitor.
+
+    Examples
+    --------
+    >>> sim = Simulator(Lattice.from_file("parallel-2"), seed=1)
+    >>> r = sim.run(setpoint_schedule([(0.0, Setpoint(0.04, None))]), seconds=6.0)
+    >>> r.ended_by, len(r.decisions) >= 3, r.contacts
+    ('time', True, [])
+    """
+
+    def __init__(
+        self,
+        lattice: Lattice,
+        design: TailDesign | None = None,
+        *,
+        controller: CollectiveController | None = None,
+        guard=None,
+        plant: Plant | None = None,
+        mocap: MotionCapture | None = None,
+        tank: Tank | None = None,
+        dt: float = DEFAULT_DT,
+        seed: int = 0,
+        margin: float = 0.0,
+        transition: str = "synchronized",
+        monitor: bool = True,
+    ) -> None:
+        if not isinstance(lattice, Lattice):
+            raise ValueError(f"lattice={lattice!r} must be a Lattice")
+        self.lattice = lattice.check_controllable()
+        if design is not None and not isinstance(design, TailDesign):
+            raise ValueError(f"design={design!r} must be a TailDesign")
+        self.design = design if design is not None else TailDesign.modboat()
+        if controller is not None and not isinstance(controller, CollectiveController):
+            raise ValueError(f"controller={controller!r} must be a CollectiveController")
+        self.controller = controller if controller is not None else CollectiveController(lattice, self.design)
+        if transition not in _TRANSITIONS:
+            raise ValueError(f"transition={transition!r} is unknown; choose one of {', '.join(_TRANSITIONS)}")
+        self.margin = _num("margin", margin, lo=0.0)
+        self.guard = guard if guard is not None else _default_guard(lattice, self.design, self.margin, transition)
+        if not callable(getattr(self.guard, "check", None)):
+            raise ValueError(f"guard={self.guard!r} must have a check(command) method")
+        self.transition = getattr(self.guard, "transition", transition)
+        if self.transition not in _TRANSITIONS:
+            raise ValueError(f"the guard's transition={self.transition!r} is not a known motor model")
+        self.plant = plant if plant is not None else Plant.ideal()
+        self.mocap = mocap if mocap is not None else MotionCapture.ideal()
+        if not isinstance(self.plant, Plant):
+            raise ValueError(f"plant={plant!r} must be a Plant")
+        if not isinstance(self.mocap, MotionCapture):
+            raise ValueError(f"mocap={mocap!r} must be a MotionCapture")
+        if tank is not None and not isinstance(tank, Tank):
+            raise ValueError(f"tank={tank!r} must be a Tank")
+        self.tank = tank
+        self.dt = _num("dt", dt, lo=0.0, lo_open=True)
+        if self.dt > 0.1:
+            raise ValueError(f"dt={self.dt!r} s is too coarse; use <= 0.1 s")
+        ratio = 1.0 / (self.mocap.rate_hz * self.dt)
+        if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
+            raise ValueError(
+                f"mocap rate_hz={self.mocap.rate_hz!r} and dt={self.dt!r} s: the tracker period must be a whole number of steps"
+            )
+        self._mocap_every = int(round(ratio))
+        if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
+            raise ValueError(f"seed={seed!r} must be a non-negative integer")
+        self.seed = int(seed)
+        self.use_monitor = bool(monitor)
+        c_l, c_r, c_s = self.plant.drag(lattice, self.design)
+        self._drag = (c_l, c_s, c_r)
+        ks = {"forward": lattice.k, "travel": None, "none": (1,) * lattice.n}[self.plant.wake]
+        self._k_forward = np.asarray(lattice.k)
+        self._k_rear = np.asarray(lattice.k_rear)
+        self._k_fixed = None if ks is None else np.asarray(ks)
+
+    # -------------------------------------------------------------- pieces
+    def _thrust(self, cmd: CycleCommand, rng) -> np.ndarray:
+        d = self.design
+        phi0 = cmd.phi0
+        amp = cmd.amplitudes
+        if self._k_fixed is None:
+            k = np.where(phi0 != 0.0, self._k_rear, self._k_forward)
+        else:
+            k = self._k_fixed
+        alpha = np.array([d.alpha_of(int(v)) for v in k])
+        f = d.thrust_slope * self.plant.thrust_scale * np.maximum(amp - d.amplitude_deadzone, 0.0) * alpha
+        if self.plant.thrust_noise:
+            f = f * np.maximum(1.0 + self.plant.thrust_noise * rng.standard_normal(f.size), 0.0)
+        return np.where(phi0 == 0.0, f, -f)
+
+    def _observe(self, s, rng) -> np.ndarray:
+        mc = self.mocap
+        x, y, th, vx, vy, om = s
+        if mc.position_noise_m:
+            x += mc.position_noise_m * rng.standard_normal()
+            y += mc.position_noise_m * rng.standard_normal()
+        if mc.yaw_noise_rad:
+            th += mc.yaw_noise_rad * rng.standard_normal()
+        if mc.velocity_noise_m_s:
+            vx += mc.velocity_noise_m_s * rng.standard_normal()
+            vy += mc.velocity_noise_m_s * rng.standard_normal()
+        if mc.yaw_rate_noise_rad_s:
+            om += mc.yaw_rate_noise_rad_s * rng.standard_normal()
+        c, sn = math.cos(th), math.sin(th)
+        return np.array([x, y, float(wrap_angle(th)), -vx * sn + vy * c, vx * c + vy * sn, om])
+
+    def _wall_hit(self, states) -> int | None:
+        if self.tank is None:
+            return None
+        th = states[:, 2][:, None]
+        bx = np.asarray(self.lattice.x)[None, :]
+        by = np.asarray(self.lattice.y)[None, :]
+        wx = states[:, 0][:, None] + bx * np.cos(th) - by * np.sin(th)
+        wy = states[:, 1][:, None] + bx * np.sin(th) + by * np.cos(th)
+        r = self.design.r_t
+        out = (wx - r < 0) | (wx + r > self.tank.width_m) | (wy - r < 0) | (wy + r > self.tank.length_m)
+        rows = np.nonzero(out.any(axis=1))[0]
+        return int(rows[0]) if rows.size else None
+
+    # -------------------------------------------------------------- run
+    def run(self, setpoints, seconds: float) -> SimResult:
+        """Run the loop for ``seconds`` of simulated time (or until a wall).
+
+        Parameters
+        ----------
+        setpoints : Setpoint or callable
+            A fixed :class:`Setpoint`, or ``f(t_s) -> Setpoint`` (see
+            :func:`setpoint_schedule`), read at each cycle boundary.
+        seconds : float, s
+            Run length, in ``(0, 3600]``.
+
+        Returns
+        -------
+        SimResult
+
+        Raises
+        ------
+        ValueError
+            Bad set points or duration.
+        """
+        seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
+        if isinstance(setpoints, Setpoint):
+            fixed = setpoints
+            schedule = lambda t: fixed  # noqa: E731
+        elif callable(setpoints):
+            schedule = setpoints
+        else:
+            raise ValueError(f"setpoints={setpoints!r} must be a Setpoint or a function of time returning one")
+
+        rng = np.random.default_rng(self.seed)
+        lat, d, dt = self.lattice, self.design, self.dt
+        n_boats = lat.n
+        m = lat.mass * (1.0 + self.plant.added_mass)
+        inertia = lat.inertia * (1.0 + self.plant.added_inertia)
+        c_l, c_s, c_r = self._drag
+        bx = np.asarray(lat.x, dtype=float)
+        by = np.asarray(lat.y, dtype=float)
+        self.controller.reset()
+        monitor = ContactMonitor(lat, d, margin=self.margin) if self.use_monitor else None
+
+        if self.tank is not None:
+            s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
+        else:
+            s = np.zeros(6)
+        t = 0.0
+        n_total = int(math.floor(seconds / dt + 1e-9))
+        ts = [np.array([0.0])]
+        states = [s[None, :]]
+        phis = [np.zeros((1, n_boats))]
+        vds, tds = [], []
+        meas_t, meas = [], []
+        decisions: list[Decision] = []
+        step = 0
+        prev_cmd = None
+        end_angles = np.zeros(n_boats)  # before the first cycle every motor rests at 0 (the stop on phi0 = 0)
+        ended_by = "time"
+        last_obs = self._observe(s, rng)
+        meas_t.append(0.0)
+        meas.append(last_obs)
+
+        def record(seg_t, seg_s, seg_phi, sp):
+            ts.append(seg_t[1:])
+            states.append(seg_s[1:])
+            phis.append(seg_phi[1:])
+            vds.append(np.full(seg_t.size - 1, np.nan if sp.v_d is None else sp.v_d))
+            tds.append(np.full(seg_t.size - 1, np.nan if sp.theta_des is None else sp.theta_des))
+
+        while step < n_total:
+            sp = schedule(t)
+            if not isinstance(sp, Setpoint):
+                raise ValueError(f"setpoints({t!r}) returned {sp!r}; expected a Setpoint")
+            obs = Observation(float(last_obs[3]), float(last_obs[2]), float(last_obs[5]), t)
+            proposed = self.controller.step(obs, sp)
+            dec = self.guard.check(proposed)
+            applied_dict = dec.command if isinstance(dec.command, dict) else dec.command.to_dict()
+            cmd = CycleCommand.from_dict(applied_dict).ordered(lat.ids)
+            decisions.append(Decision(t, str(dec.verdict), _reason_of(dec),
+                                      proposed.to_dict(), cmd.to_dict()))
+
+            # ---- transition: previous cycle's end angles -> this cycle's start angles
+            start_angles = boundary_angles(cmd)
+            jump = start_angles - end_angles
+            segments = []
+            if np.any(jump != 0.0):
+                segments.append(("slew", self._slew_plan(jump, end_angles, start_angles, prev_cmd, cmd, rng, t)))
+            segments.append(("cycle", cmd))
+            thrust = self._thrust(cmd, rng)
+            for kind, seg in segments:
+                if step >= n_total:
+                    break
+                if kind == "slew":
+                    n_seg, angles_fn, rates_fn, fx_b, tq_b = seg
+                    p = (m, inertia, c_l, c_s, c_r, 0.0, 0.0, float(fx_b.sum()),
+                         float(tq_b.sum() - (by * fx_b).sum()), 0.0, 0.0, 0.0)
+                else:
+                    n_seg = int(round(cmd.period_s / dt))
+                    w = cmd.omega
+                    angles_fn = self._cycle_angles(cmd, t)
+                    rates_fn = self._cycle_rates(cmd)
+                    p = (m, inertia, c_l, c_s, c_r, float(thrust.sum()), float((bx * thrust).sum()), 0.0, 0.0,
+                         self.plant.thrust_oscillation, 2.0 * w, t)
+                n_seg = min(n_seg, n_total - step)
+                seg_t = t + dt * np.arange(n_seg + 1)
+                seg_s = _rk4_segment(s, n_seg, dt, t, p)
+                seg_phi = angles_fn(seg_t)
+                hit = self._wall_hit(seg_s)
+                if hit is not None:
+                    seg_t, seg_s, seg_phi = seg_t[: hit + 1], seg_s[: hit + 1], seg_phi[: hit + 1]
+                if monitor is not None and seg_t.size > 1:
+                    monitor.observe(seg_t, seg_phi, rates=rates_fn(seg_t), angles_at=angles_fn)
+                record(seg_t, seg_s, seg_phi, sp)
+                for j in range(1, seg_t.size):
+                    if (step + j) % self._mocap_every == 0:
+                        meas_t.append(float(seg_t[j]))
+                        meas.append(self._observe(seg_s[j], rng))
+                last_obs = meas[-1]
+                step += seg_t.size - 1
+                t = float(seg_t[-1])
+                s = seg_s[-1]
+                if hit is not None:
+                    ended_by = "wall"
+                    break
+            if ended_by == "wall":
+                break
+            end_angles = start_angles  # cos(wT) = 1: the cycle ends where it started
+            prev_cmd = cmd
+
+        contacts = monitor.finish() if monitor is not None else []
+        info = {
+            "config": lat.name or lat.to_ascii(),
+            "design": d.name,
+            "dt_s": dt,
+            "seed": self.seed,
+            "seconds": seconds,
+            "transition": self.transition,
+            "margin_m": self.margin,
+            "plant": self.plant.to_dict(),
+            "true_drag": {"c_l_kg_per_m": c_l, "c_r_kg_m2": c_r, "c_s_kg_per_m": c_s},
+            "controller_drag": self.controller.drag.to_dict(),
+            "mocap": self.mocap.to_dict(),
+            "tank": self.tank.to_dict() if self.tank is not None else None,
+            "guard": type(self.guard).__module__ + "." + type(self.guard).__name__,
+            "thrust_slope_n_per_rad": d.thrust_slope,
+            "thrust_slope_is_estimate": d.thrust_slope_is_estimate,
+        }
+        return SimResult(
+            t=np.concatenate(ts), state=np.concatenate(states), t_measured=np.array(meas_t), measured=np.array(meas),
+            phi=np.concatenate(phis),
+            v_d=np.concatenate([np.array([vds[0][0] if vds else np.nan])] + vds),
+            theta_des=np.concatenate([np.array([tds[0][0] if tds else np.nan])] + tds),
+            decisions=decisions, contacts=contacts, monitor=monitor.summary() if monitor is not None else {},
+            ended_by=ended_by, lattice=lat, info=info,
+        )
+
+    # -------------------------------------------------------------- motor models
+    @staticmethod
+    def _cycle_angles(cmd: CycleCommand, t0: float):
+        phi0 = cmd.phi0
+        amp_s = cmd.amplitudes * np.where(phi0 == 0.0, 1.0, -1.0)
+        w = cmd.omega
+
+        def angles(times):
+            tt = np.asarray(times, dtype=float) - t0
+            return phi0[None, :] + amp_s[None, :] * np.cos(w * tt)[:, None]
+
+        return angles
+
+    @staticmethod
+    def _cycle_rates(cmd: CycleCommand):
+        r = cmd.amplitudes * cmd.omega
+
+        def rates(times):
+            return np.broadcast_to(r, (max(np.asarray(times).size - 1, 0), r.size))
+
+        return rates
+
+    def _slew_plan(self, jump, a0, a1, prev_cmd, cmd, rng, t0):
+        """Steps, angle and rate functions, and per-boat lateral force / torque of one transition."""
+        dt, speed = self.dt, self.plant.motor_speed
+        dur = np.abs(jump) / speed
+        if self.transition == "synchronized":
+            total = float(dur.max())
+            delay = np.zeros_like(dur)
+            span = np.full_like(dur, total)  # all motors share one interval
+        else:
+            delay = rng.uniform(0.0, 1.0, dur.size) * float(dur.max())
+            span = dur.copy()
+            total = float((delay + span).max())
+        n = max(1, int(math.ceil(total / dt - 1e-9)))
+        scale = n * dt / total if total > 0 else 1.0  # stretch to whole steps
+        delay, span = delay * scale, span * scale
+        def frac(local):
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f = (local[:, None] - delay[None, :]) / np.where(span > 0, span, 1.0)[None, :]
+            f = np.clip(f, 0.0, 1.0)
+            return np.where(span[None, :] > 0, f, 1.0)
+
+        def angles(times):
+            local = np.asarray(times, dtype=float) - t0
+            return a0[None, :] + frac(local) * jump[None, :]
+
+        rate = np.where(span > 0, np.abs(jump) / np.where(span > 0, span, 1.0), 0.0)
+
+        def rates(times):
+            return np.broadcast_to(rate, (max(np.asarray(times).size - 1, 0), rate.size))
+
+        # Centreline-change disturbance: only boats whose phi0 flips.
+        fx = np.zeros(jump.size)
+        tq = np.zeros(jump.size)
+        pl = self.plant
+        if pl.switch_force_n or pl.switch_torque_nm:
+            old = prev_cmd.phi0 if prev_cmd is not None else np.zeros(jump.size)
+            flip = old != cmd.phi0
+            if flip.any():
+                mid = 0.5 * (a0 + a1)
+                noise = 1.0 + pl.switch_noise * rng.standard_normal(jump.size) if pl.switch_noise else np.ones(jump.size)
+                noise = np.maximum(noise, 0.0)
+                # The force acts during the boat's own slew; spread over the segment with the same impulse.
+                share = np.where(n * dt > 0, span / (n * dt), 0.0)
+                fx = np.where(flip, -pl.switch_force_n * np.sign(np.sin(mid)) * noise * share, 0.0)
+                tq = np.where(flip, -pl.switch_torque_nm * np.sign(jump) * noise * share, 0.0)
+        return n, angles, rates, fx, tq
+
+
+def simulate(lattice, setpoints, seconds: float, **kwargs) -> SimResult:
+    """``Simulator(lattice, **kwargs).run(setpoints, seconds)`` in one call.
+
+    Examples
+    --------
+    >>> r = simulate(Lattice.from_file("parallel-3"), Setpoint(None, 0.5), 3.0)
+    >>> float(r.t[-1])
+    3.0
+    """
+    return Simulator(lattice, **kwargs).run(setpoints, seconds)
