@@ -106,7 +106,7 @@ def test_cycle_region_is_the_segment_the_waveform_traverses():
         seg = cycle_region(phi0_a, amp_a, phi0_b, amp_b)
         assert seg.shape == (2, 2)
         cmd = CycleCommand.from_arrays([1, 2], [phi0_a, phi0_b], [amp_a, amp_b], 1.5)
-        # SPEC §4: phi = phi0 + A cos(wt) cos(phi0); cos(wt) = -1 at half a cycle, +1 at the boundary
+        # docs/conventions.md §4: phi = phi0 + A cos(wt) cos(phi0); cos(wt) = -1 at half a cycle, +1 at the boundary
         np.testing.assert_allclose(seg[0], [phi0_a - amp_a * math.cos(phi0_a), phi0_b - amp_b * math.cos(phi0_b)])
         np.testing.assert_allclose(seg[1], [phi0_a + amp_a * math.cos(phi0_a), phi0_b + amp_b * math.cos(phi0_b)])
         np.testing.assert_allclose(motor_angles(cmd, 0.75), seg[0], atol=1e-12)
@@ -198,7 +198,7 @@ def test_known_verdicts(paper_design):
     """Hand-picked: claim H's phase-locked horizontal pair is safe; a column pair on opposite centrelines is not.
 
     With the front boat swimming about phi0 = 0 (tip rearward) and the rear boat held at phi = pi (tip
-    forward), the tips meet at phi_a = 0 (SPEC §2): the segment crosses the contact region.
+    forward), the tips meet at phi_a = 0 (docs/conventions.md §2): the segment crosses the contact region.
     """
     h = region_min(paper_design, "horizontal", cycle_region(0.0, 2.5, 0.0, 2.5), field=False)
     assert h.status == "safe" and h.lower_bound > 0

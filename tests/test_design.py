@@ -1,7 +1,7 @@
 """TailDesign: the paper's design, validation of every invalid class, file errors, replace and round trips.
 
-Expected values come from SPEC §3-§4 and the paper, typed here by hand; the
-outline radius is checked against the SPEC formula written out in this file.
+Expected values come from docs/conventions.md §3-§4 and the paper, typed here by hand; the
+outline radius is checked against the formula of docs/conventions.md §3 written out in this file.
 """
 
 from __future__ import annotations
@@ -26,7 +26,7 @@ PI = math.pi
 
 
 def spec_tent_radius(delta, r_t, r_p, theta_w):
-    """SPEC §3, written out independently: r = r_t + r_p (1 - |wrap(delta)| / theta_w)."""
+    """docs/conventions.md §3, written out independently: r = r_t + r_p (1 - |wrap(delta)| / theta_w)."""
     d = np.angle(np.exp(1j * np.asarray(delta, dtype=float)))  # wrap to [-pi, pi]
     return r_t + r_p * (1.0 - np.abs(d) / theta_w)
 
@@ -79,7 +79,7 @@ def test_paper_values_match_spec(paper_design):
 def test_paper_radius_follows_spec_formula(paper_design):
     delta = np.linspace(-3 * PI, 3 * PI, 2001)
     np.testing.assert_allclose(paper_design.radius(delta), spec_tent_radius(delta, 0.0762, 0.015, 0.62), atol=1e-15)
-    # landmarks named in SPEC §3: tip, +-theta_w, opposite the tip
+    # landmarks named in docs/conventions.md §3: tip, +-theta_w, opposite the tip
     assert paper_design.radius(0.0) == pytest.approx(0.0912)
     assert paper_design.radius(0.62) == pytest.approx(0.0762)
     assert paper_design.radius(-0.62) == pytest.approx(0.0762)
@@ -333,7 +333,7 @@ def test_knots_near_pi_snap_to_pi():
     delta=st.floats(-10.0, 10.0),
 )
 def test_tent_radius_matches_spec_or_is_rejected(r_t, r_p, theta_w, delta):
-    """Catches a tent radius that departs from SPEC §3, or a non-positive outline that is accepted."""
+    """Catches a tent radius that departs from docs/conventions.md §3, or a non-positive outline that is accepted."""
     r_back = r_t + r_p * (1 - PI / theta_w)
     note(f"r_back={r_back}")
     if r_back <= 0:

@@ -76,7 +76,7 @@ def test_map_json_and_degrees(tmp_path, capsys):
     assert s["margin_m"] == pytest.approx(0.002)
     assert s["min_clearance_m"] == pytest.approx(m.clearance.min(), abs=1e-12)
     lo, hi = s["contact_arc_phi_a_rad"]
-    assert 0 < lo < hi < PI  # left boat's tip to starboard (SPEC §2: positive phi turns the tip to +x)
+    assert 0 < lo < hi < PI  # left boat's tip to starboard (docs/conventions.md §2: positive phi turns the tip to +x)
     code, out, _ = run(capsys, "map", "--pair", "horizontal", "--n", "64", "--out", str(tmp_path), "--deg")
     assert code == 0 and "deg" in out and "rad" not in out.split("wrote")[0]
 

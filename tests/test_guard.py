@@ -68,7 +68,7 @@ def oracle_least(lattice, released, previous_boundary, transition, k=17):
 # ---------------------------------------------------------------------------------------------- verdicts
 @pytest.mark.parametrize("name", ["L", "T", "square", "parallel-3", "4LT"])
 def test_paper_controller_commands_pass(name):
-    # Theorem 1 (and SPEC §5 H/V for the paper's design): the paper's controller's commands are safe,
+    # Theorem 1 (and docs/conventions.md §5 H/V for the paper's design): the paper's controller's commands are safe,
     # so a guard that rejects them is wrong (it would catch an over-conservative or broken check).
     lat = Lattice.from_file(name)
     g = Guard(lat)

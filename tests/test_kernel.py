@@ -1,7 +1,7 @@
 """The clearance kernel's API, its stated error bound and Lipschitz constant, and metamorphic properties.
 
 Expected values are independent of the kernel: hand geometry (a disc-shaped
-tail has clearance ``|offset| - 2 R``), the paper's numbers typed from SPEC §3,
+tail has clearance ``|offset| - 2 R``), the paper's numbers typed from docs/conventions.md §3,
 and symmetries of the plane (swapping the boats, turning everything by one
 angle, mirroring a symmetric tail, scaling).
 """
@@ -28,7 +28,7 @@ from modboat_verify import (
 )
 
 PI = math.pi
-R_T, R_P, THETA_W = 0.0762, 0.015, 0.62  # SPEC §3, the paper's tail
+R_T, R_P, THETA_W = 0.0762, 0.015, 0.62  # docs/conventions.md §3, the paper's tail
 R_MAX = R_T + R_P
 PITCH = 2 * R_T
 EPS_PAPER = kernel_error_bound(TailDesign.modboat())
@@ -134,7 +134,7 @@ def test_design_must_be_a_design():
 
 
 def test_named_pairs_are_spec_offsets(paper_design):
-    # SPEC §3: the second boat's centre relative to the first's, pitch 2 r_t
+    # docs/conventions.md §3: the second boat's centre relative to the first's, pitch 2 r_t
     expected = {
         "vertical": (0.0, -PITCH),
         "horizontal": (PITCH, 0.0),
@@ -189,7 +189,7 @@ def test_paper_tips_meeting_overlap_and_tips_away_are_apart():
     assert -signed_clearance(None, "horizontal", PI / 2, -PI / 2) <= 2 * R_MAX - PITCH + EPS_PAPER
     # tips pointing away from each other leave at least 2 r_t - 2 r(pi) ... i.e. clearly apart
     assert signed_clearance(None, "horizontal", -PI / 2, PI / 2) > 0.1
-    # vertical: front tip rearward (phi_a = 0) and rear tip forward (phi_b = pi) overlap (SPEC §2 angles)
+    # vertical: front tip rearward (phi_a = 0) and rear tip forward (phi_b = pi) overlap (docs/conventions.md §2 angles)
     assert signed_clearance(None, "vertical", 0.0, PI) < 0
     assert signed_clearance(None, "vertical", PI, 0.0) > 0.1
 
@@ -252,7 +252,7 @@ def test_batch_context_changes_a_value_by_at_most_1e_11_m():
 def test_error_bound_and_lipschitz_constant_of_the_paper_design(paper_design):
     assert 0 < kernel_error_bound(paper_design) <= 1e-7  # clearance.py states about 5e-8 m
     assert kernel_error_bound(None) == kernel_error_bound(paper_design)
-    assert lipschitz_constant(paper_design) == pytest.approx(R_MAX)  # SPEC §3: r_max per angle
+    assert lipschitz_constant(paper_design) == pytest.approx(R_MAX)  # docs/conventions.md §3: r_max per angle
     assert lipschitz_constant(None) == lipschitz_constant(paper_design)
 
 
@@ -367,7 +367,7 @@ def test_angles_are_2pi_periodic(a, b):
 
 
 def test_diagonal_neighbours_never_come_within_their_margin():
-    # SPEC §5 D: each outline lies in its r_max disc and diagonal centres are 2 sqrt(2) r_t apart
+    # docs/conventions.md §5 D: each outline lies in its r_max disc and diagonal centres are 2 sqrt(2) r_t apart
     bound = 2 * math.sqrt(2) * R_T - 2 * R_MAX  # 33.1 mm for the paper's design
     assert bound > 0.033
     for pair in ("diagonal-right", "diagonal-left"):

@@ -52,7 +52,7 @@ def test_ascii_order_frames_and_pairs_of_the_L():
 
 
 def test_pairs_match_spec_offsets():
-    """Every pair's second boat sits at SPEC §3's offset from the first (catches swapped orders)."""
+    """Every pair's second boat sits at the offset of docs/conventions.md §3 from the first (catches swapped orders)."""
     lat = Lattice.from_ascii("###\n###\n###")
     pos = {i: (lat.x[k], lat.y[k]) for k, i in enumerate(lat.ids)}
     kinds = set()

@@ -159,7 +159,7 @@ def test_guard_never_lets_out_a_colliding_command(episode, transition):
 @given(lattices(min_boats=2, max_boats=5, min_columns=2).flatmap(
     lambda lat: st.tuples(st.just(lat), st.lists(commands(lat, valid=False), min_size=1, max_size=3))))
 def test_guard_rejects_every_malformed_command(episode):
-    """Catches a guard that passes NaN, a missing boat, a wrong type or phi0 outside {0, pi} (SPEC §6)."""
+    """Catches a guard that passes NaN, a missing boat, a wrong type or phi0 outside {0, pi} (docs/conventions.md §6)."""
     lat, cmds = episode
     g = Guard(lat, PAPER)
     for c in cmds:

@@ -1,4 +1,4 @@
-"""``modboat-verify certify [DESIGN]``: check every safety claim of the paper for a design (SPEC §5).
+"""``modboat-verify certify [DESIGN]``: check every safety claim of the paper for a design (docs/conventions.md §5).
 
 Exit codes: 0 every safety obligation holds, 1 one fails (or, with
 ``--strict``, a finding exists), 2 bad input (one line on stderr).

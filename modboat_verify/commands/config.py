@@ -1,4 +1,4 @@
-"""``modboat-verify config FILE_OR_NAME``: print a configuration's model (SPEC §2, §4)."""
+"""``modboat-verify config FILE_OR_NAME``: print a configuration's model (docs/conventions.md §2, §4)."""
 
 from __future__ import annotations
 
@@ -15,7 +15,7 @@ def register(subparsers) -> None:
         description=(
             "Print a lattice configuration's model: ids and cells, COM frame positions, mass, inertia, widths, "
             "drag by projection (flagged when extrapolated), columns, wake k and gamma chain, and optionally the "
-            "allocation of a wrench. FILE_OR_NAME is a SPEC §2 text file or an embedded name (e.g. L, parallel-3)."
+            "allocation of a wrench. FILE_OR_NAME is a docs/conventions.md §2 text file or an embedded name (e.g. L, parallel-3)."
         ),
     )
     p.add_argument("config", metavar="FILE_OR_NAME")

@@ -28,7 +28,7 @@ _PAIR_ROLES = {
     "diagonal-left": ("front-right boat", "rear-left boat"),
 }
 _PAIR_HELP = (
-    "neighbour pair, named by the first boat's view of the second (SPEC §3): vertical (front, rear), "
+    "neighbour pair, named by the first boat's view of the second (docs/conventions.md §3): vertical (front, rear), "
     "horizontal (left, right), diagonal-right (front-left, rear-right), diagonal-left (front-right, rear-left); "
     "default vertical"
 )
@@ -46,7 +46,7 @@ def register(subparsers) -> None:
             "--deg; contact region in red, colour bar in mm) and DIR/map-<design>-<pair>.npz (phi_rad, "
             "clearance_m[i, j] at phi_a = phi_rad[i], phi_b = phi_rad[j], margin_m). Prints the fraction of the "
             "grid in contact (clearance <= margin), the extent of the contact region and the least clearance "
-            "in mm. Motor angle 0 points the tail tip rearward, pi forward (SPEC §2)."
+            "in mm. Motor angle 0 points the tail tip rearward, pi forward (docs/conventions.md §2)."
         ),
     )
     p.add_argument("design", nargs="?", metavar="DESIGN", help=_DESIGN_HELP)
@@ -68,7 +68,7 @@ def register(subparsers) -> None:
             "Print the signed clearance (mm) between the bottom bodies of a neighbour pair at motor angles "
             "phi_a (first boat) and phi_b (second boat): the distance between the outlines when apart, minus a "
             "penetration depth when they overlap. Angles in rad, or degrees with --deg; 0 points the tail tip "
-            "rearward, pi forward, positive turns counter-clockwise seen from above (SPEC §2)."
+            "rearward, pi forward, positive turns counter-clockwise seen from above (docs/conventions.md §2)."
         ),
     )
     c.add_argument("design", nargs="?", metavar="DESIGN", help=_DESIGN_HELP)

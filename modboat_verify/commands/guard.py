@@ -13,7 +13,7 @@ def register(subparsers) -> None:
     g = subparsers.add_parser(
         "guard",
         help="run the runtime guard as a UDP proxy between a controller and the boats",
-        description="The runtime guard (SPEC §6): every cycle command is checked before any boat receives it.",
+        description="The runtime guard (docs/conventions.md §6): every cycle command is checked before any boat receives it.",
     )
     gs = g.add_subparsers(dest="guard_command", metavar="SUBCOMMAND")
     s = gs.add_parser(
@@ -35,7 +35,7 @@ def register(subparsers) -> None:
                    help="do not fsync each audit record (survives a killed process, not a power cut)")
     s.add_argument("--mode", choices=("reject", "repair"), default="reject")
     s.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
-                   help="motor model of the cycle-boundary jump (SPEC §5 X)")
+                   help="motor model of the cycle-boundary jump (docs/conventions.md §5 X)")
     s.add_argument("--margin-mm", type=float, default=0.0, metavar="MM", help="required clearance, mm")
     s.add_argument("--observe", action="store_true",
                    help="REPORT ONLY: decide and log, but forward the controller's commands unchanged")

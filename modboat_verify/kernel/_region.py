@@ -8,7 +8,7 @@ clearance over it is bracketed by branch and bound over boxes:
   cell bounds (see :mod:`modboat_verify.kernel.checker`) or from one kernel
   evaluation at a point ``p`` of region-and-box, minus the kernel's error
   bound, minus ``r_max`` times the largest L1 distance from ``p`` to the
-  clipped region (the Lipschitz bound of SPEC §3);
+  clipped region (the Lipschitz bound of docs/conventions.md §3);
 - every kernel evaluation at a point of the region is also an upper bound on
   the minimum, and a witness.
 

@@ -3,7 +3,7 @@
 Every safety question the suite asks reduces to: *over this set of motor
 angles of one neighbour pair, is the clearance always above the margin, and
 what is its least value?*  The sets that occur are convex polygons in the
-``(phi_a, phi_b)`` plane (SPEC §5):
+``(phi_a, phi_b)`` plane (docs/conventions.md §5):
 
 - one cycle of the waveform (phase-locked, ``phi0 in {0, pi}``) is the
   segment from ``phi0 - A cos(phi0)`` to ``phi0 + A cos(phi0)`` in each angle,
@@ -18,7 +18,7 @@ what is its least value?*  The sets that occur are convex polygons in the
 :func:`region_min` brackets the least clearance over a region rigorously (see
 :mod:`modboat_verify.kernel._region`): the lower bound holds for the continuum, with
 the kernel's error bound and the Lipschitz constant ``r_max`` per angle
-(SPEC §3) accounted for.  A :class:`ClearanceField` (a min-pyramid of cell
+(docs/conventions.md §3) accounted for.  A :class:`ClearanceField` (a min-pyramid of cell
 lower bounds on a periodic grid) makes most decisions without evaluating the
 kernel at all; it is built once per design and pair kind, cached in memory
 and on disk.
@@ -300,7 +300,7 @@ _EMPTY_OFF = np.zeros(2, dtype=np.int64)
 
 
 def cycle_region(phi0_a: float, amp_a: float, phi0_b: float, amp_b: float) -> np.ndarray:
-    """The angles one cycle visits: a segment through ``(phi0_a, phi0_b)`` (phase lock, SPEC §4).
+    """The angles one cycle visits: a segment through ``(phi0_a, phi0_b)`` (phase lock, docs/conventions.md §4).
 
     ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``; as ``cos(wt)`` runs over
     [-1, 1] the pair moves along the segment from the ``cos(wt) = -1`` end to
@@ -339,7 +339,7 @@ def transition_region(start, end, transition: str = "synchronized") -> np.ndarra
 
 
 def diagonal_bound(design=None, *, margin: float = 0.0) -> dict:
-    """The simple bound that settles diagonal pairs: ``2 sqrt(2) r_t - 2 r_max`` (SPEC §5 D).
+    """The simple bound that settles diagonal pairs: ``2 sqrt(2) r_t - 2 r_max`` (docs/conventions.md §5 D).
 
     Each outline lies in the disc of radius ``r_max`` about its centre, and
     diagonal centres are ``2 sqrt(2) r_t`` apart, so the clearance is at least

@@ -1,7 +1,7 @@
 """Signed clearance of two docked Modboats' bottom bodies: the suite's one geometric question.
 
 ``signed_clearance(design, pair, phi_a, phi_b)`` answers, in metres, how far
-apart the two outlines are at motor angles ``phi_a`` and ``phi_b`` (SPEC §3):
+apart the two outlines are at motor angles ``phi_a`` and ``phi_b`` (docs/conventions.md §3):
 the Euclidean distance when they are apart, and minus a penetration depth when
 they overlap.  ``collides`` is the fast yes/no form used on hot paths and
 ``collision_map`` the paper's collision-space picture.
@@ -38,7 +38,7 @@ from .outline import outline_table
 
 __all__ = ['PAIRS', 'pair_offset', 'signed_clearance', 'collides', 'collision_map', 'CollisionMap', 'kernel_error_bound', 'lipschitz_constant']
 
-#: Neighbour pairs (SPEC §3): offset of the second boat's centre from the first's, in pitches (2 r_t).
+#: Neighbour pairs (docs/conventions.md §3): offset of the second boat's centre from the first's, in pitches (2 r_t).
 PAIRS = {
     "vertical": (0.0, -1.0),  # (front, rear)
     "horizontal": (1.0, 0.0),  # (left, right)
@@ -141,7 +141,7 @@ def signed_clearance(design, pair, phi_a, phi_b):
         None means the paper's design.
     pair : str or (float, float)
         ``"vertical"``, ``"horizontal"``, ``"diagonal-right"``, ``"diagonal-left"``
-        (SPEC §3), or the second boat's centre offset from the first in m.
+        (docs/conventions.md §3), or the second boat's centre offset from the first in m.
     phi_a, phi_b : float or ndarray, rad
         Motor angles of the first and second boat (broadcast together).
 

@@ -1,6 +1,6 @@
 """Polygon tables of a tail outline, as the clearance kernels consume them.
 
-The outline ``r(delta)`` of SPEC §3 is piecewise linear in the polar angle, so
+The outline ``r(delta)`` of docs/conventions.md §3 is piecewise linear in the polar angle, so
 each piece is an arc of an Archimedean spiral with positive curvature
 (``kappa = (r^2 + 2 r'^2) / (r^2 + r'^2)^{3/2}``): the region is locally convex
 everywhere except at knots where the slope ``r'`` increases (reflex knots; the

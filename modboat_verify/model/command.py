@@ -8,7 +8,7 @@ form::
     {"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.2}, ...]}
 
 Validation is strict, because the guard must reject malformed input with a
-precise reason rather than pass it on (SPEC §6): every error is a
+precise reason rather than pass it on (docs/conventions.md §6): every error is a
 :class:`~modboat_verify.errors.CommandError` naming the boat, the field and
 the value.
 """
@@ -249,7 +249,7 @@ class CycleCommand:
 
     @classmethod
     def stop(cls, ids: Iterable[int], previous: "CycleCommand | None" = None, *, period_s: float | None = None) -> "CycleCommand":
-        """The safe stop (SPEC §6): every amplitude 0, each boat on its previous centreline.
+        """The safe stop (docs/conventions.md §6): every amplitude 0, each boat on its previous centreline.
 
         Parameters
         ----------

@@ -1,4 +1,4 @@
-"""The paper's collective controller (Sec. II-IV, SPEC §4), one cycle at a time.
+"""The paper's collective controller (Sec. II-IV, docs/conventions.md §4), one cycle at a time.
 
 Per cycle: the velocity loop gives a commanded surge velocity ``v_c``, the yaw
 loop an angular acceleration ``alpha``; the wrench
@@ -191,7 +191,7 @@ def amplitudes_for_forces(
         raise ValueError(f"forces has shape {f.shape}; expected ({lattice.n},) for {lattice.n} boats")
     if not np.all(np.isfinite(f)):
         raise ValueError(f"forces={f.tolist()!r} N must be finite")
-    # Centreline by the sign of f (SPEC §4); -0.0 >= 0 is True, so it swims forward like +0.0.
+    # Centreline by the sign of f (docs/conventions.md §4); -0.0 >= 0 is True, so it swims forward like +0.0.
     phi0 = np.where(f >= 0.0, 0.0, math.pi)
     ks = wake_ks(lattice, phi0, wake_direction=wake_direction)
     alpha = np.array([design.alpha_of(int(k)) for k in ks], dtype=float)

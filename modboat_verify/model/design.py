@@ -1,14 +1,14 @@
 """Tail designs: the bottom-body outline of a Modboat and the paper's other parameters.
 
 A :class:`TailDesign` is one immutable value that carries everything the suite
-needs to know about a boat: the polar outline of its bottom body (SPEC §3), the
+needs to know about a boat: the polar outline of its bottom body (docs/conventions.md §3), the
 waveform limits, the thrust map, the wake tables, mass and inertia, controller
-gains and drag tables (SPEC §4).  ``TailDesign.modboat()`` is the paper's
+gains and drag tables (docs/conventions.md §4).  ``TailDesign.modboat()`` is the paper's
 design; ``TailDesign.from_toml(path)`` reads a design file such as
 ``geometry/modboat.toml``.  A file may give only ``[tail]``: every other
 section then takes the paper's values.
 
-Outline convention (SPEC §3): ``delta`` is the angle about the boat's centre
+Outline convention (docs/conventions.md §3): ``delta`` is the angle about the boat's centre
 measured from the tail-tip direction ``psi = phi - pi/2``, counter-clockwise
 positive, wrapped to (-pi, pi].  The tent profile is
 ``r(delta) = r_t + r_p * (1 - |delta| / theta_w)`` for every delta; a
@@ -389,7 +389,7 @@ class TailDesign:
     # ------------------------------------------------------------------ derived quantities
     @property
     def r_max(self) -> float:
-        """Largest outline radius (m); the Lipschitz constant of the clearance per angle (SPEC §3)."""
+        """Largest outline radius (m); the Lipschitz constant of the clearance per angle (docs/conventions.md §3)."""
         return max(r for _, r in self.knots)
 
     @property

@@ -1,4 +1,4 @@
-"""Configurations of docked Modboats on the square lattice (SPEC §2, paper Sec. II).
+"""Configurations of docked Modboats on the square lattice (docs/conventions.md §2, paper Sec. II).
 
 A :class:`Lattice` is an immutable set of boat cells ``(col, row)``: ``col``
 grows with +x (starboard), ``row`` grows with +y (forward).  Boats are ordered
@@ -6,7 +6,7 @@ row-major from the front-left (front row first, left to right inside a row)
 and numbered 1..N unless ids are given.  Positions ``x``, ``y`` are in the
 configuration frame S (origin at the centre of mass), the pitch is ``2 r_t``.
 
-The ASCII format (SPEC §2): one text line per lattice row, the first line is
+The ASCII format (docs/conventions.md §2): one text line per lattice row, the first line is
 the front-most row, ``#`` is a boat and ``.`` is empty.  Blank lines before and
 after the picture are ignored, short lines are padded with ``.``, and an
 optional line ``ids: 5 4 3 2 1`` (anywhere) names the boats in boat order.
@@ -29,12 +29,12 @@ from ..errors import ControlError, LatticeError
 
 __all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'PAPER_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
 
-# The paper's values (SPEC §4, Table "Mass and inertia" N = 1; Table "Tail parameters").
+# The paper's values (docs/conventions.md §4, Table "Mass and inertia" N = 1; Table "Tail parameters").
 _PAPER_R_T = 0.0762  # m
 _PAPER_MASS = 0.66  # kg
 _PAPER_INERTIA = 0.00205  # kg m^2
 
-#: Neighbour kinds with the second boat's cell offset (dcol, drow) from the first's (SPEC §3).
+#: Neighbour kinds with the second boat's cell offset (dcol, drow) from the first's (docs/conventions.md §3).
 NEIGHBOUR_KINDS: dict[str, tuple[int, int]] = {
     "vertical": (0, -1),  # (front, rear)
     "horizontal": (1, 0),  # (left, right)
@@ -119,7 +119,7 @@ class Lattice:
     width_x, width_y : int
         Boats across x (number of distinct columns spanned) and along y.
     vertical, horizontal, diagonal_right, diagonal_left : tuple of (int, int)
-        Neighbour pairs as boat ids, named as in SPEC §3.
+        Neighbour pairs as boat ids, named as in docs/conventions.md §3.
     columns : tuple of tuple of int
         Boat ids sharing a column (equal x), left to right, each front to rear.
     k : tuple of int
@@ -291,7 +291,7 @@ class Lattice:
 
     @classmethod
     def from_ascii(cls, text: str, *, ids: Iterable | None = None, design=None, name: str = "") -> "Lattice":
-        """Parse the SPEC §2 ASCII format (first line is the front row, ``#`` boat, ``.`` empty).
+        """Parse the docs/conventions.md §2 ASCII format (first line is the front row, ``#`` boat, ``.`` empty).
 
         Raises
         ------
@@ -350,7 +350,7 @@ class Lattice:
         Parameters
         ----------
         path_or_name : str or path-like
-            A path to a SPEC §2 text file, or an embedded name such as ``"L"``
+            A path to a docs/conventions.md §2 text file, or an embedded name such as ``"L"``
             or ``"parallel-3"`` (see :func:`config_names`).  An existing file
             wins over an embedded name.
 
@@ -422,7 +422,7 @@ class Lattice:
 
         ``kind`` is one of ``"vertical"``, ``"horizontal"``, ``"diagonal-right"``,
         ``"diagonal-left"`` — the names ``signed_clearance(design, pair, ...)`` takes —
-        and ``(id_a, id_b)`` is ordered as SPEC §3 names it (front/rear, left/right).
+        and ``(id_a, id_b)`` is ordered as docs/conventions.md §3 names it (front/rear, left/right).
         """
         out = []
         for kind, attr in (
@@ -459,7 +459,7 @@ class Lattice:
         return self
 
     def to_ascii(self) -> str:
-        """The SPEC §2 picture (front row first), without an ids line.
+        """The docs/conventions.md §2 picture (front row first), without an ids line.
 
         Examples
         --------

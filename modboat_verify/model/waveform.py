@@ -1,4 +1,4 @@
-"""The paper's per-cycle waveform (eq. "waveformNew", SPEC §4).
+"""The paper's per-cycle waveform (eq. "waveformNew", docs/conventions.md §4).
 
 For one cycle of a :class:`~modboat_verify.model.command.CycleCommand`,
 

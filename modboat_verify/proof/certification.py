@@ -1,4 +1,4 @@
-"""Certification: every safety claim of the paper, machine-checked for one design (SPEC §5).
+"""Certification: every safety claim of the paper, machine-checked for one design (docs/conventions.md §5).
 
 :func:`certify` runs the proof obligations of :mod:`modboat_verify.proof.obligations`
 (H, V, A, B, D, K, X, R) and a sweep of the controller's reachable commands
@@ -115,7 +115,7 @@ def certify(
     named_sweep: SweepSettings | None = None,
     polyomino_sweep: SweepSettings | None = None,
 ) -> Certificate:
-    """Check every claim of SPEC §5 for a design and return a :class:`Certificate`.
+    """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
 
     Parameters
     ----------
@@ -131,7 +131,7 @@ def certify(
         Also sweep every fixed polyomino of 1..max_boats cells (those at least
         two columns wide; all are counted in ``by_size``).
     transition : {"synchronized", "independent"}
-        Declared motor model for cycle-boundary jumps (SPEC §5 X).
+        Declared motor model for cycle-boundary jumps (docs/conventions.md §5 X).
     tol : float, m
         Refinement tolerance of the H, V, D, R region checks.
     precision : float

@@ -1,4 +1,4 @@
-"""The proof obligations of SPEC §5 (H, V, A, B, D, K, X, R), one function per claim.
+"""The proof obligations of docs/conventions.md §5 (H, V, A, B, D, K, X, R), one function per claim.
 
 Each function states one of the paper's safety claims (or a question the paper
 leaves open) as a question about sets of motor angles of one neighbour pair,
@@ -34,7 +34,7 @@ The sets (all convex polygons in ``(phi_a, phi_b)``, unwrapped, rad):
 
 Soundness: ``region_min`` returns ``safe`` only when its lower bound (kernel
 samples minus the kernel error bound minus ``r_max`` times the distance to a
-sample, SPEC §3) exceeds the margin everywhere in the region; a ``safe``
+sample, docs/conventions.md §3) exceeds the margin everywhere in the region; a ``safe``
 result is a proof for the continuum of angles.  A witness is a point where the
 kernel finds clearance ``<= margin``; every witness reported here is also
 re-evaluated with the independent shapely reference.

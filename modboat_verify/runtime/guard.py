@@ -3,7 +3,7 @@
 A :class:`Guard` holds one configuration, one tail design, a margin and a
 declared motor model, and the state of the boats: the command released for
 the previous cycle (rest — every boat at ``phi = 0`` — before the first).
-:meth:`Guard.check` answers one cycle's command (SPEC §6) with a
+:meth:`Guard.check` answers one cycle's command (docs/conventions.md §6) with a
 :class:`Decision`:
 
 ``pass``
@@ -11,7 +11,7 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     the segment :func:`~modboat_verify.kernel.checker.cycle_region` of the pair's
     two waveforms — and (2) the cycle-boundary jump from the previous cycle's
     boundary angles to this cycle's (:func:`~modboat_verify.kernel.checker.transition_region`
-    under ``transition="synchronized"`` or ``"independent"``, SPEC §5 X) are
+    under ``transition="synchronized"`` or ``"independent"``, docs/conventions.md §5 X) are
     proven to keep the clearance above the margin over the continuum
     (``status == "safe"`` of the shared checker; ``undecided`` fails closed).
     Diagonal pairs are settled by :func:`~modboat_verify.kernel.checker.diagonal_bound`
@@ -27,7 +27,7 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     the boats of the pairs that still fail (at most ``repair_rounds`` times);
     a repair that cannot be found becomes a rejection.
 ``rejected``
-    Malformed input (SPEC §6: missing or unknown boats, NaN/inf, wrong types,
+    Malformed input (docs/conventions.md §6: missing or unknown boats, NaN/inf, wrong types,
     ``phi0`` not in {0, pi}, amplitude outside ``[0, A_max]``, a period that
     is not one positive number, duplicate ids, unknown fields), a command
     that fails the check, or any internal error.  The *safe stop* is released
@@ -130,7 +130,7 @@ def _cell_table(checker, kinds, cell_rad, ptol, max_evaluations):
 
 
 class Guard:
-    """Check every cycle command of one configuration before it is released (SPEC §6).
+    """Check every cycle command of one configuration before it is released (docs/conventions.md §6).
 
     Parameters
     ----------
@@ -141,7 +141,7 @@ class Guard:
     margin : float, m
         Safe means clearance > margin for every pair, at every instant.
     transition : {"synchronized", "independent"}
-        Motor model of the cycle-boundary jump (SPEC §5 X).
+        Motor model of the cycle-boundary jump (docs/conventions.md §5 X).
     mode : {"reject", "repair"}
         What to do with a well-formed command that fails: release the safe
         stop, or first try the documented repair (see the module docstring).

@@ -12,7 +12,7 @@ from it.
 Between samples.  Samples alone can step over a brief contact.  When the
 caller also gives each boat's largest motor speed over each sample interval
 (and a way to evaluate the angles at any time), the monitor uses the
-Lipschitz bound of SPEC §3 — turning one outline by ``d`` rad moves it by at
+Lipschitz bound of docs/conventions.md §3 — turning one outline by ``d`` rad moves it by at
 most ``r_max d`` — to bound the clearance over the whole interval from its
 two end samples, ``c(s) >= (c0 + c1 - r_max (|da| + |db|)) / 2``, and
 bisects the intervals where that bound does not clear the margin (all such
@@ -48,7 +48,7 @@ class Contact:
     Attributes
     ----------
     kind : str
-        Pair kind (SPEC §3 name).
+        Pair kind (docs/conventions.md §3 name).
     boat_a, boat_b : int
         Boat ids, ordered as the kind names them (front/rear, left/right).
     t_start_s, t_end_s : float, s

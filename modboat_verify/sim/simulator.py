@@ -21,7 +21,7 @@ The loop (one decision per waveform cycle, as in the paper's Sec. V)
 4. The motors then follow the waveform ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``
    for one period ``T`` while the boats produce thrust.
 
-Dynamics (SPEC §4, paper eqs. eom-y, eom-yaw, plus sway)
+Dynamics (docs/conventions.md §4, paper eqs. eom-y, eom-yaw, plus sway)
 -------------------------------------------------------
 The configuration is one rigid body with mass ``m = N m_1`` and inertia ``I``
 about the COM (parallel axis).  In the body frame S (+y surge, +x starboard),
@@ -40,7 +40,7 @@ controller's model).
 
 Thrust.  Boat ``i`` on centreline ``phi0_i`` with amplitude ``A_i`` produces,
 along +y, ``s_i alpha(k_i) k_thrust (A_i - A_dz)_+ (1 + sigma eps_i)`` with
-``s_i = +1`` for ``phi0 = 0`` and ``-1`` for ``phi0 = pi`` (SPEC §4's thrust
+``s_i = +1`` for ``phi0 = 0`` and ``-1`` for ``phi0 = pi`` (docs/conventions.md §4's thrust
 map and wake table; ``eps_i`` standard normal, drawn once per boat and
 cycle).  With ``thrust_oscillation = a`` the thrust within a cycle is
 ``f_i (1 - a cos(2 w t))``: two strokes per cycle, the mean unchanged

@@ -71,7 +71,7 @@ class Context:
     margin : float, m
         Clearance required by the guard and by the guard oracle.
     transition : {"synchronized", "independent"}
-        Motor model of the cycle-boundary jump (SPEC §5 X).
+        Motor model of the cycle-boundary jump (docs/conventions.md §5 X).
     hooks : dict
         Substitute implementations by name (see the module docstring).
     """

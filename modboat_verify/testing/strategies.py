@@ -288,7 +288,7 @@ def designs(
 
 
 # ---------------------------------------------------------------------- commands
-#: Ways :func:`commands` breaks a command; each value violates exactly one rule of SPEC §6.
+#: Ways :func:`commands` breaks a command; each value violates exactly one rule of docs/conventions.md §6.
 MALFORMATIONS = (
     "missing-boat",
     "unknown-boat",

@@ -319,7 +319,7 @@ class GuardTarget(Target):
         s = np.linspace(0.0, 1.0, self.segment_samples)
         g = np.linspace(0.0, 1.0, self.rectangle_samples)
         gx, gy = (v.ravel() for v in np.meshgrid(g, g))
-        prev = np.zeros(lat.n)  # at rest on phi = 0 before the first cycle (SPEC §6)
+        prev = np.zeros(lat.n)  # at rest on phi = 0 before the first cycle (docs/conventions.md §6)
         samples = []  # (cycle j, what, kind, pts (m,2), ia, ib)
         for j, verdict, cmd in emitted:
             ph, am = cmd.phi0, cmd.amplitudes
