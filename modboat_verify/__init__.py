@@ -24,7 +24,7 @@ import sys as _sys
 import types as _types
 
 from ._version import __version__
-from .errors import CommandError, ControlError, DesignError, LatticeError, ModboatVerifyError
+from .errors import CommandError, ControlError, DataError, DesignError, LatticeError, ModboatVerifyError
 from .model.design import TailDesign, wrap_angle
 from .model.lattice import Lattice, config_names, fixed_polyominoes
 from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
@@ -64,6 +64,8 @@ from .sim.plant import MotionCapture, Plant, Tank
 from .sim.simulator import SimResult, Simulator, setpoint_schedule, simulate
 from .sim.metrics import rise_time, rms_after
 from .sim.experiments import run_experiments, run_protocol
+from .sim.identify import fit_alpha, fit_drag, simulate_impulse
+from .sim.logs import read_mocap_csv, read_thrust_csv
 
 __all__ = [
     "__version__",
@@ -72,6 +74,7 @@ __all__ = [
     "LatticeError",
     "CommandError",
     "ControlError",
+    "DataError",
     "TailDesign",
     "wrap_angle",
     "Lattice",
@@ -117,6 +120,11 @@ __all__ = [
     "run_experiments",
     "rise_time",
     "rms_after",
+    "fit_drag",
+    "fit_alpha",
+    "simulate_impulse",
+    "read_mocap_csv",
+    "read_thrust_csv",
     "Guard",
     "Decision",
     "AuditLog",

@@ -24,6 +24,7 @@ _COMMAND_MODULES = (
     "guard",      # guard serve, audit
     "fuzz",       # fuzz, replay
     "sim",        # sim, experiments
+    "identify",   # identify drag, alpha, impulse, calibrate
 )
 
 

@@ -11,6 +11,7 @@ __all__ = [
     "LatticeError",
     "CommandError",
     "ControlError",
+    "DataError",
 ]
 
 
@@ -32,3 +33,7 @@ class CommandError(ModboatVerifyError, ValueError):
 
 class ControlError(ModboatVerifyError, ValueError):
     """A request the controller cannot serve, e.g. a one-column lattice."""
+
+
+class DataError(ModboatVerifyError, ValueError):
+    """A measurement file or data set is malformed or cannot be fitted (names the file, line and column)."""

@@ -28,6 +28,8 @@ def register(subparsers) -> None:
     p.add_argument("design", nargs="?", metavar="DESIGN", help="design file (TOML); default the paper's Modboat")
     p.add_argument("--gamma", nargs="+", type=float, metavar="G", help="wake compensation factors gamma(1), gamma(2), ...")
     p.add_argument("--alpha", nargs="+", type=float, metavar="A", help="thrust proportions alpha(1), alpha(2), ...")
+    p.add_argument("--alpha-from", metavar="THRUST.csv",
+                   help="fit alpha(k) to thrust-stand data (as 'identify alpha') and certify the gamma(k) they imply")
     p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
     p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
                    help="configuration to sweep (repeatable); default the paper's configurations")
@@ -54,6 +56,23 @@ def _progress(quiet: bool):
     return say
 
 
+def _tables_from_thrust(args):
+    """``(gammas, alphas)`` fitted to ``--alpha-from`` (the paper's findAlpha), printed to stderr."""
+    from ..sim.identify import fit_alpha
+    from ..sim.logs import read_thrust_csv
+    from .identify import alpha_table_lines
+
+    if args.gamma is not None or args.alpha is not None:
+        raise ValueError("--alpha-from replaces --alpha and --gamma; give one or the other")
+    fit = fit_alpha(read_thrust_csv(args.alpha_from))
+    alphas, gammas, notes = fit.design_tables()
+    if not args.quiet:
+        print(f"wake tables fitted to {args.alpha_from} ({fit.rows} rows):", file=sys.stderr)
+        for line in alpha_table_lines(fit) + notes:
+            print("  " + line, file=sys.stderr)
+    return list(gammas), list(alphas)
+
+
 def run(args) -> int:
     import math
 
@@ -70,10 +89,13 @@ def run(args) -> int:
     m = args.margin_mm
     if not (math.isfinite(m) and m >= 0):
         raise ValueError(f"--margin-mm={m!r} must be a finite length >= 0 (mm)")
+    gammas, alphas = args.gamma, args.alpha
+    if args.alpha_from is not None:
+        gammas, alphas = _tables_from_thrust(args)
     cert = certify(
         design,
-        gammas=args.gamma,
-        alphas=args.alpha,
+        gammas=gammas,
+        alphas=alphas,
         margin=m / 1000.0,
         configurations=args.config,
         max_boats=args.max_boats,

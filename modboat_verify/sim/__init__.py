@@ -3,7 +3,8 @@
 The plant, motion capture and tank (:mod:`.plant`), the closed-loop
 simulator (:mod:`.simulator`), the independent contact monitor
 (:mod:`.monitor`), step-response metrics (:mod:`.metrics`), the paper's
-experiments (:mod:`.experiments`) and the ``closed-loop`` fuzz target
+experiments (:mod:`.experiments`), measurement files (:mod:`.logs`), the paper's
+identification procedures (:mod:`.identify`) and the ``closed-loop`` fuzz target
 (:mod:`.target`).
 
 May import: every layer below it (model, kernel, proof, runtime, testing).

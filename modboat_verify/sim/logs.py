@@ -1,0 +1,243 @@
+"""Measurement files: motion-capture logs and thrust-stand tables (CSV), read strictly, written plainly.
+
+Both formats are comma-separated text with one header line naming the
+columns; columns are found by name (any order), columns this module does not
+know are ignored, blank lines and lines starting with ``#`` are skipped (a
+``#`` line is a comment: where the data came from).  Every error names the
+file, the line (1-based, as an editor counts) and the column.
+
+Motion-capture log (``t_s,x_m,y_m,yaw_rad``)
+    One rigid raft in the world frame: time (s, strictly increasing),
+    position of the raft's reference point (m) and yaw (rad, +y of the raft
+    along +y of the world at yaw 0, counter-clockwise positive; wrapped or
+    unwrapped, both are read).  At least 10 rows.
+
+Thrust-stand table (``case,amplitude_rad,thrust_n``)
+    ``case`` is ``baseline`` (one boat alone, not docked to the others) or
+    ``k`` = 1, 2, ... (the front ``k`` boats of a docked column actuated, all
+    at the same amplitude); ``amplitude_rad`` the waveform amplitude (rad);
+    ``thrust_n`` the mean thrust the stand read (N).  Needs the baseline and
+    the cases ``1..K`` without gaps, each with at least 2 rows.
+"""
+
+from __future__ import annotations
+
+import csv
+import dataclasses
+import math
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import DataError
+
+__all__ = ["MOCAP_COLUMNS", "THRUST_COLUMNS", "MocapLog", "ThrustTable", "read_mocap_csv", "write_mocap_csv",
+           "read_thrust_csv", "write_thrust_csv"]
+
+MOCAP_COLUMNS = ("t_s", "x_m", "y_m", "yaw_rad")
+THRUST_COLUMNS = ("case", "amplitude_rad", "thrust_n")
+_MIN_MOCAP_ROWS = 10
+_MAX_CELL = 100  # characters: a 5000-digit number is not a measurement
+
+
+@dataclasses.dataclass(frozen=True)
+class MocapLog:
+    """A motion-capture log: times (s), world positions (m), yaw (rad, unwrapped on reading)."""
+
+    t: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    yaw: np.ndarray
+    source: str = ""
+
+    def __post_init__(self):
+        arrs = [np.asarray(getattr(self, f), dtype=float) for f in ("t", "x", "y", "yaw")]
+        n = arrs[0].shape
+        for f, a in zip(("t", "x", "y", "yaw"), arrs):
+            if a.ndim != 1 or a.shape != n:
+                raise DataError(f"{self.source or 'log'}: column {f} has shape {a.shape}; expected {n}")
+            if not np.all(np.isfinite(a)):
+                raise DataError(f"{self.source or 'log'}: column {f} holds a non-finite value")
+            object.__setattr__(self, f, a)
+        if n[0] < _MIN_MOCAP_ROWS:
+            raise DataError(f"{self.source or 'log'}: {n[0]} samples; at least {_MIN_MOCAP_ROWS} are needed")
+        bad = np.nonzero(np.diff(arrs[0]) <= 0)[0]
+        if bad.size:
+            i = int(bad[0])
+            raise DataError(f"{self.source or 'log'}: t_s must increase strictly; sample {i + 2} "
+                            f"(t_s={arrs[0][i + 1]!r}) follows t_s={arrs[0][i]!r}")
+        object.__setattr__(self, "yaw", np.unwrap(arrs[3]))
+
+    def __len__(self) -> int:
+        return int(self.t.size)
+
+
+@dataclasses.dataclass(frozen=True)
+class ThrustTable:
+    """Thrust-stand rows: ``case`` (0 = baseline, k = front k boats actuated), amplitude (rad), thrust (N)."""
+
+    case: np.ndarray
+    amplitude: np.ndarray
+    thrust: np.ndarray
+    source: str = ""
+
+    @property
+    def cases(self) -> tuple[int, ...]:
+        """The docked cases ``1..K`` present."""
+        return tuple(int(k) for k in np.unique(self.case) if k > 0)
+
+
+def _rows(path, columns):
+    """(line number, cells) of the data rows, and the header's column index; strict about structure."""
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(f"{p}: no such file")
+    try:
+        text = p.read_text(encoding="utf-8-sig")
+    except UnicodeDecodeError as exc:
+        raise DataError(f"{p}: not UTF-8 text ({exc.reason} at byte {exc.start})") from None
+    header = None
+    out = []
+    for lineno, line in enumerate(text.splitlines(), start=1):
+        s = line.strip()
+        if not s or s.startswith("#"):
+            continue
+        try:
+            cells = next(csv.reader([line]))
+        except csv.Error as exc:
+            raise DataError(f"{p}:{lineno}: not CSV ({exc})") from None
+        cells = [c.strip() for c in cells]
+        if header is None:
+            header = {}
+            for j, name in enumerate(cells):
+                if name in header:
+                    raise DataError(f"{p}:{lineno}: column {name!r} appears twice in the header")
+                header[name] = j
+            _need(p, header, columns)
+            continue
+        if len(cells) != len(header):
+            raise DataError(f"{p}:{lineno}: {len(cells)} fields; the header has {len(header)}")
+        out.append((lineno, cells))
+    if header is None:
+        raise DataError(f"{p}: empty file (no header line)")
+    return p, header, out
+
+
+def _need(p, header, columns):
+    missing = [c for c in columns if c not in header]
+    if missing:
+        got = ",".join(header) or "(none)"
+        raise DataError(f"{p}: header lacks column(s) {', '.join(missing)}; expected {','.join(columns)} "
+                        f"(extra columns are allowed), got {got}")
+
+
+def _float(p, lineno, col, cell) -> float:
+    if len(cell) > _MAX_CELL:
+        raise DataError(f"{p}:{lineno}: column {col}: a {len(cell)}-character value is not a number")
+    try:
+        v = float(cell)
+    except ValueError:
+        raise DataError(f"{p}:{lineno}: column {col}: {cell!r} is not a number") from None
+    if not math.isfinite(v):
+        raise DataError(f"{p}:{lineno}: column {col}: {cell!r} must be finite")
+    return v
+
+
+def read_mocap_csv(path) -> MocapLog:
+    """Read a motion-capture log (``t_s,x_m,y_m,yaw_rad``, extra columns ignored).
+
+    Raises
+    ------
+    DataError
+        Missing file or columns, a cell that is not a finite number, times
+        that do not increase strictly, fewer than 10 rows; the message names
+        the file, the line and the column.
+
+    Examples
+    --------
+    >>> import tempfile, os
+    >>> f = os.path.join(tempfile.mkdtemp(), "log.csv")
+    >>> _ = write_mocap_csv(f, np.arange(12) / 120, np.zeros(12), np.arange(12) * 1e-3, np.zeros(12))
+    >>> len(read_mocap_csv(f))
+    12
+    """
+    p, header, rows = _rows(path, MOCAP_COLUMNS)
+    data = {c: np.empty(len(rows)) for c in MOCAP_COLUMNS}
+    prev_t = None
+    for i, (lineno, cells) in enumerate(rows):
+        for c in MOCAP_COLUMNS:
+            data[c][i] = _float(p, lineno, c, cells[header[c]])
+        t = data["t_s"][i]
+        if prev_t is not None and not t > prev_t:
+            raise DataError(f"{p}:{lineno}: column t_s: {t!r} s does not follow {prev_t!r} s (times must increase)")
+        prev_t = t
+    if len(rows) < _MIN_MOCAP_ROWS:
+        raise DataError(f"{p}: {len(rows)} data rows; at least {_MIN_MOCAP_ROWS} are needed")
+    return MocapLog(data["t_s"], data["x_m"], data["y_m"], data["yaw_rad"], source=str(p))
+
+
+def write_mocap_csv(path, t, x, y, yaw, *, comment: str = "") -> Path:
+    """Write a motion-capture log (``t_s,x_m,y_m,yaw_rad``); ``comment`` lines go first, prefixed ``#``."""
+    p = Path(path)
+    cols = [np.asarray(a, dtype=float) for a in (t, x, y, yaw)]
+    with p.open("w", encoding="utf-8", newline="") as fh:
+        for line in comment.splitlines():
+            fh.write(f"# {line}\n")
+        fh.write(",".join(MOCAP_COLUMNS) + "\n")
+        for row in zip(*cols):
+            fh.write(",".join(repr(float(v)) for v in row) + "\n")
+    return p
+
+
+def read_thrust_csv(path) -> ThrustTable:
+    """Read a thrust-stand table (``case,amplitude_rad,thrust_n``, extra columns ignored).
+
+    Raises
+    ------
+    DataError
+        Missing columns, a bad case or number (file, line and column named),
+        no baseline, cases not ``1..K`` without gaps, fewer than 2 rows in a
+        case.
+    """
+    p, header, rows = _rows(path, THRUST_COLUMNS)
+    case, amp, thr = [], [], []
+    for lineno, cells in rows:
+        c = cells[header["case"]].lower()
+        if c == "baseline":
+            k = 0
+        else:
+            try:
+                k = int(c)
+            except ValueError:
+                raise DataError(f"{p}:{lineno}: column case: {cells[header['case']]!r} must be 'baseline' or a "
+                                f"number of actuated boats 1, 2, ...") from None
+            if not 1 <= k <= 100:
+                raise DataError(f"{p}:{lineno}: column case: {k} boats; expected 1..100")
+        case.append(k)
+        amp.append(_float(p, lineno, "amplitude_rad", cells[header["amplitude_rad"]]))
+        thr.append(_float(p, lineno, "thrust_n", cells[header["thrust_n"]]))
+    case = np.array(case, dtype=int)
+    counts = {int(k): int((case == k).sum()) for k in np.unique(case)}
+    if 0 not in counts:
+        raise DataError(f"{p}: no 'baseline' rows (one boat alone); the fit needs its slope and intercept")
+    ks = sorted(k for k in counts if k > 0)
+    if not ks:
+        raise DataError(f"{p}: no docked cases (case 1, 2, ...)")
+    if ks != list(range(1, ks[-1] + 1)):
+        raise DataError(f"{p}: cases {ks} must run 1..K without gaps")
+    for k, n in counts.items():
+        if n < 2:
+            raise DataError(f"{p}: case {'baseline' if k == 0 else k} has {n} row; at least 2 are needed")
+    return ThrustTable(case, np.array(amp), np.array(thr), source=str(p))
+
+
+def write_thrust_csv(path, case, amplitude, thrust, *, comment: str = "") -> Path:
+    """Write a thrust-stand table; ``case`` 0 is written ``baseline``."""
+    p = Path(path)
+    with p.open("w", encoding="utf-8", newline="") as fh:
+        for line in comment.splitlines():
+            fh.write(f"# {line}\n")
+        fh.write(",".join(THRUST_COLUMNS) + "\n")
+        for k, a, f in zip(case, amplitude, thrust):
+            fh.write(f"{'baseline' if int(k) == 0 else int(k)},{float(a)!r},{float(f)!r}\n")
+    return p
