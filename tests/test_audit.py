@@ -80,14 +80,76 @@ def test_torn_last_line_tolerated_and_reported(tmp_path):
     assert "torn last line 3" in format_summary(summarize(p))
 
 
-def test_reopen_after_torn_line_keeps_new_records_separate(tmp_path):
+def test_reopen_after_torn_line_truncates_it_and_reports_it(tmp_path):
     p = tmp_path / "t.jsonl"
-    p.write_text('{"type": "event", "event": "a"}\n{"type": "deci')
+    head = '{"type": "event", "event": "a"}\n'
+    p.write_text(head + '{"type": "deci')
     with AuditLog(p) as log:
+        assert log.truncated == {"offset": len(head), "bytes": 14, "text": '{"type": "deci'}
         log.write({"type": "event", "event": "b"})
     c = read_audit(p)
-    assert [r.get("event") for r in c.records] == ["a", "b", None]
-    assert c.torn is None and c.corrupt == [{"line": 2, "text": '{"type": "deci'}]
+    assert [r.get("event") for r in c.records] == ["a", "torn_tail_truncated", "b", None]
+    assert c.torn is None and c.corrupt == []
+    assert c.records[1]["text"] == '{"type": "deci' and c.records[1]["bytes"] == 14
+    text = format_summary(summarize(p))
+    assert "torn record of 14 bytes cut at byte" in text
+
+
+def test_a_log_of_one_torn_line_is_cut_to_empty(tmp_path):
+    p = tmp_path / "t.jsonl"
+    p.write_bytes(b'{"type": "open", "ids": [1, 2], "no newline ever')
+    with AuditLog(p) as log:
+        assert log.truncated["offset"] == 0
+    c = read_audit(p)
+    assert [r["type"] for r in c.records] == ["event", "close"] and c.torn is None
+
+
+class FailingDisk:
+    """An ``os.write`` stand-in: writes part of a record, then fails with ENOSPC, while ``full`` is set."""
+
+    def __init__(self):
+        self.full = False
+        self.calls = 0
+
+    def __call__(self, fd, data):
+        import errno
+
+        self.calls += 1
+        if self.full:
+            half = max(1, len(data) // 2)
+            os.write(fd, bytes(data[:half]))
+            raise OSError(errno.ENOSPC, "No space left on device")
+        return os.write(fd, data)
+
+
+def test_disk_full_mid_record_never_leaves_a_torn_record(tmp_path):
+    disk = FailingDisk()
+    p = tmp_path / "full.jsonl"
+    log = AuditLog(p, writer=disk)
+    log.write({"type": "event", "event": "before"})
+    disk.full = True
+    with pytest.raises(AuditError, match="No space left"):
+        log.write({"type": "decision", "cycle": 1, "verdict": "pass", "pad": "x" * 500})
+    assert p.read_bytes().endswith(b"\n") and read_audit(p).torn is None
+    assert log.write_or_defer({"type": "event", "event": "while full"}) is False and log.pending == 1
+    assert read_audit(p).torn is None
+    disk.full = False
+    log.write({"type": "event", "event": "after"})
+    log.close()
+    c = read_audit(p)
+    assert [r.get("event") for r in c.records] == ["before", "while full", "after", None]
+    assert c.torn is None and c.corrupt == []
+
+
+def test_records_that_json_cannot_encode_are_still_written(tmp_path):
+    p = tmp_path / "enc.jsonl"
+    deep = []
+    for _ in range(5000):
+        deep = [deep]
+    with AuditLog(p) as log:
+        log.write({"type": "event", "deep": deep, "big": 10 ** 5000, "nan": math.nan})
+    r = read_audit(p).records[0]
+    assert "nested deeper" in json.dumps(r["deep"]) and "bits" in r["big"] and r["nan"] is None
 
 
 def test_write_failure_releases_only_a_stop(tmp_path, monkeypatch):

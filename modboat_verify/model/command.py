@@ -25,10 +25,17 @@ import numpy as np
 
 from ..errors import CommandError
 
-__all__ = ['BoatCommand', 'CycleCommand', 'check_command', 'check_phi0', 'PHI0_TOLERANCE']
+__all__ = ['BoatCommand', 'CycleCommand', 'check_command', 'check_phi0', 'screen_input', 'PHI0_TOLERANCE',
+           'MAX_INPUT_DEPTH', 'MAX_INPUT_NODES']
 
 #: phi0 within this of 0 or pi (rad) is snapped to exactly 0.0 / math.pi; anything else is rejected.
 PHI0_TOLERANCE = 1e-9
+
+#: a command is three containers deep (object, boats list, boat object); deeper input is rejected unread
+MAX_INPUT_DEPTH = 8
+#: more values than this (a 30 x 30 command has about 3,600) is rejected unread
+MAX_INPUT_NODES = 200_000
+_FLOAT_BITS = 1024  # an integer of more bits than this has no float value
 
 _PAPER_PERIOD_S = 1.5  # Sec. III: T = 1.5 s
 _TOP_FIELDS = ("period_s", "boats")
@@ -40,7 +47,7 @@ def _is_real(v) -> bool:
 
 
 def _where(boat_id) -> str:
-    return "command" if boat_id is None else f"boat {boat_id}"
+    return "command" if boat_id is None else f"boat {_short(boat_id)}"
 
 
 def check_phi0(phi0, *, boat_id=None) -> float:
@@ -62,8 +69,8 @@ def check_phi0(phi0, *, boat_id=None) -> float:
     """
     where = _where(boat_id)
     if not _is_real(phi0):
-        raise CommandError(f"{where}: phi0={phi0!r} must be a number (0 or pi rad), not {type(phi0).__name__}")
-    v = float(phi0)
+        raise CommandError(f"{where}: phi0={_short(phi0)} must be a number (0 or pi rad), not {type(phi0).__name__}")
+    v = _as_float(phi0, f"{where}: phi0")
     if not math.isfinite(v):
         raise CommandError(f"{where}: phi0={v!r} must be finite (0 or pi rad)")
     if abs(v) <= PHI0_TOLERANCE:
@@ -77,9 +84,9 @@ def _check_amplitude(amplitude, *, boat_id, a_max=None) -> float:
     where = _where(boat_id)
     if not _is_real(amplitude):
         raise CommandError(
-            f"{where}: amplitude={amplitude!r} must be a number (rad), not {type(amplitude).__name__}"
+            f"{where}: amplitude={_short(amplitude)} must be a number (rad), not {type(amplitude).__name__}"
         )
-    v = float(amplitude)
+    v = _as_float(amplitude, f"{where}: amplitude")
     if not math.isfinite(v):
         raise CommandError(f"{where}: amplitude={v!r} must be finite (rad)")
     if v < 0.0:
@@ -91,19 +98,93 @@ def _check_amplitude(amplitude, *, boat_id, a_max=None) -> float:
 
 def _check_id(boat_id, *, position) -> int:
     if isinstance(boat_id, (bool, np.bool_)) or not isinstance(boat_id, (int, np.integer)):
-        raise CommandError(f"boats[{position}]: id={boat_id!r} must be an integer, not {type(boat_id).__name__}")
+        raise CommandError(f"boats[{position}]: id={_short(boat_id)} must be an integer, not {type(boat_id).__name__}")
     if boat_id < 0:
-        raise CommandError(f"boats[{position}]: id={boat_id!r} must be >= 0")
+        raise CommandError(f"boats[{position}]: id={_short(boat_id)} must be >= 0")
     return int(boat_id)
+
+
+def _as_float(value, what: str) -> float:
+    """``float(value)`` for a real number; an integer too large for a float is a CommandError."""
+    try:
+        return float(value)
+    except OverflowError:
+        bits = int(value).bit_length()
+        raise CommandError(f"{what}: an integer of {bits} bits is too large for a float") from None
 
 
 def _check_period(period_s) -> float:
     if not _is_real(period_s):
-        raise CommandError(f"period_s={period_s!r} must be one positive number (s), not {type(period_s).__name__}")
-    v = float(period_s)
+        raise CommandError(f"period_s={_short(period_s)} must be one positive number (s), not {type(period_s).__name__}")
+    v = _as_float(period_s, "period_s")
     if not (math.isfinite(v) and v > 0.0):
         raise CommandError(f"period_s={v!r} must be a positive finite number (s)")
     return v
+
+
+def _check_period_range(period_s: float, design) -> None:
+    lo, hi = design.period_min_s, design.period_max_s
+    if not lo <= period_s <= hi:
+        raise CommandError(
+            f"period_s={period_s!r} s is outside the design's admissible range [{lo!r}, {hi!r}] s"
+        )
+
+
+def _short(value, limit: int = 80) -> str:
+    """``repr(value)`` cut to ``limit`` characters; never raises (huge integers, deep nesting)."""
+    if isinstance(value, int) and not isinstance(value, bool) and value.bit_length() > 256:
+        return f"<integer of {value.bit_length()} bits>"
+    try:
+        text = repr(value)
+    except Exception:  # noqa: BLE001 — a value's repr must never turn a rejection into a crash
+        return f"<{type(value).__name__}>"
+    return text if len(text) <= limit else text[: limit - 3] + "..."
+
+
+def screen_input(value, *, max_depth: int = MAX_INPUT_DEPTH, max_nodes: int = MAX_INPUT_NODES):
+    """Why ``value`` lies outside the domain of command input, or None when it lies inside.
+
+    The walk is iterative and bounded (it never recurses and visits at most
+    ``max_nodes`` values), so it answers for any value: nesting of any depth,
+    integers of any size, cycles.  Inside the domain means: at most
+    ``max_depth`` containers deep, at most ``max_nodes`` values, and every
+    integer representable as a float.  Whether it is a valid command is then
+    for :meth:`CycleCommand.from_dict` to say.
+
+    Returns
+    -------
+    str or None
+        The reason, naming where (``boats[0].amplitude``) and what.
+
+    Examples
+    --------
+    >>> screen_input({"period_s": 1.5, "boats": []}) is None
+    True
+    >>> screen_input({"period_s": 10 ** 400, "boats": []})
+    'period_s: an integer of 1329 bits is too large for a float'
+    >>> screen_input([[[[[[[[[[]]]]]]]]]])
+    'input nested deeper than 8 levels (at [0][0][0][0][0][0][0][0])'
+    """
+    stack = [(value, 0, "")]
+    nodes = 0
+    while stack:
+        v, depth, where = stack.pop()
+        nodes += 1
+        if nodes > max_nodes:
+            return f"input has more than {max_nodes} values"
+        if isinstance(v, (dict, list, tuple)):
+            if depth >= max_depth:
+                return f"input nested deeper than {max_depth} levels (at {where or 'the top'})"
+            if isinstance(v, dict):
+                for k, item in v.items():
+                    key = k if isinstance(k, str) else _short(k, 20)
+                    stack.append((item, depth + 1, f"{where}.{key[:40]}" if where else key[:40]))
+            else:
+                for i, item in enumerate(v):
+                    stack.append((item, depth + 1, f"{where}[{i}]"))
+        elif isinstance(v, int) and not isinstance(v, bool) and v.bit_length() > _FLOAT_BITS:
+            return f"{where or 'input'}: an integer of {v.bit_length()} bits is too large for a float"
+    return None
 
 
 def _check_fields(data: Mapping, allowed: tuple[str, ...], where: str) -> None:
@@ -112,7 +193,7 @@ def _check_fields(data: Mapping, allowed: tuple[str, ...], where: str) -> None:
         k = extra[0]
         close = difflib.get_close_matches(str(k), allowed, n=1)
         hint = f" (did you mean {close[0]!r}?)" if close else ""
-        raise CommandError(f"{where}: unknown field {k!r}{hint}; allowed: {', '.join(allowed)}")
+        raise CommandError(f"{where}: unknown field {_short(k)}{hint}; allowed: {', '.join(allowed)}")
     missing = [k for k in allowed if k not in data]
     if missing:
         raise CommandError(f"{where}: missing field {missing[0]!r}")
@@ -142,7 +223,7 @@ class BoatCommand:
 
     def __post_init__(self):
         if isinstance(self.id, (bool, np.bool_)) or not isinstance(self.id, (int, np.integer)) or self.id < 0:
-            raise CommandError(f"boat id={self.id!r} must be a non-negative integer, not {type(self.id).__name__}")
+            raise CommandError(f"boat id={_short(self.id)} must be a non-negative integer, not {type(self.id).__name__}")
         bid = int(self.id)
         object.__setattr__(self, "id", bid)
         object.__setattr__(self, "phi0", check_phi0(self.phi0, boat_id=bid))
@@ -183,13 +264,13 @@ class CycleCommand:
         try:
             boats = tuple(self.boats)
         except TypeError:
-            raise CommandError(f"boats={self.boats!r} must be a list of boat commands") from None
+            raise CommandError(f"boats={_short(self.boats)} must be a list of boat commands") from None
         seen: set[int] = set()
         for i, b in enumerate(boats):
             if not isinstance(b, BoatCommand):
-                raise CommandError(f"boats[{i}]={b!r} must be a BoatCommand")
+                raise CommandError(f"boats[{i}]={_short(b)} must be a BoatCommand")
             if b.id in seen:
-                raise CommandError(f"boats[{i}]: id={b.id!r} is duplicated; each boat appears once")
+                raise CommandError(f"boats[{i}]: id={_short(b.id)} is duplicated; each boat appears once")
             seen.add(b.id)
         object.__setattr__(self, "boats", boats)
 
@@ -224,7 +305,7 @@ class CycleCommand:
         for b in self.boats:
             if b.id == boat_id:
                 return b
-        raise CommandError(f"boat id={boat_id!r} is not in the command (ids {list(self.ids)})")
+        raise CommandError(f"boat id={_short(boat_id)} is not in the command (ids {list(self.ids)})")
 
     def ordered(self, ids: Iterable[int]) -> "CycleCommand":
         """The same command with its boats in the order of ``ids`` (e.g. a lattice's boat order)."""
@@ -286,7 +367,8 @@ class CycleCommand:
             ``{"period_s": float, "boats": [{"id": int, "phi0": float, "amplitude": float}, ...]}``;
             no other fields (a misspelt field is an error, not ignored).
         design : TailDesign, optional
-            When given, amplitudes above its ``amplitude_max`` are rejected.
+            When given, amplitudes above its ``amplitude_max`` and periods outside
+        ``[period_min_s, period_max_s]`` are rejected.
         lattice : Lattice, optional
             When given, the boats must be exactly the lattice's.
 
@@ -296,23 +378,23 @@ class CycleCommand:
             Names the boat, field and value.
         """
         if not isinstance(data, Mapping):
-            raise CommandError(f"command={data!r} must be an object with fields period_s and boats")
+            raise CommandError(f"command={_short(data)} must be an object with fields period_s and boats")
         _check_fields(data, _TOP_FIELDS, "command")
         period = _check_period(data["period_s"])
         raw = data["boats"]
         if not isinstance(raw, (list, tuple)):
-            raise CommandError(f"boats={raw!r} must be a list of boat objects")
+            raise CommandError(f"boats={_short(raw)} must be a list of boat objects")
         boats = []
         seen: dict[int, int] = {}
         for i, item in enumerate(raw):
             if not isinstance(item, Mapping):
-                raise CommandError(f"boats[{i}]={item!r} must be an object with fields id, phi0, amplitude")
+                raise CommandError(f"boats[{i}]={_short(item)} must be an object with fields id, phi0, amplitude")
             bid_raw = item.get("id")
-            label = f"boats[{i}]" if not _is_real(bid_raw) or isinstance(bid_raw, float) else f"boat {bid_raw}"
+            label = f"boats[{i}]" if not _is_real(bid_raw) or isinstance(bid_raw, float) else f"boat {_short(bid_raw)}"
             _check_fields(item, _BOAT_FIELDS, label)
             bid = _check_id(bid_raw, position=i)
             if bid in seen:
-                raise CommandError(f"boats[{i}]: id={bid} is duplicated (also boats[{seen[bid]}])")
+                raise CommandError(f"boats[{i}]: id={_short(bid)} is duplicated (also boats[{seen[bid]}])")
             seen[bid] = i
             phi0 = check_phi0(item["phi0"], boat_id=bid)
             amp = _check_amplitude(item["amplitude"], boat_id=bid)
@@ -332,7 +414,7 @@ class CycleCommand:
             except UnicodeDecodeError as exc:
                 raise CommandError(f"command is not UTF-8: {exc}") from None
         if not isinstance(text, str):
-            raise CommandError(f"command={text!r} must be a JSON string")
+            raise CommandError(f"command={_short(text)} must be a JSON string")
         try:
             data = json.loads(text)
         except json.JSONDecodeError as exc:
@@ -355,7 +437,8 @@ def check_command(command: CycleCommand, *, design=None, lattice=None) -> CycleC
     ----------
     command : CycleCommand
     design : TailDesign, optional
-        Amplitudes must be ``<= design.amplitude_max``.
+        Amplitudes must be ``<= design.amplitude_max`` and the period must lie
+        in ``[design.period_min_s, design.period_max_s]``.
     lattice : Lattice, optional
         The command must name exactly the lattice's boats.
 
@@ -365,8 +448,9 @@ def check_command(command: CycleCommand, *, design=None, lattice=None) -> CycleC
         The boat, field and value at fault, or the missing/unknown boats.
     """
     if not isinstance(command, CycleCommand):
-        raise CommandError(f"command={command!r} must be a CycleCommand")
+        raise CommandError(f"command={_short(command)} must be a CycleCommand")
     if design is not None:
+        _check_period_range(command.period_s, design)
         for b in command.boats:
             _check_amplitude(b.amplitude, boat_id=b.id, a_max=design.amplitude_max)
     if lattice is not None:
@@ -377,5 +461,5 @@ def check_command(command: CycleCommand, *, design=None, lattice=None) -> CycleC
         if missing:
             raise CommandError(f"boats missing from the command: {missing} (the configuration has {list(lattice.ids)})")
         if unknown:
-            raise CommandError(f"unknown boats in the command: {unknown} (the configuration has {list(lattice.ids)})")
+            raise CommandError(f"unknown boats in the command: {_short(unknown)} (the configuration has {list(lattice.ids)})")
     return command

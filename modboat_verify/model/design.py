@@ -71,6 +71,8 @@ _PAPER: dict[str, dict[str, Any]] = {
     },
     "waveform": {  # Sec. III: T = 1.5 s, amplitudes capped at 2.5 rad, dead zone below 0.75 rad
         "period_s": 1.5,
+        "period_min_s": 1.0,  # the admissible periods (docs/model.md): any other is rejected
+        "period_max_s": 3.0,
         "amplitude_max_rad": 2.5,
         "amplitude_deadzone_rad": 0.75,
     },
@@ -176,6 +178,10 @@ class TailDesign:
         increasing delta over [-pi, pi], interpolated linearly and periodically.
         For the tent these are ``(-pi, r_back), (0, r_t + r_p), (pi, r_back)``.
     period_s, amplitude_max, amplitude_deadzone : float (s, rad, rad)
+    period_min_s, period_max_s : float, s
+        The admissible periods: a command whose period lies outside
+        ``[period_min_s, period_max_s]`` is rejected.  ``period_s`` (nominal)
+        lies in that range.
     thrust_slope : float, N/rad
         Slope ``k`` of the thrust map ``f0(A) = k (A - A_dz)``.
     thrust_slope_is_estimate : bool
@@ -199,6 +205,8 @@ class TailDesign:
     period_s: float
     amplitude_max: float
     amplitude_deadzone: float
+    period_min_s: float
+    period_max_s: float
     thrust_slope: float
     thrust_slope_is_estimate: bool
     alpha: tuple[float, ...]
@@ -306,6 +314,12 @@ class TailDesign:
 
         w = sec["waveform"]
         period = _number("waveform", "period_s", w["period_s"], positive=True)
+        p_min = _number("waveform", "period_min_s", w["period_min_s"], positive=True)
+        p_max = _number("waveform", "period_max_s", w["period_max_s"], positive=True)
+        if not p_min <= period <= p_max:
+            raise DesignError(
+                f"[waveform] period_s={period!r} s must lie in [period_min_s, period_max_s] = [{p_min!r}, {p_max!r}] s"
+            )
         a_max = _number("waveform", "amplitude_max_rad", w["amplitude_max_rad"], positive=True)
         a_dz = _number("waveform", "amplitude_deadzone_rad", w["amplitude_deadzone_rad"], nonneg=True)
         if not a_max <= _PI:
@@ -338,6 +352,8 @@ class TailDesign:
             period_s=period,
             amplitude_max=a_max,
             amplitude_deadzone=a_dz,
+            period_min_s=p_min,
+            period_max_s=p_max,
             thrust_slope=slope,
             thrust_slope_is_estimate=est,
             alpha=alpha,
@@ -453,6 +469,8 @@ class TailDesign:
             "tail": tail,
             "waveform": {
                 "period_s": self.period_s,
+                "period_min_s": self.period_min_s,
+                "period_max_s": self.period_max_s,
                 "amplitude_max_rad": self.amplitude_max,
                 "amplitude_deadzone_rad": self.amplitude_deadzone,
             },

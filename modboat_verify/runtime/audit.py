@@ -21,11 +21,19 @@ is in the kernel's page cache); ``fsync`` is what survives a power cut or a
 kernel crash.  ``fsync=False`` trades that for latency and is stated in the
 ``open`` record.
 
-Reading after a crash: a last line without its newline, or one that is not
-valid JSON, is a *torn* record (the writer died mid-line); :func:`read_audit`
-keeps every complete record and reports the torn one.  Re-opening a log whose
-last line is torn first terminates that line, so new records never merge into
-it (the reader then reports it as a corrupt line, with its number).
+Never a torn record: the writer keeps the offset just past its last complete
+record.  Opening a log whose last line has no newline (a writer died
+mid-record) truncates it there, and writes an ``event`` record
+``torn_tail_truncated`` with the bytes cut, so the tear is still reported;
+a write that fails part-way (disk full) is truncated back the same way before
+anything else is appended.  :func:`read_audit` still tolerates a torn last line
+written by something else, and reports it.
+
+Disk full: a record that cannot be written raises :class:`AuditError` (the
+guard then releases only the stop).  :meth:`AuditLog.write_or_defer` instead
+keeps the record in memory and writes it, in order, before the next record
+that succeeds, so a stop released while the disk was full still gets its
+record once there is room again.
 """
 
 from __future__ import annotations
@@ -57,18 +65,38 @@ def jsonable(value):
     >>> jsonable({"a": float("nan"), "b": [1.0, float("inf")]})
     {'a': None, 'b': [1.0, None]}
     """
+    return _jsonable(value, 0)
+
+
+_MAX_DEPTH = 32  # deeper values are recorded as a placeholder (a record is a few levels deep)
+_MAX_INT_BITS = 4096  # larger integers are recorded by their size (JSON encoders refuse > 4300 digits)
+
+
+def _jsonable(value, depth):
     if isinstance(value, float):
         return value if math.isfinite(value) else None
-    if isinstance(value, (str, int, bool)) or value is None:
+    if isinstance(value, bool) or value is None:
         return value
+    if isinstance(value, int):
+        return value if value.bit_length() <= _MAX_INT_BITS else f"<integer of {value.bit_length()} bits>"
+    if isinstance(value, str):
+        return value
+    if depth >= _MAX_DEPTH and isinstance(value, (dict, list, tuple)):
+        return f"<{type(value).__name__} nested deeper than {_MAX_DEPTH} levels>"
     if isinstance(value, dict):
-        return {str(k): jsonable(v) for k, v in value.items()}
+        return {str(k)[:200]: _jsonable(v, depth + 1) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [jsonable(v) for v in value]
+        return [_jsonable(v, depth + 1) for v in value]
     tolist = getattr(value, "tolist", None)  # numpy scalars and arrays
     if tolist is not None:
-        return jsonable(tolist())
-    return repr(value)
+        try:
+            return _jsonable(tolist(), depth + 1)
+        except Exception:  # noqa: BLE001
+            pass
+    try:
+        return repr(value)[:200]
+    except Exception:  # noqa: BLE001 — a value's repr must never keep a record from being written
+        return f"<{type(value).__name__}>"
 
 
 class AuditLog:
@@ -97,64 +125,157 @@ class AuditLog:
     ['event', 'close']
     """
 
-    def __init__(self, path, *, fsync: bool = True):
+    def __init__(self, path, *, fsync: bool = True, writer=None):
         if not isinstance(fsync, bool):
             raise TypeError(f"fsync={fsync!r} must be True or False")
+        if writer is not None and not callable(writer):
+            raise TypeError(f"writer={writer!r} must be callable like os.write(fd, data) -> int")
         self.path = Path(path)
         self.fsync = fsync
         self.records_written = 0
+        self.write_errors = 0
+        self.truncated = None  # the torn tail cut on open, if any: {"offset": int, "bytes": int, "text": str}
+        self._os_write = writer if writer is not None else os.write
+        self._pending: list[bytes] = []
+        self.pending_dropped = 0
         try:
-            self._fd = os.open(self.path, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+            self._fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
         except OSError as exc:
             raise AuditError(f"audit log {str(self.path)!r} cannot be opened for appending: {exc}") from None
         try:
-            self._terminate_torn_tail()
+            self._good = self._truncate_torn_tail()
         except OSError as exc:
             os.close(self._fd)
-            raise AuditError(f"audit log {str(self.path)!r} cannot be read back: {exc}") from None
+            raise AuditError(f"audit log {str(self.path)!r} cannot be read back or truncated: {exc}") from None
+        if self.truncated is not None:
+            self.write_or_defer({"type": "event", "time_unix_s": time.time(), "event": "torn_tail_truncated",
+                                 **self.truncated})
 
-    def _terminate_torn_tail(self) -> None:
+    #: at most this many records wait in memory while the disk is full (the oldest are kept)
+    MAX_PENDING = 10_000
+
+    def _truncate_torn_tail(self) -> int:
+        """Cut a last line without its newline; return the offset past the last complete record."""
         size = os.fstat(self._fd).st_size
         if size == 0:
-            return
+            return 0
+        chunk = 1 << 16
+        end = size
         with open(self.path, "rb") as fh:
-            fh.seek(size - 1)
-            last = fh.read(1)
-        if last != b"\n":
-            # A writer died mid-record: end that line so our first record starts a line of its own.
-            self._write_bytes(b"\n")
+            while end > 0:
+                start = max(0, end - chunk)
+                fh.seek(start)
+                block = fh.read(end - start)
+                k = block.rfind(b"\n")
+                if k >= 0:
+                    good = start + k + 1
+                    break
+                end = start
+            else:
+                good = 0
+            if good < size:
+                fh.seek(good)
+                text = fh.read(min(size - good, 200)).decode("utf-8", errors="replace")
+        if good < size:
+            os.ftruncate(self._fd, good)
+            self.truncated = {"offset": good, "bytes": size - good, "text": text}
+        return good
 
     @property
     def closed(self) -> bool:
         return self._fd is None
 
+    @property
+    def pending(self) -> int:
+        """Records waiting in memory for the disk (see :meth:`write_or_defer`)."""
+        return len(self._pending)
+
     def _write_bytes(self, data: bytes) -> None:
         view = memoryview(data)
-        while view:
-            n = os.write(self._fd, view)
-            view = view[n:]
-        if self.fsync:
-            os.fsync(self._fd)
+        try:
+            while view:
+                n = self._os_write(self._fd, view)
+                view = view[n:]
+            if self.fsync:
+                os.fsync(self._fd)
+        except OSError:
+            # Never leave a torn record: cut back to the end of the last complete one.
+            try:
+                os.ftruncate(self._fd, self._good)
+            except OSError:
+                pass
+            raise
+        self._good += len(data)
+
+    def _encode(self, record) -> bytes:
+        try:
+            line = json.dumps(record, allow_nan=False, separators=(",", ":"))
+        except Exception:  # noqa: BLE001 — NaN, numpy values, deep nesting, huge integers: make it plain
+            line = json.dumps(jsonable(record), allow_nan=False, separators=(",", ":"))
+        return line.encode("utf-8") + b"\n"
+
+    def _flush_pending(self) -> None:
+        while self._pending:
+            self._write_bytes(self._pending[0])
+            self._pending.pop(0)
+            self.records_written += 1
 
     def write(self, record: dict) -> None:
         """Append one record (a JSON object) and make it durable before returning.
 
+        Records deferred by :meth:`write_or_defer` are written first, in order.
+
         Raises
         ------
         AuditError
-            The log is closed, or the write or fsync failed (disk full, I/O error).
+            The log is closed, or the write or fsync failed (disk full, I/O
+            error); the file then ends at its last complete record.
         """
         if self._fd is None:
             raise AuditError(f"audit log {str(self.path)!r} is closed")
+        data = self._encode(record)
         try:
-            line = json.dumps(record, allow_nan=False, separators=(",", ":"))
-        except (TypeError, ValueError):
-            line = json.dumps(jsonable(record), allow_nan=False, separators=(",", ":"))
-        try:
-            self._write_bytes(line.encode("utf-8") + b"\n")
+            self._flush_pending()
+            self._write_bytes(data)
         except OSError as exc:
+            self.write_errors += 1
             raise AuditError(f"audit log {str(self.path)!r} could not be written: {exc}") from None
         self.records_written += 1
+
+    def write_or_defer(self, record: dict) -> bool:
+        """Append ``record``, or keep it in memory for the next write that succeeds; True when written.
+
+        For records that must not be lost but whose write must not stop
+        anything (the record of a stop released while the disk is full,
+        aggregate drop counts).  At most :attr:`MAX_PENDING` records wait;
+        beyond that they are counted in :attr:`pending_dropped`.
+        """
+        if self._fd is None:
+            raise AuditError(f"audit log {str(self.path)!r} is closed")
+        data = self._encode(record)
+        try:
+            self._flush_pending()
+            self._write_bytes(data)
+        except OSError:
+            self.write_errors += 1
+            if len(self._pending) < self.MAX_PENDING:
+                self._pending.append(data)
+            else:
+                self.pending_dropped += 1
+            return False
+        self.records_written += 1
+        return True
+
+    def retry(self) -> bool:
+        """Try to write the deferred records now; True when none is left."""
+        if self._fd is None or not self._pending:
+            return not self._pending
+        try:
+            self._flush_pending()
+        except OSError:
+            self.write_errors += 1
+            return False
+        return True
 
     def close(self, record: dict | None = None) -> None:
         """Write a final ``close`` record (``record`` adds fields to it) and close the file; idempotent."""
@@ -162,6 +283,8 @@ class AuditLog:
             return
         try:
             closing = {"type": "close", "time_unix_s": time.time(), "records": self.records_written + 1}
+            if self.pending_dropped:
+                closing["records_lost_disk_full"] = self.pending_dropped
             if record:
                 closing.update(record)
             self.write(closing)
@@ -287,7 +410,9 @@ def summarize(path_or_contents) -> dict:
         the cycle and pair where they occur, over what was *released*),
         ``least_input_clearance_m`` (over what the controller asked for),
         ``check_time_s`` and ``latency_s`` percentiles (p50, p90, p99, max),
-        ``events`` by kind, ``torn`` and ``corrupt`` lines, and the ``open`` /
+        ``events`` by kind, ``dropped`` (datagrams not decided, by reason, from
+        the proxy's aggregate records), ``torn`` and ``corrupt`` lines,
+        ``torn_truncated`` (torn tails cut on re-open), and the ``open`` /
         ``close`` records seen (a log without a final close was not shut
         down cleanly).
 
@@ -313,6 +438,8 @@ def summarize(path_or_contents) -> dict:
     observe = 0
     opens = closes = 0
     interventions = []
+    truncated: list[dict] = []
+    dropped: dict[str, int] = {}
     for r in c.records:
         t = r.get("type")
         if t == "open":
@@ -322,6 +449,12 @@ def summarize(path_or_contents) -> dict:
         elif t == "event":
             k = str(r.get("event"))
             events[k] = events.get(k, 0) + 1
+            if k == "torn_tail_truncated":
+                truncated.append({"offset": r.get("offset"), "bytes": r.get("bytes"), "text": r.get("text")})
+            elif k == "dropped" and isinstance(r.get("counts"), dict):
+                for reason, n in r["counts"].items():
+                    if isinstance(n, int):
+                        dropped[str(reason)] = dropped.get(str(reason), 0) + n
         elif t == "decision":
             v = str(r.get("verdict"))
             by_verdict[v] = by_verdict.get(v, 0) + 1
@@ -358,6 +491,8 @@ def summarize(path_or_contents) -> dict:
         "closes": closes,
         "clean_close": opens > 0 and closes >= opens,
         "torn": c.torn,
+        "torn_truncated": truncated,
+        "dropped": dropped,
         "corrupt": c.corrupt,
     }
     return out
@@ -400,8 +535,13 @@ def format_summary(summary: dict) -> str:
             lines.append(f"{label}: " + ", ".join(f"{k} {_us(v)}" for k, v in p.items()))
     if summary["events"]:
         lines.append("events: " + ", ".join(f"{k} {v}" for k, v in sorted(summary["events"].items())))
+    if summary.get("dropped"):
+        lines.append("datagrams not decided: " + ", ".join(f"{k} {v}" for k, v in sorted(summary["dropped"].items())))
     if summary["torn"]:
         lines.append(f"torn last line {summary['torn']['line']} (writer stopped mid-record): ignored")
+    for t in summary.get("torn_truncated", []):
+        lines.append(f"torn record of {t['bytes']} bytes cut at byte {t['offset']} when the log was re-opened "
+                     f"(writer stopped mid-record): {str(t['text'])[:60]!r}")
     for bad in summary["corrupt"]:
         lines.append(f"corrupt line {bad['line']}: ignored")
     if not summary["clean_close"]:

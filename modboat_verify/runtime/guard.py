@@ -28,8 +28,10 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     a repair that cannot be found becomes a rejection.
 ``rejected``
     Malformed input (docs/conventions.md §6: missing or unknown boats, NaN/inf, wrong types,
-    ``phi0`` not in {0, pi}, amplitude outside ``[0, A_max]``, a period that
-    is not one positive number, duplicate ids, unknown fields), a command
+    ``phi0`` not in {0, pi}, amplitude outside ``[0, A_max]``, a period
+    outside the design's ``[period_min_s, period_max_s]``, duplicate ids,
+    unknown fields; input nested deeper than a command, integers too large
+    for a float — such input is not copied into the audit record), a command
     that fails the check, or any internal error.  The *safe stop* is released
     instead: amplitude 0, every boat on its previous cycle's centreline
     (``phi0 = 0`` before the first cycle), itself checked like any command.
@@ -72,7 +74,7 @@ import numpy as np
 from ..errors import CommandError
 from ..kernel.checker import KIND_CODES, TRANSITIONS, PairChecker
 from ..kernel.clearance import _table_args
-from ..model.command import CycleCommand, check_command
+from ..model.command import CycleCommand, check_command, screen_input
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from ..runtime import _guard_kernels
@@ -80,6 +82,10 @@ from .audit import AuditError, AuditLog, jsonable
 from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
 
 __all__ = ['Guard']
+
+
+class _OutsideDomain(CommandError):
+    """Input outside the domain of commands (too deep, too big, huge integers): rejected and not recorded."""
 
 
 class _Assessment:
@@ -272,6 +278,8 @@ class Guard:
         self._independent = transition == "independent"
         self._n = n
         self._a_max = float(design.amplitude_max)
+        self._pmin = float(design.period_min_s)
+        self._pmax = float(design.period_max_s)
         self._rest = (float(design.period_s), np.zeros(n), np.zeros(n))
         self._prev = self._rest
         self._prev_boundary = np.zeros(n)
@@ -345,6 +353,10 @@ class Guard:
         fast = self._parse_fast(command)
         if fast is not None:
             return fast
+        if not isinstance(command, CycleCommand):
+            problem = screen_input(command)
+            if problem is not None:
+                raise _OutsideDomain(problem)
         if isinstance(command, CycleCommand):
             cmd = check_command(command, design=self.design, lattice=self.lattice)
         elif isinstance(command, Mapping):
@@ -376,7 +388,8 @@ class Guard:
                 return None
             period = command.get("period_s")
             boats = command.get("boats")
-            if type(period) is not float or not 0.0 < period < math.inf or type(boats) is not list or len(boats) != n:
+            if type(period) is not float or not self._pmin <= period <= self._pmax or type(boats) is not list \
+                    or len(boats) != n:
                 return None
             for item in boats:
                 if type(item) is not dict or len(item) != 3:
@@ -396,7 +409,7 @@ class Guard:
         if type(command) is CycleCommand:
             # A CycleCommand is validated on construction; what is left is the lattice and the cap.
             boats = command.boats
-            if len(boats) != n:
+            if len(boats) != n or not self._pmin <= command.period_s <= self._pmax:
                 return None
             for b in boats:
                 k = index.get(b.id)
@@ -539,21 +552,52 @@ class Guard:
         'malformed command: boat 2: phi0=0.5 rad must be 0 or pi (within 1e-09 rad)'
         """
         t0 = time.perf_counter()
-        record_input = command.to_dict() if isinstance(command, CycleCommand) else command
+        record_input = command
         try:
+            if isinstance(command, CycleCommand):
+                record_input = command.to_dict()
             return self._decide(command, record_input, t0)
         except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
-            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()
+            try:
+                tb = traceback.format_exception_only(type(exc), exc)[-1].strip()[:500]
+            except Exception:  # noqa: BLE001
+                tb = type(exc).__name__
             reasons = [f"internal error in the guard ({tb}); safe stop released"]
-            stop, a = self._safe_stop(reasons)
-            nan = np.full(len(self.pairs), math.nan)
-            return self._finish("rejected", reasons, [], stop, stop, a, nan, nan, record_input, t0)
+            try:
+                stop, a = self._safe_stop(reasons)
+                nan = np.full(len(self.pairs), math.nan)
+                return self._finish("rejected", reasons, [], stop, stop, a, nan, nan,
+                                    "<input not recorded: internal error>", t0)
+            except Exception as exc2:  # noqa: BLE001 — even the record failed: the plain stop, unlogged
+                return self._plain_stop(reasons + [f"and the stop's record failed ({type(exc2).__name__})"], t0)
+
+    def _plain_stop(self, reasons, t0) -> Decision:
+        """Last resort of :meth:`check`: the unchecked stop (amplitude 0 on the previous centrelines), unlogged."""
+        period, prev_phi0, _ = self._prev
+        stop = (period, prev_phi0.copy(), np.zeros(self._n))
+        nanp = np.full(len(self.pairs), math.nan)
+        d = Decision(
+            verdict="rejected", reasons=reasons, changes=[], pairs=self.pairs, ids=self._ids, out=stop, rel=stop,
+            cycle_clear=nanp, trans_clear=nanp, in_cycle=nanp, in_trans=nanp,
+            check_time_s=time.perf_counter() - t0, cycle=self._cycle + 1, observe=self.observe,
+            input="<input not recorded: internal error>",
+        )
+        d.logged = False if self.audit_log is not None else None
+        self._cycle += 1
+        if not self.observe:
+            self._prev = stop
+            self._prev_boundary = self._boundary(stop[1], stop[2])
+        else:
+            d._rel = None
+        return d
 
     def _decide(self, command, record_input, t0) -> Decision:
         nanp = np.full(len(self.pairs), math.nan)
         try:
             cmd = self._parse(command)
         except CommandError as exc:
+            if isinstance(exc, _OutsideDomain):
+                record_input = f"<input not recorded: {exc}>"
             reasons = [f"malformed command: {exc}"]
             stop, a = self._safe_stop(reasons)
             return self._finish("rejected", reasons, [], stop, None if self.observe else stop, a, nanp, nanp,
@@ -634,15 +678,25 @@ class Guard:
             check_time_s=time.perf_counter() - t0, cycle=d.cycle, observe=self.observe, input=d.input,
         )
         s.logged = False
+        try:
+            # Kept in memory and written before the next record that succeeds: the stop's record is not lost.
+            self.audit_log.write_or_defer(s.to_record(latency_s=time.perf_counter() - t0))
+        except Exception:  # noqa: BLE001 — a closed log: the stop still goes out
+            pass
         return s
 
     # ------------------------------------------------------------------ lifetime
     def event(self, event: str, **detail) -> None:
-        """Append a non-decision record (a dropped datagram, the watchdog) to the audit log, if any."""
+        """Append a non-decision record (dropped datagrams, the watchdog) to the audit log, if any.
+
+        Never raises for a full disk: the record is kept and written later
+        (:meth:`AuditLog.write_or_defer`).
+        """
         if self.audit_log is not None:
             rec = {"type": "event", "time_unix_s": time.time(), "event": str(event), "cycle": self._cycle}
             rec.update(detail)
-            self.audit_log.write(jsonable(rec))
+            # An event never stops anything: while the disk is full it waits in memory (see write_or_defer).
+            self.audit_log.write_or_defer(jsonable(rec))
 
     def close(self) -> None:
         """Close the audit log if the guard opened it (idempotent)."""
