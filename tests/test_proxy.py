@@ -14,7 +14,7 @@ import time
 
 import pytest
 
-from modboat_verify import Lattice
+from modboat_verify import Lattice, TailDesign
 from modboat_verify.runtime.audit import read_audit
 from modboat_verify.runtime.guard import Guard
 from modboat_verify.runtime.proxy import GuardProxy, format_boat_message, load_boats, parse_address
@@ -84,8 +84,12 @@ def wait_for(pred, timeout=5.0):
     return pred()
 
 
+#: a design whose admissible periods are short, for watchdog tests that must not wait seconds
+FAST = TailDesign.modboat().replace(waveform={"period_s": 0.05, "period_min_s": 0.05, "period_max_s": 0.1})
+
+
 def start(boats, tmp_path, **kw):
-    g = Guard(LAT, audit_log=tmp_path / "audit.jsonl", observe=kw.pop("observe", False),
+    g = Guard(LAT, kw.pop("design", None), audit_log=tmp_path / "audit.jsonl", observe=kw.pop("observe", False),
               mode=kw.pop("mode", "reject"))
     px = GuardProxy(g, {i: b.address for i, b in boats.items()}, **kw)
     t = px.run_in_thread()
@@ -184,7 +188,7 @@ def test_foreign_sender_not_heard(boats, tmp_path):
 
 def test_silent_controller_triggers_watchdog(boats, controller, tmp_path):
     period = 0.05
-    px, t = start(boats, tmp_path, watchdog_periods=2)
+    px, t = start(boats, tmp_path, watchdog_periods=2, design=FAST)
     controller.sendto(json.dumps(cmd([1.0] * 4, period=period)).encode(), px.address)
     assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
     t_cmd = boats[1].got[0][0]
@@ -198,7 +202,7 @@ def test_silent_controller_triggers_watchdog(boats, controller, tmp_path):
 
 
 def test_observe_mode_forwards_unchanged_and_never_stops(boats, controller, tmp_path):
-    px, t = start(boats, tmp_path, observe=True, watchdog_periods=1)
+    px, t = start(boats, tmp_path, observe=True, watchdog_periods=1, design=FAST)
     controller.sendto(json.dumps(cmd([0.5] * 4, period=0.05)).encode(), px.address)
     hazard = cmd([0.6, 1.0, 2.5, 1.0], period=0.05)
     controller.sendto(json.dumps(hazard).encode(), px.address)
