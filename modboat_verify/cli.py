@@ -10,11 +10,12 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 
 from .errors import ModboatVerifyError
 
-__all__ = ["main", "build_parser"]
+__all__ = ["main", "build_parser", "EXIT_BROKEN_PIPE"]
 
 # Command modules, in the order their commands are listed in --help.
 _COMMAND_MODULES = (
@@ -56,14 +57,40 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+#: Exit code when the reader of stdout went away (128 + SIGPIPE, what a shell reports for ``cmd | head``).
+EXIT_BROKEN_PIPE = 141
+
+
+def _stdout_gone() -> int:
+    """The reader closed the pipe (``modboat-verify config L --json | head``): stop quietly.
+
+    Python's own flush at exit would raise again on the dead pipe and print a
+    trace, so stdout is pointed at /dev/null first.
+    """
+    try:
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, sys.stdout.fileno())
+        os.close(devnull)
+    except (OSError, ValueError, AttributeError):  # stdout without a file descriptor
+        pass
+    return EXIT_BROKEN_PIPE
+
+
 def main(argv=None) -> int:
     parser = build_parser()
-    args = parser.parse_args(argv)
+    try:
+        args = parser.parse_args(argv)
+    except BrokenPipeError:  # --help into a closed pipe
+        return _stdout_gone()
     if not getattr(args, "func", None):
         parser.print_help()
         return 2
     try:
-        return int(args.func(args) or 0)
+        rc = int(args.func(args) or 0)
+        sys.stdout.flush()  # a dead reader shows here, not at interpreter exit
+        return rc
+    except BrokenPipeError:
+        return _stdout_gone()
     except ModboatVerifyError as exc:
         print(f"modboat-verify {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -10,6 +10,8 @@ import sys
 import time
 from pathlib import Path
 
+from ._options import add_quiet, progress_bar
+
 __all__ = ["register", "run"]
 
 
@@ -41,12 +43,13 @@ def register(subparsers) -> None:
     p.add_argument("--name", metavar="STEM",
                    help="with --out: name the files STEM.json, STEM.md, STEM-collision-<kind>.png")
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
-    p.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    add_quiet(p)
     p.set_defaults(func=run)
 
 
-def _progress(quiet: bool):
-    if quiet:
+def _progress(quiet: bool, bar=None):
+    """Timed phase messages on stderr, where no progress bar is drawn (a CI log)."""
+    if quiet or (bar is not None and not getattr(bar, "disable", True)):
         return None
     t0 = time.perf_counter()
 
@@ -92,16 +95,27 @@ def run(args) -> int:
     gammas, alphas = args.gamma, args.alpha
     if args.alpha_from is not None:
         gammas, alphas = _tables_from_thrust(args)
-    cert = certify(
-        design,
-        gammas=gammas,
-        alphas=alphas,
-        margin=m / 1000.0,
-        configurations=args.config,
-        max_boats=args.max_boats,
-        transition=args.transition,
-        progress=_progress(args.quiet),
-    )
+    bar = progress_bar(desc="certify", unit="step", quiet=args.quiet)
+
+    def on_step(done, total):
+        if bar.total != total:
+            bar.total = total
+        bar.update(done - bar.n)
+
+    try:
+        cert = certify(
+            design,
+            gammas=gammas,
+            alphas=alphas,
+            margin=m / 1000.0,
+            configurations=args.config,
+            max_boats=args.max_boats,
+            transition=args.transition,
+            progress=_progress(args.quiet, bar),
+            on_step=on_step,
+        )
+    finally:
+        bar.close()
     if args.out:
         from ..proof.report import write_report
 

@@ -11,6 +11,8 @@ import importlib
 import json
 import sys
 
+from ._options import add_margin_mm, add_quiet, progress_bar
+
 __all__ = ["register", "run_fuzz", "run_replay"]
 
 
@@ -54,23 +56,27 @@ def register(subparsers) -> None:
         description=(
             "Search for counterexamples to the suite's properties for a time budget. Targets: "
             + ", ".join(names)
-            + ", or all. The seed is always printed. Exit 0 when nothing was found, 1 with counterexamples, "
-            "2 on bad arguments."
+            + ", those that --plugin modules or installed packages (entry-point group "
+            "modboat_verify.fuzz_targets) register, or all. The seed is always printed. Exit 0 when nothing was "
+            "found, 1 with counterexamples, 2 on bad arguments."
         ),
     )
-    p.add_argument("--target", default="all", choices=names + ["all"], help="what to fuzz (default all)")
+    # No argparse choices: targets that --plugin modules register exist only after the arguments are read.
+    p.add_argument("--target", default="all", metavar="NAME",
+                   help="what to fuzz: a registered target or all (default all)")
     p.add_argument("--seconds", type=_positive_float, default=10.0, metavar="S", help="search budget in s (default 10)")
     p.add_argument("--seed", type=_seed, default=None, metavar="N", help="seed (default: random, printed)")
     p.add_argument("--max-boats", type=_boats, default=6, metavar="M", help="largest lattice drawn (default 6)")
     p.add_argument("--out", metavar="DIR", help="write one JSON file per counterexample here")
     p.add_argument("--db", metavar="DIR", help="Hypothesis example database directory (keep it in a CI cache)")
     p.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
-    p.add_argument("--margin", type=float, default=0.0, metavar="M", help="required clearance in m (default 0)")
+    add_margin_mm(p, what="required clearance", metres_alias=True)
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="motor model of the cycle-boundary jump (default synchronized)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
                    help="import MODULE first (it may call modboat_verify.testing.fuzz.register_target); repeatable")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
+    add_quiet(p)
     p.set_defaults(func=run_fuzz)
 
     r = subparsers.add_parser(
@@ -95,18 +101,30 @@ def _import_plugins(mods) -> None:
             raise ValueError(f"--plugin {m!r} cannot be imported: {exc}") from None
 
 
-def _progress_printer(stream):
-    if not stream.isatty():
-        return None
+class _Progress:
+    """A tqdm bar over the campaign's budget (s), with the current target and counts as its postfix."""
 
-    def show(p):
-        stream.write(
-            f"\r  {p['target']:<12} {p['examples']:>9} examples  {p['counterexamples']} found  "
-            f"{p['elapsed_s']:5.1f}/{p['budget_s']:.1f} s "
-        )
-        stream.flush()
+    def __init__(self, seconds: float, quiet: bool):
+        self.bar = progress_bar(total=round(seconds, 1), desc="fuzz", unit="s", quiet=quiet)
+        self.done = 0.0  # s of earlier targets
+        self.target = None
+        self.shown = 0.0
+        self.last = 0.0
 
-    return show
+    def __call__(self, p: dict) -> None:
+        if p["target"] != self.target:
+            if self.target is not None:
+                self.done += self.last
+            self.target = p["target"]
+        self.last = min(p["elapsed_s"], p["budget_s"])
+        now = min(round(self.done + self.last, 1), self.bar.total or 0.0)
+        if now > self.shown:
+            self.bar.update(now - self.shown)
+            self.shown = now
+        self.bar.set_postfix_str(f"{p['target']}: {p['examples']} examples, {p['counterexamples']} found")
+
+    def close(self) -> None:
+        self.bar.close()
 
 
 def _format_cx(c: dict) -> str:
@@ -128,23 +146,31 @@ def run_fuzz(args) -> int:
     design = TailDesign.from_toml(args.design) if args.design else None
     import os
 
+    from ..testing.campaign import target_names
+
+    names = target_names()
+    if args.target != "all" and args.target not in names:
+        raise ValueError(f"--target {args.target!r} is not a registered target; choose one of "
+                         f"{', '.join(names)} or all")
     seed = args.seed if args.seed is not None else int.from_bytes(os.urandom(4), "little")
     # The seed first, before any work, so a crash or a kill still leaves it in the log.
     print(f"fuzz: target {args.target}, seed {seed}, budget {args.seconds:g} s", file=sys.stderr, flush=True)
-    progress = _progress_printer(sys.stderr)
-    res = run_campaign(
-        args.target, seconds=args.seconds, seed=seed, max_boats=args.max_boats, out=args.out, db=args.db,
-        design=design, margin=args.margin, transition=args.transition, progress=progress,
-    )
-    if progress is not None:
-        sys.stderr.write("\n")
+    progress = _Progress(args.seconds, args.quiet)
+    try:
+        res = run_campaign(
+            args.target, seconds=args.seconds, seed=seed, max_boats=args.max_boats, out=args.out, db=args.db,
+            design=design, margin=args.margin_mm / 1e3, transition=args.transition, progress=progress,
+        )
+    finally:
+        progress.close()
     d = res.to_dict()
     if args.json:
         print(json.dumps(d, indent=2, allow_nan=False))
     else:
         for name, st in d["per_target"].items():
             rate = st["examples"] / st["elapsed_s"] if st["elapsed_s"] > 0 else 0.0
-            print(f"{name:<12} {st['examples']:>9} examples in {st['elapsed_s']:.1f} s ({rate:.0f}/s)")
+            start = f", start-up {st['startup_s']:.1f} s" if st.get("startup_s", 0.0) >= 0.05 else ""
+            print(f"{name:<12} {st['examples']:>9} examples in {st['elapsed_s']:.1f} s ({rate:.0f}/s{start})")
         for name, why in d["skipped"].items():
             print(f"{name:<12} skipped: {why}")
         for c in d["counterexamples"]:

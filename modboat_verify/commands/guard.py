@@ -6,6 +6,8 @@ import json
 import logging
 import sys
 
+from ._options import add_margin_mm
+
 __all__ = ["register", "run_serve", "run_audit"]
 
 
@@ -36,7 +38,7 @@ def register(subparsers) -> None:
     s.add_argument("--mode", choices=("reject", "repair"), default="reject")
     s.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="motor model of the cycle-boundary jump (docs/conventions.md §5 X)")
-    s.add_argument("--margin-mm", type=float, default=0.0, metavar="MM", help="required clearance, mm")
+    add_margin_mm(s, what="required clearance")
     s.add_argument("--observe", action="store_true",
                    help="REPORT ONLY: decide and log, but forward the controller's commands unchanged")
     s.add_argument("--watchdog-periods", type=float, default=3.0, metavar="K",
@@ -54,7 +56,8 @@ def register(subparsers) -> None:
         "audit",
         help="summarise a guard audit log",
         description="Decisions by verdict, interventions, least clearance seen, latency percentiles; "
-        "a torn last line (writer killed mid-record) is reported and ignored.",
+        "a torn last line (writer killed mid-record) is reported and ignored. Exit 0 with a summary, 2 when "
+        "FILE cannot be read or holds no audit record (not a guard's log).",
     )
     a.add_argument("file", metavar="FILE")
     a.add_argument("--json", action="store_true", help="print JSON (SI units in the key names)")
@@ -131,10 +134,22 @@ def run_serve(args) -> int:
     return 0
 
 
-def run_audit(args) -> int:
-    from ..runtime.audit import format_summary, summarize
+#: Record types a guard writes (see modboat_verify.runtime.audit).
+_AUDIT_TYPES = ("open", "decision", "event", "close")
 
-    s = summarize(args.file)
+
+def run_audit(args) -> int:
+    from ..runtime.audit import AuditError, format_summary, read_audit, summarize
+
+    contents = read_audit(args.file)
+    ours = sum(1 for r in contents.records if r.get("type") in _AUDIT_TYPES)
+    if ours == 0:
+        n = len(contents.records) + len(contents.corrupt) + (contents.torn is not None)
+        raise AuditError(
+            f"{args.file!r} is not a guard audit log: none of its {n} line(s) is a record of type "
+            f"{'/'.join(_AUDIT_TYPES)}"
+        )
+    s = summarize(contents)
     if args.json:
         print(json.dumps(s, indent=2, allow_nan=False))
     else:

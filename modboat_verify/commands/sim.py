@@ -7,6 +7,8 @@ import math
 import sys
 from pathlib import Path
 
+from ._options import add_margin_mm, add_quiet, progress_bar
+
 __all__ = ["register", "run_sim", "run_experiments_cmd", "parse_step", "write_plots"]
 
 
@@ -62,7 +64,7 @@ def register(subparsers) -> None:
     p.add_argument("--walls", action="store_true", help="the 4.5 m x 3.0 m tank's walls end the run")
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="the guard's motor model for cycle-boundary jumps")
-    p.add_argument("--margin", type=float, default=0.0, help="clearance margin of guard and monitor (m)")
+    add_margin_mm(p, what="clearance margin of guard and monitor", metres_alias=True)
     p.add_argument("--out", metavar="DIR", help="write trajectory, plots and metrics.json here")
     p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
@@ -84,6 +86,7 @@ def register(subparsers) -> None:
     e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
     e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here")
     e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
+    add_quiet(e)
     e.set_defaults(func=run_experiments_cmd)
 
 
@@ -172,7 +175,7 @@ def run_sim(args) -> int:
     plant = Plant.ideal() if args.ideal else Plant.tank()
     mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
     sim = Simulator(lat, design, plant=plant, mocap=mocap, tank=Tank() if args.walls else None, seed=args.seed,
-                    margin=args.margin, transition=args.transition)
+                    margin=args.margin_mm / 1e3, transition=args.transition)
     res = sim.run(protocol_setpoints(args.protocol, step), seconds)
     met = run_metrics(res, args.protocol, step)
     report = {
@@ -233,9 +236,22 @@ def run_experiments_cmd(args) -> int:
 
     design = _design(args.design)
     configs = tuple(args.configs) if args.configs else PAPER_CONFIGS
-    progress = None if args.json else (lambda s: print(s, file=sys.stderr))
-    out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design,
-                          variants=not args.no_variants, progress=progress)
+    bar = progress_bar(desc="experiments", unit="run", quiet=args.quiet)
+
+    def on_run(done, total):
+        if bar.total != total:
+            bar.total = total
+        bar.update(done - bar.n)
+
+    def say(msg):  # one line per configuration, where no bar is drawn (a CI log)
+        if not args.quiet and not args.json and getattr(bar, "disable", True):
+            print(msg, file=sys.stderr)
+
+    try:
+        out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design,
+                              variants=not args.no_variants, progress=say, on_run=on_run)
+    finally:
+        bar.close()
     text = format_tables(out)
     if args.out:
         d = Path(args.out)

@@ -114,6 +114,7 @@ def certify(
     progress: Callable[[str], None] | None = None,
     named_sweep: SweepSettings | None = None,
     polyomino_sweep: SweepSettings | None = None,
+    on_step: Callable[[int, int], None] | None = None,
 ) -> Certificate:
     """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
 
@@ -140,6 +141,10 @@ def certify(
         Called with one-line progress messages during long sweeps.
     named_sweep, polyomino_sweep : SweepSettings, optional
         Sampling density of the configuration sweep.
+    on_step : callable, optional
+        Called as ``on_step(done, total)`` after each unit of work (the
+        fields, each obligation, each configuration swept), e.g. to drive a
+        progress bar.
 
     Returns
     -------
@@ -178,6 +183,14 @@ def certify(
     say = progress or (lambda msg: None)
     lattices = _configurations(configurations, design)
     timings: dict[str, float] = {}
+    steps = [0, 1 + len(OBLIGATION_IDS) + len(lattices)]
+    if max_boats is not None:
+        steps[1] += sum(sum(1 for _ in fixed_polyominoes(n)) for n in range(1, int(max_boats) + 1))
+
+    def step():
+        steps[0] += 1
+        if on_step is not None:
+            on_step(steps[0], steps[1])
 
     t = time.perf_counter()
     say("building clearance fields")
@@ -185,6 +198,7 @@ def certify(
         clearance_field(design, kind)
     checker = PairChecker(design, margin=margin)
     timings["fields"] = time.perf_counter() - t
+    step()
 
     results = {}
     for oid, fn in (
@@ -198,6 +212,7 @@ def certify(
         t = time.perf_counter()
         results[oid] = fn()
         timings[oid] = time.perf_counter() - t
+        step()
 
     # configuration sweep (sampled)
     t = time.perf_counter()
@@ -211,11 +226,13 @@ def certify(
             one_column += 1
             named_rows.append({"name": lat.name, "ascii": lat.to_ascii(), "n_boats": lat.n, "swept": False,
                                "reason": "one column wide: not controllable"})
+            step()
             continue
         say(f"sweeping configuration {lat.name or lat.to_ascii()!r}")
         s = sweep_configuration(lat, design, checker, settings=named_sweep, transition=transition)
         sweeps.append(s)
         named_rows.append(_named_row(lat, s))
+        step()
     poly_lattices = []
     if max_boats is not None:
         by_size = {}
@@ -227,11 +244,13 @@ def certify(
                 lat = Lattice.from_cells(cells, design=design)
                 if not lat.controllable:
                     one_column += 1
+                    step()
                     continue
                 # lower bounds only: the worst entries are refined once the sweep is done (see _worst)
                 s = sweep_configuration(lat, design, checker, settings=polyomino_sweep, transition=transition,
                                         refine=False)
                 sweeps.append(s)
+                step()
                 n_done += 1
                 if n_done % 250 == 0:
                     say(f"polyominoes: {n_done} swept (size {n})")
@@ -265,6 +284,7 @@ def certify(
         t = time.perf_counter()
         results[oid] = fn()
         timings[oid] = time.perf_counter() - t
+        step()
 
     obligations = tuple(results[o] for o in OBLIGATION_IDS)
     findings = [f for o in obligations for f in o.findings]

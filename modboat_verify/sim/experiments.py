@@ -303,6 +303,7 @@ def run_experiments(
     mocap: MotionCapture | None = None,
     variants: bool = True,
     progress=None,
+    on_run=None,
 ) -> dict:
     """The paper's whole protocol, with repeats and seeded noise, and the tables.
 
@@ -321,6 +322,9 @@ def run_experiments(
         ``parallel-2`` coefficients) next to its matched baseline.
     progress : callable, optional
         Called with a one-line string after each configuration.
+    on_run : callable, optional
+        Called as ``on_run(done, total)`` after every simulated run (the
+        variants' runs included), e.g. to drive a progress bar.
 
     Returns
     -------
@@ -344,6 +348,17 @@ def run_experiments(
         if c not in PAPER_CONFIGS:
             raise ValueError(f"config {c!r} is not one of the paper's experiment configurations {PAPER_CONFIGS}")
     t0 = time.perf_counter()
+    total = len(configs) * sum(len(DEFAULT_STEPS[p]) for p in PROTOCOLS) * repeats
+    if variants:
+        total += 2 * (len(DEFAULT_STEPS["velocity-step"]) + len(DEFAULT_STEPS["yaw-step"])) * repeats
+        total += len(SENSITIVITY_PLANTS) * len(SENSITIVITY_CONFIGS) * 2 * min(repeats, 3)
+    done = [0]
+
+    def tick():
+        done[0] += 1
+        if on_run is not None:
+            on_run(done[0], total)
+
     runs: list[ExperimentRun] = []
     for ci, cfg in enumerate(configs):
         for pi_, proto in enumerate(PROTOCOLS):
@@ -352,11 +367,12 @@ def run_experiments(
                     s = _seed(seed, PAPER_CONFIGS.index(cfg), pi_, si, rep)
                     runs.append(run_protocol(cfg, proto, step, design=design, seed=s, plant=plant, mocap=mocap,
                                              repeat=rep))
+                    tick()
         if progress is not None:
             progress(f"{cfg}: {len(PROTOCOLS) * 2 * repeats} runs done ({time.perf_counter() - t0:.1f} s)")
     out = {"repeats": repeats, "seed": seed, "configs": list(configs), "runs": [r.to_dict() for r in runs]}
     out["tables"] = _tables(runs)
-    out["variants"] = _variants(repeats, seed, design, plant, mocap) if variants else {}
+    out["variants"] = _variants(repeats, seed, design, plant, mocap, tick) if variants else {}
     out["findings"] = _findings(runs)
     out["elapsed_s"] = time.perf_counter() - t0
     return out
@@ -397,7 +413,7 @@ def _tables(runs) -> dict:
     return tables
 
 
-def _variants(repeats, seed, design, plant, mocap) -> dict:
+def _variants(repeats, seed, design, plant, mocap, tick=lambda: None) -> dict:
     d = design if design is not None else TailDesign.modboat()
     wrong = drag_coefficients(Lattice.from_file("parallel-2", design=d), d)
     out = {}
@@ -410,6 +426,7 @@ def _variants(repeats, seed, design, plant, mocap) -> dict:
                     s = _seed(seed, 99, pi_, si, rep)  # the same seeds for both drags: paired runs
                     vals.append(run_protocol("parallel-5", proto, step, design=d, seed=s, plant=plant, mocap=mocap,
                                              drag=drag, repeat=rep).metrics)
+                    tick()
                 key = "v_rms_cm_s" if proto == "velocity-step" else "yaw_rms_rad"
                 rows[f"{proto} {_step_label(proto, step)}"] = {
                     "rise_s": iqr([m["rise_s"] for m in vals]),
@@ -418,7 +435,7 @@ def _variants(repeats, seed, design, plant, mocap) -> dict:
                 }
         out[label] = rows
     return {"mismatched_drag": out, "controller_drag_n2": wrong.to_dict(),
-            "sensitivity": _sensitivity(min(repeats, 3), seed, d, plant, mocap)}
+            "sensitivity": _sensitivity(min(repeats, 3), seed, d, plant, mocap, tick)}
 
 
 #: Unmodelled-hydrodynamics stand-ins tried against the paper's numbers (see docs/sim.md).
@@ -431,7 +448,7 @@ SENSITIVITY_PLANTS = {
 SENSITIVITY_CONFIGS = ("parallel-2", "parallel-5", "L")
 
 
-def _sensitivity(repeats, seed, design, plant, mocap) -> dict:
+def _sensitivity(repeats, seed, design, plant, mocap, tick=lambda: None) -> dict:
     design = design if design is not None else TailDesign.modboat()
     base = plant if plant is not None else Plant.tank()
     out = {}
@@ -447,8 +464,11 @@ def _sensitivity(repeats, seed, design, plant, mocap) -> dict:
             pl = Plant(**fields)
             cell = {}
             for pi_, (proto, step) in enumerate((("yaw-step", math.pi / 2), ("velocity-step", 0.06))):
-                ms = [run_protocol(lat, proto, step, design=design, seed=_seed(seed, 77, ci, pi_, rep), plant=pl,
-                                   mocap=mocap).metrics for rep in range(repeats)]
+                ms = []
+                for rep in range(repeats):
+                    ms.append(run_protocol(lat, proto, step, design=design, seed=_seed(seed, 77, ci, pi_, rep),
+                                           plant=pl, mocap=mocap).metrics)
+                    tick()
                 key = "yaw_rms_rad" if proto == "yaw-step" else "v_rms_cm_s"
                 cell[proto] = {"rise_s": iqr([m["rise_s"] for m in ms]), "rms": iqr([m[key] for m in ms])}
             rows[cfg] = cell

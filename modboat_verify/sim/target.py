@@ -58,11 +58,20 @@ class ClosedLoopTarget(Target):
 
         # Hooks (see modboat_verify.testing.fuzz): plant a broken controller or guard to see the target catch it.
         self.controller_factory = ctx.hook("controller_factory", CollectiveController)
+        # No certified-cell table (cell_rad=None): a run issues a few dozen commands, and the table costs
+        # seconds per design and set of pair kinds, which made the target overrun its share of a budget.
+        # Every cycle is then checked exactly; the decisions are the same.
         self.guard_factory = ctx.hook(
             "closed_loop_guard_factory",
-            lambda lat, d, margin, transition: Guard(lat, d, margin=margin, transition=transition, field_n=256),
+            lambda lat, d, margin, transition: Guard(lat, d, margin=margin, transition=transition, field_n=256,
+                                                     cell_rad=None),
         )
         self._designs: dict[int, object] = {}
+
+    def prepare(self):
+        from ..kernel.checker import PairChecker
+
+        PairChecker(self.ctx.design, margin=self.ctx.margin, field_n=256)  # compiles the kernels, builds the fields
 
     def _design(self, i):
         if not isinstance(i, int) or not 0 <= i < len(DESIGN_POOL):

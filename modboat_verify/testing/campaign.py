@@ -123,7 +123,7 @@ class Target:
         self.ctx = ctx
 
     def prepare(self) -> None:
-        """One-time start-up (compilation, cached fields), run before the target's budget starts."""
+        """One-time start-up (compilation, cached fields), run before the search; its time counts against the target's share."""
 
     def draw(self, rng: np.random.Generator) -> dict:
         raise NotImplementedError

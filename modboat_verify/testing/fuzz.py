@@ -195,9 +195,12 @@ def run_campaign(
     target : str
         A registered target name or ``"all"`` (the budget split evenly).
     seconds : float, s
-        Search budget, split evenly between targets (one-time start-up, such
-        as building the guard's clearance fields, is not counted; shrinking
-        each counterexample may take up to ``shrink_seconds`` more).
+        Wall-clock budget of the whole campaign, split evenly between
+        targets.  A target's one-time start-up (such as building the guard's
+        clearance fields) counts against it; time a target leaves unused, or
+        overruns, passes to the later ones, each of which still searches for
+        at least a fifth of an even share.  Shrinking each counterexample may
+        take up to ``shrink_seconds`` more.
     seed : int, optional
         Default: drawn from the OS; always recorded in the result.
     max_boats : int
@@ -281,6 +284,8 @@ def run_campaign(
     for i, name in enumerate(chosen):
         factory, _ = _REGISTRY[name]
         t_prep = time.monotonic()
+        # This target's slot: an even share of what is left; its start-up is paid from it.
+        slot = max(seconds - spent, 0.0) / (len(chosen) - i)
         try:
             tgt = factory(ctx)
             tgt.prepare()
@@ -288,12 +293,11 @@ def run_campaign(
             skipped[name] = f"not available: {exc}"
             continue
         startup = time.monotonic() - t_prep
-        # Unused time of earlier targets passes on to later ones; an overrun is never made up by
-        # cutting a later target below a third of its share.
-        remaining = seconds - spent
-        budget = max(remaining / (len(chosen) - i), share / 3.0)
+        # Unused time of earlier targets passes on to later ones; an overrun (a slow start-up) is never
+        # made up by cutting a target's search below a fifth of an even share.
+        budget = max(slot - startup, share / 5.0)
         stats = _run_target(tgt, name, ctx, budget, database, hypothesis_share, shrink_cap, progress, batch)
-        spent += stats["elapsed_s"]
+        spent += startup + stats["elapsed_s"]
         stats["startup_s"] = startup
         per_target[name] = {k: v for k, v in stats.items() if k != "found"}
         for cx in stats["found"]:
