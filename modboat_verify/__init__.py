@@ -53,6 +53,8 @@ from .proof.results import Finding, ObligationResult
 from .proof.gamma import gamma_max
 from .proof.certificate import Certificate
 from .proof.certification import certify
+from .proof.executor import make_executor
+from .proof.sweep import SweepResult, run_sweep
 from .runtime.decision import Decision
 from .runtime.guard import Guard
 from .runtime.audit import AuditLog, read_audit, summarize
@@ -136,6 +138,9 @@ __all__ = [
     "gamma_max",
     "Certificate",
     "certify",
+    "make_executor",
+    "run_sweep",
+    "SweepResult",
 ]
 
 # Module paths of the flat layout before the layers (``modboat_verify.checker`` and so on) keep

@@ -22,6 +22,7 @@ _COMMAND_MODULES = (
     "geometry",   # map, clearance, bench
     "config",     # config
     "certify",    # certify
+    "sweep",      # sweep
     "guard",      # guard serve, audit
     "fuzz",       # fuzz, replay
     "sim",        # sim, experiments

@@ -301,9 +301,14 @@ class TailDesign:
                 raise DesignError(f"[tail] theta_w={theta_w!r} must be in (0, pi] rad")
             r_back = r_t + r_p * (1.0 - _PI / theta_w)
             if not r_back > 0:
+                # the tent keeps falling past theta_w: r(pi) = r_t + r_p (1 - pi / theta_w) must stay > 0
+                rp_max = r_t / (_PI / theta_w - 1.0)
+                tw_min = _PI * r_p / (r_t + r_p)
                 raise DesignError(
-                    f"[tail] r_t={r_t!r}, r_p={r_p!r}, theta_w={theta_w!r} give radius {r_back!r} m "
-                    "opposite the tip; the outline radius must be positive everywhere"
+                    f"[tail] r_t={r_t!r}, r_p={r_p!r}, theta_w={theta_w!r} give radius {r_back:.6g} m "
+                    "opposite the tip (r_t + r_p (1 - pi / theta_w)); the outline radius must be positive "
+                    f"everywhere. Admissible: r_p < {rp_max:.6g} m at this r_t and theta_w, or theta_w > "
+                    f"{tw_min:.6g} rad at this r_t and r_p, or r_t > {r_p * (_PI / theta_w - 1.0):.6g} m"
                 )
             knots = ((-_PI, r_back), (0.0, r_t + r_p), (_PI, r_back))
         else:

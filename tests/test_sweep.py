@@ -1,0 +1,211 @@
+"""Design-space sweeps: parameters, the per-point verdict, executors (bit for bit), resume, boundaries, the CLI."""
+
+from __future__ import annotations
+
+import json
+import math
+
+import pytest
+from hypothesis import given
+from hypothesis import strategies as st
+
+from modboat_verify.errors import DesignError
+from modboat_verify.kernel.reference import reference_clearance
+from modboat_verify.model.design import TailDesign
+from modboat_verify.proof.executor import ProcessExecutor, SerialExecutor, check_scheduler, make_executor
+from modboat_verify.proof.parameters import admissible_range, apply_parameters, check_parameter, parameter_value
+from modboat_verify.proof.sweep import evaluate_point, parse_axis, run_sweep
+
+PAPER = TailDesign.modboat()
+# a small sweep with a safe point, an unsafe one and inadmissible ones; H only keeps it quick
+SMALL = dict(axes=["r_p=0.012:0.024:2", "theta_w=0.6:0.9:2"], obligations="H")
+
+
+def _points_json(res) -> str:
+    return json.dumps(res.to_dict()["points"], sort_keys=True)
+
+
+# ---------------------------------------------------------------------- parameters
+def test_parameter_names_and_units():
+    assert check_parameter("r_p").unit == "m"
+    assert check_parameter("theta_w").unit == "rad"
+    assert check_parameter("knots[2].r") == "knot[2].r"
+    assert check_parameter("alpha(3)").index == 3
+    for bad in ("rp", "gamma(0)", "gamma(x)", "knot[-1].r", "", "r_p; rm -rf", 3.0):
+        with pytest.raises(DesignError):
+            check_parameter(bad)
+
+
+def test_apply_sets_each_kind_of_parameter():
+    d, m = apply_parameters(PAPER, 0.0, {"r_p": 0.012, "theta_w": 0.7, "A_max": 2.0, "gamma(2)": 1.6,
+                                         "alpha(4)": 0.6, "margin_mm": 1.5})
+    assert (d.r_p, d.theta_w, d.amplitude_max, d.gamma, d.alpha) == (0.012, 0.7, 2.0, (1.0, 1.6, 1.07),
+                                                                      (1.0, 0.72, 0.67, 0.6))
+    assert m == 0.0015
+    pl = TailDesign.piecewise_linear([(-math.pi, 0.06), (0.0, 0.09), (math.pi, 0.06)])
+    d2, _ = apply_parameters(pl, 0.0, {"knot[1].r": 0.085})
+    assert d2.knots[1] == (0.0, 0.085)
+    with pytest.raises(DesignError, match="piecewise-linear"):
+        apply_parameters(PAPER, 0.0, {"knot[1].r": 0.085})
+    with pytest.raises(DesignError, match="tent"):
+        apply_parameters(pl, 0.0, {"r_p": 0.01})
+
+
+def test_refusal_states_the_admissible_range():
+    with pytest.raises(DesignError, match=r"r_p < 0\.0187"):
+        apply_parameters(PAPER, 0.0, {"r_p": 0.019})
+    with pytest.raises(DesignError, match="Admissible"):
+        PAPER.replace(tail={"r_p": 0.019})
+
+
+@given(frac=st.floats(0.001, 0.999), r_t=st.floats(0.03, 0.12), tw=st.floats(0.2, 3.0))
+def test_admissible_range_of_r_p_matches_the_outline(frac, r_t, tw):
+    """Inside the stated range the design is accepted and its radius opposite the tip (the tent formula,
+    evaluated here independently) is positive; just past the upper end it is refused."""
+    d = PAPER.replace(tail={"r_t": r_t, "theta_w": tw, "r_p": 0.0})
+    lo, hi, _ = admissible_range(d, "r_p")
+    rp = lo + frac * (min(hi, 0.1) - lo)
+    d2, _ = apply_parameters(d, 0.0, {"r_p": rp})
+    assert r_t + rp * (1.0 - math.pi / tw) > 0
+    if math.isfinite(hi):
+        with pytest.raises(DesignError):
+            apply_parameters(d, 0.0, {"r_p": hi * (1 + 1e-9) + 1e-15})
+
+
+def test_parameter_value_reads_back():
+    assert parameter_value(PAPER, 0.002, "margin_mm") == 2.0
+    assert parameter_value(PAPER, 0.0, "gamma(4)") == 1.07  # hold-last beyond the table
+
+
+@pytest.mark.parametrize("text", ["r_p", "r_p=1:2", "r_p=a:2:3", "r_p=2:1:3", "r_p=0:1:0", "r_p=0:1:1001",
+                                  "r_p=nan:1:3", "r_p=0:inf:3", "r_p=0:1:" + "9" * 5000, "zz=0:1:2"])
+def test_parse_axis_refuses(text):
+    with pytest.raises(DesignError):
+        parse_axis(text)
+
+
+def test_scheduler_values():
+    assert check_scheduler(None) is None
+    for bad in ("", "local:", "local:0", "local:x", "a b", 7):
+        with pytest.raises(ValueError):
+            check_scheduler(bad)
+
+
+# ---------------------------------------------------------------------- one point
+def _task(values, obligations=("H",), margin=0.0):
+    return {"design": PAPER.to_sections(), "name": "modboat", "margin_m": margin, "values": values,
+            "obligations": list(obligations), "tol_m": 1e-5, "transition": "synchronized"}
+
+
+def test_unsafe_point_has_a_witness_the_reference_confirms():
+    p = evaluate_point(_task({"r_p": 0.015, "theta_w": 0.9}))
+    assert p["verdict"] == "unsafe" and p["failed"] == ["H"]
+    w = p["obligations"]["H"]["witness"]
+    assert reference_clearance(PAPER.replace(tail={"theta_w": 0.9}), w["pair"], w["phi_a_rad"], w["phi_b_rad"]) <= 1e-4
+
+
+def test_safe_point_matches_a_dense_reference_sample():
+    """The paper's design: the certified lower bound never exceeds a shapely sample over H's regions."""
+    from modboat_verify.proof.regions import horizontal_regions
+
+    p = evaluate_point(_task({"r_p": 0.015}))
+    lb = p["obligations"]["H"]["lower_bound_m"]
+    import numpy as np
+
+    worst = math.inf
+    for reg in horizontal_regions(PAPER)[:4]:
+        v = np.asarray(reg["vertices"])
+        for s in np.linspace(0, 1, 9):
+            for t in np.linspace(0, 1, 9):
+                a = v[0] + s * (v[1] - v[0]) + t * s * (v[2] - v[1])
+                worst = min(worst, reference_clearance(PAPER, "horizontal", float(a[0]), float(a[1])))
+    assert p["verdict"] == "safe" and lb <= worst + 1e-4
+
+
+def test_invalid_point_says_why():
+    p = evaluate_point(_task({"r_p": 0.03}))
+    assert p["verdict"] == "invalid" and "r_p <" in p["reason"] and p["least_margin_m"] is None
+
+
+def test_margin_is_a_sweep_parameter():
+    lo = evaluate_point(_task({"margin_mm": 1.0}))
+    hi = evaluate_point(_task({"margin_mm": 6.0}))
+    assert lo["verdict"] == "safe" and hi["verdict"] == "unsafe"
+
+
+# ---------------------------------------------------------------------- executors, resume
+@pytest.fixture(scope="module")
+def serial_result(tmp_path_factory):
+    return run_sweep(PAPER, out=tmp_path_factory.mktemp("serial"), executor=SerialExecutor(), **SMALL)
+
+
+def test_small_sweep_verdicts(serial_result):
+    assert [p["verdict"] for p in serial_result.points] == ["safe", "unsafe", "invalid", "unsafe"]
+
+
+def test_process_pool_gives_the_same_bits(serial_result, tmp_path):
+    with ProcessExecutor(2) as ex:
+        res = run_sweep(PAPER, out=tmp_path, executor=ex, **SMALL)
+    assert _points_json(res) == _points_json(serial_result)
+    assert res.executor == "processes:2"
+
+
+def test_local_dask_cluster_gives_the_same_bits(serial_result, tmp_path):
+    pytest.importorskip("distributed", reason="Dask distributed is not installed (pip install -e '.[cluster]')")
+    with make_executor("local:2") as ex:
+        res = run_sweep(PAPER, out=tmp_path, executor=ex, **SMALL)
+    assert ex.name == "dask:local:2"
+    assert _points_json(res) == _points_json(serial_result)
+
+
+def test_resume_after_a_torn_write(serial_result, tmp_path):
+    run_sweep(PAPER, out=tmp_path, **SMALL)
+    lines = (tmp_path / "points.jsonl").read_text().splitlines(keepends=True)
+    # keep two finished points and half of a third, as a kill -9 mid-write would
+    (tmp_path / "points.jsonl").write_text("".join(lines[:2]) + lines[2][: len(lines[2]) // 2])
+    res = run_sweep(PAPER, out=tmp_path, **SMALL)
+    assert res.reused == 2
+    assert _points_json(res) == _points_json(serial_result)
+
+
+def test_a_different_sweep_in_the_same_directory_is_refused(tmp_path):
+    run_sweep(PAPER, axes=["r_p=0.012:0.014:2"], obligations="D", out=tmp_path)
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(PAPER, axes=["r_p=0.012:0.015:2"], obligations="D", out=tmp_path)
+    run_sweep(PAPER, axes=["r_p=0.012:0.015:2"], obligations="D", out=tmp_path, fresh=True)
+
+
+# ---------------------------------------------------------------------- boundary
+def test_one_d_boundary_brackets_the_change_of_verdict():
+    """theta_w at the paper's r_p: the bracket is within the tolerance, safe on one side, not on the other,
+    and both ends are re-checked here from scratch."""
+    res = run_sweep(PAPER, axes=["theta_w=0.6:0.9:3"], obligations="H", boundary_tol=1e-3)
+    (b,) = res.boundaries
+    assert b["direction"] == "max" and b["width"] <= 1e-3
+    assert evaluate_point(_task({"theta_w": b["safe_value"]}))["verdict"] == "safe"
+    assert evaluate_point(_task({"theta_w": b["unsafe_value"]}))["verdict"] != "safe"
+    assert "largest safe theta_w" in res.summary()
+
+
+# ---------------------------------------------------------------------- CLI
+def test_cli_two_d_map(tmp_path, capsys):
+    from modboat_verify.cli import main
+
+    rc = main(["sweep", "--vary", "r_p=0.012:0.016:2", "--vary", "theta_w=0.6:0.62:2", "--obligations", "D",
+               "--out", str(tmp_path), "--workers", "1", "--format", "png,svg", "--quiet"])
+    assert rc == 0
+    assert (tmp_path / "map.png").stat().st_size > 1000 and (tmp_path / "map.svg").exists()
+    data = json.loads((tmp_path / "results.json").read_text())
+    assert len(data["points"]) == 4 and all("D" in p["obligations"] for p in data["points"])
+    assert "safe 4" in capsys.readouterr().out
+
+
+@pytest.mark.parametrize("argv", [["--vary", "r_p=0:1"], ["--vary", "r_p=0.01:0.02:2", "--format", "gif"],
+                                  ["--vary", "r_p=0.01:0.02:2", "--scheduler", "local:0"],
+                                  ["--vary", "a=1:2:2", "--vary", "b=1:2:2", "--vary", "c=1:2:2"]])
+def test_cli_bad_input_exits_2(tmp_path, argv, capsys):
+    from modboat_verify.cli import main
+
+    assert main(["sweep", *argv, "--out", str(tmp_path), "--quiet"]) == 2
+    err = capsys.readouterr().err
+    assert err.count("\n") == 1 and "error" in err
