@@ -14,6 +14,16 @@ clearance over it is bracketed by branch and bound over boxes:
 
 The search refines a box while its lower bound is more than ``tol`` below the
 best value found, or while it does not yet decide ``clearance > margin``.
+
+Covering.  The seed boxes cover the region's closed bounding box, checked
+against the very floating-point corners the boxes use (:func:`_cover`), so a
+point, a segment or a zero-area polygon on a grid line, or one float step
+beside it, always lies in some box.  A box is dropped only when a separating
+axis clears it by more than the rounding of the test (:func:`_intersects`).
+Every bound carries an allowance for the rounding of box corners, grid nodes
+and clipped vertices (``r_max * _ROUND * (|angle| + 2 pi)``, about 1e-13 m for
+motor angles).  A region that no box meets is an internal error: it is
+reported ``undecided`` with lower bound ``-inf``, never ``safe``.
 """
 
 from __future__ import annotations
@@ -34,6 +44,13 @@ UNDECIDED = 2  # budget or resolution exhausted between the two
 _PI = math.pi
 _STACK = 4096
 _MIN_BOX = 1e-9  # rad
+#: relative rounding allowance (rad per rad of |angle|): 256 float steps, well above the rounding of
+#: box corners (a few steps, plus half a step per halving), grid nodes and clipped vertices
+_ROUND = 2.0**-44
+#: regions farther out than this (rad) are not searched (undecided): box corners would lose precision
+_ANGLE_LIMIT = 2.0**20
+_MAX_SEEDS = 1024  # seed boxes; a larger region is seeded with raw boxes on a coarser grid
+_RAW_SEEDS = 32  # raw seed boxes per axis, at most
 
 
 @njit(cache=True)
@@ -52,12 +69,91 @@ def _bbox(rx, ry, nv):
 
 
 @njit(cache=True)
+def _cover(lo, hi, h):
+    """Cell indices ``i0 <= i1`` (floats) whose boxes ``[-pi + i h, -pi + (i + 1) h]`` cover ``[lo, hi]``.
+
+    The quotient ``(lo + pi) / h`` is rounded, so ``floor`` of it can name the
+    cell above a value that lies one float step below a grid line.  The range
+    is corrected against the boxes' own corners, computed exactly as the
+    seeding computes them, so the closed interval always lies in their union.
+    """
+    i0 = math.floor((lo + _PI) / h)
+    i1 = math.floor((hi + _PI) / h)
+    while -_PI + (i0 + 1.0) * h < lo:
+        i0 += 1.0
+    while -_PI + i0 * h > lo:
+        i0 -= 1.0
+    while -_PI + i1 * h > hi and i1 > i0:
+        i1 -= 1.0
+    while -_PI + (i1 + 1.0) * h < hi:
+        i1 += 1.0
+    return i0, i1
+
+
+@njit(cache=True)
+def _hull(rx, ry, nv, hx, hy, ix):
+    """Convex hull of the points (rx, ry)[:nv], counter-clockwise, into (hx, hy); count returned.
+
+    Andrew's monotone chain.  Coincident points give one vertex and collinear
+    ones the two ends of their segment; a vertex within rounding of a hull
+    edge may be dropped (the bounds' rounding allowance covers it).
+    """
+    for k in range(nv):
+        ix[k] = k
+    for a in range(1, nv):  # insertion sort by (x, y)
+        key = ix[a]
+        b = a - 1
+        while b >= 0 and (rx[ix[b]] > rx[key] or (rx[ix[b]] == rx[key] and ry[ix[b]] > ry[key])):
+            ix[b + 1] = ix[b]
+            b -= 1
+        ix[b + 1] = key
+    m = 1  # drop exact duplicates
+    for a in range(1, nv):
+        if rx[ix[a]] != rx[ix[m - 1]] or ry[ix[a]] != ry[ix[m - 1]]:
+            ix[m] = ix[a]
+            m += 1
+    if m <= 2:
+        for a in range(m):
+            hx[a] = rx[ix[a]]
+            hy[a] = ry[ix[a]]
+        return m
+    k = 0
+    for a in range(m):
+        px = rx[ix[a]]
+        py = ry[ix[a]]
+        while k >= 2 and (hx[k - 1] - hx[k - 2]) * (py - hy[k - 2]) - (hy[k - 1] - hy[k - 2]) * (px - hx[k - 2]) <= 0.0:
+            k -= 1
+        hx[k] = px
+        hy[k] = py
+        k += 1
+    t = k + 1
+    for a in range(m - 2, -1, -1):
+        px = rx[ix[a]]
+        py = ry[ix[a]]
+        while k >= t and (hx[k - 1] - hx[k - 2]) * (py - hy[k - 2]) - (hy[k - 1] - hy[k - 2]) * (px - hx[k - 2]) <= 0.0:
+            k -= 1
+        hx[k] = px
+        hy[k] = py
+        k += 1
+    return k - 1
+
+
+@njit(cache=True)
 def _intersects(x0, x1, y0, y1, rx, ry, nv):
-    """Separating-axis test: does the box meet the convex polygon (rx, ry)[:nv]?"""
-    # box axes
+    """Separating-axis test: may the box meet the polygon (rx, ry)[:nv]?
+
+    False only when an axis separates them by more than the rounding of the
+    projections, so a box that holds a point of the region is never dropped.
+    The axes are the box's and the normals of the polygon's edges; separation
+    along any axis is a valid proof of disjointness, so the test stays
+    conservative even when the vertices are not in convex order.
+    """
+    # box axes: exact comparisons of floats
     mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
     if mxx < x0 or mnx > x1 or mxy < y0 or mny > y1:
         return False
+    mag = max(max(abs(x0), abs(x1)), max(abs(y0), abs(y1)))
+    mag = max(mag, max(max(abs(mnx), abs(mxx)), max(abs(mny), abs(mxy)))) + 1.0
     # polygon edge normals
     for k in range(nv):
         m = k + 1 if k + 1 < nv else 0
@@ -79,7 +175,8 @@ def _intersects(x0, x1, y0, y1, rx, ry, nv):
         b3 = nx * x1 + ny * y1
         bmin = min(min(b0, b1), min(b2, b3))
         bmax = max(max(b0, b1), max(b2, b3))
-        if bmax < pmin or bmin > pmax:
+        slack = _ROUND * (abs(nx) + abs(ny)) * mag
+        if bmax < pmin - slack or bmin > pmax + slack:
             return False
     return True
 
@@ -134,7 +231,7 @@ def region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
     """Bracket the least clearance over one convex region (see :func:`_region_min`)."""
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 5))
-    cbuf = np.empty((4, 32))
+    cbuf = np.empty((6, 32))
     _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n, rx, ry, nv,
                 margin, tol, ptol, stop_at_witness, max_evals, out, ws, wi, st, cbuf)
 
@@ -147,7 +244,7 @@ def batch_region_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_
     and vertices ``rxs[r, :nvs[r]]``, ``rys[r, :nvs[r]]``.  ``out[r, :7]`` as for one region."""
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 5))
-    cbuf = np.empty((4, 32))
+    cbuf = np.empty((6, 32))
     res = np.empty(7)
     for r in range(len(kind)):
         k = kind[r]
@@ -165,8 +262,9 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
     Parameters: kernel table (vx..bc), pair offset (dx, dy), kernel error
     bound ``eps`` (m), Lipschitz constant ``lip`` (m/rad), the min-pyramid
     (``pyr`` flat, ``pyr_off`` level offsets, ``pyr_n`` cells per axis at
-    level 0; ``pyr_n == 0`` for none), the region, ``margin`` and ``tol`` (m),
-    ``stop_at_witness`` (stop at the first witness <= margin), ``max_evals``.
+    level 0; ``pyr_n == 0`` for none), the region (the convex hull of its
+    vertices), ``margin`` and ``tol`` (m), ``stop_at_witness`` (stop at the
+    first witness <= margin), ``max_evals``.
     ``ptol`` (m): pyramid boxes are refined while their bound is more than
     ``ptol`` below the best leaf bound so far (a cheap, tighter report).
 
@@ -187,6 +285,22 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
     wa = np.nan
     wb = np.nan
     evals = 0
+    mag = np.inf
+    if nv >= 1:
+        mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
+        mag = max(max(abs(mnx), abs(mxx)), max(abs(mny), abs(mxy)))
+    if not mag <= _ANGLE_LIMIT:
+        # no point, or too far out to search with these box corners: never an answer of "safe"
+        out[0] = UNDECIDED
+        out[1] = -np.inf
+        out[2] = np.inf
+        out[3] = np.nan
+        out[4] = np.nan
+        out[5] = 0
+        out[6] = 0
+        return
+    # rounding of box corners, grid nodes and clipped vertices, in m (see the module docstring)
+    slack = lip * _ROUND * (mag + 2.0 * _PI)
     if tol < np.inf or pyr_n == 0:
         # early upper bounds from the region's vertices and centroid, for the precision rule
         gx = 0.0
@@ -206,41 +320,45 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
                 ub = v
                 wa = px
                 wb = py
-    mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
     # stack entries: level (>= 0 pyramid level, -1 raw box), x0, x1, y0, y1
     sp = 0
     nlev = len(pyr_off) - 1
+    seeded = False
     if pyr_n > 0:
         top = nlev - 1
         ntop = pyr_n >> top
         h = 2.0 * _PI / ntop
-        i0 = int(math.floor((mnx + _PI) / h))
-        i1 = int(math.floor((mxx + _PI) / h))
-        j0 = int(math.floor((mny + _PI) / h))
-        j1 = int(math.floor((mxy + _PI) / h))
-        for i in range(i0, i1 + 1):
-            for j in range(j0, j1 + 1):
-                if sp < _STACK:
+        i0, i1 = _cover(mnx, mxx, h)
+        j0, j1 = _cover(mny, mxy, h)
+        if (i1 - i0 + 1.0) * (j1 - j0 + 1.0) <= _MAX_SEEDS:
+            seeded = True
+            for i in range(int(i0), int(i1) + 1):
+                for j in range(int(j0), int(j1) + 1):
+                    # the same expressions as in _cover: neighbouring boxes share their corners exactly
                     st[sp, 0] = top
                     st[sp, 1] = -_PI + i * h
                     st[sp, 2] = -_PI + (i + 1) * h
                     st[sp, 3] = -_PI + j * h
                     st[sp, 4] = -_PI + (j + 1) * h
                     sp += 1
-    else:
+    if not seeded:
+        # raw boxes on a grid over the bounding box itself (exact cover: the outer corners are its sides)
         w = max(mxx - mnx, mxy - mny, 1e-12)
-        h = min(w, _PI / 8.0)
-        ni = max(1, int(math.ceil((mxx - mnx) / h)))
-        nj = max(1, int(math.ceil((mxy - mny) / h)))
+        h = max(min(w, _PI / 8.0), w / _RAW_SEEDS)
+        ni = min(_RAW_SEEDS, max(1, int(math.ceil((mxx - mnx) / h))))
+        nj = min(_RAW_SEEDS, max(1, int(math.ceil((mxy - mny) / h))))
         for i in range(ni):
             for j in range(nj):
-                if sp < _STACK:
-                    st[sp, 0] = -1
-                    st[sp, 1] = mnx + i * h
-                    st[sp, 2] = mxx if i + 1 == ni else mnx + (i + 1) * h
-                    st[sp, 3] = mny + j * h
-                    st[sp, 4] = mxy if j + 1 == nj else mny + (j + 1) * h
-                    sp += 1
+                st[sp, 0] = -1
+                st[sp, 1] = mnx + i * h
+                st[sp, 2] = mxx if i + 1 == ni else mnx + (i + 1) * h
+                st[sp, 3] = mny + j * h
+                st[sp, 4] = mxy if j + 1 == nj else mny + (j + 1) * h
+                sp += 1
+    # the clipping below needs the region as a convex polygon in order: its hull, made once on first use
+    hulled = False
+    hx = cbuf[4]
+    hy = cbuf[5]
     lbg = np.inf
     undecided = False
     visited = 0
@@ -262,28 +380,40 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
             hk = 2.0 * _PI / nk
             i = int(math.floor((x0 + _PI) / hk + 0.5)) % nk
             j = int(math.floor((y0 + _PI) / hk + 0.5)) % nk
-            lb = pyr[pyr_off[lev] + i * nk + j]
+            lb = pyr[pyr_off[lev] + i * nk + j] - slack
         else:
+            if not hulled:
+                nv = _hull(rx, ry, nv, hx, hy, np.empty(nv, dtype=np.int64))
+                rx = hx
+                ry = hy
+                hulled = True
             nc = _clip(rx, ry, nv, x0, x1, y0, y1, cx, cy, tx, ty)
-            if nc == 0:
-                continue
-            px = 0.0
-            py = 0.0
-            for k in range(nc):
-                px += cx[k]
-                py += cy[k]
-            px /= nc
-            py /= nc
+            if nc > 0:
+                px = 0.0
+                py = 0.0
+                for k in range(nc):
+                    px += cx[k]
+                    py += cy[k]
+                px /= nc
+                py /= nc
+            else:
+                # the box passed the conservative test but clipping, rounded, left nothing:
+                # bound the whole box from its centre (not a point of the region: no witness)
+                px = 0.5 * (x0 + x1)
+                py = 0.5 * (y0 + y1)
             v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, px, py, 0, 0.0, ws, wi)
             evals += 1
-            if v < ub:
-                ub = v
-                wa = px
-                wb = py
             rad = 0.0
-            for k in range(nc):
-                rad = max(rad, abs(cx[k] - px) + abs(cy[k] - py))
-            lb = v - eps - lip * rad
+            if nc > 0:
+                if v < ub:
+                    ub = v
+                    wa = px
+                    wb = py
+                for k in range(nc):
+                    rad = max(rad, abs(cx[k] - px) + abs(cy[k] - py))
+            else:
+                rad = max(x1 - px, px - x0) + max(y1 - py, py - y0)
+            lb = v - eps - lip * rad - slack
         if stop_at_witness and ub <= margin:
             stopped = True
             break
@@ -334,8 +464,10 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
             sp += 1
     if stopped:
         lbg = -np.inf
-    elif lbg == np.inf:
-        lbg = ub - eps  # nothing left to bound: the region is a point already evaluated
+    elif visited == 0 or lbg == np.inf:
+        # no box met a region that has a point: the cover failed (a bug, not a proof)
+        lbg = -np.inf
+        undecided = True
     if ub <= margin:
         status = UNSAFE
     elif lbg > margin and not undecided:

@@ -47,7 +47,7 @@ from .clearance import (
 )
 from .outline import outline_table
 
-__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES']
+__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES', 'ANGLE_LIMIT']
 
 SAFE = "safe"
 UNSAFE = "unsafe"
@@ -207,7 +207,19 @@ def _region_arrays(region) -> tuple[np.ndarray, np.ndarray]:
         raise ValueError(f"region={region!r} must be 1 to 8 (phi_a, phi_b) vertices of a convex polygon, rad")
     if not np.all(np.isfinite(pts)):
         raise ValueError(f"region={region!r} has non-finite angles")
+    _check_angle_range("region", pts)
     return np.ascontiguousarray(pts[:, 0]), np.ascontiguousarray(pts[:, 1])
+
+
+#: largest |angle| (rad) a region may reach: beyond it box corners lose the precision the bounds assume
+ANGLE_LIMIT = _region._ANGLE_LIMIT
+
+
+def _check_angle_range(name: str, pts: np.ndarray) -> None:
+    if pts.size and np.max(np.abs(pts)) > ANGLE_LIMIT:
+        bad = float(pts.flat[int(np.argmax(np.abs(pts)))])
+        raise ValueError(f"{name} has the angle {bad!r} rad; unwrapped motor angles must lie within "
+                         f"+-{ANGLE_LIMIT:g} rad")
 
 
 def region_min(
@@ -230,8 +242,11 @@ def region_min(
     pair : str or (float, float)
         A pair name or an explicit offset (m); a field is used only for names.
     region : array-like (k, 2), rad
-        Vertices of a convex polygon (a segment for k = 2, a point for k = 1)
-        in unwrapped ``(phi_a, phi_b)``, in order around the polygon.
+        1 to 8 points in unwrapped ``(phi_a, phi_b)``, each within
+        ``+-ANGLE_LIMIT``; the region is their closed convex hull (a segment
+        for two points, a point for one; zero-area hulls are allowed and the
+        order of the points does not matter).  No point of it is missed: the
+        search's boxes cover its bounding box with outward rounding.
     margin : float, m
         Clearance that counts as safe: safe means clearance > margin.
     tol : float, m
@@ -245,6 +260,13 @@ def region_min(
     report_tol : float or None, m
         With a field: refine its cells (no kernel work) until the lower bound
         is within this of the best the field can give; default ``min(tol, 0.5 mm)``.
+
+    Returns
+    -------
+    RegionResult
+        ``boxes >= 1`` for every region: an answer always rests on bounds of
+        boxes that meet the region.  A search that met none would be an
+        internal error and is reported ``undecided`` with lower bound ``-inf``.
 
     Examples
     --------
@@ -369,6 +391,8 @@ class BatchResult:
     least_found: np.ndarray
     witness: np.ndarray  # (m, 2)
     evaluations: np.ndarray
+    #: boxes of the search that met each region (0 only for diagonal pairs settled by the diagonal bound)
+    boxes: np.ndarray | None = None
 
     def __len__(self) -> int:
         return len(self.status)
@@ -445,7 +469,9 @@ class PairChecker:
         kinds : sequence of str or int
             Pair kind of each region (names or :data:`KIND_CODES`).
         regions : ndarray (m, k, 2), rad
-            Convex polygons, ``k <= 8`` vertices each, in unwrapped angles.
+            Convex polygons, ``k <= 8`` vertices each, in unwrapped angles
+            within ``+-ANGLE_LIMIT`` (each region is the convex hull of its
+            vertices, as for :func:`region_min`).
         nverts : ndarray (m,) of int or None
             Vertices used per region (default: all ``k``).
         tol, stop_at_witness, max_evaluations, report_tol
@@ -461,6 +487,10 @@ class PairChecker:
             raise ValueError("regions contain non-finite angles")
         m = len(codes)
         nv = np.full(m, reg.shape[1], dtype=np.int64) if nverts is None else np.asarray(nverts, dtype=np.int64)
+        if nv.shape != (m,) or np.any(nv < 1) or np.any(nv > reg.shape[1]):
+            raise ValueError(f"nverts={nverts!r} must give 1 to {reg.shape[1]} vertices for each of the {m} regions")
+        for r in range(m) if m and np.max(np.abs(reg)) > ANGLE_LIMIT else ():
+            _check_angle_range(f"regions[{r}]", reg[r, :nv[r]])
         rxs = np.ascontiguousarray(reg[:, :, 0])
         rys = np.ascontiguousarray(reg[:, :, 1])
         out = np.empty((m, 7))
@@ -485,4 +515,5 @@ class PairChecker:
             least_found=out[:, 2].copy(),
             witness=out[:, 3:5].copy(),
             evaluations=out[:, 5].astype(np.int64),
+            boxes=out[:, 6].astype(np.int64),
         )

@@ -290,9 +290,20 @@ def collision_map(design, pair, n: int = 512, *, margin: float = 0.0) -> Collisi
     if isinstance(n, bool) or not isinstance(n, numbers.Integral) or not 2 <= n <= 8192:
         raise ValueError(f"n={n!r} must be an integer in [2, 8192]")
     n = int(n)
-    phi = -math.pi + 2.0 * math.pi * np.arange(1, n + 1) / n
+    phi = _map_angles(n)
     out = _grid(design, dx, dy, phi)
     return CollisionMap(phi=phi, clearance=out, pair=pair, margin=mg, design=design)
+
+
+def _map_angles(n: int) -> np.ndarray:
+    """The map's grid ``-pi + 2 pi (k + 1) / n``, computed as ``pi (2 k + 2 - n) / n``.
+
+    The integer numerator makes the rounding symmetric: ``-phi[k]`` equals
+    ``phi[n - k - 2]`` bit for bit, the last node is pi exactly and, for even
+    ``n``, node ``n/2 - 1`` is 0 exactly (``-pi + ...`` misses both by a float
+    step), so the mirrored half of :func:`_grid` holds values at the very grid angles.
+    """
+    return math.pi * (2.0 * np.arange(1, n + 1) - n) / n
 
 
 def _mirror_symmetric(design: TailDesign) -> bool:
@@ -307,7 +318,7 @@ def _grid(design: TailDesign, dx: float, dy: float, phi: np.ndarray) -> np.ndarr
     Reflecting the scene in the y axis maps a boat at motor angle phi to -phi
     and the offset (dx, dy) to (-dx, dy).  For a symmetric outline this gives
     ``c(a, b) = c(-a, -b)`` for vertical offsets (dx = 0), so half the rows
-    determine the rest; on this grid ``-phi[k] == phi[(n - k - 2) % n]``.
+    determine the rest; on this grid ``-phi[k] == phi[(n - k - 2) % n]`` exactly (:func:`_map_angles`).
     """
     n = len(phi)
     out = np.empty((n, n))

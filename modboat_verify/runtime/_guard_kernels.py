@@ -97,8 +97,9 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         ea = pa + sa * amp[a]
         eb = pb + sb * amp[b]
         from_table = False
-        if q > 0:
-            qa = int(amp[a] * inv_h)  # exact: inv_h is a power of two
+        if q > 0 and amp[a] >= 0.0 and amp[b] >= 0.0:
+            # exact: inv_h is a power of two, so q h <= A < (q + 1) h (int() truncates: A >= 0 only)
+            qa = int(amp[a] * inv_h)
             qb = int(amp[b] * inv_h)
             if qa >= q and amp[a] <= q / inv_h:
                 qa = q - 1

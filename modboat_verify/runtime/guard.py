@@ -119,8 +119,13 @@ def _build_cell_table(checker: PairChecker, kinds, cell_rad: float, ptol: float,
     res = checker.check(kind_rows, np.stack([rxs, rys], axis=2), tol=math.inf, report_tol=ptol,
                         max_evaluations=max_evaluations)
     lb = np.where(res.status == "safe", res.lower_bound, -math.inf).reshape(len(kinds), 4, q, q, 2).min(axis=4)
-    table[kinds] = lb
+    # A cycle's rounded end points (pi -/+ A) lie within a few float steps of the rounded cell polygons,
+    # not always inside them: allow r_max times that distance (L1, rad).
+    table[kinds] = lb - checker.design.r_max * _CELL_ROUNDING_RAD
     return table, q
+
+
+_CELL_ROUNDING_RAD = 2.0**-40
 
 
 _TABLES: dict = {}
