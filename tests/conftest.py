@@ -1,68 +1,55 @@
-"""Shared fixtures, Hypothesis profiles and the kernel warm-up.
+"""Shared fixtures, and the suite's choice of Hypothesis profile.
 
-Profiles: ``dev`` (default, quick), ``ci`` (more examples, derandomised off,
-seed printed), ``nightly`` (many examples, slow tests on).  Choose with
-``MODBOAT_HYPOTHESIS_PROFILE``; ``CI=true`` selects ``ci`` when unset.
+The fixtures ``modboat_design``, ``modboat_lattice``, ``modboat_guard`` and the
+kernel warm-up, the profiles ``modboat-dev`` (default, quick), ``modboat-ci``
+(more examples, a deadline, seed printed) and ``modboat-nightly`` (many
+examples, slow tests on), and the ``slow`` marker come from the package's
+pytest plugin (:mod:`modboat_verify.testing.pytest_plugin`), which an
+installed modboat-verify registers for every project.  Here the profile is
+chosen by ``--hypothesis-profile=NAME``, else by
+``MODBOAT_HYPOTHESIS_PROFILE=dev|ci|nightly``, else ``modboat-ci`` when
+``CI`` is set and ``modboat-dev`` otherwise.  Slow tests run with
+``-m slow`` or under the nightly profile.
 """
 
 from __future__ import annotations
 
 import os
+from importlib import metadata
 
 import pytest
-from hypothesis import HealthCheck, settings
 
-settings.register_profile(
-    "dev",
-    max_examples=60,
-    deadline=None,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.register_profile(
-    "ci",
-    max_examples=150,
-    deadline=2000,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-settings.register_profile(
-    "nightly",
-    max_examples=2000,
-    deadline=None,
-    print_blob=True,
-    suppress_health_check=[HealthCheck.too_slow],
-)
-
-PROFILE = os.environ.get("MODBOAT_HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
-settings.load_profile(PROFILE)
+pytest_plugins = ["pytester"]
+# Running from a checkout that is not installed (or installed before the plugin existed): load it here.
+if not any(ep.value.startswith("modboat_verify.testing.pytest_plugin")
+           for ep in metadata.entry_points(group="pytest11")):
+    pytest_plugins.append("modboat_verify.testing.pytest_plugin")
 
 
-def pytest_report_header(config):
-    return f"hypothesis profile: {PROFILE} (MODBOAT_HYPOTHESIS_PROFILE); the seed of each failing example is printed"
+def _profile() -> str:
+    from modboat_verify.testing.pytest_plugin import PROFILES
+
+    env = os.environ.get("MODBOAT_HYPOTHESIS_PROFILE") or ("ci" if os.environ.get("CI") else "dev")
+    name = env if env.startswith("modboat-") else f"modboat-{env}"
+    if name not in PROFILES:
+        raise pytest.UsageError(
+            f"MODBOAT_HYPOTHESIS_PROFILE={env!r} is unknown; use dev, ci or nightly (or one of {', '.join(PROFILES)})"
+        )
+    return name
 
 
-def pytest_collection_modifyitems(config, items):
-    if PROFILE == "nightly":
-        return
-    skip = pytest.mark.skip(reason="slow: runs in the nightly profile (MODBOAT_HYPOTHESIS_PROFILE=nightly)")
-    for item in items:
-        if "slow" in item.keywords:
-            item.add_marker(skip)
+def pytest_configure(config):
+    from hypothesis import settings
+
+    if config.getoption("hypothesis_profile", None) is None:  # the command line wins
+        settings.load_profile(_profile())
 
 
 @pytest.fixture(scope="session", autouse=True)
-def _warm_kernels():
-    """Compile (or load from cache) every numba kernel before any Hypothesis deadline applies."""
-    try:
-        from modboat_verify import warmup
-    except ImportError:  # kernel module not built yet
-        return
-    warmup()
+def _warm_kernels(modboat_warmup):
+    """Every test starts with the kernels compiled, before any Hypothesis deadline applies."""
 
 
 @pytest.fixture(scope="session")
-def paper_design():
-    from modboat_verify import TailDesign
-
-    return TailDesign.modboat()
+def paper_design(modboat_design):
+    return modboat_design

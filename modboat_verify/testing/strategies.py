@@ -6,21 +6,50 @@
 ... def test_something(lat_and_wrench): ...
 
 Strategies are plural nouns with keyword arguments; every one shrinks toward
-small, simple values (few boats, a straight row, zero-ish wrenches).
-Importing this module needs ``hypothesis`` (a test dependency).
+small, simple values (few boats, a straight row, zero-ish wrenches), and its
+repr reads as the call that made it (``lattices(max_boats=6)``).  Importing
+this module needs ``hypothesis`` (a test dependency) and registers the
+package's types with Hypothesis, so that ``st.from_type(TailDesign)``,
+``st.from_type(Lattice)`` and ``st.from_type(CycleCommand)`` draw valid values
+(the pytest plugin imports it for you).
 """
 
 from __future__ import annotations
 
+import functools
 import math
 
 import numpy as np
 from hypothesis import strategies as st
 from hypothesis.errors import InvalidArgument
 
+from ..model.command import BoatCommand, CycleCommand
+from ..model.design import TailDesign
 from ..model.lattice import Lattice
 
-__all__ = ['lattices', 'wrenches', 'designs', 'commands', 'setpoints']
+__all__ = [
+    'lattices', 'wrenches', 'designs', 'commands', 'cycle_commands', 'setpoints', 'MALFORMATIONS',
+    'register_type_strategies',
+]
+
+
+def _reads_as_call(build):
+    """Give a strategy function's result the repr of its call, as Hypothesis's own strategies have.
+
+    The arguments are checked at once (``build`` runs eagerly, so a bad
+    argument raises ``InvalidArgument`` at the call, not at the first draw).
+    """
+    try:
+        from hypothesis.strategies._internal.lazy import LazyStrategy
+    except ImportError:  # pragma: no cover - a Hypothesis without it: plain reprs
+        return build
+
+    @functools.wraps(build)
+    def strategy(*args, **kwargs):
+        build(*args, **kwargs)
+        return LazyStrategy(build, args, kwargs)
+
+    return strategy
 
 
 def _check_int(name: str, v, lo: int) -> int:
@@ -29,6 +58,7 @@ def _check_int(name: str, v, lo: int) -> int:
     return v
 
 
+@_reads_as_call
 def lattices(min_boats: int = 1, max_boats: int = 8, min_columns: int = 1, *, design=None) -> st.SearchStrategy:
     """Random 4-connected configurations (fixed polyominoes) of ``min_boats..max_boats`` boats.
 
@@ -89,6 +119,7 @@ def _force_limits(lattice: Lattice, design) -> np.ndarray:
     return np.maximum(lim, 0.0)
 
 
+@_reads_as_call
 def wrenches(lattice: Lattice | None = None, *, adversarial: bool = True, design=None) -> st.SearchStrategy:
     """Wrenches ``(F surge N, tau yaw N m)`` as float arrays of shape (2,).
 
@@ -188,6 +219,7 @@ def _paper():
     return TailDesign.modboat()
 
 
+@_reads_as_call
 def designs(
     *,
     profiles=("tent", "piecewise-linear"),
@@ -306,6 +338,7 @@ MALFORMATIONS = (
 )
 
 
+@_reads_as_call
 def commands(lattice: Lattice, *, valid: bool | None = None, design=None) -> st.SearchStrategy:
     """One cycle's command for ``lattice`` in its JSON-ready form, well-formed or malformed.
 
@@ -391,7 +424,9 @@ def commands(lattice: Lattice, *, valid: bool | None = None, design=None) -> st.
         boats = draw(st.one_of(_random(), _columns()))
         if draw(st.booleans()):
             boats = draw(st.permutations(boats))
-        period = draw(st.one_of(st.just(design.period_s), st.floats(0.1, 10.0, **finite)))
+        period = draw(st.one_of(st.just(design.period_s),
+                                st.sampled_from([design.period_min_s, design.period_max_s]),
+                                st.floats(design.period_min_s, design.period_max_s, **finite)))
         return {"period_s": period, "boats": [dict(b) for b in boats]}
 
     bad_number = st.sampled_from(["1.0", None, True, [1.0], {"v": 1.0}])
@@ -429,7 +464,9 @@ def commands(lattice: Lattice, *, valid: bool | None = None, design=None) -> st.
             field = draw(st.sampled_from(["id", "phi0", "amplitude"]))
             boats[i][field] = draw(bad_number) if field != "id" else draw(st.sampled_from(["1", 1.0, None, True]))
         elif how == "bad-period":
-            d["period_s"] = draw(st.sampled_from([0.0, -1.5, math.nan, math.inf, "1.5", None, True, [1.5, 1.5]]))
+            d["period_s"] = draw(st.sampled_from([0.0, -1.5, math.nan, math.inf, "1.5", None, True, [1.5, 1.5],
+                                                  math.nextafter(design.period_min_s, 0.0),
+                                                  math.nextafter(design.period_max_s, math.inf), 1e-300, 1e10]))
         elif how == "missing-field":
             field = draw(st.sampled_from(["id", "phi0", "amplitude", "period_s", "boats"]))
             if field in ("period_s", "boats"):
@@ -454,6 +491,7 @@ def commands(lattice: Lattice, *, valid: bool | None = None, design=None) -> st.
 
 
 # ---------------------------------------------------------------------- setpoints
+@_reads_as_call
 def setpoints(
     *,
     min_length: int = 1,
@@ -536,3 +574,59 @@ def setpoints(
         return out
 
     return _sequence()
+
+
+# ---------------------------------------------------------------------- cycle commands
+@_reads_as_call
+def cycle_commands(lattice: Lattice | None = None, *, design=None) -> st.SearchStrategy:
+    """Parsed, valid :class:`~modboat_verify.model.command.CycleCommand` values.
+
+    Parameters
+    ----------
+    lattice : Lattice, optional
+        The boats addressed; default a lattice drawn by :func:`lattices`
+        (up to 6 boats).
+    design : TailDesign, optional
+        ``A_max`` and the admissible periods; default the paper's.
+
+    Returns
+    -------
+    SearchStrategy of CycleCommand
+        Every value passes ``CycleCommand.from_dict(..., design=design,
+        lattice=lattice)``; safe or not is the guard's question.
+
+    Examples
+    --------
+    >>> from hypothesis import given
+    >>> @given(cycle_commands(Lattice.from_file("L")))
+    ... def test_five_boats(c):
+    ...     assert len(c.boats) == 5
+    >>> test_five_boats()
+    """
+    if lattice is not None and not isinstance(lattice, Lattice):
+        raise InvalidArgument(f"lattice={lattice!r} must be a Lattice or None")
+    if design is not None and not isinstance(design, TailDesign):
+        raise InvalidArgument(f"design={design!r} must be a TailDesign or None")
+    d = design if design is not None else _paper()
+    lats = st.just(lattice) if lattice is not None else lattices(max_boats=6, design=design)
+    return lats.flatmap(
+        lambda lat: commands(lat, valid=True, design=d).map(
+            lambda data: CycleCommand.from_dict(data, design=d, lattice=lat)
+        )
+    )
+
+
+def register_type_strategies() -> None:
+    """Register TailDesign, Lattice, CycleCommand and BoatCommand with ``st.register_type_strategy``.
+
+    Called when this module is imported; calling it again is harmless.
+    Afterwards ``st.from_type(T)`` (and ``st.builds`` of anything that takes
+    one of these as an annotated argument) draws valid values.
+    """
+    st.register_type_strategy(TailDesign, designs())
+    st.register_type_strategy(Lattice, lattices(max_boats=6))
+    st.register_type_strategy(CycleCommand, cycle_commands())
+    st.register_type_strategy(BoatCommand, cycle_commands().map(lambda c: c.boats[0]))
+
+
+register_type_strategies()

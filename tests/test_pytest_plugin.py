@@ -1,0 +1,140 @@
+"""The pytest plugin, in a fresh project that installs modboat-verify from its path.
+
+A virtual environment (with the system's site-packages, for numpy, numba and
+the rest) gets ``pip install --no-deps -e <this checkout>``; a pytester
+project then runs pytest with that environment's Python, without PYTHONPATH,
+so the plugin can only come in through the ``pytest11`` entry point of the
+installed metadata.  Catches a missing or misspelt entry point, fixtures that
+do not build, profiles that are not registered with Hypothesis, a ``slow``
+marker that ``-m slow`` cannot select, and type strategies that draw invalid
+values.
+"""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+import textwrap
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parents[1]
+
+USER_TESTS = textwrap.dedent(
+    '''
+    import math
+
+    import pytest
+    from hypothesis import given, settings, strategies as st
+
+    from modboat_verify import CycleCommand, Guard, Lattice, TailDesign
+
+
+    def test_fixtures(modboat_design, modboat_lattice, modboat_guard, modboat_warmup):
+        assert modboat_design.name and modboat_lattice.n == 5 and isinstance(modboat_guard, Guard)
+        assert modboat_warmup >= 0.0
+        cmd = {"period_s": 1.5, "boats": [{"id": i, "phi0": 0.0, "amplitude": 1.0} for i in modboat_lattice.ids]}
+        assert modboat_guard.check(cmd).verdict == "pass"
+
+
+    def test_profile_from_the_command_line():
+        assert settings.get_current_profile_name() == "modboat-ci"
+        assert settings.default.max_examples == 150
+
+
+    @settings(max_examples=25, deadline=None)
+    @given(st.from_type(TailDesign), st.from_type(Lattice), st.from_type(CycleCommand))
+    def test_types_draw_valid_values(design, lattice, command):
+        assert design.r_min > 0 and math.isfinite(design.r_max)
+        assert isinstance(lattice, Lattice) and lattice.n >= 1
+        assert isinstance(command, CycleCommand) and command.boats
+
+
+    @pytest.mark.slow
+    def test_marked_slow():
+        pass
+    '''
+)
+
+
+def _pip_install(python: Path) -> None:
+    base = [str(python), "-m", "pip", "install", "-q", "--no-deps", "--disable-pip-version-check"]
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    last = None
+    # Without build isolation first (no download); a setuptools without ``wheel`` needs the isolated build.
+    for extra in (["--no-build-isolation"], []):
+        last = subprocess.run(base + extra + ["-e", str(ROOT)], capture_output=True, text=True, env=env,
+                              timeout=600)
+        if last.returncode == 0:
+            return
+    pytest.fail(f"pip install -e {ROOT} into a fresh venv failed:\n{last.stdout}\n{last.stderr}")
+
+
+@pytest.fixture(scope="module")
+def venv_python(tmp_path_factory) -> Path:
+    venv = tmp_path_factory.mktemp("venv")
+    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=300)
+    python = venv / "bin" / "python"
+    _pip_install(python)
+    return python
+
+
+def _run(pytester, python, *args):
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MODBOAT_HYPOTHESIS_PROFILE", "CI")}
+    proc = subprocess.run([str(python), "-m", "pytest", "-p", "no:cacheprovider", "-rs", *args],
+                          cwd=pytester.path, capture_output=True, text=True, env=env, timeout=900)
+    return proc
+
+
+def test_the_plugin_comes_through_the_entry_point(pytester, venv_python):
+    pytester.makepyfile(test_user=USER_TESTS)
+    proc = _run(pytester, venv_python, "--hypothesis-profile=modboat-ci")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0, out
+    assert "3 passed, 1 skipped" in out, out
+    assert "modboat-verify: hypothesis profile 'modboat-ci'" in out, out
+    assert "select with -m slow" in out, out
+
+    proc = _run(pytester, venv_python, "--hypothesis-profile=modboat-ci", "-m", "slow")
+    out = proc.stdout + proc.stderr
+    assert proc.returncode == 0 and "1 passed, 3 deselected" in out, out
+
+    # Disabled by its entry-point name, the fixtures are gone: proof that the entry point brought them.
+    proc = _run(pytester, venv_python, "-p", "no:modboat_verify", "-k", "fixtures")
+    assert proc.returncode != 0 and "fixture 'modboat_design' not found" in proc.stdout, proc.stdout
+
+
+def test_the_nightly_profile_runs_slow_tests(pytester, venv_python):
+    pytester.makepyfile(test_user=USER_TESTS)
+    proc = _run(pytester, venv_python, "--hypothesis-profile=modboat-nightly", "-k", "marked_slow")
+    assert proc.returncode == 0 and "1 passed" in proc.stdout, proc.stdout
+
+
+def test_ini_options_choose_the_fixtures_values(pytester, venv_python):
+    pytester.makeini("[pytest]\nmodboat_lattice = parallel-3\nmodboat_skip_slow = false\n")
+    pytester.makepyfile(test_ini=textwrap.dedent(
+        '''
+        import pytest
+
+        def test_lattice(modboat_lattice):
+            assert modboat_lattice.n == 3 and modboat_lattice.width_x == 3
+
+        @pytest.mark.slow
+        def test_slow_runs():
+            pass
+        '''
+    ))
+    proc = _run(pytester, venv_python)
+    assert proc.returncode == 0 and "2 passed" in proc.stdout, proc.stdout
+
+
+def test_the_profiles_are_registered_with_hypothesis():
+    from hypothesis import settings
+
+    from modboat_verify.testing import pytest_plugin
+
+    for name, values in pytest_plugin.PROFILES.items():
+        prof = settings.get_profile(name)
+        assert prof.max_examples == values["max_examples"] and prof.print_blob is True
