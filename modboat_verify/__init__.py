@@ -51,7 +51,7 @@ from .model.controller import (
 )
 from .proof.results import Finding, ObligationResult
 from .proof.gamma import gamma_max
-from .proof.certificate import Certificate
+from .proof.certificate import Certificate, certificate_schema
 from .proof.certification import certify
 from .proof.executor import make_executor
 from .proof.sweep import SweepResult, run_sweep
@@ -137,6 +137,7 @@ __all__ = [
     "ObligationResult",
     "gamma_max",
     "Certificate",
+    "certificate_schema",
     "certify",
     "make_executor",
     "run_sweep",

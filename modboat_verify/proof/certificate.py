@@ -12,9 +12,27 @@ from .._version import __version__
 from ..kernel.clearance import kernel_error_bound
 from ..model.design import TailDesign
 
-__all__ = ['Certificate', 'SCHEMA_VERSION', 'format_summary']
+__all__ = ['Certificate', 'SCHEMA_VERSION', 'format_summary', 'certificate_schema']
 
 SCHEMA_VERSION = "modboat-verify.certificate/1"
+
+
+def certificate_schema() -> dict:
+    """The JSON Schema (draft 2020-12) of a certificate, as shipped with the package.
+
+    The same file is ``proofs/certificate.schema.json`` in the source tree;
+    ``proofs/schema.md`` describes each field in words.
+
+    Examples
+    --------
+    >>> certificate_schema()["properties"]["schema"]["const"]
+    'modboat-verify.certificate/1'
+    """
+    import json
+    from importlib import resources
+
+    text = resources.files("modboat_verify").joinpath("data", "certificate.schema.json").read_text(encoding="utf-8")
+    return json.loads(text)
 
 
 # ---------------------------------------------------------------------- certificate
