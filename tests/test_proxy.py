@@ -127,6 +127,7 @@ def test_session_of_valid_commands(boats, controller, tmp_path):
 def test_hazard_never_reaches_the_boats(boats, controller, tmp_path):
     px, t = start(boats, tmp_path)
     controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0])).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))  # latest wins: one at a time
     hazard = cmd([0.6, 1.0, 2.5, 1.0])  # boat 3 behind boat 1 at about 4x its amplitude
     controller.sendto(json.dumps(hazard).encode(), px.address)
     assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
@@ -155,16 +156,19 @@ def test_garbage_and_oversized_datagrams_dropped(boats, controller, tmp_path):
     assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
     stop(px, t)
     assert amps_of(boats, 1) == {1: 0.4, 2: 0.4, 3: 0.4, 4: 0.4}
-    ev = [r for r in read_audit(tmp_path / "audit.jsonl").records if r["type"] == "event"]
-    reasons = [e["reason"] for e in ev if e["event"] == "dropped"]
-    assert len(reasons) == len(bad)
-    assert sum("not UTF-8" in r for r in reasons) == 1 and sum("not JSON" in r for r in reasons) == 3
-    assert any("oversized" in r and "> max 2000" in r for r in reasons)
+    ev = [r for r in read_audit(tmp_path / "audit.jsonl").records if r["type"] == "event" and r["event"] == "dropped"]
+    counts = {}
+    for e in ev:  # aggregate records: counts by reason, the first example of each
+        for k, v in e["counts"].items():
+            counts[k] = counts.get(k, 0) + v
+    assert counts == {"not UTF-8": 1, "not JSON": 3, "oversized": 1}
+    assert any("> max 2000" in e["examples"].get("oversized", {}).get("detail", "") for e in ev)
 
 
 def test_valid_json_but_malformed_command_is_rejected_and_stops(boats, controller, tmp_path):
     px, t = start(boats, tmp_path)
     controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4)).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
     controller.sendto(json.dumps({"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": float("nan")}]})
                       .encode(), px.address)  # json.dumps writes NaN; the guard must refuse it
     assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
@@ -179,11 +183,12 @@ def test_foreign_sender_not_heard(boats, tmp_path):
     foreign.bind(("127.0.0.2", 0))  # another loopback address: not on the allowlist
     foreign.sendto(json.dumps(cmd([1.0] * 4)).encode(), px.address)
     foreign.close()
-    assert wait_for(lambda: px.stats["dropped"] == 1)
+    assert wait_for(lambda: px.drop_totals.get("foreign sender") == 1)
     stop(px, t)
     assert all(m["amplitude"] == 0.0 for b in boats.values() for _, m in b.got)  # only the shutdown stop
     ev = [r for r in read_audit(tmp_path / "audit.jsonl").records if r["type"] == "event"]
-    assert ev[0]["reason"] == "sender not on the allowlist" and ev[0]["sender"].startswith("127.0.0.2:")
+    assert ev[0]["counts"] == {"foreign sender": 1}
+    assert ev[0]["examples"]["foreign sender"]["sender"].startswith("127.0.0.2:")
 
 
 def test_silent_controller_triggers_watchdog(boats, controller, tmp_path):
@@ -204,6 +209,7 @@ def test_silent_controller_triggers_watchdog(boats, controller, tmp_path):
 def test_observe_mode_forwards_unchanged_and_never_stops(boats, controller, tmp_path):
     px, t = start(boats, tmp_path, observe=True, watchdog_periods=1, design=FAST)
     controller.sendto(json.dumps(cmd([0.5] * 4, period=0.05)).encode(), px.address)
+    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
     hazard = cmd([0.6, 1.0, 2.5, 1.0], period=0.05)
     controller.sendto(json.dumps(hazard).encode(), px.address)
     assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
@@ -313,6 +319,7 @@ def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
         for _, m in b.got:
             released.setdefault(m["cycle"], {})[i] = m["amplitude"]
     assert len(released) >= 40
+    assert set(released.pop(0).values()) == {0.0}  # cycle 0: the stop sent before the guard was ready
     for cyc, amps in released.items():  # every command a boat received has its record
         rec = by_cycle[cyc]
         out = rec["output"] if rec["released"] == "output" else rec["released"]
@@ -329,10 +336,11 @@ def test_sigterm_sends_stop_and_closes_log(boats, controller, tmp_path):
         p.wait(10)
     p2, port2, log2, _ = _spawn(tmp_path, boats)
     controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4)).encode(), ("127.0.0.1", port2))
-    assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+    assert wait_for(lambda: all(b.got and b.got[-1][1]["amplitude"] == 1.0 for b in boats.values()))
+    n = len(boats[1].got)
     p2.send_signal(signal.SIGTERM)
     assert p2.wait(10) == 0
-    assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+    assert wait_for(lambda: all(len(b.got) > n for b in boats.values()))
     assert all(b.got[-1][1]["amplitude"] == 0.0 and b.got[-1][1]["phi0"] == PI for b in boats.values())
     c = read_audit(log2)
     assert c.records[-1]["type"] == "close"

@@ -163,6 +163,14 @@ class Guard:
         Report only: decide and log, but release the controller's command.
     initial : CycleCommand, dict or None
         The command the boats are executing when the guard starts (None: at rest).
+    uncertain : sequence of CycleCommand or dict
+        Commands the boats may be executing instead of ``initial``, each boat
+        independently of the others (after a resume from a log: the command
+        released before the last one, which may not have reached every boat).
+        Until the guard releases something, every decision is also checked
+        from every combination of these states and ``initial`` (per pair: each
+        boat in any of them); what fails from one of them is rejected, and
+        the stop it releases instead settles the state.
     report_tol : float, m
         How far the reported lower bounds may lie below the best the clearance
         field gives.  The default, 5 mm, keeps the reports informative (a pair
@@ -207,6 +215,7 @@ class Guard:
         audit_log=None,
         observe: bool = False,
         initial=None,
+        uncertain=(),
         report_tol: float = 5e-3,
         max_evaluations: int = 20_000,
         repair_steps: int = 12,
@@ -299,6 +308,7 @@ class Guard:
             cmd = self._parse(initial)
             self._prev = cmd
             self._prev_boundary = self._boundary(cmd[1], cmd[2])
+        self._uncertain = self._uncertain_boundaries(uncertain)
         if self.audit_log is not None:
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
@@ -596,6 +606,47 @@ class Guard:
             d._rel = None
         return d
 
+    def _uncertain_boundaries(self, uncertain) -> list:
+        """Boundary-angle vectors (lattice order) to check from besides the current one; see ``uncertain``."""
+        if isinstance(uncertain, (dict, CycleCommand)) or not isinstance(uncertain, (list, tuple)):
+            raise TypeError(f"uncertain={uncertain!r} must be a list of commands (CycleCommand or dict)")
+        states = [self._prev_boundary]
+        for u in uncertain:
+            c = self._parse(u)
+            b = self._boundary(c[1], c[2])
+            if not any(np.array_equal(b, x) for x in states):
+                states.append(b)
+        if len(states) == 1:
+            return []
+        # Per pair, each boat may be in any state.  A pair's two boats differ in row parity (vertical and
+        # diagonal pairs) or in column parity (horizontal and diagonal pairs), so giving one parity class
+        # state X and the other state Y, for each ordered (X, Y) and both parities, covers every combination.
+        cells = np.asarray(self.lattice.cells)
+        classes = [(cells[:, 1] % 2 == 0), (cells[:, 0] % 2 == 0)]
+        out = []
+        for x in states:
+            for y in states:
+                for cls in classes:
+                    v = np.where(cls, x, y)
+                    if not any(np.array_equal(v, w) for w in out) and not np.array_equal(v, self._prev_boundary):
+                        out.append(v)
+        return out
+
+    def _uncertain_failures(self, phi0, amp) -> list[str]:
+        """Reasons why ``(phi0, amp)`` is not proven from one of the uncertain states ([] when it is)."""
+        saved = self._prev_boundary
+        try:
+            for vec in self._uncertain:
+                self._prev_boundary = vec
+                a = self._assess(phi0, amp)
+                if not a.safe:
+                    r, _ = self._failures(a)
+                    return ["the boats' state is uncertain (resumed from a log: each boat may be in either of the "
+                            "last two released states); from one combination: " + r[0]]
+        finally:
+            self._prev_boundary = saved
+        return []
+
     def _decide(self, command, record_input, t0) -> Decision:
         nanp = np.full(len(self.pairs), math.nan)
         try:
@@ -609,6 +660,8 @@ class Guard:
                                 record_input, t0)
         a = self._assess(cmd[1], cmd[2])
         in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
+        if self._uncertain and not self.observe:
+            return self._decide_uncertain(cmd, a, record_input, t0)
         if a.safe:
             return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
         reasons, boats = self._failures(a)
@@ -622,6 +675,19 @@ class Guard:
         stop, sa = self._safe_stop(reasons)
         return self._finish("rejected", reasons, [], stop, cmd if self.observe else stop, sa, in_cyc, in_tr,
                             record_input, t0)
+
+    def _decide_uncertain(self, cmd, a, record_input, t0) -> Decision:
+        """The first decision after a resume: pass only what is proven from every possible state."""
+        in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
+        reasons = self._failures(a)[0] if not a.safe else self._uncertain_failures(cmd[1], cmd[2])
+        if not reasons:
+            self._uncertain = []
+            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
+        reasons.append("no repair after a resume: staging through the safe stop")
+        stop, sa = self._safe_stop(reasons)
+        reasons.extend(self._uncertain_failures(stop[1], stop[2])[:1])
+        self._uncertain = []  # the stop settles the state: every boat on its centreline, amplitude 0
+        return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0)
 
     def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
         """Release the safe stop on the guard's own initiative (watchdog, shutdown); verdict ``"stopped"``.
@@ -638,6 +704,9 @@ class Guard:
         t0 = time.perf_counter()
         reasons = [str(reason)]
         stop, a = self._safe_stop(reasons)
+        if self._uncertain and not self.observe:
+            reasons.extend(self._uncertain_failures(stop[1], stop[2])[:1])
+            self._uncertain = []  # the stop settles the state
         nanp = np.full(len(self.pairs), math.nan)
         return self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0,
                             origin=str(origin))

@@ -1,20 +1,35 @@
 """UDP proxy: controller → guard → boats.
 
 The controller sends one JSON command per UDP datagram (the dict form of
-:class:`~modboat_verify.model.command.CycleCommand`) to the proxy's listening
-address.  For each datagram the proxy
+:class:`~modboat_verify.model.command.CycleCommand`, optionally with a
+monotone integer ``seq``) to the proxy's listening address.  Each time the
+socket is readable the proxy reads every datagram waiting and
 
-1. drops it, with a logged reason, if the sender's host is not on the
-   allowlist, if it is larger than ``max_bytes``, or if it is not UTF-8 JSON;
-2. otherwise asks the :class:`~modboat_verify.runtime.guard.Guard` (which writes the
-   audit record before answering);
-3. sends each boat its own message — by default the JSON object of
-   :func:`format_boat_message` — at the address ``BOATS.toml`` gives for its id.
+1. counts and drops, before parsing, datagrams from senders not on the allow
+   list (``host`` or ``host:port`` entries), and datagrams larger than
+   ``max_bytes``;
+2. counts and drops datagrams that are not UTF-8 JSON objects (bad bytes,
+   nesting the parser refuses, 5000-digit numbers, arrays, ...) and
+   commands whose ``seq`` is not larger than the last one seen (replays,
+   reordering);
+3. keeps only the newest JSON object (latest wins; the older ones are
+   counted as *superseded*) and, unless it waited longer than the freshness
+   bound (default one tenth of the period; then it is counted as *stale*),
+   asks the :class:`~modboat_verify.runtime.guard.Guard`, which writes the
+   audit record before answering;
+4. sends each boat its own message — by default the JSON object of
+   :func:`format_boat_message` — at the address ``BOATS.toml`` gives for its
+   id, and with ``reply=True`` the controller one datagram with the verdict.
+
+Counts of dropped datagrams go to the audit log as one aggregate ``event``
+record (``"event": "dropped"``) at most once a second, never one record per
+datagram.  Any exception while handling datagrams is caught in the loop: it
+becomes a logged safe stop and the proxy keeps serving.
 
 A watchdog releases the safe stop when no valid command (one that passed or
 was repaired) has arrived for ``watchdog_periods`` periods of the last
 released command, and again every ``watchdog_periods`` periods while the
-silence lasts (UDP may lose a datagram).  SIGINT and SIGTERM release the safe
+silence lasts; nothing else resets it.  SIGINT and SIGTERM release the safe
 stop and close the audit log cleanly.
 
 In observe mode (``Guard(observe=True)``) the proxy forwards the controller's
@@ -31,6 +46,10 @@ boundary and ignore one whose ``cycle`` is not larger than the last applied
 of the same session (UDP may reorder).  Replace :func:`format_boat_message`
 (``formatter=`` or ``--formatter module:function``) for other firmware.
 
+Reply to the controller (``reply=True``), one datagram per decision::
+
+    {"cycle": 17, "verdict": "rejected", "reasons": ["..."], "seq": 42}
+
 ``BOATS.toml``::
 
     [boats]
@@ -40,7 +59,6 @@ of the same session (UDP may reorder).  Replace :func:`format_boat_message`
 
 from __future__ import annotations
 
-import importlib
 import json
 import logging
 import math
@@ -48,138 +66,38 @@ import secrets
 import select
 import signal
 import socket
+import struct
 import threading
 import time
-import tomllib
-from pathlib import Path
+import traceback
 
-__all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter', 'GuardProxy', 'DEFAULT_MAX_BYTES']
+from ._proxy_io import (
+    AllowList,
+    DropCounts,
+    format_boat_message,
+    load_boats,
+    load_formatter,
+    parse_address,
+    stop_messages,
+)
+
+__all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter', 'AllowList', 'GuardProxy',
+           'DEFAULT_MAX_BYTES', 'stop_messages']
 
 log = logging.getLogger("modboat_verify.runtime.proxy")
 
 #: datagrams above this many bytes are dropped (a 30 x 30 command is about 50 kB)
 DEFAULT_MAX_BYTES = 65_000
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if hasattr(socket, "SO_TIMESTAMP") else None)
+_MAX_SEQ = 2**63
 
 
-def format_boat_message(boat: dict, *, period_s: float, cycle: int, session: str) -> bytes:
-    """The default per-boat message: one UTF-8 JSON object (see the module docstring).
-
-    Parameters
-    ----------
-    boat : dict
-        ``{"id": int, "phi0": float (rad, 0 or pi), "amplitude": float (rad)}``.
-    period_s : float, s
-    cycle : int
-        The guard's decision number.
-    session : str
-        Random per proxy run.
-
-    Examples
-    --------
-    >>> format_boat_message({"id": 3, "phi0": 0.0, "amplitude": 1.2}, period_s=1.5, cycle=17, session="ab")
-    b'{"id":3,"session":"ab","cycle":17,"period_s":1.5,"phi0":0.0,"amplitude":1.2}'
-    """
-    # repr of a finite float is valid JSON and round-trips exactly; the guard only releases finite values
-    return (
-        f'{{"id":{int(boat["id"])},"session":{json.dumps(str(session))},"cycle":{int(cycle)},'
-        f'"period_s":{float(period_s)!r},"phi0":{float(boat["phi0"])!r},"amplitude":{float(boat["amplitude"])!r}}}'
-    ).encode("utf-8")
-
-
-def parse_address(text, *, what: str = "address") -> tuple[str, int]:
-    """``"host:port"`` → ``(host, port)``; the port must be in 0..65535.
-
-    Raises
-    ------
-    ValueError
-        Not of that form (the message names ``what`` and the value).
-
-    Examples
-    --------
-    >>> parse_address("127.0.0.1:9000")
-    ('127.0.0.1', 9000)
-    """
-    if not isinstance(text, str) or ":" not in text:
-        raise ValueError(f"{what}={text!r} must be 'host:port'")
-    host, _, port = text.rpartition(":")
-    host = host.strip("[]")
-    try:
-        p = int(port)
-    except ValueError:
-        raise ValueError(f"{what}={text!r}: port {port!r} is not an integer") from None
-    if not host or not 0 <= p <= 65535:
-        raise ValueError(f"{what}={text!r} must be 'host:port' with port in 0..65535")
-    return host, p
-
-
-def load_boats(path, lattice) -> dict[int, tuple[str, int]]:
-    """Read ``BOATS.toml``: the UDP address of every boat of ``lattice``.
-
-    Raises
-    ------
-    ValueError
-        Unreadable file, bad TOML, a missing ``[boats]`` table, an id that is
-        not an integer, a bad address, or boats missing from / unknown to the
-        lattice (the message names them).
-
-    Examples
-    --------
-    >>> import tempfile, os
-    >>> from modboat_verify import Lattice
-    >>> p = os.path.join(tempfile.mkdtemp(), "boats.toml")
-    >>> _ = open(p, "w").write('[boats]\\n1 = "127.0.0.1:7001"\\n2 = "127.0.0.1:7002"\\n')
-    >>> load_boats(p, Lattice.from_ascii("##"))[2]
-    ('127.0.0.1', 7002)
-    """
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except OSError as exc:
-        raise ValueError(f"boats file {str(p)!r} cannot be read: {exc}") from None
-    except (tomllib.TOMLDecodeError, UnicodeDecodeError) as exc:
-        raise ValueError(f"boats file {str(p)!r} is not valid TOML: {exc}") from None
-    table = data.get("boats")
-    extra = [k for k in data if k != "boats"]
-    if extra:
-        raise ValueError(f"boats file {str(p)!r}: unknown table or key {extra[0]!r}; only [boats] is allowed")
-    if not isinstance(table, dict):
-        raise ValueError(f"boats file {str(p)!r} needs a [boats] table of id = \"host:port\"")
-    out: dict[int, tuple[str, int]] = {}
-    for key, value in table.items():
-        try:
-            bid = int(key)
-        except ValueError:
-            raise ValueError(f"boats file {str(p)!r}: boat id {key!r} is not an integer") from None
-        if bid in out:
-            raise ValueError(f"boats file {str(p)!r}: boat id {bid} appears twice")
-        out[bid] = parse_address(value, what=f"boats.{key}")
-    missing = sorted(set(lattice.ids) - set(out))
-    unknown = sorted(set(out) - set(lattice.ids))
-    if missing:
-        raise ValueError(f"boats file {str(p)!r} has no address for boats {missing}")
-    if unknown:
-        raise ValueError(f"boats file {str(p)!r} names boats {unknown} that are not in the configuration")
-    return out
-
-
-def load_formatter(spec: str):
-    """``"module:function"`` → the function (a replacement for :func:`format_boat_message`).
-
-    Raises
-    ------
-    ValueError
-        Not of that form, or the module or function cannot be found.
-    """
-    if not isinstance(spec, str) or ":" not in spec:
-        raise ValueError(f"formatter={spec!r} must be 'module:function'")
-    mod, _, fn = spec.partition(":")
-    try:
-        f = getattr(importlib.import_module(mod), fn)
-    except (ImportError, AttributeError) as exc:
-        raise ValueError(f"formatter={spec!r} cannot be loaded: {exc}") from None
-    if not callable(f):
-        raise ValueError(f"formatter={spec!r} is not callable")
-    return f
+def _positive(name, v, *, allow_none=False):
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v <= 0:
+        raise ValueError(f"{name}={v!r} must be a positive finite number")
+    return float(v)
 
 
 class GuardProxy:
@@ -193,13 +111,26 @@ class GuardProxy:
     listen : (str, int)
         Where commands arrive; port 0 picks a free port (see :attr:`address`).
     allow : iterable of str
-        Sender hosts (IP addresses or names, resolved once) whose datagrams are heard.
+        Senders that are heard: ``"host"`` (any port) or ``"host:port"``
+        (names resolved once).
     watchdog_periods : float
         Stop after this many periods without a valid command (> 0).
     max_bytes : int
         Larger datagrams are dropped.
     formatter : callable
         ``formatter(boat_dict, period_s=, cycle=, session=) -> bytes``.
+    freshness_s : float or None, s
+        A command that waited longer than this since it arrived is not
+        decided (counted as stale).  None: one tenth of the period of the
+        last released command.
+    reply : bool
+        Send the controller one datagram per decision (see the module docstring).
+    summary_interval_s : float, s
+        Aggregate records of dropped datagrams are written at most this often.
+    session : str or None
+        The session id of the boat messages (random by default).
+    max_drain : int
+        At most this many datagrams are read per wake-up before deciding.
 
     Examples
     --------
@@ -212,49 +143,67 @@ class GuardProxy:
     """
 
     def __init__(self, guard, boats, *, listen=("127.0.0.1", 0), allow=("127.0.0.1",), watchdog_periods=3.0,
-                 max_bytes: int = DEFAULT_MAX_BYTES, formatter=format_boat_message):
+                 max_bytes: int = DEFAULT_MAX_BYTES, formatter=format_boat_message, freshness_s=None,
+                 reply: bool = False, summary_interval_s: float = 1.0, session: str | None = None,
+                 max_drain: int = 4096):
         missing = sorted(set(guard.lattice.ids) - set(boats))
         if missing:
             raise ValueError(f"boats has no address for boats {missing}")
-        if not (isinstance(watchdog_periods, (int, float)) and not isinstance(watchdog_periods, bool)
-                and math.isfinite(watchdog_periods) and watchdog_periods > 0):
-            raise ValueError(f"watchdog_periods={watchdog_periods!r} must be a positive number of periods")
+        self.watchdog_periods = _positive("watchdog_periods", watchdog_periods)
         if isinstance(max_bytes, bool) or not isinstance(max_bytes, int) or not 64 <= max_bytes <= 65507:
             raise ValueError(f"max_bytes={max_bytes!r} must be an integer in 64..65507")
         if not callable(formatter):
             raise TypeError(f"formatter={formatter!r} must be callable")
+        if not isinstance(reply, bool):
+            raise TypeError(f"reply={reply!r} must be True or False")
+        if isinstance(max_drain, bool) or not isinstance(max_drain, int) or max_drain < 1:
+            raise ValueError(f"max_drain={max_drain!r} must be an integer >= 1")
+        if session is not None and (not isinstance(session, str) or not session):
+            raise ValueError(f"session={session!r} must be a non-empty string")
+        self.freshness_s = _positive("freshness_s", freshness_s, allow_none=True)
+        self.summary_interval_s = _positive("summary_interval_s", summary_interval_s)
         self.guard = guard
         self.boats = {int(k): (str(h), int(p)) for k, (h, p) in boats.items()}
-        self.watchdog_periods = float(watchdog_periods)
         self.max_bytes = max_bytes
         self.formatter = formatter
-        self.session = secrets.token_hex(4)
-        self.allow = self._resolve(allow)
+        self.reply = reply
+        self.max_drain = max_drain
+        self.session = session or secrets.token_hex(4)
+        self.allow = AllowList(allow)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self.sock.bind(tuple(listen))
+        self.sock.setblocking(False)
+        self._kernel_stamps = False
+        if _SO_TIMESTAMPNS is not None:
+            try:
+                self.sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+                self._kernel_stamps = True
+            except OSError:
+                pass
         self.out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
         self._wake_r, self._wake_w = socket.socketpair()
         self._stop_reason = None
         self._closed = False
         self._lock = threading.Lock()
-        self.stats = {"received": 0, "decisions": 0, "dropped": 0, "watchdog": 0, "sent": 0, "send_errors": 0}
-
-    @staticmethod
-    def _resolve(allow) -> frozenset:
-        hosts = set()
-        for h in allow:
-            try:
-                hosts.update(info[4][0] for info in socket.getaddrinfo(h, None, socket.AF_INET))
-            except socket.gaierror as exc:
-                raise ValueError(f"allow host {h!r} cannot be resolved: {exc}") from None
-        if not hosts:
-            raise ValueError("the sender allowlist is empty: nothing would be heard")
-        return frozenset(hosts)
+        self._last_seq = None
+        self._drops = DropCounts()
+        self._next_summary = 0.0
+        self._deadline = math.inf
+        self.stats = {"received": 0, "decisions": 0, "dropped": 0, "watchdog": 0, "sent": 0, "send_errors": 0,
+                      "contained": 0}
 
     @property
     def address(self) -> tuple[str, int]:
         """The bound ``(host, port)`` commands are received at."""
         return self.sock.getsockname()
+
+    @property
+    def drop_totals(self) -> dict:
+        """Datagrams not decided since the start, by reason (foreign, not JSON, superseded, stale, ...)."""
+        return dict(self._drops.total)
+
+    def _freshness(self) -> float:
+        return self.freshness_s if self.freshness_s is not None else self.guard.period_s / 10.0
 
     # ------------------------------------------------------------------ release
     def _release(self, decision) -> None:
@@ -272,45 +221,180 @@ class GuardProxy:
                 self.stats["send_errors"] += 1
                 log.error("send to boat %s at %s:%s failed: %s", boat["id"], addr[0], addr[1], exc)
 
-    def _drop(self, reason: str, sender, data: bytes) -> None:
-        self.stats["dropped"] += 1
-        log.warning("dropped datagram from %s:%s (%d bytes): %s", sender[0], sender[1], len(data), reason)
-        self.guard.event("dropped", reason=reason, sender=f"{sender[0]}:{sender[1]}", bytes=len(data),
-                         head=data[:64].decode("utf-8", errors="replace"))
+    def _plain_stop(self, why: str) -> None:
+        """The unchecked stop, straight to the boats: for when even the guard's stop failed."""
+        prev = self.guard.previous
+        phi0 = {b["id"]: b["phi0"] for b in prev["boats"]}
+        for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
+                                       session=self.session):
+            try:
+                self.out.sendto(msg, addr)
+                self.stats["sent"] += 1
+            except OSError:
+                self.stats["send_errors"] += 1
+        log.error("plain stop sent to every boat: %s", why)
 
-    def handle(self, data: bytes, sender) -> object:
-        """Process one datagram; returns the Decision, or None when it was dropped."""
-        self.stats["received"] += 1
-        if sender[0] not in self.allow:
-            self._drop("sender not on the allowlist", sender, data)
+    def _stop(self, reason: str, origin: str) -> None:
+        """Release the guard's safe stop (logged); never raises."""
+        if self.guard.observe:
+            log.warning("%s (observe mode: the safe stop is NOT sent)", reason)
+            self.guard.event(origin, detail=f"observe mode: stop not sent: {reason}")
+            return
+        try:
+            self._release(self.guard.safe_stop(reason, origin=origin))
+        except Exception as exc:  # noqa: BLE001
+            self._plain_stop(f"{reason}; the guard's stop failed ({type(exc).__name__}: {exc})")
+
+    def _send_reply(self, decision, sender, seq) -> None:
+        rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]]}
+        if seq is not None:
+            rec["seq"] = seq
+        try:
+            self.out.sendto(json.dumps(rec).encode("utf-8")[:65000], sender)
+        except OSError as exc:
+            log.warning("reply to %s:%s failed: %s", sender[0], sender[1], exc)
+
+    # ------------------------------------------------------------------ receiving
+    def _recv(self):
+        """One waiting datagram as ``(data, sender, age_s)``, or None when none is waiting."""
+        try:
+            if self._kernel_stamps:
+                data, anc, _flags, sender = self.sock.recvmsg(65536, 64)
+                age = 0.0
+                for level, kind, payload in anc:
+                    if level == socket.SOL_SOCKET and kind == _SO_TIMESTAMPNS and len(payload) >= 16:
+                        sec, nsec = struct.unpack("qq", payload[:16])
+                        age = max(0.0, time.time() - (sec + nsec * 1e-9))
+                return data, sender, age
+            data, sender = self.sock.recvfrom(65536)
+            return data, sender, 0.0
+        except (BlockingIOError, InterruptedError):
+            return None
+
+    def _screen(self, data: bytes, sender):
+        """The JSON object of an allowed datagram, or None after counting why it was dropped."""
+        drops = self._drops
+        if sender not in self.allow:
+            drops.add("foreign sender", sender, data)
             return None
         if len(data) > self.max_bytes:
-            self._drop(f"oversized: {len(data)} bytes > max {self.max_bytes}", sender, data)
+            drops.add("oversized", sender, data, f"{len(data)} bytes > max {self.max_bytes}")
             return None
         try:
             obj = json.loads(data.decode("utf-8"))
         except UnicodeDecodeError as exc:
-            self._drop(f"not UTF-8: {exc}", sender, data)
+            drops.add("not UTF-8", sender, data, str(exc))
             return None
-        except json.JSONDecodeError as exc:
-            self._drop(f"not JSON: {exc}", sender, data)
+        except Exception as exc:  # noqa: BLE001 — JSONDecodeError, RecursionError, int digit limit ...
+            drops.add("not JSON", sender, data, f"{type(exc).__name__}: {exc}")
             return None
-        decision = self.guard.check(obj)
+        if not isinstance(obj, dict):
+            drops.add("not a JSON object", sender, data, type(obj).__name__)
+            return None
+        return obj
+
+    def _take_seq(self, obj: dict, sender, data, newest_seq):
+        """Pop ``seq``; ``(ok, seq)``; a seq that is malformed or not above the last one drops the command."""
+        if "seq" not in obj:
+            return True, None
+        seq = obj.pop("seq")
+        if isinstance(seq, bool) or not isinstance(seq, int) or not 0 <= seq < _MAX_SEQ:
+            self._drops.add("bad seq", sender, data, "seq must be an integer in 0..2**63-1")
+            return False, None
+        seen = [x for x in (self._last_seq, newest_seq) if x is not None]
+        last = max(seen) if seen else None
+        if last is not None and seq <= last:
+            self._drops.add("replayed or reordered (seq)", sender, data, f"seq {seq} <= last {last}")
+            return False, None
+        return True, seq
+
+    def _drain(self):
+        """Read every waiting datagram; the newest JSON object, its sender, seq and age (or None)."""
+        best = None
+        for _ in range(self.max_drain):
+            got = self._recv()
+            if got is None:
+                break
+            data, sender, age = got
+            self.stats["received"] += 1
+            obj = self._screen(data, sender)
+            if obj is None:
+                continue
+            ok, seq = self._take_seq(obj, sender, data, best[2] if best is not None else None)
+            if not ok:
+                continue
+            if best is not None:
+                self._drops.add("superseded by a newer command", best[1])
+            best = (obj, sender, seq, age, time.monotonic())
+        return best
+
+    def _decide(self, best) -> None:
+        obj, sender, seq, age0, t_read = best
+        age = age0 + (time.monotonic() - t_read)
+        bound = self._freshness()
+        if age > bound:
+            self._drops.add("stale", sender, None, f"waited {age * 1e3:.1f} ms > freshness bound {bound * 1e3:.1f} ms")
+            return
+        if seq is not None:
+            self._last_seq = seq
+        d = self.guard.check(obj)
         self.stats["decisions"] += 1
-        self._release(decision)
-        if decision.verdict != "pass":
-            log.warning("cycle %d %s: %s", decision.cycle, decision.verdict, "; ".join(decision.reasons[:2]))
-        return decision
+        self._release(d)
+        if self.reply:
+            self._send_reply(d, sender, seq)
+        if d.logged is False:
+            log.error("cycle %d: audit record not written (disk full?); released the safe stop; retrying the write",
+                      d.cycle)
+        if d.verdict in ("pass", "repaired"):
+            self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+        else:
+            log.warning("cycle %d %s: %s", d.cycle, d.verdict, "; ".join(r[:200] for r in d.reasons[:2]))
+
+    def handle(self, data: bytes, sender) -> object:
+        """Process one datagram on its own (no queue); returns the Decision, or None when it was dropped."""
+        self.stats["received"] += 1
+        obj = self._screen(data, sender)
+        if obj is None:
+            self._summarize(force=True)
+            return None
+        ok, seq = self._take_seq(obj, sender, data, None)
+        if not ok:
+            self._summarize(force=True)
+            return None
+        if seq is not None:
+            self._last_seq = seq
+        d = self.guard.check(obj)
+        self.stats["decisions"] += 1
+        self._release(d)
+        if self.reply:
+            self._send_reply(d, sender, seq)
+        return d
+
+    def _summarize(self, force: bool = False) -> None:
+        now = time.monotonic()
+        if not self._drops or (not force and now < self._next_summary):
+            return
+        counts, examples = self._drops.take()
+        n = sum(counts.values())
+        self.stats["dropped"] += n
+        self._next_summary = now + self.summary_interval_s
+        log.warning("not decided in the last %.1f s: %s", self.summary_interval_s,
+                    ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
+        self.guard.event("dropped", counts=counts, examples=examples)
 
     def _watchdog(self) -> None:
         self.stats["watchdog"] += 1
         reason = f"watchdog: no valid command for {self.watchdog_periods:g} periods"
-        if self.guard.observe:
-            log.warning("%s (observe mode: the safe stop is NOT sent)", reason)
-            self.guard.event("watchdog", detail="observe mode: stop not sent")
-            return
-        log.warning("%s: releasing the safe stop", reason)
-        self._release(self.guard.safe_stop(reason, origin="watchdog"))
+        if not self.guard.observe:
+            log.warning("%s: releasing the safe stop", reason)
+        self._stop(reason, "watchdog")
+
+    def _contain(self, exc: BaseException) -> None:
+        """An exception escaped the handling of datagrams: log it, release the stop, keep serving."""
+        self.stats["contained"] += 1
+        log.error("error while handling datagrams (contained; releasing the safe stop):\n%s",
+                  "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:])
+        self._stop(f"proxy error ({type(exc).__name__}: {str(exc)[:300]}); safe stop released", "contained")
 
     # ------------------------------------------------------------------ loop
     def shutdown(self, reason: str = "shutdown") -> None:
@@ -321,10 +405,12 @@ class GuardProxy:
         except OSError:
             pass
 
-    def serve(self, *, install_signals: bool = False, ready=None) -> None:
+    def serve(self, *, install_signals: bool = False, ready=None, start_stop: bool = False) -> None:
         """Run until :meth:`shutdown` (or SIGINT/SIGTERM with ``install_signals``).
 
-        On the way out the safe stop is released (not in observe mode) and the
+        With ``start_stop`` the guard's safe stop is released first (a
+        restarted proxy does not know what the boats were last told).  On the
+        way out the safe stop is released (not in observe mode) and the
         guard's audit log is closed.
         """
         old = {}
@@ -332,27 +418,44 @@ class GuardProxy:
             for sig in (signal.SIGINT, signal.SIGTERM):
                 old[sig] = signal.signal(sig, lambda s, f: self.shutdown(f"signal {signal.Signals(s).name}"))
         try:
+            if start_stop:
+                self._stop("start-up: stop first, the boats' state is not known", "start-up")
             if ready is not None:
                 ready()
-            deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+            self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+            self._next_summary = time.monotonic() + self.summary_interval_s
             while self._stop_reason is None:
-                timeout = max(0.0, deadline - time.monotonic())
-                r, _, _ = select.select([self.sock, self._wake_r], [], [], timeout)
-                if self._stop_reason is not None:
-                    break
-                if not r:
-                    self._watchdog()
-                    deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
-                    continue
-                if self.sock in r:
-                    data, sender = self.sock.recvfrom(65536)
-                    d = self.handle(data, sender)
-                    if d is not None and d.verdict in ("pass", "repaired"):
-                        deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+                try:
+                    self._step()
+                except Exception as exc:  # noqa: BLE001 — crash containment: one bad moment never ends the proxy
+                    self._contain(exc)
         finally:
             self._finish(self._stop_reason or "serve loop ended")
             for sig, h in old.items():
                 signal.signal(sig, h)
+
+    def _step(self) -> None:
+        now = time.monotonic()
+        if now >= self._deadline:
+            self._watchdog()
+            self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+        wake = self._deadline
+        if self._drops or (self.guard.audit_log is not None and self.guard.audit_log.pending):
+            wake = min(wake, self._next_summary)
+        timeout = max(0.0, wake - time.monotonic())
+        r, _, _ = select.select([self.sock, self._wake_r], [], [], timeout)
+        if self._stop_reason is not None:
+            return
+        if self.sock in r:
+            best = self._drain()
+            if best is not None:
+                self._decide(best)
+        if time.monotonic() >= self._next_summary:
+            self._summarize()
+            log_ = self.guard.audit_log
+            if log_ is not None and log_.pending and not log_.retry():
+                log.error("audit log %s: %d records wait for the disk; retrying", log_.path, log_.pending)
+            self._next_summary = max(self._next_summary, time.monotonic() + self.summary_interval_s)
 
     def _finish(self, reason: str) -> None:
         with self._lock:
@@ -360,14 +463,18 @@ class GuardProxy:
                 return
             self._closed = True
         try:
-            if self.guard.observe:
-                log.warning("%s (observe mode: the safe stop is NOT sent)", reason)
-                self.guard.event("shutdown", reason=reason, detail="observe mode: stop not sent")
-            else:
+            try:
+                self._summarize(force=True)
+            except Exception:  # noqa: BLE001
+                pass
+            if not self.guard.observe:
                 log.warning("%s: releasing the safe stop", reason)
-                self._release(self.guard.safe_stop(reason, origin="shutdown"))
+            self._stop(reason, "shutdown")
         finally:
-            self.guard.close()
+            try:
+                self.guard.close()
+            except Exception as exc:  # noqa: BLE001 — a full disk at close: the stop is out already
+                log.error("closing the audit log failed: %s", exc)
             for s in (self.sock, self.out, self._wake_r, self._wake_w):
                 s.close()
 
@@ -381,11 +488,11 @@ class GuardProxy:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def run_in_thread(self) -> threading.Thread:
+    def run_in_thread(self, **serve_kwargs) -> threading.Thread:
         """Start :meth:`serve` in a daemon thread (for tests and embedding); returns the thread."""
         ev = threading.Event()
-        t = threading.Thread(target=self.serve, kwargs={"ready": ev.set}, daemon=True, name="guard-proxy")
+        t = threading.Thread(target=self.serve, kwargs={"ready": ev.set, **serve_kwargs}, daemon=True,
+                             name="guard-proxy")
         t.start()
         ev.wait(5.0)
         return t
-
