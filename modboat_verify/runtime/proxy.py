@@ -48,7 +48,10 @@ of the same session (UDP may reorder).  Replace :func:`format_boat_message`
 
 Reply to the controller (``reply=True``), one datagram per decision::
 
-    {"cycle": 17, "verdict": "rejected", "reasons": ["..."], "seq": 42}
+    {"cycle": 17, "verdict": "rejected", "reasons": ["..."], "waited_s": 0.0003, "seq": 42}
+
+``waited_s`` is how long the command waited between its arrival (the
+kernel's receive time stamp) and the start of its decision.
 
 ``BOATS.toml``::
 
@@ -67,6 +70,7 @@ import select
 import signal
 import socket
 import struct
+import sys
 import threading
 import time
 import traceback
@@ -88,8 +92,33 @@ log = logging.getLogger("modboat_verify.runtime.proxy")
 
 #: datagrams above this many bytes are dropped (a 30 x 30 command is about 50 kB)
 DEFAULT_MAX_BYTES = 65_000
-_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if hasattr(socket, "SO_TIMESTAMP") else None)
+# the kernel's receive time stamp of each datagram (Linux: SO_TIMESTAMPNS = 35, not exported by Python)
+_SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _MAX_SEQ = 2**63
+
+
+_STAMPER: list = []
+
+
+def _keep_stamping() -> None:
+    """Keep one time-stamping socket open for the life of the process.
+
+    Linux turns receive time stamps on for the whole host only after a
+    deferred work item runs; until then (on a loaded machine, for a while)
+    datagrams are stamped when read, not when they arrived.  One socket that
+    keeps stamping on means a new proxy's stamps are arrival times at once.
+    """
+    if not _STAMPER:
+        s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        s.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
+        _STAMPER.append(s)
+
+
+if _SO_TIMESTAMPNS is not None:  # as early as possible: the host-wide switch takes effect asynchronously
+    try:
+        _keep_stamping()
+    except OSError:
+        pass
 
 
 def _positive(name, v, *, allow_none=False):
@@ -171,11 +200,16 @@ class GuardProxy:
         self.session = session or secrets.token_hex(4)
         self.allow = AllowList(allow)
         self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        try:  # room for bursts (the kernel caps it at net.core.rmem_max)
+            self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
+        except OSError:
+            pass
         self.sock.bind(tuple(listen))
         self.sock.setblocking(False)
         self._kernel_stamps = False
         if _SO_TIMESTAMPNS is not None:
             try:
+                _keep_stamping()
                 self.sock.setsockopt(socket.SOL_SOCKET, _SO_TIMESTAMPNS, 1)
                 self._kernel_stamps = True
             except OSError:
@@ -245,8 +279,9 @@ class GuardProxy:
         except Exception as exc:  # noqa: BLE001
             self._plain_stop(f"{reason}; the guard's stop failed ({type(exc).__name__}: {exc})")
 
-    def _send_reply(self, decision, sender, seq) -> None:
-        rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]]}
+    def _send_reply(self, decision, sender, seq, waited_s: float) -> None:
+        rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]],
+               "waited_s": round(waited_s, 6)}
         if seq is not None:
             rec["seq"] = seq
         try:
@@ -341,7 +376,7 @@ class GuardProxy:
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq)
+            self._send_reply(d, sender, seq, age)
         if d.logged is False:
             log.error("cycle %d: audit record not written (disk full?); released the safe stop; retrying the write",
                       d.cycle)
@@ -367,7 +402,7 @@ class GuardProxy:
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq)
+            self._send_reply(d, sender, seq, 0.0)
         return d
 
     def _summarize(self, force: bool = False) -> None:
