@@ -27,6 +27,7 @@ _COMMAND_MODULES = (
     "fuzz",       # fuzz, replay
     "sim",        # sim, experiments
     "identify",   # identify drag, alpha, impulse, calibrate
+    "cache",      # cache info, cache clear
 )
 
 

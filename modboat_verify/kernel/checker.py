@@ -37,6 +37,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kernel import _kernels, _region
+from ..kernel import cache as _cache
 from ..model.design import TailDesign
 from .clearance import (
     PAIRS,
@@ -130,15 +131,7 @@ class ClearanceField:
 
 
 def _cache_dir() -> Path | None:
-    env = os.environ.get("MODBOAT_VERIFY_CACHE")
-    if env == "":
-        return None
-    base = Path(env) if env else Path.home() / ".cache" / "modboat-verify"
-    try:
-        base.mkdir(parents=True, exist_ok=True)
-    except OSError:
-        return None
-    return base
+    return _cache.cache_dir()
 
 
 def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
@@ -149,6 +142,7 @@ def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
         try:
             arr = np.load(path, allow_pickle=False)
             if arr.shape == (n, n) and arr.dtype == np.float64:
+                _cache.touch(path)  # recently used: the last to be pruned
                 return arr
         except (OSError, ValueError):
             pass  # a torn or foreign file: recompute
@@ -163,7 +157,8 @@ def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
             with open(tmp, "wb") as fh:
                 np.save(fh, out)
             os.replace(tmp, path)
-        except OSError:
+            _cache.prune(cache, keep=path)  # keep the directory within MODBOAT_VERIFY_CACHE_MAX_MB
+        except (OSError, ValueError):
             pass
     return out
 
@@ -189,7 +184,8 @@ def clearance_field(design=None, kind: str = "vertical", n: int = 1024) -> Clear
         Grid nodes per axis; a power of two >= 16 (the pyramid halves it).
         1024 costs about a million kernel evaluations once per design
         (the samples are cached under ``$MODBOAT_VERIFY_CACHE``, default
-        ``~/.cache/modboat-verify``; set it empty to disable).
+        ``~/.cache/modboat-verify``, at most ``$MODBOAT_VERIFY_CACHE_MAX_MB``,
+        default 256 MB; set it empty to disable; see :mod:`.cache`).
     """
     design = _check_design(design)
     if kind not in PAIRS:
