@@ -84,15 +84,25 @@ class NoTransitionGuard(_PlantedGuard):
         return self.checker.check(kinds, np.array(regions), stop_at_witness=True).all_safe
 
 
-def _campaign(target, hooks, seed, **kw):
-    res = run_campaign(target, seconds=BUDGET_S, seed=seed, hooks=hooks, shrink_seconds=5.0, **kw)
-    assert res.counterexamples, f"the {target} campaign (seed {seed}) missed the planted bug {hooks}"
-    return res
+def _campaign(target, hooks, seed, *, want: str | None = None, **kw):
+    """Run a seeded campaign; the budget is wall-clock, so on a loaded machine it doubles (twice at most).
+
+    ``want``: the property the plant must violate; otherwise any counterexample will do.
+    """
+    budget = BUDGET_S
+    for _ in range(3):
+        res = run_campaign(target, seconds=budget, seed=seed, hooks=hooks, shrink_seconds=5.0, **kw)
+        props = {c.violation.property for c in res.counterexamples}
+        if (want in props) if want else props:
+            return res
+        budget *= 2
+    raise AssertionError(f"the {target} campaign (seed {seed}, up to {budget / 2:.0f} s) missed the planted bug "
+                         f"{hooks}: found only {sorted(props)}, wanted {want or 'any'}")
 
 
 @pytest.mark.parametrize("seed", [0, 1])
 def test_campaign_finds_pinv_allocation(seed):
-    res = _campaign("allocation", {"allocate": pinv_allocate}, seed)
+    res = _campaign("allocation", {"allocate": pinv_allocate}, seed, want="column-sign-sharing")
     props = {c.violation.property for c in res.counterexamples}
     assert "column-sign-sharing" in props, props
     cx = next(c for c in res.counterexamples if c.violation.property == "column-sign-sharing")

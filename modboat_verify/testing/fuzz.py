@@ -297,7 +297,7 @@ def run_campaign(
         # made up by cutting a target's search below a fifth of an even share.
         budget = max(slot - startup, share / 5.0)
         stats = _run_target(tgt, name, ctx, budget, database, hypothesis_share, shrink_cap, progress, batch)
-        spent += startup + stats["elapsed_s"]
+        spent += startup + stats["elapsed_s"] - stats["shrink_s"]
         stats["startup_s"] = startup
         per_target[name] = {k: v for k, v in stats.items() if k != "found"}
         for cx in stats["found"]:
@@ -341,6 +341,7 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
     seen_props: set[str] = set()
     found: list[Counterexample] = []
     last_progress = [0.0]
+    shrink_spent = [0.0]  # shrinking is paid on top of the search budget, not out of it
 
     def report(force=False):
         if progress is None:
@@ -360,8 +361,10 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
             w = tgt.check(c)
             return w is not None and w.property == v.property
 
-        small, checks = shrink(ex, fails, target=tgt, deadline=time.monotonic() + shrink_cap)
+        ts = time.monotonic()
+        small, checks = shrink(ex, fails, target=tgt, deadline=ts + shrink_cap)
         final = _safe_check(tgt, small) or v
+        shrink_spent[0] += time.monotonic() - ts
         found.append(Counterexample(name, final, small, ex, checks, ctx, how))
         if database is not None:
             database.save(_db_key(name, ctx), _canonical(small).encode())
@@ -391,7 +394,7 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
     rng = _target_rng(ctx.seed, name)
     cap = batch or getattr(tgt, "batch_size", 64)
     size = 1 if batch is None else batch  # grow from 1 so that a slow target cannot overrun by a whole batch
-    while time.monotonic() < deadline:
+    while time.monotonic() < deadline + shrink_spent[0]:
         tb = time.monotonic()
         exs = tgt.draw_batch(rng, size)
         res = tgt.check_batch(exs)
@@ -402,11 +405,11 @@ def _run_target(tgt, name, ctx, budget, database, hyp_share, shrink_cap, progres
         report()
         if batch is None:
             per_example = (time.monotonic() - tb) / max(len(exs), 1)
-            left = deadline - time.monotonic()
+            left = deadline + shrink_spent[0] - time.monotonic()
             # About a quarter second per batch, never more than a tenth of what is left.
             size = int(max(1, min(cap, 0.25 / max(per_example, 1e-7), 0.1 * left / max(per_example, 1e-7))))
     report(True)
-    return {"examples": examples, "elapsed_s": time.monotonic() - t0, "budget_s": budget,
+    return {"examples": examples, "elapsed_s": time.monotonic() - t0, "shrink_s": shrink_spent[0], "budget_s": budget,
             "properties_violated": sorted(seen_props), "found": found}
 
 
