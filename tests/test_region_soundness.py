@@ -449,6 +449,21 @@ def test_hull_contains_every_point(pts):
         assert np.all(cross > -1e-12 * scale**2)
 
 
+def test_vertex_order_is_recognised():
+    """Clipping as given only for vertices that run once around a convex polygon; else the hull."""
+    f = lambda pts: _region._in_convex_order(*(np.ascontiguousarray(np.array(pts, float)[:, i]) for i in (0, 1)),
+                                             len(pts))
+    square = [(0, 0), (1, 0), (1, 1), (0, 1)]
+    assert f(square) and f(square[::-1]) and f([(0, 0)]) and f([(0, 0), (1, 2)])
+    assert f([(0, 0), (0, 0), (0, 1), (0, 1)]) and f([(0, 0), (0.5, 0), (1, 0)])  # zero-area, in order
+    assert not f([(0, 0), (1, 1), (1, 0), (0, 1)])  # a bow tie
+    assert not f([(math.cos(4 * PI * k / 5), math.sin(4 * PI * k / 5)) for k in range(5)])  # a pentagram
+    for pts in ([(0, 0), (1, 1), (1, 0), (0, 1)], [(math.cos(4 * PI * k / 5), math.sin(4 * PI * k / 5)) for k in range(5)]):
+        region = np.array(pts, float) * 0.4 + np.array([X_BELOW, 2.9])
+        r = region_min(None, "vertical", region, field=False, tol=1e-4, max_evaluations=4000)
+        assert_sound(r, "vertical", region, sample_points(region, np.random.default_rng(5)))
+
+
 def test_map_grid_mirrors_exactly():
     """The collision map's mirrored half is filled at the very grid angles: -phi[k] == phi[n-k-2]."""
     for n in (4, 6, 64, 90, 512, 1000, 8192):

@@ -21,8 +21,9 @@ point, a segment or a zero-area polygon on a grid line, or one float step
 beside it, always lies in some box.  A box is dropped only when a separating
 axis clears it by more than the rounding of the test (:func:`_intersects`).
 Every bound carries an allowance for the rounding of box corners, grid nodes
-and clipped vertices (``r_max * _ROUND * (|angle| + 2 pi)``, about 1e-13 m for
-motor angles).  A region that no box meets is an internal error: it is
+and clipped vertices, the same for every region so that equal bounds stay
+equal: ``r_max * _ROUND * (_ANGLE_LIMIT + 2 pi)``, 5.3e-12 m for the paper's
+design.  A region that no box meets is an internal error: it is
 reported ``undecided`` with lower bound ``-inf``, never ``safe``.
 """
 
@@ -47,8 +48,9 @@ _MIN_BOX = 1e-9  # rad
 #: relative rounding allowance (rad per rad of |angle|): 256 float steps, well above the rounding of
 #: box corners (a few steps, plus half a step per halving), grid nodes and clipped vertices
 _ROUND = 2.0**-44
-#: regions farther out than this (rad) are not searched (undecided): box corners would lose precision
-_ANGLE_LIMIT = 2.0**20
+#: regions farther out than this (rad) are not searched (undecided): past it the rounding of the angles
+#: themselves outgrows the kernel's support-sample slack (one float step at 1024 rad is 2.3e-13 rad)
+_ANGLE_LIMIT = 2.0**10
 _MAX_SEEDS = 1024  # seed boxes; a larger region is seeded with raw boxes on a coarser grid
 _RAW_SEEDS = 32  # raw seed boxes per axis, at most
 
@@ -136,6 +138,39 @@ def _hull(rx, ry, nv, hx, hy, ix):
         hy[k] = py
         k += 1
     return k - 1
+
+
+@njit(cache=True)
+def _in_convex_order(rx, ry, nv):
+    """Whether (rx, ry)[:nv] runs once around a convex polygon (either way; repeated and collinear
+    vertices, segments and points allowed), so that clipping it directly is clipping its hull.
+
+    The turns between consecutive non-zero edges must not change sign, and
+    their absolute angles must add up to one turn (a star polygon adds two).
+    """
+    ex = np.empty(nv)
+    ey = np.empty(nv)
+    ne = 0
+    for k in range(nv):
+        q = k + 1 if k + 1 < nv else 0
+        dx = rx[q] - rx[k]
+        dy = ry[q] - ry[k]
+        if dx != 0.0 or dy != 0.0:
+            ex[ne] = dx
+            ey[ne] = dy
+            ne += 1
+    pos = False
+    neg = False
+    total = 0.0
+    for k in range(ne):
+        q = k + 1 if k + 1 < ne else 0
+        cr = ex[k] * ey[q] - ey[k] * ex[q]
+        if cr > 0.0:
+            pos = True
+        elif cr < 0.0:
+            neg = True
+        total += abs(math.atan2(cr, ex[k] * ex[q] + ey[k] * ey[q]))
+    return not (pos and neg) and total <= 2.0 * _PI + 1e-9
 
 
 @njit(cache=True)
@@ -299,8 +334,9 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
         out[5] = 0
         out[6] = 0
         return
-    # rounding of box corners, grid nodes and clipped vertices, in m (see the module docstring)
-    slack = lip * _ROUND * (mag + 2.0 * _PI)
+    # rounding of box corners, grid nodes and clipped vertices, in m (see the module docstring); the
+    # same for every region, so that it shifts all bounds alike and never reorders equal ones
+    slack = lip * _ROUND * (_ANGLE_LIMIT + 2.0 * _PI)
     if tol < np.inf or pyr_n == 0:
         # early upper bounds from the region's vertices and centroid, for the precision rule
         gx = 0.0
@@ -355,7 +391,8 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
                 st[sp, 3] = mny + j * h
                 st[sp, 4] = mxy if j + 1 == nj else mny + (j + 1) * h
                 sp += 1
-    # the clipping below needs the region as a convex polygon in order: its hull, made once on first use
+    # the clipping below needs the region as a convex polygon in order: its hull unless it is one
+    # already (decided once, on first use; well-ordered input is clipped as given)
     hulled = False
     hx = cbuf[4]
     hy = cbuf[5]
@@ -383,10 +420,11 @@ def _region_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off
             lb = pyr[pyr_off[lev] + i * nk + j] - slack
         else:
             if not hulled:
-                nv = _hull(rx, ry, nv, hx, hy, np.empty(nv, dtype=np.int64))
-                rx = hx
-                ry = hy
                 hulled = True
+                if not _in_convex_order(rx, ry, nv):
+                    nv = _hull(rx, ry, nv, hx, hy, np.empty(nv, dtype=np.int64))
+                    rx = hx
+                    ry = hy
             nc = _clip(rx, ry, nv, x0, x1, y0, y1, cx, cy, tx, ty)
             if nc > 0:
                 px = 0.0

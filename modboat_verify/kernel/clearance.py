@@ -342,6 +342,9 @@ def kernel_error_bound(design=None) -> float:
     Twice the polygons' chord error (one per outline) plus the GJK tolerance
     and a rounding allowance of 1e-11 m.  When the outlines are apart the
     kernel never under-reports by more than that: ``true <= value + 2e-11``.
+    The bound is stated for motor angles within +-1024 rad: farther out, one
+    float step of the angle itself (1.2e-10 rad at 1e6 rad) outgrows the slack
+    of the support samples that order the sector pairs.
     """
     design = _check_design(design)
     t = outline_table(design)
