@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from ._options import add_quiet, progress_bar
+from ._options import add_figure_options, add_quiet, progress_bar
 
 __all__ = ["register", "run"]
 
@@ -39,9 +39,11 @@ def register(subparsers) -> None:
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="declared motor model at cycle changes (default synchronized)")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
-    p.add_argument("--out", metavar="DIR", help="also write certificate.json, a Markdown report and PNG figures to DIR")
+    p.add_argument("--out", metavar="DIR",
+                   help="also write certificate.json, a Markdown report and one figure per pair kind to DIR")
     p.add_argument("--name", metavar="STEM",
-                   help="with --out: name the files STEM.json, STEM.md, STEM-collision-<kind>.png")
+                   help="with --out: name the files STEM.json, STEM.md, STEM-collision-<kind>.<format>")
+    add_figure_options(p)
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     add_quiet(p)
     p.set_defaults(func=run)
@@ -119,7 +121,7 @@ def run(args) -> int:
     if args.out:
         from ..proof.report import write_report
 
-        written = write_report(cert, args.out, stem=args.name)
+        written = write_report(cert, args.out, stem=args.name, fmt=args.fig_format, dpi=args.dpi)
         if not args.quiet:
             print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
     if args.json:

@@ -19,6 +19,8 @@ from pathlib import Path
 
 import numpy as np
 
+from ._options import add_figure_options
+
 __all__ = ["register", "run_map", "run_clearance", "run_bench", "load_design", "contact_arc", "plot_map"]
 
 _PAIR_ROLES = {
@@ -58,6 +60,8 @@ def register(subparsers) -> None:
         help="contact means clearance <= M millimetres (default 0)",
     )
     p.add_argument("--deg", action="store_true", help="label the axes and print angles in degrees (default rad)")
+    add_figure_options(p)
+    p.add_argument("--no-overlay", action="store_true", help="do not outline the admissible operating set")
     p.add_argument("--json", action="store_true", help="print the summary as JSON (SI units, unit in every key)")
     p.set_defaults(func=run_map)
 
@@ -175,20 +179,16 @@ def _slug(text: str) -> str:
     return re.sub(r"[^A-Za-z0-9_.-]+", "_", text) or "design"
 
 
-def _window(arc) -> float:
-    """Start of the displayed axis window: -pi, or 0 when the contact arc crosses +-pi (kept whole)."""
-    if arc is not None and arc[1] > math.pi + 1e-12:
-        return 0.0
-    return -math.pi
-
-
-def plot_map(cmap, path, *, deg: bool = False) -> None:
-    """Write the collision-space figure of a :class:`~modboat_verify.kernel.clearance.CollisionMap` as a PNG.
+def plot_map(cmap, path, *, deg: bool = False, fmt: str | None = None, dpi: int = 150, overlay: bool = True) -> Path:
+    """Write the collision-space figure of a :class:`~modboat_verify.kernel.clearance.CollisionMap`.
 
     Clearance above the margin is shaded green (colour bar in mm), the
-    contact region (clearance <= margin) is solid red with a black outline.
-    Each axis shows (-pi, pi], or (0, 2 pi] when the contact region crosses
-    +-pi on that axis, so the region is drawn whole.
+    contact region (clearance <= margin) is solid red with a black outline,
+    and the pair's admissible operating set (every angle pair the paper's
+    controller can command) is outlined.  Both axes show ``[-pi, 2 pi)``, the
+    window of the certificate's figures (:mod:`modboat_verify.proof.figures`).
+    ``fmt`` is png, svg or pdf (default: the suffix of ``path``); returns the
+    file written.
     """
     import matplotlib
 
@@ -197,27 +197,20 @@ def plot_map(cmap, path, *, deg: bool = False) -> None:
     from matplotlib.colors import ListedColormap
     from matplotlib.patches import Patch
 
+    from ..proof.figures import draw_admissible, empty_reason, save_figure, tile
+
     phi = cmap.phi
     n = len(phi)
     h = 2.0 * math.pi / n
-    contact = cmap.contact
-    arcs = (contact_arc(contact.any(axis=1), phi), contact_arc(contact.any(axis=0), phi))
-    axes_phi = []
-    orders = []
-    for arc in arcs:
-        w0 = _window(arc)
-        shown = w0 + np.mod(phi - w0 - 1e-12, 2.0 * math.pi) + 1e-12  # in (w0, w0 + 2 pi]
-        order = np.argsort(shown)
-        axes_phi.append(shown[order])
-        orders.append(order)
-    grid_mm = 1e3 * cmap.clearance[np.ix_(orders[0], orders[1])]
-    hit = contact[np.ix_(orders[0], orders[1])]
+    xa, clear = tile(cmap.clearance, phi)
+    ya = xa
+    grid_mm = 1e3 * clear
+    hit = clear <= cmap.margin
     scale = (180.0 / math.pi) if deg else 1.0
     unit = "deg" if deg else "rad"
-    xa, ya = axes_phi
     extent = [scale * (xa[0] - h / 2), scale * (xa[-1] + h / 2), scale * (ya[0] - h / 2), scale * (ya[-1] + h / 2)]
 
-    fig, ax = plt.subplots(figsize=(7.2, 6.0), dpi=120)
+    fig, ax = plt.subplots(figsize=(8.2, 6.6))
     apart = np.ma.masked_where(hit.T, grid_mm.T)
     im = ax.imshow(apart, origin="lower", extent=extent, cmap="Greens", aspect="equal", interpolation="nearest")
     ax.imshow(
@@ -233,21 +226,27 @@ def plot_map(cmap, path, *, deg: bool = False) -> None:
     ax.set_ylabel(f"phi_b, {roles[1]} motor angle [{unit}]")
     if deg:
         for setter, v in ((ax.set_xticks, xa), (ax.set_yticks, ya)):
-            start = 45.0 * math.ceil(scale * (v[0] - h / 2) / 45.0)
-            setter(np.arange(start, scale * (v[-1] + h / 2) + 1e-9, 45.0))
-    margin_txt = f", margin {1e3 * cmap.margin:g} mm" if cmap.margin > 0 else ""
+            start = 90.0 * math.ceil(scale * (v[0] - h / 2) / 90.0)
+            setter(np.arange(start, scale * (v[-1] + h / 2) + 1e-9, 90.0))
+    handles = [Patch(color="#d62728", label=f"contact (clearance <= {1e3 * cmap.margin:g} mm)")]
+    if overlay and cmap.pair in _PAIR_ROLES:
+        draw_admissible(ax, cmap.design, cmap.pair, scale=scale)
+        h_lines, _ = ax.get_legend_handles_labels()
+        handles += h_lines
+    ax.set_xlim(extent[0], extent[1])
+    ax.set_ylim(extent[2], extent[3])
+    why = empty_reason(cmap.design, cmap.pair, float(np.min(cmap.clearance)), cmap.margin)
     ax.set_title(
-        f"{cmap.design.name}: {cmap.pair} pair, {100 * cmap.fraction_in_contact:.1f} % in contact{margin_txt}\n"
-        "(angle 0: tail tip rearward; pi: forward)",
-        fontsize=10,
+        f"{cmap.design.name}: {cmap.pair} pair, {100 * cmap.fraction_in_contact:.1f} % in contact, margin "
+        f"{1e3 * cmap.margin:g} mm; angles in {unit}, clearance in mm\n"
+        + (why if why else "(angle 0: tail tip rearward; pi: forward)"),
+        fontsize=9,
     )
-    ax.legend(
-        handles=[Patch(color="#d62728", label=f"contact (clearance <= {1e3 * cmap.margin:g} mm)")],
-        loc="upper right", fontsize=8, framealpha=0.9,
-    )
+    ax.legend(handles=handles, loc="upper left", fontsize=7, framealpha=0.9)
     fig.tight_layout()
-    fig.savefig(path)
+    out = save_figure(fig, path, fmt=fmt, dpi=dpi)
     plt.close(fig)
+    return out
 
 
 def _map_summary(cmap, png: Path, npz: Path) -> dict:
@@ -290,7 +289,7 @@ def run_map(args) -> int:
     out.mkdir(parents=True, exist_ok=True)
     cmap = collision_map(design, pair, n=args.n, margin=args.margin_mm / 1e3)
     stem = f"map-{_slug(design.name)}-{pair}"
-    png = out / f"{stem}.png"
+    png = out / f"{stem}.{args.fig_format}"
     npz = out / f"{stem}.npz"
     np.savez_compressed(
         npz,
@@ -301,7 +300,7 @@ def run_map(args) -> int:
         design=np.str_(design.name),
         design_sha256=np.str_(design.content_hash()),
     )
-    plot_map(cmap, png, deg=args.deg)
+    png = plot_map(cmap, png, deg=args.deg, fmt=args.fig_format, dpi=args.dpi, overlay=not args.no_overlay)
     s = _map_summary(cmap, png, npz)
     if args.json:
         print(json.dumps(s, indent=2))

@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._options import add_margin_mm, add_quiet, progress_bar
+from ._options import add_figure_options, add_margin_mm, add_quiet, progress_bar
 
 __all__ = ["register", "run_sim", "run_experiments_cmd", "parse_step", "write_plots"]
 
@@ -66,7 +66,8 @@ def register(subparsers) -> None:
                    help="the guard's motor model for cycle-boundary jumps")
     add_margin_mm(p, what="clearance margin of guard and monitor", metres_alias=True)
     p.add_argument("--out", metavar="DIR", help="write trajectory, plots and metrics.json here")
-    p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format")
+    p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format (default csv)")
+    add_figure_options(p, flag="--figure-format")
     p.add_argument("--json", action="store_true", help="print the metrics as JSON")
     p.set_defaults(func=run_sim)
 
@@ -108,8 +109,13 @@ def _jsonable(v):
     return v
 
 
-def write_plots(result, out_dir: Path, *, title: str = "") -> list[Path]:
-    """Write ``response.png`` (surge velocity and yaw against time, with set points) and ``track.png`` (x-y tracks)."""
+def write_plots(result, out_dir: Path, *, title: str = "", fmt: str = "png", dpi: int = 120) -> list[Path]:
+    """Write ``response.<fmt>`` (surge velocity and yaw against time, with set points) and ``track.<fmt>`` (x-y tracks).
+
+    ``fmt`` is png, svg or pdf; ``dpi`` the resolution of a PNG.  Returns the files written.
+    """
+    from ..proof.figures import save_figure
+
     import matplotlib
 
     matplotlib.use("Agg")
@@ -129,13 +135,15 @@ def write_plots(result, out_dir: Path, *, title: str = "") -> list[Path]:
     a2.set_ylabel("yaw [rad]")
     a2.set_xlabel("time [s]")
     a2.legend(loc="best", fontsize=8)
-    for d in result.interventions:
+    for k, d in enumerate(result.interventions):
         for ax in (a1, a2):
-            ax.axvline(d.time_s, color="r", lw=0.6, alpha=0.6)
-    fig.suptitle(title)
+            ax.axvline(d.time_s, color="r", lw=0.6, alpha=0.6, label="guard intervention" if k == 0 else None)
+    if result.interventions:
+        a1.legend(loc="best", fontsize=8)
+    fig.suptitle(f"{title}\nsurge velocity [cm/s] and yaw [rad] against time [s]" if title else
+                 "surge velocity [cm/s] and yaw [rad] against time [s]", fontsize=10)
     fig.tight_layout()
-    p1 = out_dir / "response.png"
-    fig.savefig(p1, dpi=120)
+    p1 = save_figure(fig, out_dir / f"response.{fmt}", fmt=fmt, dpi=dpi)
     plt.close(fig)
 
     fig, ax = plt.subplots(figsize=(6, 6))
@@ -151,10 +159,9 @@ def write_plots(result, out_dir: Path, *, title: str = "") -> list[Path]:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     ax.legend(loc="best", fontsize=7)
-    ax.set_title(title)
+    ax.set_title(f"{title}\ntracks in the tank frame [m]" if title else "tracks in the tank frame [m]", fontsize=10)
     fig.tight_layout()
-    p2 = out_dir / "track.png"
-    fig.savefig(p2, dpi=120)
+    p2 = save_figure(fig, out_dir / f"track.{fmt}", fmt=fmt, dpi=dpi)
     plt.close(fig)
     return [p1, p2]
 
@@ -193,7 +200,9 @@ def run_sim(args) -> int:
         traj = out / f"trajectory.{args.format}"
         (res.to_csv if args.format == "csv" else res.to_npz)(traj)
         files.append(traj)
-        files += write_plots(res, out, title=f"{lat.name}: {args.protocol} {args.step or step}")
+        shown_step = f"{step:.4g} rad" if args.protocol == "yaw-step" else f"{100 * step:.4g} cm/s"
+        files += write_plots(res, out, title=f"{lat.name}: {args.protocol}, step {shown_step}",
+                             fmt=args.fig_format, dpi=args.dpi)
         mpath = out / "metrics.json"
         mpath.write_text(json.dumps(_jsonable(report), indent=2) + "\n", encoding="utf-8")
         files.append(mpath)

@@ -17,7 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from ..kernel.checker import clearance_field
-from .regions import column_regions, horizontal_regions
+from .figures import draw_admissible, empty_reason, label_points, save_figure, tile
 
 __all__ = ['write_report', 'markdown_report', 'collision_figure']
 
@@ -131,8 +131,8 @@ def _g(v) -> str:
     return "none (no contact)" if v is None else f"{v:.4f}"
 
 
-def collision_figure(cert, kind: str, path, *, n: int = 512):
-    """Draw one pair kind's clearance over ``[-pi, 2 pi]^2`` with the certificate's overlays; save a PNG.
+def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = None, dpi: int = 150) -> Path:
+    """Draw one pair kind's clearance over ``[-pi, 2 pi)^2`` with the certificate's overlays and save it.
 
     Parameters
     ----------
@@ -140,8 +140,18 @@ def collision_figure(cert, kind: str, path, *, n: int = 512):
     kind : str
         A pair name.
     path : path-like
+        Where to write; the suffix follows ``fmt``.
     n : int
         Pixels per 2 pi (the field is subsampled to this).
+    fmt : {"png", "svg", "pdf"}, optional
+        Default: the suffix of ``path`` (png when it has none).
+    dpi : int
+        Resolution of a PNG.
+
+    Returns
+    -------
+    Path
+        The file written.
     """
     import matplotlib
 
@@ -156,64 +166,63 @@ def collision_figure(cert, kind: str, path, *, n: int = 512):
     s = field.samples[::step, ::step]  # rows: phi_a, columns: phi_b, nodes at -pi + k h
     m = s.shape[0]
     h = 2 * _PI / m
-    # tile to [-pi, 2 pi): one and a half periods per axis, so centrelines at 0 and pi sit inside
-    reps = int(math.ceil(1.5 * m))
-    tiled = np.tile(s, (2, 2))[:reps, :reps]
-    extent = (-_PI - h / 2, -_PI + (reps - 0.5) * h, -_PI - h / 2, -_PI + (reps - 0.5) * h)
-    fig, ax = plt.subplots(figsize=(7.5, 7.0), dpi=110)
-    levels = [-1.0, 0.0, max(margin, 1e-12), 0.005 + margin, 1.0]
+    grid, tiled = tile(s, -_PI + h * np.arange(m))
+    extent = (grid[0] - h / 2, grid[-1] + h / 2, grid[0] - h / 2, grid[-1] + h / 2)
+    fig, ax = plt.subplots(figsize=(8.2, 7.0))
+    near_mm = 5.0
+    levels_mm = [-1000.0, 0.0, max(1e3 * margin, 1e-9), near_mm + 1e3 * margin, 1000.0]
     cmap = ListedColormap(["#d62728", "#ff9f1c", "#c7e9c0", "#74c476"])
-    norm = BoundaryNorm(levels, cmap.N)
+    norm = BoundaryNorm(levels_mm, cmap.N)
     # imshow wants rows = y: transpose so phi_a runs along x and phi_b along y
-    ax.imshow(tiled.T, origin="lower", extent=extent, cmap=cmap, norm=norm, interpolation="nearest")
-    grid = -_PI + h * np.arange(reps)
-    ax.contour(grid, grid, tiled.T, levels=[0.0], colors="k", linewidths=0.8)
-    if margin > 0:
+    im = ax.imshow(1e3 * tiled.T, origin="lower", extent=extent, cmap=cmap, norm=norm, interpolation="nearest")
+    bar = fig.colorbar(im, ax=ax, shrink=0.8, spacing="uniform")
+    bar.set_ticks([0.5 * (levels_mm[k] + levels_mm[k + 1]) for k in range(4)])
+    bar.set_ticklabels(["contact (< 0)",
+                        f"0 to {1e3 * margin:g} (margin)" if margin > 0 else "0 (touching)",
+                        f"margin to +{near_mm:g} mm", f"> {near_mm:g} mm above margin"])
+    bar.set_label("clearance [mm]")
+    least = float(np.min(s))
+    if least <= 0.0:
+        ax.contour(grid, grid, tiled.T, levels=[0.0], colors="k", linewidths=0.8)
+    if margin > 0 and least <= margin:
         ax.contour(grid, grid, tiled.T, levels=[margin], colors="k", linewidths=0.8, linestyles="--")
     a_max = design.amplitude_max
-    regions = []
-    if kind == "horizontal":
-        regions = [(r["vertices"], "#1f77b4") for r in horizontal_regions(design)]
-    elif kind == "vertical":
+    if kind == "vertical":
         ratio = cert.obligation("B").details["largest_ratio_in_use"]
-        for p0 in (0.0, _PI):
-            regions += [(r["vertices"], "#1f77b4") for r in column_regions(design, ratio, phi0=p0)]
+        draw_admissible(ax, design, kind, ratio=ratio)
         g = cert.gamma_max
         t = np.linspace(-_PI, _PI, 2)
         for slope, style, label in ((g["uncapped"], "-", "gamma_max uncapped"), (g["paper"], ":", "paper's 1.9")):
             if slope is not None:
                 x = np.clip(t, -_PI / slope, _PI / slope)
-                ax.plot(x, slope * x, "k" + style, lw=1.2, label=f"{label} = {slope:.3f}")
+                ax.plot(x, slope * x, "k" + style, lw=1.2, label=f"{label} = {slope:.3f} (B)")
         if g["capped"] is not None:
             gc = g["capped"]
             for p0, sgn in ((0.0, 1.0), (_PI, -1.0)):
                 for half in (1, -1):
                     ax.plot([p0, p0 + sgn * half * a_max / gc], [p0, p0 + sgn * half * a_max], color="#9467bd",
-                            lw=1.2, label=f"gamma_max capped = {gc:.3f}" if (p0, half) == (0.0, 1) else None)
-    for verts, colour in regions:
-        v = np.vstack([verts, verts[:1]])
-        ax.plot(v[:, 0], v[:, 1], color=colour, lw=1.0)
-    for o in cert.obligations:
-        w = o.witness
-        if w and w.get("pair") == kind and "phi_a_rad" in w:
-            ax.plot([w["phi_a_rad"]], [w["phi_b_rad"]], "x", color="k", ms=8)
-            ax.annotate(o.id, (w["phi_a_rad"], w["phi_b_rad"]), textcoords="offset points", xytext=(5, 5))
+                            lw=1.2, label=f"gamma_max capped = {gc:.3f} (B)" if (p0, half) == (0.0, 1) else None)
+    else:
+        draw_admissible(ax, design, kind)
+    label_points(ax, [(o.id, o.witness["phi_a_rad"], o.witness["phi_b_rad"]) for o in cert.obligations
+                      if o.witness and o.witness.get("pair") == kind and "phi_a_rad" in o.witness])
     ax.set_xlim(extent[0], extent[1])
     ax.set_ylim(extent[2], extent[3])
-    ax.set_xlabel("phi_a (rad)" + (" front boat" if kind == "vertical" else ""))
-    ax.set_ylabel("phi_b (rad)" + (" rear boat" if kind == "vertical" else ""))
-    band = f"orange: clearance <= margin {margin * 1000:g} mm, " if margin > 0 else ""
-    ax.set_title(f"{design.name}, {kind} pair: red contact, {band}pale green within 5 mm above the margin", fontsize=9)
-    handles, labels = ax.get_legend_handles_labels()
-    if handles:
-        ax.legend(loc="upper left", fontsize=8)
+    roles = {"vertical": ("front", "rear"), "horizontal": ("left", "right"),
+             "diagonal-right": ("front-left", "rear-right"), "diagonal-left": ("front-right", "rear-left")}[kind]
+    ax.set_xlabel(f"phi_a, {roles[0]} boat's motor angle [rad]")
+    ax.set_ylabel(f"phi_b, {roles[1]} boat's motor angle [rad]")
+    why = empty_reason(design, kind, least, margin)
+    ax.set_title(f"{design.name}, {kind} pair: clearance [mm] over motor angles [rad]\nmargin {1e3 * margin:g} mm"
+                 + (f"; {why}" if why else ""), fontsize=9)
+    ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
     fig.tight_layout()
-    fig.savefig(path)
+    out = save_figure(fig, path, fmt=fmt, dpi=dpi)
     plt.close(fig)
-    return Path(path)
+    return out
 
 
-def write_report(cert, out_dir, *, stem: str | None = None) -> list[Path]:
+def write_report(cert, out_dir, *, stem: str | None = None, fmt: str = "png", dpi: int = 150) -> list[Path]:
     """Write the certificate JSON, the Markdown report and one PNG per pair kind to ``out_dir``.
 
     Parameters
@@ -225,6 +234,10 @@ def write_report(cert, out_dir, *, stem: str | None = None) -> list[Path]:
         File names: ``certificate.json``, ``report.md``, ``collision-<kind>.png``
         by default; with a stem ``<stem>.json``, ``<stem>.md``,
         ``<stem>-collision-<kind>.png`` (how ``proofs/certificates/`` is written).
+    fmt : {"png", "svg", "pdf"}
+        File format of the figures.
+    dpi : int
+        Resolution of PNG figures.
 
     Returns
     -------
@@ -241,8 +254,8 @@ def write_report(cert, out_dir, *, stem: str | None = None) -> list[Path]:
     written = []
     figures = {}
     for kind in _KINDS:
-        p = out / (f"{stem}-collision-{kind}.png" if stem else f"collision-{kind}.png")
-        collision_figure(cert, kind, p)
+        p = out / (f"{stem}-collision-{kind}.{fmt}" if stem else f"collision-{kind}.{fmt}")
+        p = collision_figure(cert, kind, p, fmt=fmt, dpi=dpi)
         figures[kind] = p.name
         written.append(p)
     md = out / (f"{stem}.md" if stem else "report.md")
