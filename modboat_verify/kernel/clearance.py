@@ -31,6 +31,7 @@ import math
 import numbers
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..kernel import _kernels
 from ..model.design import TailDesign
@@ -55,7 +56,7 @@ def _check_design(design) -> TailDesign:
     return design
 
 
-def pair_offset(design: TailDesign | None, pair) -> tuple[float, float]:
+def pair_offset(design: TailDesign | None, pair: str | tuple[float, float]) -> tuple[float, float]:
     """Centre offset ``(dx, dy)`` in metres of the second boat from the first.
 
     Parameters
@@ -132,7 +133,9 @@ def _table_args(design: TailDesign):
     return t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup
 
 
-def signed_clearance(design, pair, phi_a, phi_b):
+def signed_clearance(
+    design: TailDesign | None, pair: str | tuple[float, float], phi_a: ArrayLike, phi_b: ArrayLike
+) -> float | np.ndarray:
     """Signed clearance (m) between two neighbours' bottom bodies.
 
     Parameters
@@ -173,7 +176,10 @@ def signed_clearance(design, pair, phi_a, phi_b):
     return out.reshape(shape)
 
 
-def collides(design, pair, phi_a, phi_b, *, margin: float = 0.0):
+def collides(
+    design: TailDesign | None, pair: str | tuple[float, float], phi_a: ArrayLike, phi_b: ArrayLike, *,
+    margin: float = 0.0,
+) -> bool | np.ndarray:
     """Whether the kernel's clearance is at most ``margin`` (the fast yes/no form).
 
     Same answer as ``signed_clearance(...) <= margin`` except within the GJK
@@ -266,7 +272,7 @@ class CollisionMap:
         }
 
 
-def collision_map(design, pair, n: int = 512, *, margin: float = 0.0) -> CollisionMap:
+def collision_map(design: TailDesign | None, pair: str, n: int = 512, *, margin: float = 0.0) -> CollisionMap:
     """Signed clearance over an ``n x n`` grid of ``(phi_a, phi_b)`` in (-pi, pi]^2.
 
     Parameters
@@ -336,7 +342,7 @@ def _grid(design: TailDesign, dx: float, dy: float, phi: np.ndarray) -> np.ndarr
     return out
 
 
-def kernel_error_bound(design=None) -> float:
+def kernel_error_bound(design: TailDesign | None = None) -> float:
     """Bound (m) on |kernel clearance - true clearance| for this design's outline.
 
     Twice the polygons' chord error (one per outline) plus the GJK tolerance
@@ -351,6 +357,6 @@ def kernel_error_bound(design=None) -> float:
     return 2.0 * t.chord_error + _kernels._GJK_TOL + 1e-11
 
 
-def lipschitz_constant(design=None) -> float:
+def lipschitz_constant(design: TailDesign | None = None) -> float:
     """Lipschitz constant (m/rad) of the clearance in each motor angle: ``r_max``."""
     return _check_design(design).r_max

@@ -24,10 +24,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .lattice import Lattice
+
+if TYPE_CHECKING:  # annotations only
+    from .design import TailDesign
 
 __all__ = ['DragCoefficients', 'drag_coefficients', 'drag_at_width', 'structural_matrix', 'allocate', 'check_wrench']
 
@@ -126,7 +131,7 @@ def drag_at_width(table, width: int, *, degree: int) -> tuple[float, bool]:
     return vals[-1] + max(grow, 0.0), True
 
 
-def drag_coefficients(lattice: Lattice, design=None) -> DragCoefficients:
+def drag_coefficients(lattice: Lattice, design: TailDesign | None = None) -> DragCoefficients:
     """``C_L`` at ``width_x`` and ``C_R`` at ``max(width_x, width_y)`` (paper Sec. II-B).
 
     Parameters
@@ -206,7 +211,7 @@ def _line_coefficients(lattice: Lattice, w: np.ndarray) -> tuple[float, float]:
     return a, c
 
 
-def allocate(lattice: Lattice, wrench) -> np.ndarray:
+def allocate(lattice: Lattice, wrench: ArrayLike) -> np.ndarray:
     """Module forces for a wrench by the pseudo-inverse of ``P`` (paper eq. "forces").
 
     Parameters

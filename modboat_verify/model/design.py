@@ -24,8 +24,10 @@ import math
 import tomllib
 from pathlib import Path
 from typing import Any
+from collections.abc import Iterable
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import DesignError
 
@@ -35,7 +37,7 @@ _PI = math.pi
 _ANGLE_SNAP = 1e-9  # knots within this of +-pi are taken to be exactly +-pi
 
 
-def wrap_angle(angle):
+def wrap_angle(angle: ArrayLike) -> float | np.ndarray:
     """Wrap angles to (-pi, pi].
 
     Parameters
@@ -236,7 +238,7 @@ class TailDesign:
         return cls.from_dict({}, name="modboat")
 
     @classmethod
-    def from_toml(cls, path) -> "TailDesign":
+    def from_toml(cls, path: str | Path) -> "TailDesign":
         """Read a design file; sections other than ``[tail]`` default to the paper's values.
 
         Raises
@@ -376,7 +378,8 @@ class TailDesign:
         )
 
     @classmethod
-    def piecewise_linear(cls, knots, *, r_t: float = 0.0762, name: str = "custom", **sections) -> "TailDesign":
+    def piecewise_linear(cls, knots: Iterable[tuple[float, float]], *, r_t: float = 0.0762, name: str = "custom",
+                         **sections: Any) -> "TailDesign":
         """A design with a piecewise-linear tail given as ``[(delta_rad, r_m), ...]``.
 
         Examples
@@ -436,7 +439,7 @@ class TailDesign:
             r.append(r[0])
         return np.array(d, dtype=float), np.array(r, dtype=float)
 
-    def radius(self, delta):
+    def radius(self, delta: ArrayLike) -> float | np.ndarray:
         """Outline radius (m) at angle ``delta`` (rad) from the tail-tip direction.
 
         Examples

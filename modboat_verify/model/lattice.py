@@ -22,10 +22,14 @@ import math
 from collections.abc import Iterable, Iterator
 from importlib import resources
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..errors import ControlError, LatticeError
+
+if TYPE_CHECKING:  # annotations only: the model's design module
+    from .design import TailDesign
 
 __all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'PAPER_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
 
@@ -166,7 +170,8 @@ class Lattice:
         "_frozen",
     )
 
-    def __init__(self, cells: Iterable, *, ids: Iterable | None = None, design=None, name: str = "") -> None:
+    def __init__(self, cells: Iterable, *, ids: Iterable | None = None, design: TailDesign | None = None,
+                 name: str = "") -> None:
         try:
             raw = [tuple(c) for c in cells]
         except TypeError:
@@ -279,7 +284,8 @@ class Lattice:
 
     # ------------------------------------------------------------------ constructors
     @classmethod
-    def from_cells(cls, cells: Iterable, *, ids: Iterable | None = None, design=None, name: str = "") -> "Lattice":
+    def from_cells(cls, cells: Iterable, *, ids: Iterable | None = None, design: TailDesign | None = None,
+                   name: str = "") -> "Lattice":
         """A lattice from ``(col, row)`` cells (row grows forward); see :class:`Lattice`.
 
         Examples
@@ -290,7 +296,8 @@ class Lattice:
         return cls(cells, ids=ids, design=design, name=name)
 
     @classmethod
-    def from_ascii(cls, text: str, *, ids: Iterable | None = None, design=None, name: str = "") -> "Lattice":
+    def from_ascii(cls, text: str, *, ids: Iterable | None = None, design: TailDesign | None = None,
+                   name: str = "") -> "Lattice":
         """Parse the docs/conventions.md §2 ASCII format (first line is the front row, ``#`` boat, ``.`` empty).
 
         Raises
@@ -344,7 +351,7 @@ class Lattice:
         return cls(cells, ids=ids if ids is not None else file_ids, design=design, name=name)
 
     @classmethod
-    def from_file(cls, path_or_name, *, design=None) -> "Lattice":
+    def from_file(cls, path_or_name: str | Path, *, design: TailDesign | None = None) -> "Lattice":
         """Read a configuration file, or one of the embedded configurations by name.
 
         Parameters

@@ -101,12 +101,12 @@ def _configurations(configurations, design: TailDesign) -> list[Lattice]:
 
 # ---------------------------------------------------------------------- certify
 def certify(
-    design=None,
+    design: TailDesign | str | None = None,
     *,
-    gammas=None,
-    alphas=None,
+    gammas: Iterable[float] | None = None,
+    alphas: Iterable[float] | None = None,
     margin: float = 0.0,
-    configurations=None,
+    configurations: Iterable[str | Lattice] | None = None,
     max_boats: int | None = None,
     transition: str = "synchronized",
     tol: float = 1e-6,

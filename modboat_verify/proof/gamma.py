@@ -4,11 +4,15 @@ from __future__ import annotations
 
 import math
 import time
+from typing import TYPE_CHECKING
 
 from ..kernel.checker import region_min
 from ..kernel.clearance import _check_design, _check_margin, signed_clearance
 from .regions import _hull, _ratio_cases, wedge_region
 from .results import _PI, PAPER_GAMMA_MAX, Finding, ObligationResult, _bound, _reference
+
+if TYPE_CHECKING:  # annotations only
+    from ..model.design import TailDesign
 
 __all__ = ['gamma_max', 'obligation_b']
 
@@ -74,7 +78,7 @@ def _first_contact(piece_safe, start: float, upper: float, precision: float):
     return lo, [lo, hi], w, False
 
 
-def gamma_max(design=None, *, margin: float = 0.0, capped: bool = True, precision: float = 1e-4,
+def gamma_max(design: TailDesign | None = None, *, margin: float = 0.0, capped: bool = True, precision: float = 1e-4,
               upper: float = 64.0, centre: str = "forward", front_larger_reverse: bool = False) -> dict:
     """The least wake ratio at which a column pair first touches, by bisection.
 

@@ -332,7 +332,7 @@ class AuditContents:
         return [r for r in self.records if r.get("type") == "decision"]
 
 
-def read_audit(path) -> AuditContents:
+def read_audit(path: str | Path) -> AuditContents:
     """Read an audit log, tolerating (and reporting) a torn last line.
 
     Raises
@@ -394,7 +394,7 @@ def _percentiles(values, qs=(50, 90, 99)) -> dict:
     return out
 
 
-def summarize(path_or_contents) -> dict:
+def summarize(path_or_contents: str | Path | AuditContents) -> dict:
     """Summarise an audit log: decisions by verdict, interventions, least clearance, latency.
 
     Parameters

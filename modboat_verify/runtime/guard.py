@@ -543,7 +543,7 @@ class Guard:
                 changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
         return (period, phi0, best_amp), best_a, changes
 
-    def check(self, command) -> Decision:
+    def check(self, command: CycleCommand | Mapping) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
 
         Parameters

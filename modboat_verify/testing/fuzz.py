@@ -177,8 +177,8 @@ def run_campaign(
     seconds: float = 10.0,
     seed: int | None = None,
     max_boats: int = 6,
-    out=None,
-    db=None,
+    out: str | Path | None = None,
+    db: str | Path | None = None,
     design: TailDesign | None = None,
     margin: float = 0.0,
     transition: str = "synchronized",
@@ -508,7 +508,7 @@ def load_counterexample(path) -> dict:
     return decode_json(data)
 
 
-def replay(path_or_record, *, hooks: dict | None = None) -> ReplayResult:
+def replay(path_or_record: str | Path | dict, *, hooks: dict | None = None) -> ReplayResult:
     """Re-run a counterexample deterministically against the current code.
 
     Parameters
