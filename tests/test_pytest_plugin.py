@@ -138,3 +138,53 @@ def test_the_profiles_are_registered_with_hypothesis():
     for name, values in pytest_plugin.PROFILES.items():
         prof = settings.get_profile(name)
         assert prof.max_examples == values["max_examples"] and prof.print_blob is True
+
+
+FUZZ_PLUGIN = textwrap.dedent(
+    '''
+    from modboat_verify.testing.campaign import Target, Violation
+
+
+    class Odd(Target):
+        description = "numbers must be even (a planted failure)"
+
+        def draw(self, rng):
+            return {"n": int(rng.integers(0, 100))}
+
+        def check(self, ex):
+            return Violation("odd", f"n={ex['n']} is odd", 1.0, "count") if ex["n"] % 2 else None
+    '''
+)
+
+
+def test_a_fuzz_target_declared_by_an_installed_package_is_selectable(tmp_path, venv_python):
+    """Catches ``fuzz --target NAME`` rejecting a target that another package declares as an entry point."""
+    pkg = tmp_path / "oddfuzz"
+    (pkg / "oddfuzz").mkdir(parents=True)
+    (pkg / "oddfuzz" / "__init__.py").write_text(FUZZ_PLUGIN, encoding="utf-8")
+    (pkg / "pyproject.toml").write_text(textwrap.dedent(
+        '''
+        [build-system]
+        requires = ["setuptools>=61"]
+        build-backend = "setuptools.build_meta"
+
+        [project]
+        name = "oddfuzz"
+        version = "0.0.1"
+
+        [project.entry-points."modboat_verify.fuzz_targets"]
+        odd-numbers = "oddfuzz:Odd"
+        '''
+    ), encoding="utf-8")
+    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
+    base = [str(venv_python), "-m", "pip", "install", "-q", "--no-deps", "--disable-pip-version-check"]
+    for extra in (["--no-build-isolation"], []):
+        r = subprocess.run(base + extra + [str(pkg)], capture_output=True, text=True, env=env, timeout=600)
+        if r.returncode == 0:
+            break
+    assert r.returncode == 0, r.stderr
+    proc = subprocess.run([str(venv_python), "-m", "modboat_verify", "fuzz", "--target", "odd-numbers",
+                           "--seconds", "0.5", "--seed", "3", "--quiet"],
+                          capture_output=True, text=True, env=env, cwd=tmp_path, timeout=600)
+    assert proc.returncode == 1, proc.stdout + proc.stderr  # the planted failure was found: the target ran
+    assert "odd-numbers" in proc.stdout and "counterexample [odd-numbers] odd" in proc.stdout, proc.stdout
