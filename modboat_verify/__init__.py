@@ -24,7 +24,7 @@ import sys as _sys
 import types as _types
 
 from ._version import __version__
-from .errors import CommandError, ControlError, DataError, DesignError, LatticeError, ModboatVerifyError
+from .errors import CommandError, ControlError, DataError, DesignError, LatticeError, ModboatVerifyError, ProofError
 from .model.design import TailDesign, wrap_angle
 from .model.lattice import Lattice, config_names, fixed_polyominoes
 from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
@@ -55,6 +55,9 @@ from .proof.certificate import Certificate, certificate_schema
 from .proof.certification import certify
 from .proof.executor import make_executor
 from .proof.sweep import SweepResult, run_sweep
+from .proof.evidence import write_proof
+from .proof.check_proof import ProofCheck, check_proof
+from .kernel.evidence import Cover, cover_region
 from .runtime.decision import Decision
 from .runtime.guard import Guard
 from .runtime.audit import AuditLog, read_audit, summarize
@@ -77,6 +80,12 @@ __all__ = [
     "CommandError",
     "ControlError",
     "DataError",
+    "ProofError",
+    "write_proof",
+    "check_proof",
+    "ProofCheck",
+    "cover_region",
+    "Cover",
     "TailDesign",
     "wrap_angle",
     "Lattice",

@@ -23,6 +23,7 @@ _COMMAND_MODULES = (
     "config",     # config
     "certify",    # certify
     "sweep",      # sweep
+    "check_proof",  # check-proof
     "guard",      # guard serve, audit
     "fuzz",       # fuzz, replay
     "sim",        # sim, experiments

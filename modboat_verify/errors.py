@@ -12,6 +12,7 @@ __all__ = [
     "CommandError",
     "ControlError",
     "DataError",
+    "ProofError",
 ]
 
 
@@ -37,3 +38,7 @@ class ControlError(ModboatVerifyError, ValueError):
 
 class DataError(ModboatVerifyError, ValueError):
     """A measurement file or data set is malformed or cannot be fitted (names the file, line and column)."""
+
+
+class ProofError(ModboatVerifyError, ValueError):
+    """A proof file or certificate that cannot be read (missing, malformed, of an unknown format)."""

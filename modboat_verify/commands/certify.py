@@ -40,9 +40,10 @@ def register(subparsers) -> None:
                    help="declared motor model at cycle changes (default synchronized)")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
     p.add_argument("--out", metavar="DIR",
-                   help="also write certificate.json, a Markdown report and one figure per pair kind to DIR")
+                   help="also write certificate.json, its proof (certificate.proof.npz, for check-proof), a Markdown "
+                        "report and one figure per pair kind to DIR")
     p.add_argument("--name", metavar="STEM",
-                   help="with --out: name the files STEM.json, STEM.md, STEM-collision-<kind>.<format>")
+                   help="with --out: name the files STEM.json, STEM.proof.npz, STEM.md, STEM-collision-<kind>.<format>")
     add_figure_options(p)
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     add_quiet(p)
@@ -122,6 +123,9 @@ def run(args) -> int:
         from ..proof.report import write_report
 
         written = write_report(cert, args.out, stem=args.name, fmt=args.fig_format, dpi=args.dpi)
+        from ..proof.evidence import write_proof
+
+        written.append(write_proof(cert, args.out, stem=args.name, progress=_progress(args.quiet)))
         if not args.quiet:
             print(f"wrote {len(written)} files to {args.out}", file=sys.stderr)
     if args.json:

@@ -1,0 +1,538 @@
+"""``check-proof``: re-check a certificate's leaf evidence with code of its own.
+
+This module and :mod:`.check_outline` are the whole checker.  They import
+numpy, shapely and the standard library, and nothing of this package's
+kernels, region code, obligations or branch and bound (a test reads their
+imports with ``ast`` to keep it so).  What a reader has to trust is this
+code, shapely (GEOS) and the model: the outline, the pair offsets, and how
+the controller's motions make the regions below.
+
+What it checks, for ``DIR/STEM.json`` and ``DIR/STEM.proof.npz``:
+
+1. *Inputs.*  The proof's design sections hash (SHA-256 of their canonical
+   JSON) to the hash the proof and the certificate state; the margin and
+   motor model agree with the certificate; the proof's Lipschitz constant is
+   the design's ``r_max`` (read here from the design).
+2. *Regions, rebuilt here* from the design's outline, amplitude cap
+   ``A_max`` and wake tables (:func:`required_regions`).
+3. *Cover.*  For each obligation the certificate claims holds, the union of
+   its leaf boxes of each pair kind covers each rebuilt region (shapely).
+4. *Leaves.*  At every leaf point the independent evaluator's lower bound
+   (:func:`~modboat_verify.proof.check_outline.clearance_lower_bound`) minus
+   ``r_max * L1radius`` (the largest L1 distance from the point to its box)
+   exceeds the margin; and the value the certificate's kernel claimed lies
+   within the two stated error bounds of the recomputed one.
+
+The answer is *verified*, or every problem found, the first failing leaf or
+gap of each kind named.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import hashlib
+import json
+import math
+import time
+import zipfile
+from pathlib import Path
+
+import numpy as np
+import shapely
+
+from ..errors import ProofError
+from .check_outline import OwnOutline, own_outline, polygon_distance
+
+__all__ = ["ProofError", "ProofCheck", "DesignReading", "read_design", "required_regions", "check_leaves",
+           "check_proof", "load_proof", "CHECKER_N", "PROOF_FORMATS"]
+
+PROOF_FORMATS = ("modboat-verify.proof/1",)
+#: chords per turn of the checker's polygons (error 2 e about 1 um for the paper's tail)
+CHECKER_N = 1024
+_PI = math.pi
+_TOL = 1e-9  # m: slack on comparisons of claimed and recomputed values
+_KINDS = {"vertical": (0.0, -1.0), "horizontal": (1.0, 0.0), "diagonal-right": (1.0, -1.0),
+          "diagonal-left": (-1.0, -1.0)}
+
+
+# ---------------------------------------------------------------------- the design, read here
+@dataclasses.dataclass(frozen=True)
+class DesignReading:
+    """What the checker reads from a design: the outline and what makes the regions."""
+
+    knots: tuple
+    r_t: float
+    r_max: float
+    a_max: float
+    alpha: tuple
+    gamma: tuple
+    sha256: str
+
+    @property
+    def pitch(self) -> float:
+        return 2.0 * self.r_t
+
+    def offset(self, kind: str) -> tuple[float, float]:
+        ux, uy = _KINDS[kind]
+        return (ux * self.pitch + 0.0, uy * self.pitch + 0.0)
+
+    def ratios(self) -> list[float]:
+        """Amplitude ratios a column pair can have: table gamma(k) and alpha(k-1)/alpha(k), k >= 2, distinct."""
+        kmax = max(len(self.alpha), len(self.gamma)) + 1
+        g = lambda k: self.gamma[min(k, len(self.gamma)) - 1]  # noqa: E731 - hold-last
+        a = lambda k: self.alpha[min(k, len(self.alpha)) - 1]  # noqa: E731
+        vals = set()
+        for k in range(2, kmax + 1):
+            vals.add(float(g(k)))
+            vals.add(float(a(k - 1) / a(k)))
+        return sorted(vals, reverse=True)
+
+
+def _num(section: str, key: str, v, positive=True) -> float:
+    if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or (positive and v <= 0):
+        raise ProofError(f"design [{section}] {key}={v!r} must be a positive finite number")
+    return float(v)
+
+
+def read_design(sections: dict) -> DesignReading:
+    """The checker's own reading of design sections (as in a design file, or the proof's copy).
+
+    Only ``[tail]``, ``[waveform] amplitude_max_rad`` and ``[wake]`` matter
+    here; the hash is over every section given.
+
+    Raises
+    ------
+    ProofError
+        A missing section or key, an unknown profile, a non-positive radius.
+    """
+    if not isinstance(sections, dict):
+        raise ProofError(f"design={sections!r} must be a table of sections")
+    try:
+        tail = sections["tail"]
+        wave = sections["waveform"]
+        wake = sections["wake"]
+    except KeyError as exc:
+        raise ProofError(f"design has no [{exc.args[0]}] section") from None
+    r_t = _num("tail", "r_t", tail.get("r_t"))
+    prof = tail.get("profile")
+    if prof == "tent":
+        r_p = _num("tail", "r_p", tail.get("r_p"), positive=False)
+        th = _num("tail", "theta_w", tail.get("theta_w"))
+        r_back = r_t + r_p * (1.0 - _PI / th)
+        if not r_back > 0:
+            raise ProofError(f"design [tail] gives radius {r_back!r} m opposite the tip; it must be positive")
+        knots = ((-_PI, r_back), (0.0, r_t + r_p), (_PI, r_back))
+    elif prof == "piecewise-linear":
+        raw = tail.get("knots")
+        if not isinstance(raw, list) or len(raw) < 2:
+            raise ProofError(f"design [tail] knots={raw!r} must list at least two [delta_rad, r_m] pairs")
+        knots = []
+        for i, k in enumerate(raw):
+            if not isinstance(k, (list, tuple)) or len(k) != 2:
+                raise ProofError(f"design [tail] knots[{i}]={k!r} must be a pair [delta_rad, r_m]")
+            d = k[0]
+            if isinstance(d, bool) or not isinstance(d, (int, float)) or not math.isfinite(d):
+                raise ProofError(f"design [tail] knots[{i}].delta={d!r} must be a finite angle in rad")
+            if abs(abs(d) - _PI) <= 1e-9:  # the design file's snap of +-pi
+                d = math.copysign(_PI, d)
+            knots.append((float(d), _num("tail", f"knots[{i}].r", k[1])))
+        knots = tuple(knots)
+    else:
+        raise ProofError(f"design [tail] profile={prof!r} is unknown to the checker")
+    a_max = _num("waveform", "amplitude_max_rad", wave.get("amplitude_max_rad"))
+    alpha = wake.get("alpha")
+    gamma = wake.get("gamma")
+    for name, tab in (("alpha", alpha), ("gamma", gamma)):
+        if not isinstance(tab, list) or not tab:
+            raise ProofError(f"design [wake] {name}={tab!r} must be a non-empty list")
+        for i, v in enumerate(tab):
+            _num("wake", f"{name}[{i}]", v)
+    if wake.get("beyond_table", "hold-last") != "hold-last":
+        raise ProofError(f"design [wake] beyond_table={wake.get('beyond_table')!r} is unknown to the checker")
+    blob = json.dumps(sections, sort_keys=True, separators=(",", ":")).encode()
+    return DesignReading(knots=knots, r_t=r_t, r_max=max(r for _, r in knots), a_max=a_max,
+                         alpha=tuple(float(v) for v in alpha), gamma=tuple(float(v) for v in gamma),
+                         sha256=hashlib.sha256(blob).hexdigest())
+
+
+# ---------------------------------------------------------------------- the regions, built here
+def _poly(points):
+    """Convex hull of points as a shapely geometry (polygon, segment or point)."""
+    return shapely.multipoints(np.asarray(points, dtype=float)).convex_hull
+
+
+def _fan(a_max: float, r: float) -> list:
+    """Amplitude offsets (front u, rear v) of a column pair: u <= v <= r u (r >= 1), both <= a_max."""
+    if r >= 1:
+        return [(0.0, 0.0), (a_max / r, a_max), (a_max, a_max)]
+    return [(0.0, 0.0), (a_max, r * a_max), (a_max, a_max)]
+
+
+def _boundary_sets(d: DesignReading, kind: str, ratio: float) -> list:
+    """Where a pair can stand at a cycle boundary (cos(wt) = 1): phi0 + A cos(phi0), A in [0, A_max]."""
+    A = d.a_max
+    if kind == "vertical":  # a column shares phi0; its amplitudes lie in the fan
+        f = _fan(A, ratio)
+        return [("column phi0=0", f), ("column phi0=pi", [(_PI - u, _PI - v) for u, v in f])]
+    seg = {0.0: (0.0, A), _PI: (_PI - A, _PI)}
+    out = []
+    for pa in (0.0, _PI):
+        for pb in (0.0, _PI):
+            (a0, a1), (b0, b1) = seg[pa], seg[pb]
+            out.append((f"phi0=({_nm(pa)}, {_nm(pb)})", [(a0, b0), (a1, b0), (a1, b1), (a0, b1)]))
+    return out
+
+
+def _nm(p):
+    return "0" if p == 0.0 else "pi"
+
+
+def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
+    """Per obligation, the ``(pair, label, geometry)`` the leaves must cover, built from the model.
+
+    - H: a horizontal pair, any centrelines ``phi0_a, phi0_b in {0, pi}``, any
+      amplitudes in ``[0, A_max]``, the whole cycle ``c = cos(wt) in [-1, 1]``:
+      ``(phi0_a + cos(phi0_a) A_a c, phi0_b + cos(phi0_b) A_b c)``, i.e. for each
+      centreline pair and each sign of ``c`` the square of side ``A_max``.
+    - V: a column pair shares ``phi0``; the rear amplitude is between 1 and
+      ``r`` times the front one, for every ratio ``r`` in use; the union over
+      the cycle is the fan triangle, per sign of ``c``.
+    - X: at a cycle boundary a pair stands in one of its boundary sets;
+      a ``synchronized`` jump sweeps a segment between two of them, hence the
+      convex hull of each two (one included); ``independent`` sweeps the
+      spanned rectangle, hence the bounding box.
+    - D: settled by ``2 sqrt(2) r_t - 2 r_max > margin`` when that holds
+      (each outline lies in its disc), else the torus for both diagonal kinds.
+
+    Raises
+    ------
+    ProofError
+        A motor model the checker does not know.
+    """
+    if transition not in ("synchronized", "independent"):
+        raise ProofError(f"transition={transition!r}: the checker knows 'synchronized' and 'independent'")
+    A = d.a_max
+    out = {"H": [], "V": [], "X": [], "D": []}
+    for pa in (0.0, _PI):
+        for pb in (0.0, _PI):
+            sa, sb = math.cos(pa), math.cos(pb)
+            for c in (1.0, -1.0):
+                pts = [(pa, pb), (pa + sa * A * c, pb), (pa + sa * A * c, pb + sb * A * c), (pa, pb + sb * A * c)]
+                out["H"].append(("horizontal", f"phi0=({_nm(pa)}, {_nm(pb)}), c={'+' if c > 0 else '-'}", _poly(pts)))
+    for r in d.ratios():
+        for p0 in (0.0, _PI):
+            s = math.cos(p0)
+            for c in (1.0, -1.0):
+                pts = [(p0 + s * c * u, p0 + s * c * v) for u, v in _fan(A, r)]
+                out["V"].append(("vertical", f"ratio {r:.6g}, phi0={_nm(p0)}, c={'+' if c > 0 else '-'}", _poly(pts)))
+    for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
+        sets = _boundary_sets(d, kind, ratio)
+        for i in range(len(sets)):
+            for j in range(i, len(sets)):
+                pts = np.array(list(sets[i][1]) + list(sets[j][1]), dtype=float)
+                if transition == "independent":
+                    lo, hi = pts.min(axis=0), pts.max(axis=0)
+                    pts = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
+                lab = f"{kind}{'' if kind == 'horizontal' else f' ratio {ratio:.6g}'}: {sets[i][0]} -> {sets[j][0]}"
+                out["X"].append((kind, lab, _poly(pts)))
+    bound = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max
+    if not bound > margin:
+        sq = _poly([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])
+        out["D"] = [(k, "all angles [-pi, pi]^2", sq) for k in ("diagonal-right", "diagonal-left")]
+    return out
+
+
+# ---------------------------------------------------------------------- leaves
+def l1_radius(box: np.ndarray, point: np.ndarray) -> np.ndarray:
+    """Largest L1 distance (rad) from each point to a point of its box."""
+    return (np.maximum(point[:, 0] - box[:, 0], box[:, 2] - point[:, 0])
+            + np.maximum(point[:, 1] - box[:, 1], box[:, 3] - point[:, 1]))
+
+
+def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, value, margin: float, *,
+                 kernel_error: float, labels=None) -> tuple[list[str], dict]:
+    """Recompute every leaf of one pair kind; the problems found (first of each kind) and figures.
+
+    Parameters
+    ----------
+    d : DesignReading
+    outline : OwnOutline
+    kind : str
+    box : ndarray (n, 4), point (n, 2), value (n,)
+        Leaves as the proof gives them (rad, rad, m).
+    margin : float, m
+    kernel_error : float, m
+        The error bound the proof's kernel states (for the consistency check only).
+    labels : sequence of str, optional
+        A name per leaf for messages.
+    """
+    problems = []
+    n = len(value)
+    if n == 0:
+        return problems, {"leaves": 0, "least_bound_m": None, "least_clearance_m": None}
+    name = (lambda i: labels[i]) if labels is not None else (lambda i: f"leaf {i}")
+    finite = np.all(np.isfinite(box), axis=1) & np.all(np.isfinite(point), axis=1) & np.isfinite(value)
+    shaped = finite & (box[:, 0] < box[:, 2]) & (box[:, 1] < box[:, 3])
+    inside = shaped & (box[:, 0] <= point[:, 0]) & (point[:, 0] <= box[:, 2]) & (box[:, 1] <= point[:, 1]) \
+        & (point[:, 1] <= box[:, 3])
+    if not inside.all():
+        i = int(np.nonzero(~inside)[0][0])
+        problems.append(f"{name(i)} ({kind}): box {box[i].tolist()} rad with point {point[i].tolist()} rad is "
+                        "malformed (non-finite, empty, or the point outside its box)")
+    ok = np.nonzero(inside)[0]
+    pts = point[ok]
+    dist = polygon_distance(outline, d.offset(kind), pts[:, 0], pts[:, 1])
+    err = 2.0 * outline.chord_error + 1e-12
+    lower = dist - err - d.r_max * l1_radius(box[ok], pts)
+    bad = lower <= margin
+    if bad.any():
+        j = int(np.argmin(np.where(bad, lower, np.inf)))
+        i = int(ok[j])
+        problems.append(
+            f"{name(i)} ({kind}) does not close: at ({pts[j, 0]:.6f}, {pts[j, 1]:.6f}) rad the checker finds "
+            f"clearance {dist[j] * 1e3:.6f} mm, minus its error {err * 1e3:.6f} mm and r_max x L1 radius "
+            f"{d.r_max * l1_radius(box[i:i + 1], point[i:i + 1])[0] * 1e3:.6f} mm = {lower[j] * 1e3:.6f} mm, "
+            f"not above the margin {margin * 1e3:g} mm ({int(bad.sum())} leaves fail)")
+    claimed = value[ok]
+    gap = claimed - dist  # the kernel's value should lie in [true, true + kernel_error], ours in [true, true + 2e]
+    off = (gap < -err - _TOL) | (gap > kernel_error + _TOL)
+    if off.any():
+        j = int(np.argmax(np.where(off, np.abs(gap), -np.inf)))
+        i = int(ok[j])
+        problems.append(
+            f"{name(i)} ({kind}): the certificate's kernel claimed {claimed[j] * 1e3:.6f} mm at "
+            f"({pts[j, 0]:.6f}, {pts[j, 1]:.6f}) rad, the checker finds {dist[j] * 1e3:.6f} mm: they differ by "
+            f"{gap[j] * 1e3:+.6f} mm, outside the stated error bounds (kernel {kernel_error * 1e3:.6f} mm, "
+            f"checker {err * 1e3:.6f} mm) ({int(off.sum())} leaves disagree)")
+    return problems, {"leaves": int(n), "least_bound_m": float(lower.min()) if len(lower) else None,
+                      "least_clearance_m": float((dist - err).min()) if len(dist) else None,
+                      "largest_disagreement_m": float(np.abs(gap).max()) if len(gap) else 0.0}
+
+
+def check_cover(geoms: list, box: np.ndarray, kind: str, obligation: str) -> list[str]:
+    """Whether the union of the leaf boxes covers every region geometry; the first gap of each uncovered region."""
+    if len(box):
+        union = shapely.union_all(shapely.box(box[:, 0], box[:, 1], box[:, 2], box[:, 3]))
+    else:
+        union = shapely.Polygon()
+    problems = []
+    for label, g in geoms:
+        if union.covers(g):
+            continue
+        gap = g.difference(union)
+        p = gap.representative_point() if not gap.is_empty else g.representative_point()
+        problems.append(f"{obligation}: region {label!r} ({kind}) is not covered by its leaves: no leaf holds "
+                        f"({p.x:.6f}, {p.y:.6f}) rad")
+        break
+    return problems
+
+
+# ---------------------------------------------------------------------- files
+def load_proof(path) -> tuple[dict, dict]:
+    """``(meta, arrays)`` of a ``.proof.npz`` file; ProofError if it cannot be read."""
+    p = Path(path)
+    if not p.is_file():
+        raise ProofError(f"proof file {str(p)!r} does not exist")
+    try:
+        with np.load(p, allow_pickle=False) as z:
+            data = {k: z[k] for k in z.files}
+    except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+        raise ProofError(f"proof file {str(p)!r} cannot be read: {exc}") from None
+    need = ("meta", "box", "point", "value", "lipschitz", "region")
+    missing = [k for k in need if k not in data]
+    if missing:
+        raise ProofError(f"proof file {str(p)!r} lacks {missing}")
+    try:
+        meta = json.loads(str(data["meta"]))
+    except (ValueError, RecursionError) as exc:
+        raise ProofError(f"proof file {str(p)!r}: meta is not JSON ({exc})") from None
+    if not isinstance(meta, dict) or meta.get("format") not in PROOF_FORMATS:
+        fmt = meta.get("format") if isinstance(meta, dict) else None
+        raise ProofError(f"proof file {str(p)!r} has format {fmt!r}; this checker reads {list(PROOF_FORMATS)}")
+    n = len(data["value"])
+    shapes = {"box": (n, 4), "point": (n, 2), "value": (n,), "lipschitz": (n,), "region": (n,)}
+    for k, s in shapes.items():
+        if data[k].shape != s or data[k].dtype.kind not in ("f" if k != "region" else "iu"):
+            raise ProofError(f"proof file {str(p)!r}: {k} has shape {data[k].shape} dtype {data[k].dtype}; "
+                             f"expected {s}")
+    return meta, {k: data[k] for k in shapes}
+
+
+@dataclasses.dataclass
+class ProofCheck:
+    """The checker's answer.
+
+    Attributes
+    ----------
+    verified : bool
+    problems : list of str
+        Empty when verified; otherwise what failed, first failing leaf or gap of each kind.
+    obligations : dict
+        Per obligation: ``status`` (``verified``, ``bound``, ``failed``, ``not claimed``) and leaf counts.
+    seconds : float
+    leaves : int
+    """
+
+    verified: bool
+    problems: list
+    obligations: dict
+    seconds: float
+    leaves: int
+    checker: dict
+
+    def summary(self) -> str:
+        head = "VERIFIED" if self.verified else "FAILED"
+        lines = [f"check-proof: {head} ({self.leaves} leaves, {self.seconds:.1f} s; checker polygons "
+                 f"{self.checker['n_vertices']} vertices, error {self.checker['error_m'] * 1e6:.3f} um)"]
+        for oid, o in self.obligations.items():
+            extra = f", {o['leaves']} leaves" if o.get("leaves") else ""
+            if o.get("least_clearance_m") is not None:
+                extra += (f", least clearance at a leaf point {o['least_clearance_m'] * 1e3:.3f} mm, least "
+                          f"bound over a leaf {o['least_bound_m'] * 1e3:.4f} mm"
+                          if o["status"] != "bound" else f", disc bound {o['least_bound_m'] * 1e3:.3f} mm")
+            lines.append(f"  {oid}: {o['status']}{extra}")
+        for p in self.problems:
+            lines.append(f"  problem: {p}")
+        return "\n".join(lines)
+
+
+def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHECKER_N) -> ProofCheck:
+    """Re-check ``DIR/STEM.json`` against ``DIR/STEM.proof.npz`` with the independent checker.
+
+    Parameters
+    ----------
+    certificate_json : path-like
+        The certificate (its design hash, margin, motor model and claims).
+    proof : path-like, optional
+        The proof file; default next to the certificate (``STEM.proof.npz``).
+    design_file : path-like, optional
+        A design TOML the proof must be about (compared in what the claims depend on).
+    n : int
+        Chords per turn of the checker's polygons.
+
+    Returns
+    -------
+    ProofCheck
+
+    Raises
+    ------
+    ProofError
+        A file that is missing or cannot be read.
+    """
+    t0 = time.perf_counter()
+    cpath = Path(certificate_json)
+    if not cpath.is_file():
+        raise ProofError(f"certificate {str(cpath)!r} does not exist")
+    try:
+        cert = json.loads(cpath.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:
+        raise ProofError(f"certificate {str(cpath)!r} is not readable JSON: {exc}") from None
+    if not isinstance(cert, dict) or not isinstance(cert.get("design"), dict) or "obligations" not in cert:
+        raise ProofError(f"certificate {str(cpath)!r} lacks its design or obligations")
+    ppath = Path(proof) if proof is not None else cpath.with_name(
+        (cpath.name[:-5] if cpath.name.endswith(".json") else cpath.name) + ".proof.npz")
+    meta, arr = load_proof(ppath)
+    problems: list[str] = []
+
+    d = read_design(meta.get("design"))
+    if d.sha256 != meta.get("design_sha256"):
+        problems.append(f"the proof's design sections hash to {d.sha256[:12]}, not to the stated "
+                        f"{str(meta.get('design_sha256'))[:12]}")
+    cert_hash = cert["design"].get("sha256")
+    if d.sha256 != cert_hash:
+        problems.append(f"the proof is about design {d.sha256[:12]}, the certificate about {str(cert_hash)[:12]}")
+    if design_file is not None:
+        problems += _compare_design_file(d, design_file)
+    margin = meta.get("margin_m")
+    if not isinstance(margin, (int, float)) or isinstance(margin, bool) or not math.isfinite(margin) or margin < 0:
+        raise ProofError(f"proof margin_m={margin!r} must be a finite length >= 0")
+    if margin != cert.get("margin_m"):
+        problems.append(f"the proof's margin {margin!r} m differs from the certificate's {cert.get('margin_m')!r} m")
+    transition = meta.get("transition")
+    if transition != cert.get("transition"):
+        problems.append(f"the proof's motor model {transition!r} differs from the certificate's "
+                        f"{cert.get('transition')!r}")
+    r_claim = meta.get("r_max_m")
+    if r_claim != d.r_max:
+        problems.append(f"the proof used r_max = {r_claim!r} m but the design's largest radius is {d.r_max!r} m")
+    kerr = meta.get("kernel_error_m")
+    if not isinstance(kerr, (int, float)) or isinstance(kerr, bool) or not 0 <= kerr < 1e-3:
+        raise ProofError(f"proof kernel_error_m={kerr!r} must be a small length >= 0")
+    rows = meta.get("regions")
+    if not isinstance(rows, list):
+        raise ProofError("proof regions must be a list")
+    reg = arr["region"].astype(np.int64)
+    if len(reg) and (reg.min() < 0 or reg.max() >= len(rows)):
+        raise ProofError("proof leaves name regions that do not exist")
+    own = [r.get("obligation") if isinstance(r, dict) else None for r in rows]
+    kinds = [r.get("pair") if isinstance(r, dict) else None for r in rows]
+    leaf_obl = np.array(own, dtype=object)[reg] if len(reg) else np.array([], dtype=object)
+    leaf_kind = np.array(kinds, dtype=object)[reg] if len(reg) else np.array([], dtype=object)
+
+    lip = arr["lipschitz"]
+    l1 = l1_radius(arr["box"], arr["point"])
+    short = lip < d.r_max * l1 * (1 - 1e-12)
+    if short.any():
+        i = int(np.nonzero(short)[0][0])
+        problems.append(f"leaf {i}: the proof's Lipschitz term {lip[i] * 1e3:.6f} mm is below r_max x L1 radius "
+                        f"= {d.r_max * l1[i] * 1e3:.6f} mm ({int(short.sum())} leaves)")
+
+    outline = own_outline(d.knots, n=n)
+    claims = {o.get("id"): bool(o.get("holds")) for o in cert["obligations"] if isinstance(o, dict)}
+    need = required_regions(d, transition if transition in ("synchronized", "independent") else "synchronized",
+                            margin) if transition in ("synchronized", "independent") else None
+    if need is None:
+        raise ProofError(f"proof transition={transition!r}: the checker knows 'synchronized' and 'independent'")
+    summary = {}
+    for oid in ("H", "V", "X", "D"):
+        if not claims.get(oid):
+            summary[oid] = {"status": "not claimed", "leaves": 0}
+            continue
+        if oid == "D" and not need["D"]:
+            bound = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max
+            summary[oid] = {"status": "bound", "leaves": 0, "least_bound_m": bound, "least_clearance_m": bound}
+            continue
+        mine = leaf_obl == oid
+        found: list[str] = []
+        least = math.inf
+        least_c = math.inf
+        for kind in sorted({k for k, _, _ in need[oid]}):
+            sel = np.nonzero(mine & (leaf_kind == kind))[0]
+            geoms = [(lab, g) for k, lab, g in need[oid] if k == kind]
+            found += check_cover(geoms, arr["box"][sel], kind, oid)
+            labels = [f"{oid} leaf {int(i)}" for i in sel]
+            p, fig = check_leaves(d, outline, kind, arr["box"][sel], arr["point"][sel], arr["value"][sel], margin,
+                                  kernel_error=float(kerr), labels=labels)
+            found += [f"{oid}: {x}" for x in p]
+            if fig["least_bound_m"] is not None:
+                least = min(least, fig["least_bound_m"])
+                least_c = min(least_c, fig["least_clearance_m"])
+        problems += found
+        summary[oid] = {"status": "failed" if found else "verified", "leaves": int(mine.sum()),
+                        "least_bound_m": None if least == math.inf else least,
+                        "least_clearance_m": None if least_c == math.inf else least_c}
+    unknown = sorted({o for o in own if o not in ("H", "V", "X", "D")}, key=str)
+    if unknown:
+        problems.append(f"the proof has regions of unknown obligations {unknown}")
+    return ProofCheck(verified=not problems, problems=problems, obligations=summary,
+                      seconds=time.perf_counter() - t0, leaves=int(len(arr["value"])),
+                      checker={"n_vertices": outline.n_vertices, "error_m": 2.0 * outline.chord_error + 1e-12})
+
+
+def _compare_design_file(d: DesignReading, path) -> list[str]:
+    import tomllib
+
+    p = Path(path)
+    try:
+        data = tomllib.loads(p.read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
+        raise ProofError(f"design file {str(p)!r} cannot be read: {exc}") from None
+    base = {"waveform": {"amplitude_max_rad": 2.5}, "wake": {"alpha": [1.0, 0.72, 0.67], "gamma": [1.0, 1.49, 1.07]}}
+    sections = {s: {**base.get(s, {}), **(data.get(s) or {})} for s in ("tail", "waveform", "wake")}
+    f = read_design(sections)
+    out = []
+    for field in ("knots", "r_t", "a_max", "alpha", "gamma"):
+        a, b = getattr(f, field), getattr(d, field)
+        if a != b:
+            out.append(f"the proof's design differs from {p.name} in {field}: {b!r} in the proof, {a!r} in the file")
+    return out
