@@ -10,7 +10,7 @@ from hypothesis import given
 from hypothesis import strategies as st
 
 from modboat_verify import ControlError, Lattice, LatticeError, TailDesign, fixed_polyominoes
-from modboat_verify.model.lattice import NEIGHBOUR_KINDS, PAPER_CONFIGS, POLYOMINO_COUNTS, config_names
+from modboat_verify.model.lattice import FIGURE_CONFIGS, NEIGHBOUR_KINDS, PAPER_CONFIGS, POLYOMINO_COUNTS, config_names
 from modboat_verify.testing.strategies import lattices
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -138,7 +138,7 @@ def test_one_column_is_valid_but_not_controllable():
 
 
 def test_embedded_names_and_files():
-    assert set(config_names()) == set(PAPER_CONFIGS)
+    assert set(config_names()) == set(PAPER_CONFIGS) | set(FIGURE_CONFIGS)
     L = Lattice.from_file("L")
     assert L == Lattice.from_ascii("#.\n#.\n#.\n##")
     assert Lattice.from_file(ROOT / "geometry" / "configs" / "L.txt") == L
@@ -169,7 +169,7 @@ def test_geometry_and_package_configs_are_byte_identical():
     pkg = ROOT / "modboat_verify" / "data" / "configs"
     geo_files = sorted(p.name for p in geo.glob("*.txt"))
     assert geo_files == sorted(p.name for p in pkg.glob("*.txt"))
-    assert geo_files == sorted(f"{n}.txt" for n in PAPER_CONFIGS)
+    assert geo_files == sorted(f"{n}.txt" for n in PAPER_CONFIGS + FIGURE_CONFIGS)
     for name in geo_files:
         assert (geo / name).read_bytes() == (pkg / name).read_bytes(), name
 

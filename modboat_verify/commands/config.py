@@ -27,7 +27,7 @@ def register(subparsers) -> None:
         metavar=("F", "TAU"),
         help="allocate surge force F (N) and yaw torque TAU (N m)",
     )
-    p.add_argument("--wake-rule", choices=("amplitude", "thrust"), default="amplitude")
+    p.add_argument("--wake-rule", choices=("amplitude", "thrust", "none"), default="amplitude")
     p.add_argument("--wake-direction", choices=("forward", "travel"), default="forward")
     p.add_argument("--json", action="store_true", help="print JSON (SI units, unit in every key)")
     p.set_defaults(func=run)

@@ -88,6 +88,27 @@ def register(subparsers) -> None:
     i.add_argument("--design", metavar="D")
     i.set_defaults(func=run_impulse)
 
+    c = sub.add_parser(
+        "calibrate",
+        help="fit the simulator's unknowns to the paper's parallel rows; report the held-out non-parallel rows",
+        description=(
+            "Least squares on log(sim / paper) of the table cells of the training rows (default the four parallel "
+            "configurations) over thrust slope scale, added mass, added inertia and yaw-drag scale; then runs the "
+            "held-out rows with the calibrated and the uncalibrated plant and prints them next to the paper."
+        ),
+    )
+    c.add_argument("--train", nargs="+", metavar="NAME", help="training configurations (default parallel-2..5)")
+    c.add_argument("--held-out", nargs="+", metavar="NAME", help="held-out configurations (default the non-parallel)")
+    c.add_argument("--repeats", type=int, default=1, help="runs per cell and step size during the fit (default 1)")
+    c.add_argument("--report-repeats", type=int, default=3,
+                   help="runs per cell and step size for the reported rows (default 3)")
+    c.add_argument("--max-evals", type=int, default=40, help="plant evaluations of the fit (default 40)")
+    c.add_argument("--seed", type=int, default=0)
+    c.add_argument("--out", metavar="FILE.json", help="write the fit and the held-out rows as JSON")
+    c.add_argument("--json", action="store_true")
+    c.add_argument("--quiet", action="store_true", help="no progress on stderr")
+    c.set_defaults(func=run_calibrate)
+
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
 
 
@@ -197,7 +218,7 @@ def run_calibrate(args) -> int:
         kw["train"] = tuple(args.train)
     if args.held_out:
         kw["held_out"] = tuple(args.held_out)
-    out = calibrate(repeats=args.repeats, max_evals=args.max_evals, seed=args.seed, progress=progress, **kw)
+    out = calibrate(repeats=args.repeats, held_out_repeats=args.report_repeats, max_evals=args.max_evals, seed=args.seed, progress=progress, **kw)
     if args.out:
         with open(args.out, "w", encoding="utf-8") as fh:
             json.dump(_jsonable(out), fh, indent=1)

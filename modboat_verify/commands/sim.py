@@ -83,7 +83,14 @@ def register(subparsers) -> None:
     e.add_argument("--repeats", type=int, default=5, help="runs per configuration, protocol and step (default 5)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--configs", nargs="+", metavar="NAME", help="a subset of the paper's configurations")
-    e.add_argument("--no-variants", action="store_true", help="skip the mismatched-drag and sensitivity runs")
+    e.add_argument("--no-variants", action="store_true",
+                   help="skip the mismatched-drag, sensitivity, no-wake and six-boat runs")
+    e.add_argument("--no-variation", action="store_true",
+                   help="repeats differ by seeded noise only (default: tank-like variation of start state, thrust, "
+                        "drag and disturbances per run)")
+    e.add_argument("--plant", choices=("tank", "calibrated"), default="tank",
+                   help="the simulated water: 'tank' (uncalibrated, default) or 'calibrated' (fitted to the paper's "
+                        "parallel rows by 'identify calibrate')")
     e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
     e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here")
     e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
@@ -256,12 +263,28 @@ def run_experiments_cmd(args) -> int:
         if not args.quiet and not args.json and getattr(bar, "disable", True):
             print(msg, file=sys.stderr)
 
+    plant = None
+    if args.plant == "calibrated":
+        from ..sim.calibrate import calibrated_plant
+
+        plant = calibrated_plant()
     try:
-        out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design,
-                              variants=not args.no_variants, progress=say, on_run=on_run)
+        out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design, plant=plant,
+                              variants=not args.no_variants, progress=say, on_run=on_run,
+                              vary=not args.no_variation)
     finally:
         bar.close()
     text = format_tables(out)
+    if not args.no_variants:
+        from ..sim.plant import Plant
+        from ..sim.supplement import format_supplement, run_supplement
+        from ..sim.variation import TankVariation
+
+        out["supplement"] = run_supplement(repeats=args.repeats, seed=args.seed, design=design,
+                                           plant=plant if plant is not None else Plant.tank(),
+                                           variation=None if args.no_variation else TankVariation(),
+                                           progress=say)
+        text += "\n\n" + "\n".join(format_supplement(out["supplement"]))
     if args.out:
         d = Path(args.out)
         d.mkdir(parents=True, exist_ok=True)

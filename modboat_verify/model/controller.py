@@ -12,7 +12,9 @@ Choices the paper leaves open (all parameters, documented in ``docs/model.md``):
 - ``wake_rule``: ``"amplitude"`` is the paper's ``A = f0^-1(|f|) / alpha(k)``;
   ``"thrust"`` inverts the thrust map at the wake-reduced demand,
   ``A = f0^-1(|f| / alpha(k))``, which is exact for ``f0(A) = k (A - A_dz)``
-  (the paper's rule is exact only for a map through the origin).
+  (the paper's rule is exact only for a map through the origin);
+  ``"none"`` leaves the wake out, ``A = f0^-1(|f|)`` for every boat (the
+  paper's footnote experiment "without hydrodynamic modelling").
 - dead zone: ``f0^-1(f) = A_dz + f / k_thrust`` for ``f > zero_force_n``;
   ``A = 0`` for ``|f| <= zero_force_n`` (default ``0.0``: only an exactly
   zero force stops the boat; any other force, however small, gets at least
@@ -42,7 +44,7 @@ from .lattice import Lattice
 
 __all__ = ['Observation', 'Setpoint', 'CollectiveController', 'WAKE_RULES', 'WAKE_DIRECTIONS', 'wake_ks', 'amplitudes_for_forces', 'command_for_forces', 'command_for_wrench', 'inverse_thrust']
 
-WAKE_RULES = ("amplitude", "thrust")
+WAKE_RULES = ("amplitude", "thrust", "none")
 WAKE_DIRECTIONS = ("forward", "travel")
 
 
@@ -153,9 +155,10 @@ def amplitudes_for_forces(
     design : TailDesign
     forces : ndarray, shape (N,), N
         Module forces in boat order (e.g. from :func:`allocate`).
-    wake_rule : {"amplitude", "thrust"}
+    wake_rule : {"amplitude", "thrust", "none"}
         ``"amplitude"``: ``A = f0^-1(|f|) / alpha(k)`` (the paper);
-        ``"thrust"``: ``A = f0^-1(|f| / alpha(k))``.
+        ``"thrust"``: ``A = f0^-1(|f| / alpha(k))``; ``"none"``: no wake
+        compensation, ``A = f0^-1(|f|)``.
     wake_direction : {"forward", "travel"}
         How ``k`` is counted (see :func:`wake_ks`).
     zero_force_n : float, N
@@ -196,7 +199,9 @@ def amplitudes_for_forces(
     ks = wake_ks(lattice, phi0, wake_direction=wake_direction)
     alpha = np.array([design.alpha_of(int(k)) for k in ks], dtype=float)
     mag = np.abs(f)
-    if wake_rule == "amplitude":
+    if wake_rule == "none":
+        amp = inverse_thrust(mag, design, zero_force_n=zero_force_n)
+    elif wake_rule == "amplitude":
         amp = inverse_thrust(mag, design, zero_force_n=zero_force_n) / alpha
     else:
         # Threshold on the delivered force |f|, not on |f|/alpha, so both rules stop the same boats.
@@ -236,7 +241,9 @@ class CollectiveController:
         At least two columns wide.
     design : TailDesign, optional
         Default the paper's.
-    wake_rule : {"amplitude", "thrust"}
+    wake_rule : {"amplitude", "thrust", "none"}
+        How the wake enters the amplitudes (see :func:`amplitudes_for_forces`);
+        ``"none"`` is the controller without a wake model.
     wake_direction : {"forward", "travel"}
     drag : DragCoefficients, optional
         Override the drag-by-projection coefficients (e.g. the paper's

@@ -31,7 +31,7 @@ from ..errors import ControlError, LatticeError
 if TYPE_CHECKING:  # annotations only: the model's design module
     from .design import TailDesign
 
-__all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'PAPER_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
+__all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'PAPER_CONFIGS', 'FIGURE_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
 
 # The paper's values (docs/conventions.md §4, Table "Mass and inertia" N = 1; Table "Tail parameters").
 _PAPER_R_T = 0.0762  # m
@@ -46,7 +46,8 @@ NEIGHBOUR_KINDS: dict[str, tuple[int, int]] = {
     "diagonal-left": (-1, -1),  # (front-right, rear-left)
 }
 
-#: The embedded configurations (``modboat_verify/data/configs/<name>.txt``).
+#: The configurations of the paper's tables and drag figure (certify's default sweep), embedded as
+#: ``modboat_verify/data/configs/<name>.txt``.
 PAPER_CONFIGS = (
     "parallel-2",
     "parallel-3",
@@ -62,6 +63,8 @@ PAPER_CONFIGS = (
     "4LT",
     "4LW",
 )
+#: Embedded configurations beyond the tables: the six-boat raft of the paper's Figs. 1 and 6.
+FIGURE_CONFIGS = ("six",)
 
 #: Number of fixed polyominoes with n cells (OEIS A001168), n = 1..10.
 POLYOMINO_COUNTS = (1, 2, 6, 19, 63, 216, 760, 2725, 9910, 36446)

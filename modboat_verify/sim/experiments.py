@@ -245,6 +245,8 @@ def run_protocol(
     drag=None,
     repeat: int = 0,
     keep_result: bool = False,
+    wake_rule: str = "amplitude",
+    initial_offset=None,
     **sim_kwargs,
 ) -> ExperimentRun:
     """Run one protocol on one configuration and compute its metrics.
@@ -267,6 +269,10 @@ def run_protocol(
         Controller drag override (the mismatched-drag variant).
     keep_result : bool
         Keep the :class:`SimResult` on the returned run.
+    wake_rule : {"amplitude", "thrust", "none"}
+        The controller's wake rule (``"none"``: no wake model).
+    initial_offset : sequence of 6 float, optional
+        Start-state offset (see :meth:`Simulator.run`).
     **sim_kwargs
         Passed to :class:`Simulator` (``tank``, ``guard``, ``transition``, ...).
 
@@ -282,9 +288,9 @@ def run_protocol(
     plant = plant if plant is not None else Plant.tank()
     mocap = mocap if mocap is not None else MotionCapture.optitrack()
     seconds = DEFAULT_SECONDS[protocol] if seconds is None else seconds
-    ctl = CollectiveController(lat, d, drag=drag)
+    ctl = CollectiveController(lat, d, drag=drag, wake_rule=wake_rule)
     sim = Simulator(lat, d, controller=ctl, plant=plant, mocap=mocap, seed=seed, **sim_kwargs)
-    res = sim.run(protocol_setpoints(protocol, step), seconds)
+    res = sim.run(protocol_setpoints(protocol, step), seconds, initial_offset=initial_offset)
     met = run_metrics(res, protocol, step)
     return ExperimentRun(lat.name or "custom", protocol, float(step), repeat, seed, met, res if keep_result else None)
 
@@ -304,6 +310,7 @@ def run_experiments(
     variants: bool = True,
     progress=None,
     on_run=None,
+    vary: bool = True,
 ) -> dict:
     """The paper's whole protocol, with repeats and seeded noise, and the tables.
 
@@ -317,6 +324,10 @@ def run_experiments(
         Default the nine configurations of the paper's tables.
     design, plant, mocap : optional
         As for :func:`run_protocol`.
+    vary : bool
+        Repeats differ as tank runs do (:class:`~.variation.TankVariation`:
+        start state, thrust, drag, flip disturbances drawn per run); False:
+        only the seeded noise differs.
     variants : bool
         Also run the mismatched-drag variant (``parallel-5`` with the
         ``parallel-2`` coefficients) next to its matched baseline.
@@ -331,7 +342,11 @@ def run_experiments(
     dict
         ``runs`` (list of run dicts), ``tables`` (sim IQRs next to the
         paper's, in the paper's layout), ``variants``, ``findings`` (guard
-        interventions, contacts), ``elapsed_s``.
+        interventions, contacts), ``significance`` (:mod:`.significance`:
+        the paper's marks tested on the table runs), ``plant`` (its name),
+        ``variation``, ``elapsed_s``.  The experiments the paper reports
+        without a table are in :mod:`.supplement` (``experiments`` on the
+        command line runs them too).
 
     Examples
     --------
@@ -347,6 +362,11 @@ def run_experiments(
     for c in configs:
         if c not in PAPER_CONFIGS:
             raise ValueError(f"config {c!r} is not one of the paper's experiment configurations {PAPER_CONFIGS}")
+    from .variation import TankVariation
+
+    base_plant = plant if plant is not None else Plant.tank()
+    variation = TankVariation() if vary else None
+    plant_label = "tank (uncalibrated)" if base_plant.name == "tank" else base_plant.name
     t0 = time.perf_counter()
     total = len(configs) * sum(len(DEFAULT_STEPS[p]) for p in PROTOCOLS) * repeats
     if variants:
@@ -365,15 +385,20 @@ def run_experiments(
             for si, step in enumerate(DEFAULT_STEPS[proto]):
                 for rep in range(repeats):
                     s = _seed(seed, PAPER_CONFIGS.index(cfg), pi_, si, rep)
-                    runs.append(run_protocol(cfg, proto, step, design=design, seed=s, plant=plant, mocap=mocap,
-                                             repeat=rep))
+                    pl, off = variation.draw(base_plant, s) if variation is not None else (plant, None)
+                    runs.append(run_protocol(cfg, proto, step, design=design, seed=s, plant=pl, mocap=mocap,
+                                             repeat=rep, initial_offset=off))
                     tick()
         if progress is not None:
             progress(f"{cfg}: {len(PROTOCOLS) * 2 * repeats} runs done ({time.perf_counter() - t0:.1f} s)")
-    out = {"repeats": repeats, "seed": seed, "configs": list(configs), "runs": [r.to_dict() for r in runs]}
+    out = {"repeats": repeats, "seed": seed, "configs": list(configs), "runs": [r.to_dict() for r in runs],
+           "plant": plant_label, "variation": variation.to_dict() if variation is not None else None}
     out["tables"] = _tables(runs)
     out["variants"] = _variants(repeats, seed, design, plant, mocap, tick) if variants else {}
     out["findings"] = _findings(runs)
+    from .significance import significance
+
+    out["significance"] = significance(runs)
     out["elapsed_s"] = time.perf_counter() - t0
     return out
 
@@ -568,6 +593,13 @@ def format_tables(out: dict) -> str:
             f"runs never reaching 0.9 of the step: {f['runs_not_reaching_0.9']}"
             if f["least_clearance_m"] is not None else f"Loop findings: {f}"
         )
+    if out.get("significance"):
+        from .significance import format_significance
+
+        lines += ["", *format_significance(out["significance"])]
     if "elapsed_s" in out:
-        lines.append(f"({out['repeats']} repeats per cell and step size, seed {out['seed']}, {out['elapsed_s']:.1f} s)")
+        var = "tank-like variation of start state, thrust, drag and disturbances" if out.get("variation") else \
+            "seeded noise only"
+        lines.append(f"(plant: {out.get('plant', 'tank (uncalibrated)')}; {out['repeats']} repeats per cell and step "
+                     f"size, {var}; seed {out['seed']}, {out['elapsed_s']:.1f} s)")
     return "\n".join(lines)

@@ -63,6 +63,13 @@ class Plant:
         Hydrodynamic added mass and yaw inertia as fractions of ``m`` and
         ``I`` (the water the raft drags along; the controller's model has
         none).  Default 0.
+    yaw_drag_scale : float
+        Multiplies ``C_R`` only (on top of ``drag_scale``): the tank's yaw
+        damping while turning under power, which the impulse-fit table may
+        not hold.  Default 1.
+    name : str
+        What the plant is called in tables and figures (``"ideal"``,
+        ``"tank"``, ``"calibrated"``, ...).
 
     Examples
     --------
@@ -84,6 +91,8 @@ class Plant:
     motor_speed: float = 10.0
     added_mass: float = 0.0
     added_inertia: float = 0.0
+    yaw_drag_scale: float = 1.0
+    name: str = "custom"
 
     def __post_init__(self):
         for f in ("c_l", "c_r", "c_s"):
@@ -102,13 +111,17 @@ class Plant:
         object.__setattr__(self, "motor_speed", _num("motor_speed", self.motor_speed, lo=0.0, lo_open=True))
         object.__setattr__(self, "added_mass", _num("added_mass", self.added_mass, lo=0.0, hi=10.0))
         object.__setattr__(self, "added_inertia", _num("added_inertia", self.added_inertia, lo=0.0, hi=10.0))
+        object.__setattr__(self, "yaw_drag_scale",
+                           _num("yaw_drag_scale", self.yaw_drag_scale, lo=0.0, lo_open=True, hi=1000.0))
+        if not isinstance(self.name, str) or len(self.name) > 200:
+            raise ValueError(f"name={self.name!r} must be a string of at most 200 characters")
         if self.wake not in WAKE_MODELS:
             raise ValueError(f"wake={self.wake!r} is unknown; choose one of {', '.join(WAKE_MODELS)}")
 
     @classmethod
     def ideal(cls) -> "Plant":
         """The controller's own model, noiseless: projection drag, the design's thrust map, no disturbances."""
-        return cls()
+        return cls(name="ideal")
 
     @classmethod
     def tank(cls) -> "Plant":
@@ -119,6 +132,7 @@ class Plant:
             switch_force_n=0.05,
             switch_torque_nm=0.002,
             switch_noise=0.3,
+            name="tank",
         )
 
     def drag(self, lattice: Lattice, design: TailDesign) -> tuple[float, float, float]:
@@ -129,7 +143,7 @@ class Plant:
         c_l = self.c_l if self.c_l is not None else proj.c_l
         c_r = self.c_r if self.c_r is not None else proj.c_r
         c_s = self.c_s if self.c_s is not None else drag_at_width(design.drag_c_l, lattice.width_y, degree=1)[0]
-        return c_l * self.drag_scale, c_r * self.drag_scale, c_s * self.drag_scale
+        return c_l * self.drag_scale, c_r * self.drag_scale * self.yaw_drag_scale, c_s * self.drag_scale
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)

@@ -452,7 +452,7 @@ class Simulator:
         return int(rows[0]) if rows.size else None
 
     # -------------------------------------------------------------- run
-    def run(self, setpoints, seconds: float) -> SimResult:
+    def run(self, setpoints, seconds: float, *, initial_offset=None) -> SimResult:
         """Run the loop for ``seconds`` of simulated time (or until a wall).
 
         Parameters
@@ -462,6 +462,10 @@ class Simulator:
             :func:`setpoint_schedule`), read at each cycle boundary.
         seconds : float, s
             Run length, in ``(0, 3600]``.
+        initial_offset : sequence of 6 float, optional
+            Added to the start state: ``x, y`` (m), yaw (rad), world ``vx,
+            vy`` (m/s), yaw rate (rad/s); a raft not quite at rest, as in a
+            tank run.
 
         Returns
         -------
@@ -496,6 +500,11 @@ class Simulator:
             s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
         else:
             s = np.zeros(6)
+        if initial_offset is not None:
+            off = np.asarray(initial_offset, dtype=float)
+            if off.shape != (6,) or not np.all(np.isfinite(off)):
+                raise ValueError(f"initial_offset={initial_offset!r} must be 6 finite numbers (x, y, yaw, vx, vy, omega)")
+            s = s + off
         t = 0.0
         n_total = int(math.floor(seconds / dt + 1e-9))
         ts = [np.array([0.0])]

@@ -1,0 +1,120 @@
+"""The experiments the paper reports without tables, the significance tests, tank-like variation, calibration."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from modboat_verify.model.controller import amplitudes_for_forces, inverse_thrust
+from modboat_verify.model.design import TailDesign
+from modboat_verify.model.lattice import Lattice, config_names
+from modboat_verify.sim.calibrate import CALIBRATED, calibrated_plant, evaluate_rows
+from modboat_verify.sim.experiments import run_protocol
+from modboat_verify.sim.plant import Plant
+from modboat_verify.sim.significance import PAPER_MARKS, format_significance, significance
+from modboat_verify.sim.supplement import format_supplement, no_wake_experiment
+from modboat_verify.sim.variation import TankVariation
+
+D = TailDesign.modboat()
+
+
+def test_no_wake_rule_drops_the_compensation_and_nothing_else():
+    lat = Lattice.from_file("L")
+    f = np.full(lat.n, 0.004)
+    _, a_none = amplitudes_for_forces(lat, D, f, wake_rule="none")
+    _, a_paper = amplitudes_for_forces(lat, D, f, wake_rule="amplitude")
+    expect = np.minimum(inverse_thrust(np.abs(f), D), D.amplitude_max)
+    assert np.array_equal(a_none, expect)
+    ks = np.asarray(lat.k)
+    assert np.all(a_paper[ks > 1] > a_none[ks > 1]) and np.array_equal(a_paper[ks == 1], a_none[ks == 1])
+    with pytest.raises(ValueError, match="wake_rule"):
+        amplitudes_for_forces(lat, D, f, wake_rule="off")
+
+
+def test_the_six_boat_raft_is_a_named_configuration():
+    six = Lattice.from_file("six")
+    assert "six" in config_names() and six.n == 6 and (six.width_x, six.width_y) == (3, 2)
+    r = run_protocol("six", "yaw-step", math.pi / 2, seconds=9.0)
+    assert r.metrics["contacts"] == 0
+
+
+def test_variation_is_seeded_bounded_and_reaches_the_run():
+    v = TankVariation()
+    a, b, c = v.draw(Plant.tank(), 1), v.draw(Plant.tank(), 1), v.draw(Plant.tank(), 2)
+    assert a == b and a != c
+    for s in range(50):
+        pl, off = v.draw(Plant.tank(), s)
+        assert 0.85 <= pl.thrust_scale <= 1.15 and 0.9 <= pl.drag_scale <= 1.1
+        assert 0.025 <= pl.switch_force_n <= 0.075 and pl.name == "tank"
+    off = (0.0, 0.0, 0.3, 0.01, -0.02, 0.05)
+    r = run_protocol("parallel-2", "velocity-step", 0.04, seconds=3.0, initial_offset=off, keep_result=True)
+    assert r.result.state[0, 2:] == pytest.approx(off[2:])
+    with pytest.raises(ValueError, match="initial_offset"):
+        run_protocol("parallel-2", "velocity-step", 0.04, seconds=3.0, initial_offset=(0.0, math.nan))
+
+
+def _fake_runs(np_shift, rng, n=12):
+    runs = []
+    for cfg, shift in (("parallel-2", 0.0), ("parallel-4", 0.0), ("L", np_shift), ("U", np_shift)):
+        for proto, step in (("yaw-step", math.pi / 2), ("yaw-step", math.pi), ("velocity-step", 0.04),
+                            ("velocity-step", 0.06), ("velocity-and-yaw", 0.04)):
+            for i in range(n):  # RMS columns: the same values in both pools, so never significant
+                m = {"rise_s": 4.0 + shift + 0.3 * rng.standard_normal(), "v_rms_cm_s": 0.5 + 0.01 * (i % 5),
+                     "yaw_rms_rad": 0.2 + 0.01 * (i % 4)}
+                runs.append({"config": cfg, "protocol": proto, "step": step, "metrics": m})
+    return runs
+
+
+def test_significance_reproduces_a_planted_difference_and_not_a_null_one():
+    rng = np.random.default_rng(0)
+    faster = significance(_fake_runs(-1.5, rng))  # NP rises 1.5 s faster in every rise column
+    by = {(r["table"], r["column"]): r for r in faster}
+    assert by[("yaw_rise", "pi/2 step")]["agrees"] and by[("yaw_rise", "pi/2 step")]["p"] < 1e-4
+    assert not by[("vel_rise", "6 cm/s step")]["agrees"]  # the paper says NP is slower there: direction matters
+    assert by[("rms", "v RMS vel only")]["agrees"]  # same distribution: not significant, as the paper's unmarked cell
+    null = significance(_fake_runs(0.0, rng))
+    assert sum(r["sim_marked"] for r in null) <= 2
+    text = "\n".join(format_significance(faster))
+    assert "reproduces 2 of the paper's 4 marks" in text
+    assert sum(m[5] for m in PAPER_MARKS) == 4
+
+
+def test_no_wake_experiment_is_paired_and_printed():
+    out = no_wake_experiment(repeats=1)
+    assert out["with wake"]["runs"] == out["no wake"]["runs"] == 2
+    assert math.isfinite(out["increase"])
+    text = "\n".join(format_supplement({"no_wake": out}))
+    assert "paper mean 0.21 rad" in text and "+89 %" in text
+
+
+def test_plant_names_and_yaw_drag_scale():
+    lat = Lattice.from_file("T")
+    assert Plant.tank().name == "tank" and Plant.ideal().name == "ideal"
+    assert Plant(yaw_drag_scale=3.0).drag(lat, D)[1] == pytest.approx(3.0 * Plant().drag(lat, D)[1])
+    assert Plant(yaw_drag_scale=3.0).drag(lat, D)[0] == Plant().drag(lat, D)[0]
+    with pytest.raises(ValueError, match="yaw_drag_scale"):
+        Plant(yaw_drag_scale=0.0)
+    cal = calibrated_plant()
+    assert cal.name == "calibrated" and cal.thrust_scale == CALIBRATED["thrust_scale"]
+    with pytest.raises(ValueError, match="lacks"):
+        calibrated_plant({"thrust_scale": 1.0})
+
+
+def test_calibration_rows_compare_with_the_paper_midpoints():
+    rows = evaluate_rows(Plant.tank(), ("parallel-2",), vary=False)
+    cell = rows["parallel-2"]["yaw rise pi/2"]
+    assert cell["paper"] == pytest.approx((2.9 + 3.8) / 2)
+    assert cell["log_ratio"] == pytest.approx(math.log(cell["sim"] / cell["paper"]))
+    assert len(rows["parallel-2"]) == 8
+
+
+@pytest.mark.slow
+def test_calibrate_reports_held_out_rows_for_both_plants():
+    from modboat_verify.sim.calibrate import calibrate, format_calibration
+
+    out = calibrate(train=("parallel-2",), held_out=("L",), max_evals=5, held_out_repeats=1)
+    assert set(out["held_out"]["calibrated"]) == {"L"} and math.isfinite(out["held_out"]["uncalibrated_error"])
+    text = format_calibration(out)
+    assert "paper | calibrated | uncalibrated" in text
