@@ -61,6 +61,9 @@ def register(subparsers) -> None:
     p.add_argument("--seconds", type=float, help="simulated seconds (default 40; 90 for velocity-and-yaw)")
     p.add_argument("--seed", type=int, default=0)
     p.add_argument("--ideal", action="store_true", help="noiseless plant and tracker (the controller's own model)")
+    p.add_argument("--plant", choices=("tank", "calibrated"), default="tank",
+                   help="the simulated water without --ideal: 'tank' (uncalibrated, default) or 'calibrated' "
+                        "(see 'identify calibrate')")
     p.add_argument("--walls", action="store_true", help="the 4.5 m x 3.0 m tank's walls end the run")
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="the guard's motor model for cycle-boundary jumps")
@@ -186,7 +189,14 @@ def run_sim(args) -> int:
     else:
         step = parse_step(args.step)
     seconds = args.seconds if args.seconds is not None else DEFAULT_SECONDS[args.protocol]
-    plant = Plant.ideal() if args.ideal else Plant.tank()
+    if args.ideal:
+        plant = Plant.ideal()
+    elif args.plant == "calibrated":
+        from ..sim.calibrate import calibrated_plant
+
+        plant = calibrated_plant()
+    else:
+        plant = Plant.tank()
     mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
     sim = Simulator(lat, design, plant=plant, mocap=mocap, tank=Tank() if args.walls else None, seed=args.seed,
                     margin=args.margin_mm / 1e3, transition=args.transition)
@@ -208,7 +218,7 @@ def run_sim(args) -> int:
         (res.to_csv if args.format == "csv" else res.to_npz)(traj)
         files.append(traj)
         shown_step = f"{step:.4g} rad" if args.protocol == "yaw-step" else f"{100 * step:.4g} cm/s"
-        files += write_plots(res, out, title=f"{lat.name}: {args.protocol}, step {shown_step}",
+        files += write_plots(res, out, title=f"{lat.name}: {args.protocol}, step {shown_step} ({plant.name} plant)",
                              fmt=args.fig_format, dpi=args.dpi)
         mpath = out / "metrics.json"
         mpath.write_text(json.dumps(_jsonable(report), indent=2) + "\n", encoding="utf-8")
@@ -220,7 +230,7 @@ def run_sim(args) -> int:
         unit = "rad" if args.protocol == "yaw-step" else "cm/s"
         shown = step if args.protocol == "yaw-step" else 100 * step
         print(f"{lat.name}: {args.protocol}, step {shown:.4g} {unit}, {res.t[-1]:.1f} s simulated "
-              f"(ended by {res.ended_by}), seed {args.seed}")
+              f"(ended by {res.ended_by}), seed {args.seed}, plant {plant.name}")
 
         def f(v, fmt, unit):
             return "n/a (never reached 0.9 of the step)" if v is None or not math.isfinite(v) else f"{v:{fmt}} {unit}"
