@@ -187,8 +187,8 @@ def _intersects(x0, x1, y0, y1, rx, ry, nv):
     mnx, mxx, mny, mxy = _bbox(rx, ry, nv)
     if mxx < x0 or mnx > x1 or mxy < y0 or mny > y1:
         return False
-    mag = max(max(abs(x0), abs(x1)), max(abs(y0), abs(y1)))
-    mag = max(mag, max(max(abs(mnx), abs(mxx)), max(abs(mny), abs(mxy)))) + 1.0
+    # |coordinates| <= _ANGLE_LIMIT for the region, plus a top cell's width for a box
+    mag = _ANGLE_LIMIT + 2.0 * _PI
     # polygon edge normals
     for k in range(nv):
         m = k + 1 if k + 1 < nv else 0
