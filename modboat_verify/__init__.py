@@ -71,6 +71,8 @@ from .sim.metrics import rise_time, rms_after
 from .sim.experiments import run_experiments, run_protocol
 from .sim.identify import fit_alpha, fit_drag, simulate_impulse
 from .sim.logs import read_mocap_csv, read_thrust_csv
+from .sim.calibrate import calibrated_plant
+from .sim.variation import TankVariation
 
 __all__ = [
     "__version__",
@@ -136,6 +138,8 @@ __all__ = [
     "simulate_impulse",
     "read_mocap_csv",
     "read_thrust_csv",
+    "calibrated_plant",
+    "TankVariation",
     "Guard",
     "Decision",
     "AuditLog",

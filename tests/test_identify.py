@@ -232,3 +232,42 @@ def test_certify_alpha_from_chains_into_a_certificate(capsys):
 
     cert = json.loads(capsys.readouterr().out)
     assert json.dumps(cert).count("1.44") >= 1
+
+
+# ---------------------------------------------------------------------- properties
+from hypothesis import given, settings, strategies as st  # noqa: E402
+
+_finite = st.floats(-1e6, 1e6, allow_nan=False, allow_infinity=False)
+
+
+@settings(max_examples=25)
+@given(st.lists(st.tuples(_finite, _finite, _finite), min_size=10, max_size=40), st.permutations(range(5)),
+       st.floats(1e-4, 10.0))
+def test_mocap_csv_round_trips_any_finite_values_in_any_column_order(tmp_path_factory, rows, order, dt):
+    t = dt * np.arange(len(rows))
+    x, y, yaw = (np.array(c) for c in zip(*rows))
+    cols = {"t_s": t, "x_m": x, "y_m": y, "yaw_rad": yaw, "quality": np.ones(len(rows))}
+    names = [list(cols)[i] for i in order]
+    p = tmp_path_factory.mktemp("rt") / "log.csv"
+    p.write_text(",".join(names) + "\n" + "\n".join(",".join(repr(float(cols[n][i])) for n in names)
+                                                     for i in range(len(rows))) + "\n", encoding="utf-8")
+    log = read_mocap_csv(p)
+    assert np.array_equal(log.t, t) and np.array_equal(log.x, x) and np.array_equal(log.y, y)
+    assert np.allclose(np.cos(log.yaw), np.cos(yaw)) and np.allclose(np.sin(log.yaw), np.sin(yaw))
+
+
+_PUSH = simulate_impulse(Lattice.from_file("parallel-3"), motion="surge", seed=5, seconds=6.0)
+_PUSH_FIT = fit_drag(_PUSH, Lattice.from_file("parallel-3"))
+
+
+@settings(max_examples=15)
+@given(st.floats(-math.pi, math.pi), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
+def test_drag_fit_does_not_depend_on_where_the_world_frame_is(rot, dx, dy):
+    # The same push seen from a rotated, shifted world frame is the same push: C_L must not move.
+    from modboat_verify.sim.logs import MocapLog
+
+    c, s = math.cos(rot), math.sin(rot)
+    log = MocapLog(_PUSH.t, c * _PUSH.x - s * _PUSH.y + dx, s * _PUSH.x + c * _PUSH.y + dy, _PUSH.yaw + rot)
+    f = fit_drag(log, Lattice.from_file("parallel-3"))
+    assert f.value == pytest.approx(_PUSH_FIT.value, rel=1e-6)
+    assert f.std == pytest.approx(_PUSH_FIT.std, rel=1e-3)
