@@ -35,7 +35,7 @@ from modboat_verify.proof.report import write_report
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
-CHECKER_MODULES = ("check_proof.py", "check_outline.py")
+CHECKER_MODULES = ("check_proof.py", "check_outline.py", "check_audit.py")
 ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
                    "numpy", "shapely", "modboat_verify.errors"}
 
@@ -59,7 +59,7 @@ def test_checker_imports_nothing_of_the_kernels_regions_obligations_or_numba():
                 continue
             for m in mods:
                 ok = m in ALLOWED_IMPORTS or m.split(".")[0] in ALLOWED_IMPORTS or m in (
-                    "modboat_verify.proof.check_outline",)
+                    "modboat_verify.proof.check_outline", "modboat_verify.proof.check_proof")
                 assert ok, f"{name} imports {m}"
                 assert "numba" not in m and ".kernel" not in m and "regions" not in m and "obligations" not in m
 

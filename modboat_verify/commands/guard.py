@@ -35,6 +35,8 @@ def register(subparsers) -> None:
     s.add_argument("--listen", required=True, metavar="HOST:PORT", help="where commands arrive (port 0: any)")
     s.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
     s.add_argument("--audit-log", metavar="FILE", help="append-only JSON-lines audit log")
+    s.add_argument("--proofs", action="store_true",
+                   help="log each released command's leaf evidence, for audit --check (milliseconds per decision)")
     s.add_argument("--no-fsync", action="store_true",
                    help="do not fsync each audit record (survives a killed process, not a power cut)")
     s.add_argument("--mode", choices=("reject", "repair"), default="reject")
@@ -67,6 +69,9 @@ def register(subparsers) -> None:
         "FILE cannot be read or holds no audit record (not a guard's log).",
     )
     a.add_argument("file", metavar="FILE")
+    a.add_argument("--check", action="store_true",
+                   help="re-verify every released command offline with the independent proof checker (the log "
+                        "must come from a guard with proofs on, e.g. guard serve --proofs); exit 1 if one fails")
     a.add_argument("--json", action="store_true", help="print JSON (SI units in the key names)")
     a.set_defaults(func=run_audit)
 
@@ -165,7 +170,8 @@ def run_serve(args) -> int:
             print("!" * len(banner), banner, "!" * len(banner), sep="\n", file=sys.stderr, flush=True)
         print("building the checker's fields (cached on disk after the first run) ...", file=sys.stderr, flush=True)
         guard = Guard(lattice, design, margin=args.margin_mm * 1e-3, transition=args.transition, mode=args.mode,
-                      audit_log=log, observe=args.observe, initial=initial, uncertain=history[:-1])
+                      audit_log=log, observe=args.observe, initial=initial, uncertain=history[:-1],
+                      proofs=args.proofs)
         proxy = GuardProxy(guard, boats, listen=listen, allow=args.allow, watchdog_periods=args.watchdog_periods,
                            max_bytes=args.max_bytes if args.max_bytes is not None else DEFAULT_MAX_BYTES,
                            formatter=formatter, session=session, reply=args.reply,
@@ -204,6 +210,18 @@ _AUDIT_TYPES = ("open", "decision", "event", "close")
 
 def run_audit(args) -> int:
     from ..runtime.audit import AuditError, format_summary, read_audit, summarize
+
+    if args.check:
+        from ..proof.check_audit import check_audit
+
+        res = check_audit(args.file)
+        if args.json:
+            print(json.dumps({"verified": res.verified, "problems": res.problems, "decisions": res.decisions,
+                              "proven": res.proven, "unproven_stops": res.unproven_stops, "leaves": res.leaves,
+                              "seconds": round(res.seconds, 3)}, indent=2, allow_nan=False))
+        else:
+            print(res.summary())
+        return 0 if res.verified else 1
 
     contents = read_audit(args.file)
     ours = sum(1 for r in contents.records if r.get("type") in _AUDIT_TYPES)

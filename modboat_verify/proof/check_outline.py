@@ -27,7 +27,7 @@ value that is never above the true distance (and 0 minus that error when the
 polygons meet).  ``ROUNDING`` covers the float rounding of the vertex
 coordinates and of the distance (values about 0.1 m, so about 1e-17 m each).
 
-Speed.  Each boundary is cut into chains of 16 edges with bounding discs.
+Speed.  Each boundary is cut into chains of 8 edges with bounding discs.
 The exact distance of the chain pair whose discs are closest is an upper
 bound ``D`` (a distance between actual boundary points); only chain pairs
 whose discs come within ``D`` can hold a nearer pair, and only those are
@@ -49,7 +49,7 @@ __all__ = ["OwnOutline", "own_outline", "clearance_lower_bound", "polygon_distan
 #: Float rounding allowance (m) added to the polygon error in every value the checker uses.
 ROUNDING = 1e-12
 _TWO_PI = 2.0 * math.pi
-_CHAIN = 16  # edges per chain of the pruning step
+_CHAIN = 8  # edges per chain of the pruning step
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -208,7 +208,7 @@ def _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka, kb):
     return d.min(axis=(1, 2))
 
 
-def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 256) -> np.ndarray:
+def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 64) -> np.ndarray:
     """Distance (m) between the polygons of boat a (centre 0) and boat b (centre ``offset``), 0 where they meet.
 
     Parameters

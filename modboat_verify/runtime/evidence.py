@@ -1,0 +1,73 @@
+"""Leaf evidence of the guard's decisions, for ``Guard(..., proofs=True)``.
+
+For each released command the guard writes, into its audit record, the
+leaves that prove every neighbour pair safe over the command's cycle and over
+the jump from the previous cycle's boundary (:func:`~modboat_verify.kernel.evidence.cover_region`,
+the same leaves a certificate's proof holds).  ``modboat-verify audit --check
+LOG`` re-checks them offline with the independent checker, rebuilding each
+region from the logged commands themselves.
+
+Record (``"proof"`` in a decision record): ``format``; ``pairs``: one entry
+per lattice pair and motion (``cycle``, ``jump``) with ``pair`` (index into
+the open record's ``proofs.pairs``), ``motion``, ``closed`` and ``leaves``
+(rows ``[phi_a_lo, phi_b_lo, phi_a_hi, phi_b_hi, phi_a, phi_b, value_m]``);
+diagonal pairs settled by the disc bound carry no leaves.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from ..kernel.evidence import cover_region
+
+__all__ = ["GUARD_PROOF_FORMAT", "decision_evidence", "motion_regions"]
+
+GUARD_PROOF_FORMAT = "modboat-verify.guard-proof/1"
+
+
+def motion_regions(phi0_a, amp_a, phi0_b, amp_b, start_a, start_b, transition):
+    """Vertices of a pair's cycle motion and of its jump from ``(start_a, start_b)`` (rad)."""
+    sa, sb = math.cos(phi0_a), math.cos(phi0_b)
+    cycle = [(phi0_a - sa * amp_a, phi0_b - sb * amp_b), (phi0_a + sa * amp_a, phi0_b + sb * amp_b)]
+    end = cycle[1]
+    if transition == "independent":
+        lo = (min(start_a, end[0]), min(start_b, end[1]))
+        hi = (max(start_a, end[0]), max(start_b, end[1]))
+        jump = [lo, (hi[0], lo[1]), hi, (lo[0], hi[1])]
+    else:
+        jump = [(start_a, start_b), end]
+    return cycle, jump
+
+
+def decision_evidence(design, pairs, index, released, prev_boundary, *, margin, transition, settled) -> dict:
+    """The ``"proof"`` entry of one decision record.
+
+    Parameters
+    ----------
+    design : TailDesign
+    pairs : sequence of (kind, id_a, id_b)
+    index : dict
+        Boat id -> position in the arrays.
+    released : (period_s, phi0 ndarray, amplitude ndarray)
+    prev_boundary : ndarray, rad
+        Where each boat stood at the end of the previous cycle.
+    margin : float, m
+    transition : str
+    settled : sequence of bool
+        Pairs the diagonal disc bound settles (no leaves).
+    """
+    _, phi0, amp = released
+    out = []
+    for p, (kind, a, b) in enumerate(pairs):
+        if settled[p]:
+            continue
+        i, j = index[a], index[b]
+        cyc, jump = motion_regions(float(phi0[i]), float(amp[i]), float(phi0[j]), float(amp[j]),
+                                   float(prev_boundary[i]), float(prev_boundary[j]), transition)
+        for motion, verts in (("cycle", cyc), ("jump", jump)):
+            c = cover_region(design, kind, verts, margin=margin, max_evaluations=200_000)
+            rows = np.c_[c.boxes, c.points, c.values].tolist()
+            out.append({"pair": p, "motion": motion, "closed": c.closed, "leaves": rows})
+    return {"format": GUARD_PROOF_FORMAT, "pairs": out}
