@@ -62,6 +62,8 @@ def test_mocap_yaw_is_unwrapped(tmp_path):
         (_mocap_text(n=5), "5 data rows; at least 10"),
         (_mocap_text(row=lambda i: f"{i},{'9' * 5000 if i == 1 else 0},0,0"), ":3: column x_m: a 5000-character"),
         ("t_s,t_s,x_m,y_m,yaw_rad\n", "appears twice"),
+        (_mocap_text(row=lambda i: f"{i * 1e-300},0,{i * 1e-3},0"), "s apart; a tracker samples at most"),
+        (_mocap_text(row=lambda i: f"{i * 1e10},0,{i * 1e-3},0"), "spans"),
     ],
 )
 def test_mocap_errors_name_file_line_and_column(tmp_path, text, needle):

@@ -200,7 +200,8 @@ def fit_drag(logs, lattice: Lattice, *, motion: str = "auto", start_s=None, end_
     taus, ys, windows, guesses = [], [], [], []
     for g in logs:
         s = _coordinate(g, motion)
-        i0, i1 = _window(g, s, start_s, end_s)
+        with np.errstate(all="ignore"):
+            i0, i1 = _window(g, s, start_s, end_s)
         tau = g.t[i0:i1] - g.t[i0]
         y = s[i0:i1]
         if y[-1] < y[0]:
@@ -233,8 +234,9 @@ def fit_drag(logs, lattice: Lattice, *, motion: str = "auto", start_s=None, end_
         return np.concatenate([model(p, j) - ys[j] for j in range(n_logs)])
 
     try:
-        sol = optimize.least_squares(resid, x0, method="lm", x_scale="jac")
-    except (ValueError, FloatingPointError) as exc:
+        with np.errstate(all="ignore"):
+            sol = optimize.least_squares(resid, x0, method="lm", x_scale="jac")
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
         raise DataError(f"the drag fit failed: {exc}") from None
     if not sol.success or not np.all(np.isfinite(sol.x)):
         raise DataError(f"the drag fit did not converge: {sol.message}")

@@ -10,7 +10,8 @@ Motion-capture log (``t_s,x_m,y_m,yaw_rad``)
     One rigid raft in the world frame: time (s, strictly increasing),
     position of the raft's reference point (m) and yaw (rad, +y of the raft
     along +y of the world at yaw 0, counter-clockwise positive; wrapped or
-    unwrapped, both are read).  At least 10 rows.
+    unwrapped, both are read).  At least 10 rows, at most 1 MHz, at most
+    1e6 s long.
 
 Thrust-stand table (``case,amplitude_rad,thrust_n``)
     ``case`` is ``baseline`` (one boat alone, not docked to the others) or
@@ -38,6 +39,8 @@ MOCAP_COLUMNS = ("t_s", "x_m", "y_m", "yaw_rad")
 THRUST_COLUMNS = ("case", "amplitude_rad", "thrust_n")
 _MIN_MOCAP_ROWS = 10
 _MAX_CELL = 100  # characters: a 5000-digit number is not a measurement
+_MIN_DT_S = 1e-6  # s: the fastest tracker we accept (1 MHz)
+_MAX_SPAN_S = 1e6  # s
 
 
 @dataclasses.dataclass(frozen=True)
@@ -66,6 +69,14 @@ class MocapLog:
             i = int(bad[0])
             raise DataError(f"{self.source or 'log'}: t_s must increase strictly; sample {i + 2} "
                             f"(t_s={arrs[0][i + 1]!r}) follows t_s={arrs[0][i]!r}")
+        d = np.diff(arrs[0])
+        if d.min() < _MIN_DT_S:
+            i = int(np.argmin(d))
+            raise DataError(f"{self.source or 'log'}: samples {i + 1} and {i + 2} are {float(d[i])!r} s apart; a tracker "
+                            f"samples at most every {_MIN_DT_S} s")
+        if arrs[0][-1] - arrs[0][0] > _MAX_SPAN_S:
+            raise DataError(f"{self.source or 'log'}: the log spans {float(arrs[0][-1] - arrs[0][0])!r} s; at most "
+                            f"{_MAX_SPAN_S:g} s (one test, not a season)")
         object.__setattr__(self, "yaw", np.unwrap(arrs[3]))
 
     def __len__(self) -> int:
