@@ -1,9 +1,15 @@
 """Runtime guard latency: ``Guard.check`` (warm) by lattice size, and the UDP proxy round trip.
 
-Targets (issue 5): ``check`` p99 <= 50 us for 3 x 3, <= 5 ms for 30 x 30, linear in the number of
-pairs; proxy round trip on loopback <= 1 ms p99 at 100 commands/s.
+Targets: ``check`` p99 <= 50 us for 3 x 3, <= 5 ms for 30 x 30, linear in the number of
+pairs; proxy round trip on loopback <= 1 ms p99 at 100 commands/s.  The proxy's reliability goals
+(``bench_goals``): 100 commands/s with fsync for 30 s all delivered with p99 <= 15 ms; 1000/s without
+fsync, none decided after waiting longer than the freshness bound and the superseded ones counted in
+the log; 10/s under 10k/s foreign plus 10k/s allowed-host garbage, >= 99 % delivered with p99 <= 20 ms;
+memory flat at 100/s (slope of the resident set over the second half of a 3-minute run).
 
-Run: ``python benchmarks/bench_guard.py [--quick]``.  Prints a table; timings are wall clock on
+Run: ``python benchmarks/bench_guard.py [--quick] [--goals-only]``.
+
+Prints tables; timings are wall clock on
 this machine, so other load shows up in the tails.
 """
 
@@ -11,6 +17,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import socket
 import tempfile
 import threading
@@ -155,7 +162,8 @@ def bench_proxy(count: int, rate_hz: float) -> None:
             proc.wait(10)
             running[0] = False
             th.join(1)
-            rt = [max(arrivals[k]) - sent[k] for k in sent if len(arrivals.get(k, ())) == lat.n]
+            # cycle 0 is the plain stop sent before the guard is ready, cycle 1 the guard's start-up stop
+            rt = [max(arrivals[k + 1]) - sent[k] for k in sent if len(arrivals.get(k + 1, ())) == lat.n]
             p50, p99, mx = pct(rt)
             print(f"  audit fsync={fsync!s:5}: p50 {p50:8.1f}  p99 {p99:8.1f}  max {mx:8.1f}  "
                   f"({len(rt)} of {len(sent)} commands complete)")
@@ -192,10 +200,219 @@ def bench_handle(count: int) -> None:
           f"cpu p50 {c50:.1f} p99 {c99:.1f}")
 
 
+# ---------------------------------------------------------------------------------------------- the proxy's goals
+_FLOOD = """
+import socket, sys, time
+src, port, rate, dur, payload = sys.argv[1], int(sys.argv[2]), float(sys.argv[3]), float(sys.argv[4]), sys.argv[5].encode()
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+s.bind((src, 0))
+n, t0 = 0, time.monotonic()
+while time.monotonic() - t0 < dur:
+    for _ in range(20):
+        try:
+            s.sendto(payload, ("127.0.0.1", port))
+            n += 1
+        except OSError:
+            pass
+    ahead = n / rate - (time.monotonic() - t0)
+    if ahead > 0:
+        time.sleep(ahead)
+print(n / (time.monotonic() - t0))
+"""
+
+
+class _Rig:
+    """``guard serve`` (3 x 3) in its own process with ``--reply``; this process plays the nine boats and the
+    controller (one receiving thread).  Commands carry ``seq``; replies map each seq to its cycle."""
+
+    def __init__(self, tmp: Path, *extra: str, fsync: bool = True):
+        import select
+        import subprocess
+        import sys
+
+        self.lat = square(3)
+        self.tmp = tmp
+        self.socks = {i: socket.socket(socket.AF_INET, socket.SOCK_DGRAM) for i in self.lat.ids}
+        for s in self.socks.values():
+            s.bind(("127.0.0.1", 0))
+            s.setblocking(False)
+        self.ctl = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.ctl.bind(("127.0.0.1", 0))
+        self.ctl.setblocking(False)
+        cfg = tmp / "3x3.txt"
+        cfg.write_text("###\n###\n###\n")
+        bt = tmp / "boats.toml"
+        bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{s.getsockname()[1]}"\n' for i, s in self.socks.items()))
+        self.log = tmp / "audit.jsonl"
+        argv = [sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg), "--boats", str(bt),
+                "--listen", "127.0.0.1:0", "--audit-log", str(self.log), "--watchdog-periods", "100", "--reply",
+                *extra]
+        if not fsync:
+            argv.append("--no-fsync")
+        self.proc = subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        self.port = None
+        for line in self.proc.stderr:
+            if "listening on" in line:
+                self.port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+                break
+        if self.port is None:
+            raise RuntimeError("the proxy did not start")
+        threading.Thread(target=lambda: [None for _ in self.proc.stderr], daemon=True).start()
+        self.arrivals: dict[int, list[float]] = {}
+        self.replies: dict[int, dict] = {}
+        self.sent: dict[int, float] = {}
+        self._run = True
+        all_socks = [*self.socks.values(), self.ctl]
+
+        def receive():
+            while self._run:
+                r, _, _ = select.select(all_socks, [], [], 0.1)
+                now = time.perf_counter()
+                for s in r:
+                    while True:
+                        try:
+                            data = s.recv(65536)
+                        except BlockingIOError:
+                            break
+                        m = json.loads(data)
+                        if s is self.ctl:
+                            if "seq" in m:
+                                self.replies[m["seq"]] = m
+                        else:
+                            self.arrivals.setdefault(m["cycle"], []).append(now)
+
+        self.th = threading.Thread(target=receive, daemon=True)
+        self.th.start()
+        self.cmds = [json.loads(json.dumps(c)) for c in controller_commands(self.lat, 500, seed=11)]
+
+    def send_at(self, rate_hz: float, seconds: float) -> None:
+        addr = ("127.0.0.1", self.port)
+        t_next = time.perf_counter() + 0.2
+        for k in range(int(rate_hz * seconds)):
+            while (left := t_next - time.perf_counter()) > 0:
+                time.sleep(left)
+            c = dict(self.cmds[k % len(self.cmds)])
+            c["seq"] = k
+            self.sent[k] = time.perf_counter()
+            self.ctl.sendto(json.dumps(c).encode(), addr)
+            t_next += 1.0 / rate_hz
+
+    def delivered(self) -> list[float]:
+        """Send -> last boat latency (s) of every command whose message reached all nine boats."""
+        out = []
+        for k, t in self.sent.items():
+            r = self.replies.get(k)
+            if r and r["verdict"] == "pass" and len(self.arrivals.get(r["cycle"], ())) == self.lat.n:
+                out.append(max(self.arrivals[r["cycle"]]) - t)
+        return out
+
+    def rss_kb(self) -> int:
+        for line in open(f"/proc/{self.proc.pid}/status"):
+            if line.startswith("VmRSS:"):
+                return int(line.split()[1])
+        return -1
+
+    def close(self) -> dict:
+        import signal
+
+        time.sleep(0.5)
+        self.proc.send_signal(signal.SIGTERM)
+        self.proc.wait(20)
+        self._run = False
+        self.th.join(1)
+        from modboat_verify.runtime.audit import summarize
+
+        return summarize(self.log)
+
+
+def _ms(x: float) -> str:
+    return f"{x * 1e3:.2f} ms"
+
+
+def bench_goals(quick: bool) -> list[tuple[str, str, str]]:
+    """The proxy's reliability goals; returns the rows of the table."""
+    import subprocess
+    import sys
+
+    rows = []
+    # 1. 100 valid commands/s with fsync, 30 s: every one delivered, p99 <= 15 ms
+    dur = 5.0 if quick else 30.0
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = _Rig(Path(tmp), fsync=True)
+        rig.send_at(100.0, dur)
+        lat = rig.delivered()
+        rig.close()
+        p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
+        rows.append((f"100/s, fsync, {dur:g} s", "all delivered, p99 <= 15 ms",
+                     f"{len(lat)} of {len(rig.sent)} delivered, p50 {_ms(p[0])}, p99 {_ms(p[1])}"))
+    # 2. 1000/s without fsync: none released older than the freshness bound; superseded counted in the log
+    dur = 3.0 if quick else 10.0
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = _Rig(Path(tmp), fsync=False)
+        rig.send_at(1000.0, dur)
+        time.sleep(0.5)
+        waited = [r["waited_s"] for r in rig.replies.values()]
+        ages = [min(rig.arrivals[r["cycle"]]) - rig.sent[k] for k, r in rig.replies.items() if r["cycle"] in rig.arrivals]
+        s = rig.close()
+        d = s["dropped"]
+        sup, stale = d.get("superseded by a newer command", 0), d.get("stale", 0)
+        decided = len(rig.replies)
+        rows.append((f"1000/s, no fsync, {dur:g} s", "none older than the bound (150 ms); superseded counted",
+                     f"{decided} decided, {sup} superseded and {stale} stale in the log "
+                     f"(sum {decided + sup + stale} of {len(rig.sent)} sent); longest wait before a decision "
+                     f"{_ms(max(waited))}, send -> first boat max {_ms(max(ages))}"))
+    # 3. valid 10/s under 10k/s foreign garbage plus 10k/s allowed-host garbage: >= 99 % delivered, p99 <= 20 ms
+    dur = 5.0 if quick else 20.0
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = _Rig(Path(tmp), fsync=True)
+        floods = [subprocess.Popen([sys.executable, "-c", _FLOOD, src, str(rig.port), "10000", str(dur + 1), payload],
+                                   stdout=subprocess.PIPE, text=True)
+                  for src, payload in (("127.0.0.2", "foreign datagram"), ("127.0.0.1", "{garbage"))]
+        time.sleep(0.5)
+        rig.send_at(10.0, dur)
+        rates = [float(f.communicate()[0] or "nan") for f in floods]
+        lat = rig.delivered()
+        s = rig.close()
+        p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
+        agg = s["events"].get("dropped", 0)
+        rows.append((f"10/s under floods, fsync, {dur:g} s", ">= 99 % delivered, p99 <= 20 ms",
+                     f"{len(lat)} of {len(rig.sent)} delivered ({100 * len(lat) / len(rig.sent):.1f} %), "
+                     f"p50 {_ms(p[0])}, p99 {_ms(p[1])}; floods sent {rates[0]:.0f}/s foreign + {rates[1]:.0f}/s "
+                     f"garbage; {agg} aggregate drop records"))
+    # 4. memory at 100/s: flat (slope of the resident set over the second half of the run)
+    dur = 20.0 if quick else 180.0
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = _Rig(Path(tmp), fsync=False)
+        samples = []
+        th = threading.Thread(target=rig.send_at, args=(100.0, dur), daemon=True)
+        t0 = time.monotonic()
+        th.start()
+        while th.is_alive():
+            samples.append((time.monotonic() - t0, rig.rss_kb()))
+            time.sleep(1.0)
+        rig.close()
+        t = np.array([x for x, _ in samples])
+        m = np.array([y for _, y in samples], dtype=float)
+        half = t >= t[-1] / 2
+        slope = np.polyfit(t[half], m[half], 1)[0] * 60.0 if half.sum() >= 3 else math.nan
+        rows.append((f"memory at 100/s, {dur:g} s", "flat",
+                     f"RSS {m[0] / 1024:.1f} -> {m[-1] / 1024:.1f} MB; slope over the second half "
+                     f"{slope:+.1f} kB/min ({len(rig.sent)} commands)"))
+    print("\nproxy goals (3 x 3, guard serve in its own process, loopback, --reply):")
+    w = max(len(r[0]) for r in rows)
+    for what, goal, got in rows:
+        print(f"  {what:<{w}} | goal: {goal}\n  {'':<{w}} | measured: {got}")
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--quick", action="store_true", help="fewer commands (for a smoke run)")
+    ap.add_argument("--quick", action="store_true", help="fewer commands, shorter runs (for a smoke run)")
+    ap.add_argument("--goals-only", action="store_true", help="only the proxy's reliability goals")
     args = ap.parse_args()
+    if args.goals_only:
+        bench_goals(args.quick)
+        return
     count = 200 if args.quick else 1000
     t0 = time.perf_counter()
     Guard(square(3))
@@ -203,6 +420,7 @@ def main() -> None:
     bench_check([3, 10, 20, 30], count)
     bench_handle(count)
     bench_proxy(200 if args.quick else 1000, 100.0)
+    bench_goals(args.quick)
 
 
 if __name__ == "__main__":

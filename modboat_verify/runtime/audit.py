@@ -14,7 +14,8 @@ Format (JSON Lines, UTF-8, one object per line, ``\\n``-terminated):
 - ``{"type": "close", ...}`` when the log is closed cleanly.
 
 Durability: each record is written with a single ``write(2)`` on a file
-opened ``O_APPEND`` and then ``fsync(2)``-ed, and only then does the guard
+opened ``O_APPEND`` and then ``fdatasync(2)``-ed (``fsync`` where there is
+none: the data and the file size, not the time stamps), and only then does the guard
 return the decision, so a command is never released before its record is on
 disk.  ``write`` alone already survives the *process* being killed (the data
 is in the kernel's page cache); ``fsync`` is what survives a power cut or a
@@ -46,6 +47,9 @@ import time
 from pathlib import Path
 
 from ..errors import ModboatVerifyError
+
+# fdatasync flushes the data and the file size (all a reader needs) without the timestamps
+_sync = getattr(os, "fdatasync", os.fsync)
 
 __all__ = ['AuditError', 'AuditLog', 'AuditContents', 'read_audit', 'summarize', 'format_summary', 'jsonable']
 
@@ -197,7 +201,7 @@ class AuditLog:
                 n = self._os_write(self._fd, view)
                 view = view[n:]
             if self.fsync:
-                os.fsync(self._fd)
+                _sync(self._fd)
         except OSError:
             # Never leave a torn record: cut back to the end of the last complete one.
             try:
