@@ -18,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import os
 import socket
 import tempfile
 import threading
@@ -225,6 +226,8 @@ class _Rig:
     """``guard serve`` (3 x 3) in its own process with ``--reply``; this process plays the nine boats and the
     controller (one receiving thread).  Commands carry ``seq``; replies map each seq to its cycle."""
 
+    NICE = 0  # niceness of the proxy process (--proxy-nice); a deployment gives the proxy priority
+
     def __init__(self, tmp: Path, *extra: str, fsync: bool = True):
         import select
         import subprocess
@@ -249,7 +252,9 @@ class _Rig:
                 *extra]
         if not fsync:
             argv.append("--no-fsync")
-        self.proc = subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        nice = self.NICE
+        self.proc = subprocess.Popen(argv, stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
+                                     preexec_fn=(lambda: os.setpriority(os.PRIO_PROCESS, 0, nice)) if nice else None)
         self.port = None
         for line in self.proc.stderr:
             if "listening on" in line:
@@ -329,76 +334,83 @@ def _ms(x: float) -> str:
     return f"{x * 1e3:.2f} ms"
 
 
-def bench_goals(quick: bool) -> list[tuple[str, str, str]]:
+def bench_goals(quick: bool, only=None) -> list[tuple[str, str, str]]:
     """The proxy's reliability goals; returns the rows of the table."""
     import subprocess
     import sys
 
     rows = []
     # 1. 100 valid commands/s with fsync, 30 s: every one delivered, p99 <= 15 ms
-    dur = 5.0 if quick else 30.0
-    with tempfile.TemporaryDirectory() as tmp:
-        rig = _Rig(Path(tmp), fsync=True)
-        rig.send_at(100.0, dur)
-        lat = rig.delivered()
-        rig.close()
-        p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
-        rows.append((f"100/s, fsync, {dur:g} s", "all delivered, p99 <= 15 ms",
-                     f"{len(lat)} of {len(rig.sent)} delivered, p50 {_ms(p[0])}, p99 {_ms(p[1])}"))
+    if only is None or 1 in only:
+        dur = 5.0 if quick else 30.0
+        with tempfile.TemporaryDirectory() as tmp:
+            rig = _Rig(Path(tmp), fsync=True)
+            rig.send_at(100.0, dur)
+            lat = rig.delivered()
+            rig.close()
+            p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
+            rows.append((f"100/s, fsync, {dur:g} s", "all delivered, p99 <= 15 ms",
+                         f"{len(lat)} of {len(rig.sent)} delivered, p50 {_ms(p[0])}, p99 {_ms(p[1])}"))
     # 2. 1000/s without fsync: none released older than the freshness bound; superseded counted in the log
-    dur = 3.0 if quick else 10.0
-    with tempfile.TemporaryDirectory() as tmp:
-        rig = _Rig(Path(tmp), fsync=False)
-        rig.send_at(1000.0, dur)
-        time.sleep(0.5)
-        waited = [r["waited_s"] for r in rig.replies.values()]
-        ages = [min(rig.arrivals[r["cycle"]]) - rig.sent[k] for k, r in rig.replies.items() if r["cycle"] in rig.arrivals]
-        s = rig.close()
-        d = s["dropped"]
-        sup, stale = d.get("superseded by a newer command", 0), d.get("stale", 0)
-        decided = len(rig.replies)
-        rows.append((f"1000/s, no fsync, {dur:g} s", "none older than the bound (150 ms); superseded counted",
-                     f"{decided} decided, {sup} superseded and {stale} stale in the log "
-                     f"(sum {decided + sup + stale} of {len(rig.sent)} sent); longest wait before a decision "
-                     f"{_ms(max(waited))}, send -> first boat max {_ms(max(ages))}"))
+    if only is None or 2 in only:
+        dur = 3.0 if quick else 10.0
+        with tempfile.TemporaryDirectory() as tmp:
+            rig = _Rig(Path(tmp), fsync=False)
+            rig.send_at(1000.0, dur)
+            time.sleep(0.5)
+            waited = [r["waited_s"] for r in rig.replies.values()]
+            ages = [min(rig.arrivals[r["cycle"]]) - rig.sent[k] for k, r in rig.replies.items() if r["cycle"] in rig.arrivals]
+            s = rig.close()
+            d = s["dropped"]
+            sup, stale = d.get("superseded by a newer command", 0), d.get("stale", 0)
+            decided = len(rig.replies)
+            rows.append((f"1000/s, no fsync, {dur:g} s", "none older than the bound (150 ms); superseded counted",
+                         f"{decided} decided, {sup} superseded and {stale} stale in the log "
+                         f"(sum {decided + sup + stale} of {len(rig.sent)} sent); longest wait before a decision "
+                         f"{_ms(max(waited))}, send -> first boat max {_ms(max(ages))}"))
     # 3. valid 10/s under 10k/s foreign garbage plus 10k/s allowed-host garbage: >= 99 % delivered, p99 <= 20 ms
-    dur = 5.0 if quick else 20.0
-    with tempfile.TemporaryDirectory() as tmp:
-        rig = _Rig(Path(tmp), fsync=True)
-        floods = [subprocess.Popen([sys.executable, "-c", _FLOOD, src, str(rig.port), "10000", str(dur + 1), payload],
-                                   stdout=subprocess.PIPE, text=True)
-                  for src, payload in (("127.0.0.2", "foreign datagram"), ("127.0.0.1", "{garbage"))]
-        time.sleep(0.5)
-        rig.send_at(10.0, dur)
-        rates = [float(f.communicate()[0] or "nan") for f in floods]
-        lat = rig.delivered()
-        s = rig.close()
-        p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
-        agg = s["events"].get("dropped", 0)
-        rows.append((f"10/s under floods, fsync, {dur:g} s", ">= 99 % delivered, p99 <= 20 ms",
-                     f"{len(lat)} of {len(rig.sent)} delivered ({100 * len(lat) / len(rig.sent):.1f} %), "
-                     f"p50 {_ms(p[0])}, p99 {_ms(p[1])}; floods sent {rates[0]:.0f}/s foreign + {rates[1]:.0f}/s "
-                     f"garbage; {agg} aggregate drop records"))
+    if only is None or 3 in only:
+        dur = 5.0 if quick else 20.0
+        with tempfile.TemporaryDirectory() as tmp:
+            rig = _Rig(Path(tmp), fsync=True)
+            floods = [subprocess.Popen([sys.executable, "-c", _FLOOD, src, str(rig.port), "10000", str(dur + 1), payload],
+                                       stdout=subprocess.PIPE, text=True)
+                      for src, payload in (("127.0.0.2", "foreign datagram"), ("127.0.0.1", "{garbage"))]
+            time.sleep(0.5)
+            rig.send_at(10.0, dur)
+            rates = [float(f.communicate()[0] or "nan") for f in floods]
+            lat = rig.delivered()
+            s = rig.close()
+            p = np.percentile(lat, [50, 99]) if lat else [math.nan] * 2
+            agg = s["events"].get("dropped", 0)
+            rows.append((f"10/s under floods, fsync, {dur:g} s", ">= 99 % delivered, p99 <= 20 ms",
+                         f"{len(lat)} of {len(rig.sent)} delivered ({100 * len(lat) / len(rig.sent):.1f} %), "
+                         f"p50 {_ms(p[0])}, p99 {_ms(p[1])}; floods sent {rates[0]:.0f}/s foreign + {rates[1]:.0f}/s "
+                         f"garbage; {agg} aggregate drop records; of the valid commands "
+                         f"{s['dropped'].get('stale', 0)} stale, {s['dropped'].get('superseded by a newer command', 0)} "
+                         f"superseded, {len(rig.sent) - len(rig.replies)} without a reply"))
     # 4. memory at 100/s: flat (slope of the resident set over the second half of the run)
-    dur = 20.0 if quick else 180.0
-    with tempfile.TemporaryDirectory() as tmp:
-        rig = _Rig(Path(tmp), fsync=False)
-        samples = []
-        th = threading.Thread(target=rig.send_at, args=(100.0, dur), daemon=True)
-        t0 = time.monotonic()
-        th.start()
-        while th.is_alive():
-            samples.append((time.monotonic() - t0, rig.rss_kb()))
-            time.sleep(1.0)
-        rig.close()
-        t = np.array([x for x, _ in samples])
-        m = np.array([y for _, y in samples], dtype=float)
-        half = t >= t[-1] / 2
-        slope = np.polyfit(t[half], m[half], 1)[0] * 60.0 if half.sum() >= 3 else math.nan
-        rows.append((f"memory at 100/s, {dur:g} s", "flat",
-                     f"RSS {m[0] / 1024:.1f} -> {m[-1] / 1024:.1f} MB; slope over the second half "
-                     f"{slope:+.1f} kB/min ({len(rig.sent)} commands)"))
-    print("\nproxy goals (3 x 3, guard serve in its own process, loopback, --reply):")
+    if only is None or 4 in only:
+        dur = 20.0 if quick else 180.0
+        with tempfile.TemporaryDirectory() as tmp:
+            rig = _Rig(Path(tmp), fsync=False)
+            samples = []
+            th = threading.Thread(target=rig.send_at, args=(100.0, dur), daemon=True)
+            t0 = time.monotonic()
+            th.start()
+            while th.is_alive():
+                samples.append((time.monotonic() - t0, rig.rss_kb()))
+                time.sleep(1.0)
+            rig.close()
+            t = np.array([x for x, _ in samples])
+            m = np.array([y for _, y in samples], dtype=float)
+            half = t >= t[-1] / 2
+            slope = np.polyfit(t[half], m[half], 1)[0] * 60.0 if half.sum() >= 3 else math.nan
+            rows.append((f"memory at 100/s, {dur:g} s", "flat",
+                         f"RSS {m[0] / 1024:.1f} -> {m[-1] / 1024:.1f} MB; slope over the second half "
+                         f"{slope:+.1f} kB/min ({len(rig.sent)} commands)"))
+    print(f"\nproxy goals (3 x 3, guard serve in its own process at niceness {_Rig.NICE}, loopback, --reply; "
+          f"load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):")
     w = max(len(r[0]) for r in rows)
     for what, goal, got in rows:
         print(f"  {what:<{w}} | goal: {goal}\n  {'':<{w}} | measured: {got}")
@@ -409,9 +421,13 @@ def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer commands, shorter runs (for a smoke run)")
     ap.add_argument("--goals-only", action="store_true", help="only the proxy's reliability goals")
+    ap.add_argument("--goal", type=int, action="append", choices=(1, 2, 3, 4), help="only this goal (repeatable)")
+    ap.add_argument("--proxy-nice", type=int, default=0, metavar="N",
+                    help="run the proxy at niceness N (negative: priority over other load; needs root)")
     args = ap.parse_args()
+    _Rig.NICE = args.proxy_nice
     if args.goals_only:
-        bench_goals(args.quick)
+        bench_goals(args.quick, args.goal)
         return
     count = 200 if args.quick else 1000
     t0 = time.perf_counter()

@@ -28,7 +28,7 @@ from .errors import CommandError, ControlError, DataError, DesignError, LatticeE
 from .model.design import TailDesign, wrap_angle
 from .model.lattice import Lattice, config_names, fixed_polyominoes
 from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
-from .model.command import BoatCommand, CycleCommand, check_command
+from .model.command import BoatCommand, CycleCommand, check_command, screen_input
 from .model.waveform import boundary_angles, motor_angles
 from .kernel.clearance import (
     PAIRS,
@@ -100,6 +100,7 @@ __all__ = [
     "BoatCommand",
     "CycleCommand",
     "check_command",
+    "screen_input",
     "boundary_angles",
     "motor_angles",
     "PAIRS",

@@ -451,7 +451,7 @@ def test_killed_proxy_restarted_sends_the_stop_first(boats, controller, tmp_path
         if p.poll() is None:
             p.kill()
     n = {i: len(b.got) for i, b in boats.items()}
-    p2, port2, _, lines = _spawn(tmp_path, boats, "--resume-from-log", log=log)
+    p2, port2, _, _ = _spawn(tmp_path, boats, "--resume-from-log", log=log)
     try:
         assert wait_for(lambda: all(len(b.got) >= n[i] + 2 for i, b in boats.items()))
         for i, b in boats.items():
@@ -465,8 +465,8 @@ def test_killed_proxy_restarted_sends_the_stop_first(boats, controller, tmp_path
         p2.send_signal(signal.SIGTERM)
         assert p2.wait(10) == 0
     c = read_audit(log)
-    assert [r.get("event") for r in c.records if r["type"] == "event"][-1:] == ["start-up stop"] or any(
-        r.get("event") == "start-up stop" for r in c.records)
+    assert sum(r.get("event") == "start-up stop" for r in c.records) == 2  # one per process
+    assert sum(r.get("origin") == "start-up" for r in c.decisions) == 2
     assert c.records[-1]["type"] == "close"
 
 
@@ -541,7 +541,7 @@ def test_resume_checks_the_first_command_from_every_combination(column, controll
 
 def test_resumed_process_stages_through_the_stop(column, controller, tmp_path):
     log = _killed_after_b(tmp_path)
-    p, port, _, lines = _spawn(tmp_path, column, "--resume-from-log", lattice_text="#\n#\n", log=log)
+    p, port, _, _ = _spawn(tmp_path, column, "--resume-from-log", lattice_text="#\n#\n", log=log)
     try:
         controller.sendto(enc(C), ("127.0.0.1", port))
         assert wait_for(lambda: all(len(b.got) >= 3 for b in column.values()))

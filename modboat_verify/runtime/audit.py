@@ -194,13 +194,13 @@ class AuditLog:
         """Records waiting in memory for the disk (see :meth:`write_or_defer`)."""
         return len(self._pending)
 
-    def _write_bytes(self, data: bytes) -> None:
+    def _write_bytes(self, data: bytes, sync: bool = True) -> None:
         view = memoryview(data)
         try:
             while view:
                 n = self._os_write(self._fd, view)
                 view = view[n:]
-            if self.fsync:
+            if self.fsync and sync:
                 _sync(self._fd)
         except OSError:
             # Never leave a torn record: cut back to the end of the last complete one.
@@ -246,20 +246,23 @@ class AuditLog:
             raise AuditError(f"audit log {str(self.path)!r} could not be written: {exc}") from None
         self.records_written += 1
 
-    def write_or_defer(self, record: dict) -> bool:
+    def write_or_defer(self, record: dict, *, sync: bool = True) -> bool:
         """Append ``record``, or keep it in memory for the next write that succeeds; True when written.
 
         For records that must not be lost but whose write must not stop
         anything (the record of a stop released while the disk is full,
         aggregate drop counts).  At most :attr:`MAX_PENDING` records wait;
-        beyond that they are counted in :attr:`pending_dropped`.
+        beyond that they are counted in :attr:`pending_dropped`.  With
+        ``sync=False`` the record is written but not flushed: the next flushed
+        record makes it durable (for records that gate nothing, such as drop
+        counts, so a flood never costs a flush).
         """
         if self._fd is None:
             raise AuditError(f"audit log {str(self.path)!r} is closed")
         data = self._encode(record)
         try:
             self._flush_pending()
-            self._write_bytes(data)
+            self._write_bytes(data, sync)
         except OSError:
             self.write_errors += 1
             if len(self._pending) < self.MAX_PENDING:

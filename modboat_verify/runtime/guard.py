@@ -67,26 +67,22 @@ import math
 import numbers
 import time
 import traceback
-from collections.abc import Mapping
 
 import numpy as np
 
 from ..errors import CommandError
 from ..kernel.checker import KIND_CODES, TRANSITIONS, PairChecker
 from ..kernel.clearance import _table_args
-from ..model.command import CycleCommand, check_command, screen_input
+from ..model.command import CycleCommand
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from ..runtime import _guard_kernels
+from ._parse import CommandParser, OutsideDomain, boundary_combinations
 from .audit import AuditError, AuditLog, jsonable
 from .evidence import GUARD_PROOF_FORMAT, decision_evidence
 from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
 
 __all__ = ['Guard']
-
-
-class _OutsideDomain(CommandError):
-    """Input outside the domain of commands (too deep, too big, huge integers): rejected and not recorded."""
 
 
 class _Assessment:
@@ -298,8 +294,7 @@ class Guard:
         self._independent = transition == "independent"
         self._n = n
         self._a_max = float(design.amplitude_max)
-        self._pmin = float(design.period_min_s)
-        self._pmax = float(design.period_max_s)
+        self._parser = CommandParser(design, lattice)
         self._rest = (float(design.period_s), np.zeros(n), np.zeros(n))
         self._prev = self._rest
         self._prev_boundary = np.zeros(n)
@@ -368,84 +363,8 @@ class Guard:
 
     # ------------------------------------------------------------------ parsing
     def _parse(self, command):
-        """Validated ``(period_s, phi0, amplitude)`` arrays in lattice order; CommandError otherwise.
-
-        A fast path accepts only what is plainly valid (exact types, ``phi0``
-        exactly 0.0 or pi, amplitude in range, every boat once, no other
-        fields); anything else goes to :meth:`CycleCommand.from_dict` /
-        :func:`check_command`, which accept the same commands (snapping
-        ``phi0`` within its tolerance) and word the reason for the rest.
-        """
-        fast = self._parse_fast(command)
-        if fast is not None:
-            return fast
-        if not isinstance(command, CycleCommand):
-            problem = screen_input(command)
-            if problem is not None:
-                raise _OutsideDomain(problem)
-        if isinstance(command, CycleCommand):
-            cmd = check_command(command, design=self.design, lattice=self.lattice)
-        elif isinstance(command, Mapping):
-            cmd = CycleCommand.from_dict(command, design=self.design, lattice=self.lattice)
-        else:
-            raise CommandError(
-                f"command of type {type(command).__name__} must be a CycleCommand or a dict "
-                '{"period_s": ..., "boats": [...]}'
-            )
-        phi0 = np.empty(self._n)
-        amp = np.empty(self._n)
-        index = self._index
-        for b in cmd.boats:
-            k = index[b.id]
-            phi0[k] = b.phi0
-            amp[k] = b.amplitude
-        return (cmd.period_s, phi0, amp)
-
-    def _parse_fast(self, command):
-        n = self._n
-        index = self._index
-        a_max = self._a_max
-        pi = math.pi
-        phi0 = np.empty(n)
-        amp = np.empty(n)
-        seen = bytearray(n)
-        if type(command) is dict:
-            if len(command) != 2:
-                return None
-            period = command.get("period_s")
-            boats = command.get("boats")
-            if type(period) is not float or not self._pmin <= period <= self._pmax or type(boats) is not list \
-                    or len(boats) != n:
-                return None
-            for item in boats:
-                if type(item) is not dict or len(item) != 3:
-                    return None
-                bid = item.get("id")
-                p = item.get("phi0")
-                a = item.get("amplitude")
-                if type(bid) is not int or type(p) is not float or type(a) is not float:
-                    return None
-                k = index.get(bid)
-                if k is None or seen[k] or not (p == 0.0 or p == pi) or not 0.0 <= a <= a_max:
-                    return None
-                seen[k] = 1
-                phi0[k] = 0.0 if p == 0.0 else pi  # -0.0 becomes 0.0, as check_phi0 does
-                amp[k] = a + 0.0
-            return (period, phi0, amp)
-        if type(command) is CycleCommand:
-            # A CycleCommand is validated on construction; what is left is the lattice and the cap.
-            boats = command.boats
-            if len(boats) != n or not self._pmin <= command.period_s <= self._pmax:
-                return None
-            for b in boats:
-                k = index.get(b.id)
-                if k is None or seen[k] or not b.amplitude <= a_max:
-                    return None
-                seen[k] = 1
-                phi0[k] = b.phi0
-                amp[k] = b.amplitude
-            return (command.period_s, phi0, amp)
-        return None
+        """Validated ``(period_s, phi0, amplitude)``; CommandError otherwise (see :class:`CommandParser`)."""
+        return self._parser.parse(command)
 
     @staticmethod
     def _boundary(phi0, amp):
@@ -627,21 +546,7 @@ class Guard:
             b = self._boundary(c[1], c[2])
             if not any(np.array_equal(b, x) for x in states):
                 states.append(b)
-        if len(states) == 1:
-            return []
-        # Per pair, each boat may be in any state.  A pair's two boats differ in row parity (vertical and
-        # diagonal pairs) or in column parity (horizontal and diagonal pairs), so giving one parity class
-        # state X and the other state Y, for each ordered (X, Y) and both parities, covers every combination.
-        cells = np.asarray(self.lattice.cells)
-        classes = [(cells[:, 1] % 2 == 0), (cells[:, 0] % 2 == 0)]
-        out = []
-        for x in states:
-            for y in states:
-                for cls in classes:
-                    v = np.where(cls, x, y)
-                    if not any(np.array_equal(v, w) for w in out) and not np.array_equal(v, self._prev_boundary):
-                        out.append(v)
-        return out
+        return boundary_combinations(self.lattice.cells, self._prev_boundary, states)
 
     def _uncertain_failures(self, phi0, amp) -> list[str]:
         """Reasons why ``(phi0, amp)`` is not proven from one of the uncertain states ([] when it is)."""
@@ -663,7 +568,7 @@ class Guard:
         try:
             cmd = self._parse(command)
         except CommandError as exc:
-            if isinstance(exc, _OutsideDomain):
+            if isinstance(exc, OutsideDomain):
                 record_input = f"<input not recorded: {exc}>"
             reasons = [f"malformed command: {exc}"]
             stop, a = self._safe_stop(reasons)
@@ -779,17 +684,18 @@ class Guard:
         return s
 
     # ------------------------------------------------------------------ lifetime
-    def event(self, event: str, **detail) -> None:
+    def event(self, event: str, *, sync: bool = True, **detail) -> None:
         """Append a non-decision record (dropped datagrams, the watchdog) to the audit log, if any.
 
         Never raises for a full disk: the record is kept and written later
-        (:meth:`AuditLog.write_or_defer`).
+        (:meth:`AuditLog.write_or_defer`).  ``sync=False``: written, not
+        flushed (the next decision's record flushes it).
         """
         if self.audit_log is not None:
             rec = {"type": "event", "time_unix_s": time.time(), "event": str(event), "cycle": self._cycle}
             rec.update(detail)
             # An event never stops anything: while the disk is full it waits in memory (see write_or_defer).
-            self.audit_log.write_or_defer(jsonable(rec))
+            self.audit_log.write_or_defer(jsonable(rec), sync=sync)
 
     def close(self) -> None:
         """Close the audit log if the guard opened it (idempotent)."""

@@ -415,7 +415,7 @@ class GuardProxy:
         self._next_summary = now + self.summary_interval_s
         log.warning("not decided in the last %.1f s: %s", self.summary_interval_s,
                     ", ".join(f"{k} {v}" for k, v in sorted(counts.items())))
-        self.guard.event("dropped", counts=counts, examples=examples)
+        self.guard.event("dropped", counts=counts, examples=examples, sync=False)  # no flush per flood second
 
     def _watchdog(self) -> None:
         self.stats["watchdog"] += 1
