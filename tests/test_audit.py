@@ -35,8 +35,9 @@ def test_roundtrip_and_append_only(tmp_path):
 
 def test_every_record_is_fsynced_unless_disabled(tmp_path, monkeypatch):
     calls = []
-    real = os.fsync
-    monkeypatch.setattr(os, "fsync", lambda fd: (calls.append(fd), real(fd)))
+    for name in ("fsync", "fdatasync"):  # fdatasync where the system has it, else fsync
+        if hasattr(os, name):
+            monkeypatch.setattr(os, name, lambda fd, real=getattr(os, name): (calls.append(fd), real(fd)))
     with AuditLog(tmp_path / "a.jsonl") as log:
         log.write({"type": "event"})
         log.write({"type": "event"})

@@ -48,8 +48,10 @@ from pathlib import Path
 
 from ..errors import ModboatVerifyError
 
-# fdatasync flushes the data and the file size (all a reader needs) without the timestamps
-_sync = getattr(os, "fdatasync", os.fsync)
+def _sync(fd: int) -> None:
+    """``fdatasync``: the data and the file size (all a reader needs), not the time stamps; else ``fsync``."""
+    getattr(os, "fdatasync", os.fsync)(fd)
+
 
 __all__ = ['AuditError', 'AuditLog', 'AuditContents', 'read_audit', 'summarize', 'format_summary', 'jsonable']
 

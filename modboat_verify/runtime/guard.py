@@ -366,6 +366,10 @@ class Guard:
         """Validated ``(period_s, phi0, amplitude)``; CommandError otherwise (see :class:`CommandParser`)."""
         return self._parser.parse(command)
 
+    def _parse_fast(self, command):
+        """The fast path alone: the parsed triple of a plainly valid command, else None."""
+        return self._parser.parse_fast(command)
+
     @staticmethod
     def _boundary(phi0, amp):
         out = np.empty(len(phi0))
