@@ -129,7 +129,7 @@ def test_invalid_inputs_raise():
 
 # ---------------------------------------------------------------------- CLI
 def test_cli_exit_1_when_an_obligation_fails(capsys):
-    assert main(["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--quiet"]) == 1
+    assert main(["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--quiet", "--no-hints"]) == 1
 
 
 def test_cli_strict_exit_1_on_findings(small_cert, monkeypatch, capsys):

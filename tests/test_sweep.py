@@ -209,3 +209,58 @@ def test_cli_bad_input_exits_2(tmp_path, argv, capsys):
     assert main(["sweep", *argv, "--out", str(tmp_path), "--quiet"]) == 2
     err = capsys.readouterr().err
     assert err.count("\n") == 1 and "error" in err
+
+
+# ---------------------------------------------------------------------- hints
+def test_hint_for_gamma_brackets_a_real_contact():
+    """gamma(2) = 3.2 breaks V; the hint's failing end has a witness the shapely reference confirms, and its
+    holding end is a value where V holds when checked again from scratch."""
+    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.proof.obligations import obligation_v
+
+    d = PAPER.replace(wake={"gamma": [1.0, 3.2, 1.07]})
+    res = obligation_v(d, tol=1e-5)
+    hints = design_hints(d, {"V": res}, parameters=["gamma(2)"])
+    (margin_hint,) = [h for h in hints if h["parameter"] == "margin"]
+    assert margin_hint["largest_margin_m"] is None and "no margin" in margin_hint["message"]
+    (h,) = [h for h in hints if h["parameter"] == "gamma(2)"]
+    assert h["direction"] == "<=" and h["holds_at"] < h["fails_at"] <= h["holds_at"] + h["tolerance"] * 1.0001
+    assert "V would hold for gamma(2) <=" in h["message"]
+    assert obligation_v(d.replace(wake={"gamma": [1.0, h["holds_at"], 1.07]}), tol=1e-5).holds
+    bad = obligation_v(d.replace(wake={"gamma": [1.0, h["fails_at"], 1.07]}), tol=1e-5)
+    w = bad.witness
+    assert not bad.holds and reference_clearance(d, "vertical", w["phi_a_rad"], w["phi_b_rad"]) <= 1e-4
+
+
+def test_no_hints_for_a_comfortable_design():
+    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.proof.obligations import obligation_d
+
+    assert design_hints(PAPER, {"D": obligation_d(PAPER)}) == []
+
+
+# ---------------------------------------------------------------------- polyomino chunks
+def test_polyomino_chunks_same_bits_with_memo_and_on_processes():
+    """The memo of pair motions and the executor never change a result: chunks of 5-ominoes, checked
+    with a fresh process each, against this process with its memo warm."""
+    from modboat_verify.model.lattice import fixed_polyominoes
+    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, _MEMOS, sweep_polyomino_chunk
+
+    cells = [[list(map(int, c)) for c in p] for p in fixed_polyominoes(5)]
+    tasks = [{"design": PAPER.to_sections(), "name": "modboat", "margin_m": 0.0,
+              "settings": POLYOMINO_SWEEP.to_dict(), "transition": "synchronized", "cells": cells[i:i + 20]}
+             for i in range(0, len(cells), 20)]
+    _MEMOS.clear()
+    cold = [json.dumps(sweep_polyomino_chunk(t), sort_keys=True) for t in tasks]
+    warm = [json.dumps(sweep_polyomino_chunk(t), sort_keys=True) for t in tasks]
+    with ProcessExecutor(2) as ex:
+        pooled = [json.dumps(r, sort_keys=True) for r in ex.map(sweep_polyomino_chunk, tasks)]
+    assert cold == warm == pooled
+    assert sum(json.loads(c)["swept"] + json.loads(c)["one_column"] for c in cold) == 63
+
+
+def test_one_line_configuration_names():
+    from modboat_verify.model.lattice import Lattice
+
+    lat = Lattice.from_cells([(0, 0), (0, 1), (0, 2), (1, 0)])
+    assert lat.label == "#./#./##" and "\n" not in lat.label

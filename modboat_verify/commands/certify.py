@@ -45,6 +45,13 @@ def register(subparsers) -> None:
     p.add_argument("--name", metavar="STEM",
                    help="with --out: name the files STEM.json, STEM.proof.npz, STEM.md, STEM-collision-<kind>.<format>")
     add_figure_options(p)
+    p.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the polyomino sweep and the hints on a Dask cluster: its scheduler address, or local:N "
+                        "for a LocalCluster of N workers (needs the 'cluster' extra)")
+    p.add_argument("--workers", type=int, metavar="N",
+                   help="local worker processes without --scheduler (default 1: this process)")
+    p.add_argument("--no-hints", action="store_true",
+                   help="do not search for the nearest safe change of failing or close obligations")
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     add_quiet(p)
     p.set_defaults(func=run)
@@ -105,6 +112,9 @@ def run(args) -> int:
             bar.total = total
         bar.update(done - bar.n)
 
+    from ..proof.executor import make_executor
+
+    executor = make_executor(args.scheduler, args.workers if args.workers is not None else 1)
     try:
         cert = certify(
             design,
@@ -116,9 +126,12 @@ def run(args) -> int:
             transition=args.transition,
             progress=_progress(args.quiet, bar),
             on_step=on_step,
+            hints=not args.no_hints,
+            executor=executor,
         )
     finally:
         bar.close()
+        executor.close()
     if args.out:
         from ..proof.report import write_report
 

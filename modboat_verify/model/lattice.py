@@ -462,11 +462,22 @@ class Lattice:
         """
         if self.width_x < 2:
             raise ControlError(
-                f"configuration {self.name or self.to_ascii()!r} is one column wide (width_x=1): all boats share "
+                f"configuration {self.label!r} is one column wide (width_x=1): all boats share "
                 "x, so the structural matrix P has rank 1 and no yaw torque can be allocated; "
                 "control needs at least two columns"
             )
         return self
+
+    @property
+    def label(self) -> str:
+        """A one-line name: the configuration's name, else its picture with rows joined by ``/``.
+
+        Examples
+        --------
+        >>> Lattice.from_cells([(0, 0), (0, 1), (0, 2), (1, 0)]).label
+        '#./#./##'
+        """
+        return self.name or self.to_ascii().replace("\n", "/")
 
     def to_ascii(self) -> str:
         """The docs/conventions.md §2 picture (front row first), without an ids line.

@@ -67,6 +67,7 @@ class Certificate:
     gamma_max: dict
     rigour: dict
     timings_s: dict
+    hints: tuple = ()
 
     @property
     def safe(self) -> bool:
@@ -99,6 +100,7 @@ class Certificate:
             "obligations": [o.to_dict(timings=timings) for o in self.obligations],
             "findings": [f.to_dict() for f in self.findings],
             "configurations": self.configurations,
+            "hints": list(self.hints),
         }
         if timings:
             out["timings_s"] = {k: round(v, 3) for k, v in self.timings_s.items()}
@@ -186,6 +188,15 @@ def format_summary(cert: Certificate) -> str:
         lines += ["", f"findings ({len(cert.findings)}):"]
         for f in cert.findings:
             lines.append(f"  [{f.id}] {f.message}")
+    lines += _hint_lines(cert)
     lines.append("")
     lines.append("timings: " + ", ".join(f"{k} {v:.1f} s" for k, v in cert.timings_s.items()))
     return "\n".join(lines)
+
+
+def _hint_lines(cert: Certificate) -> list[str]:
+    """The hints section of the text summary (empty when nothing fails or runs close)."""
+    if not cert.hints:
+        return []
+    return ["", f"hints ({len(cert.hints)}): what to change, checked with the same rigorous checker"] + \
+        [f"  {h['message']}" for h in cert.hints]

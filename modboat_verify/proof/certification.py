@@ -115,6 +115,9 @@ def certify(
     named_sweep: SweepSettings | None = None,
     polyomino_sweep: SweepSettings | None = None,
     on_step: Callable[[int, int], None] | None = None,
+    hints: bool = False,
+    hint_margin: float = 1e-3,
+    executor=None,
 ) -> Certificate:
     """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
 
@@ -141,6 +144,14 @@ def certify(
         Called with one-line progress messages during long sweeps.
     named_sweep, polyomino_sweep : SweepSettings, optional
         Sampling density of the configuration sweep.
+    hints : bool
+        (``modboat-verify certify`` turns this on.)  For each obligation that fails or holds with less than
+        ``hint_margin`` (m) left, find the nearest safe change along each
+        parameter that matters (:func:`~modboat_verify.proof.hints.design_hints`).
+    hint_margin : float, m
+    executor : Executor, optional
+        Where the hints' checks and the polyomino sweep run
+        (:func:`~modboat_verify.proof.executor.make_executor`); default this process.
     on_step : callable, optional
         Called as ``on_step(done, total)`` after each unit of work (the
         fields, each obligation, each configuration swept), e.g. to drive a
@@ -176,8 +187,8 @@ def certify(
     if transition not in ("synchronized", "independent"):
         raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
     if max_boats is not None and (isinstance(max_boats, bool) or not isinstance(max_boats, (int, np.integer))
-                                  or not 1 <= max_boats <= 10):
-        raise ValueError(f"max_boats={max_boats!r} must be an integer from 1 to 10")
+                                  or not 1 <= max_boats <= 12):
+        raise ValueError(f"max_boats={max_boats!r} must be an integer from 1 to 12")
     named_sweep = named_sweep or NAMED_SWEEP
     polyomino_sweep = polyomino_sweep or POLYOMINO_SWEEP
     say = progress or (lambda msg: None)
@@ -228,34 +239,18 @@ def certify(
                                "reason": "one column wide: not controllable"})
             step()
             continue
-        say(f"sweeping configuration {lat.name or lat.to_ascii()!r}")
+        say(f"sweeping configuration {lat.label!r}")
         s = sweep_configuration(lat, design, checker, settings=named_sweep, transition=transition)
         sweeps.append(s)
         named_rows.append(_named_row(lat, s))
         step()
-    poly_lattices = []
+    n_certified = len(sweeps)
     if max_boats is not None:
-        by_size = {}
-        n_done = 0
-        for n in range(1, int(max_boats) + 1):
-            count = 0
-            for cells in fixed_polyominoes(n):
-                count += 1
-                lat = Lattice.from_cells(cells, design=design)
-                if not lat.controllable:
-                    one_column += 1
-                    step()
-                    continue
-                # lower bounds only: the worst entries are refined once the sweep is done (see _worst)
-                s = sweep_configuration(lat, design, checker, settings=polyomino_sweep, transition=transition,
-                                        refine=False)
-                sweeps.append(s)
-                step()
-                n_done += 1
-                if n_done % 250 == 0:
-                    say(f"polyominoes: {n_done} swept (size {n})")
-            by_size[str(n)] = count
-            poly_lattices.append(n)
+        poly, by_size, poly_one_column, n_swept = _polyomino_sweep(
+            design, margin, int(max_boats), polyomino_sweep, transition, executor, step, say)
+        sweeps += poly
+        one_column += poly_one_column
+        n_certified += n_swept
     timings["configurations"] = time.perf_counter() - t
 
     def counterexample(model):
@@ -299,7 +294,7 @@ def certify(
     conf = {
         "by_size": by_size,
         "enumerated_polyominoes_up_to": max_boats,
-        "certified": len(sweeps),
+        "certified": n_certified,
         "one_column": one_column,
         "commands": int(sum(s["commands"] for s in sweeps)),
         "sampled": {
@@ -332,6 +327,9 @@ def certify(
                       "kernel sample minus kernel_error_m minus lipschitz_m_per_rad times the L1 angle distance to "
                       "the sample, refined until that bound exceeds the margin. Sampled results are evidence only."),
     }
+    t = time.perf_counter()
+    hint_rows = _hints(design, results, margin, transition, hint_margin, executor, say) if hints else []
+    timings["hints"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_all
     return Certificate(
         verdict="safe" if verdict_ok else "unsafe",
@@ -344,7 +342,43 @@ def certify(
         gamma_max=gmax,
         rigour=rigour,
         timings_s=timings,
+        hints=tuple(hint_rows),
     )
+
+
+def _polyomino_sweep(design, margin, max_boats, settings, transition, executor, step, say):
+    """Every fixed polyomino of 1..max_boats cells, in chunks on the executor (see :func:`sweep_polyomino_chunk`).
+
+    Returns the chunks' summaries (each shaped like a configuration's sweep, so
+    the worst entries and counterexamples are picked as for named
+    configurations), the count by size, the one-column count and the number swept.
+    """
+    from .configurations import sweep_polyomino_chunk
+    from .executor import SerialExecutor
+
+    ex = executor or SerialExecutor()
+    by_size, tasks = {}, []
+    base = {"design": design.to_sections(), "name": design.name, "margin_m": margin,
+            "settings": settings.to_dict(), "transition": transition}
+    for n in range(1, max_boats + 1):
+        polys = [[list(map(int, c)) for c in cells] for cells in fixed_polyominoes(n)]
+        by_size[str(n)] = len(polys)
+        for i in range(0, len(polys), _CHUNK):
+            tasks.append({**base, "cells": polys[i:i + _CHUNK]})
+    say(f"polyominoes: {sum(by_size.values())} in {len(tasks)} chunks on {ex.name}")
+
+    def done(i, r):
+        for _ in range(r["swept"] + r["one_column"]):
+            step()
+
+    chunks = ex.map(sweep_polyomino_chunk, tasks, done=done)
+    out = []
+    for c in chunks:
+        out += c["sweeps"]
+    return out, by_size, sum(c["one_column"] for c in chunks), sum(c["swept"] for c in chunks)
+
+
+_CHUNK = 400  # polyominoes per task: large enough to share pair motions, small enough to spread over workers
 
 
 def _sample_polyominoes(max_boats, design, per_size: int = 40) -> list[Lattice]:
@@ -391,3 +425,14 @@ def _worst(sweeps: list[dict], design: TailDesign, margin: float) -> dict:
             best[motion] = {**e, "configuration": s["name"]}
         out[kind] = best if best.get("cycle") else None
     return out
+
+
+def _hints(design, results, margin, transition, hint_margin, executor, say) -> list[dict]:
+    """What to change, for the obligations that fail or hold with little margin (see :mod:`.hints`)."""
+    from .hints import design_hints
+
+    if isinstance(hint_margin, bool) or not isinstance(hint_margin, (int, float)) or not hint_margin >= 0:
+        raise ValueError(f"hint_margin={hint_margin!r} must be a length >= 0 (m)")
+    say("hints: bisecting the parameters of obligations that fail or hold with little margin")
+    return design_hints(design, results, margin=margin, transition=transition, small_margin=float(hint_margin),
+                        executor=executor)

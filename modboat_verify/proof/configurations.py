@@ -15,7 +15,7 @@ from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from .results import _PI
 
-__all__ = ['sweep_configuration', 'refine_entry', 'SweepSettings']
+__all__ = ['sweep_configuration', 'refine_entry', 'SweepSettings', 'sweep_polyomino_chunk']
 _KINDS = ("vertical", "horizontal", "diagonal-right", "diagonal-left")
 
 
@@ -84,21 +84,47 @@ def _pair_index(lattice: Lattice, kinds: Sequence[str]):
     return kc, ia, ib, rows
 
 
-def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_tol: float):
-    """Check regions, each distinct (kind, region) once."""
+class _Batch:
+    """Per-region results of one batch (status strings, lower bounds and least values found, m)."""
+
+    __slots__ = ("status", "lower_bound", "least_found")
+
+    def __init__(self, status, lower_bound, least_found):
+        self.status, self.lower_bound, self.least_found = status, lower_bound, least_found
+
+
+def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_tol: float,
+           memo: dict | None = None):
+    """Check regions, each distinct (kind, region) once, and each once per ``memo`` (pair motions already checked).
+
+    A region's result depends on the region, the design and the margin only, so
+    reusing a memoised result gives the same bits as checking it again.
+    """
     if len(kinds) == 0:
         return None
     key = np.concatenate([kinds[:, None].astype(float), regions.reshape(len(kinds), -1)], axis=1)
     uniq, inv = np.unique(key, axis=0, return_inverse=True)
     inv = np.asarray(inv).reshape(-1)
-    res = checker.check(uniq[:, 0].astype(np.int64), uniq[:, 1:].reshape(len(uniq), -1, 2),
-                        tol=math.inf, report_tol=report_tol)
-    return res, inv
+    if memo is None:
+        res = checker.check(uniq[:, 0].astype(np.int64), uniq[:, 1:].reshape(len(uniq), -1, 2),
+                            tol=math.inf, report_tol=report_tol)
+        return _Batch(res.status, res.lower_bound, res.least_found), inv
+    keys = [row.tobytes() for row in uniq]
+    miss = [i for i, k in enumerate(keys) if k not in memo]
+    if miss:
+        sub = uniq[miss]
+        res = checker.check(sub[:, 0].astype(np.int64), sub[:, 1:].reshape(len(sub), -1, 2),
+                            tol=math.inf, report_tol=report_tol)
+        for j, i in enumerate(miss):
+            memo[keys[i]] = (res.status[j], float(res.lower_bound[j]), float(res.least_found[j]))
+    rows = [memo[k] for k in keys]
+    return _Batch(np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
+                  np.array([r[2] for r in rows])), inv
 
 
 def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairChecker, *,
                         settings: SweepSettings | None = None, transition: str = "synchronized",
-                        refine: bool = True) -> dict:
+                        refine: bool = True, memo: dict | None = None) -> dict:
     """Sample the controller's commands on one configuration and check every neighbour pair's motion.
 
     Parameters
@@ -147,7 +173,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     sign = np.where(phi0 == 0.0, 1.0, -1.0)
     bnd = phi0 + amp * sign  # cycle-boundary angles (cos(wt) = 1)
     low = phi0 - amp * sign  # half-cycle angles (cos(wt) = -1)
-    out = {"name": lattice.name or lattice.to_ascii(), "ascii": lattice.to_ascii(), "n_boats": lattice.n,
+    out = {"name": lattice.label, "ascii": lattice.to_ascii(), "n_boats": lattice.n,
            "commands": m, "pairs": len(rows), "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
     if not rows:
         return out
@@ -204,7 +230,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
                                   ("jump_other", jump_regions[other], nj)):
         kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
         reg = regions.reshape(nrep * npair, regions.shape[2], 2)
-        br, inv = _batch(checker, kk, reg, settings.report_tol)
+        br, inv = _batch(checker, kk, reg, settings.report_tol, memo)
         lb = br.lower_bound[inv]
         lf = br.least_found[inv]
         st = br.status[inv]
@@ -263,3 +289,66 @@ def _negation_index(wr: np.ndarray) -> np.ndarray:
         if j is not None:
             out[i] = j
     return out
+
+
+_MEMOS: dict = {}  # per process: pair motions already checked, per (design, margin, settings, transition)
+
+
+def sweep_polyomino_chunk(task: dict) -> dict:
+    """Sweep a chunk of polyominoes (lower bounds only) and reduce it to what the certificate keeps.
+
+    Parameters
+    ----------
+    task : dict
+        ``design`` (sections), ``name``, ``margin_m``, ``settings`` (a
+        :class:`SweepSettings` as a dict), ``transition``, ``cells`` (a list of
+        polyominoes, each a list of ``[col, row]``).
+
+    Returns
+    -------
+    dict
+        ``swept`` and ``one_column`` counts, and ``sweeps``: one summary with
+        the chunk's command and unsafe counts, plus, per pair kind and motion,
+        the configuration with the least lower bound (and the least among
+        those with an unsafe region), each shaped like a
+        :func:`sweep_configuration` result.  Pair motions are memoised across
+        the chunks a process runs; the memo never changes a result.
+    """
+    design = TailDesign.from_dict(task["design"], name=task.get("name", "custom"))
+    margin = float(task["margin_m"])
+    st = dict(task["settings"])
+    st["magnitudes"] = tuple(st["magnitudes"])
+    settings = SweepSettings(**st)
+    key = (design.content_hash(), margin, repr(sorted(st.items())), task["transition"])
+    if key not in _MEMOS:
+        _MEMOS.clear()  # one design at a time: keep memory bounded
+        _MEMOS[key] = ({}, PairChecker(design, margin=margin))
+    memo, checker = _MEMOS[key]
+    if len(memo) > 4_000_000:
+        memo.clear()
+    total = {"name": "", "ascii": "", "n_boats": 0, "commands": 0, "pairs": 0,
+             "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
+    best: dict = {}
+    swept = one_column = 0
+    for cells in task["cells"]:
+        lat = Lattice.from_cells([tuple(c) for c in cells], design=design)
+        if not lat.controllable:
+            one_column += 1
+            continue
+        s = sweep_configuration(lat, design, checker, settings=settings, transition=task["transition"],
+                                refine=False, memo=memo)
+        swept += 1
+        total["commands"] += s["commands"]
+        for m in total["unsafe"]:
+            total["unsafe"][m] += s["unsafe"][m]
+        for kind, motions in s["kinds"].items():
+            for motion, e in motions.items():
+                for which, ok in (("least", True), ("least_unsafe", e["unsafe"] > 0)):
+                    k = (kind, motion, which)
+                    if ok and (k not in best or e["lower_bound_m"] < best[k][0]["lower_bound_m"]):
+                        best[k] = (e, s)
+    sweeps = [total]
+    for (kind, motion, _which), (e, s) in best.items():
+        sweeps.append({"name": s["name"], "ascii": s["ascii"], "n_boats": s["n_boats"], "commands": 0, "pairs": 0,
+                       "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {kind: {motion: e}}})
+    return {"swept": swept, "one_column": one_column, "sweeps": sweeps}

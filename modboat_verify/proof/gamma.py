@@ -175,13 +175,18 @@ def obligation_b(design=None, *, margin: float = 0.0, precision: float = 1e-4) -
         reg_min = min(
             region_min(design, "vertical", wedge_region(PAPER_GAMMA_MAX, half=h), tol=1e-6).lower_bound for h in (1, -1)
         )
+        if reg_min > margin:
+            verdict = (f"at slope {PAPER_GAMMA_MAX} the lines still clear by {reg_min * 1000:.2f} mm, so the paper's "
+                       f"value is conservative for this design (it matches a margin of about {reg_min * 1000:.1f} mm)")
+        else:
+            verdict = (f"at slope {PAPER_GAMMA_MAX} the lines already touch (least clearance {reg_min * 1000:.2f} mm, "
+                       f"margin {margin * 1000:g} mm), so the paper's value is not safe for this design: keep every "
+                       f"gamma below {gu:.4f}")
         findings.append(
             Finding(
                 "B",
                 f"gamma_max for the paper's construction is {gu:.4f} (margin {margin * 1000:g} mm), not about "
-                f"{PAPER_GAMMA_MAX}: at slope {PAPER_GAMMA_MAX} the lines still clear by {reg_min * 1000:.2f} mm, so the "
-                f"paper's value is conservative (it matches a margin of about {reg_min * 1000:.1f} mm). With the "
-                f"amplitude cap the first contact moves to gamma = "
+                f"{PAPER_GAMMA_MAX}: {verdict}. With the amplitude cap the first contact moves to gamma = "
                 f"{'none' if g_cap is None else f'{g_cap:.4f}'}.",
                 {"gamma_max_uncapped": gu, "gamma_max_capped": g_cap, "paper_gamma_max": PAPER_GAMMA_MAX,
                  "clearance_at_paper_gamma_m": reg_min, "witness_uncapped_rad": unc["witness_rad"]},

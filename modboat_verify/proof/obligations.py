@@ -376,7 +376,7 @@ def obligation_a(design=None, lattices: Iterable[Lattice] | None = None, *, n_ra
             bits = f.view(np.int64)
             for idx in cols:
                 if len(set(bits[idx].tolist())) > 1 or len(set(phi0[idx].tolist())) > 1:
-                    witness = {"configuration": lat.name or lat.to_ascii(), "ascii": lat.to_ascii(),
+                    witness = {"configuration": lat.label, "ascii": lat.to_ascii(),
                                "wrench": [float(w[0]), float(w[1])],
                                "column_ids": [lat.ids[i] for i in idx],
                                "forces_n": [float(v) for v in f[idx]], "phi0_rad": [float(v) for v in phi0[idx]]}
@@ -546,14 +546,22 @@ def obligation_r(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
                 f"{v.min_clearance_m * 1000:.2f} mm (certified), and synchronized jumps stay safe "
                 f"({xlb * 1000:.2f} mm).")
     else:
-        msg += "If gamma follows the direction of travel, column pairs can touch: see the witness."
+        msg += "If gamma follows the direction of travel, neighbours can touch: " + _r_failing_case(design, v, xh, xworst)
     if g_rev is not None:
         msg += f" With that ordering a reverse column first touches at ratio {g_rev:.4f}."
+    witness, lb, least = v.witness, v.min_clearance_m, v.least_found_m
+    if v.holds and not xh:  # the failing case is a jump: show it, not V's (positive) least clearance
+        kind, reg, res, _case = xworst
+        witness = _witness(design, kind, res, reg["label"], {"transition": "synchronized"})
+        lb, least = min(lb, xlb), min(least, res.least_found)
     finding = Finding("R", msg, {"v_travel_holds": v.holds, "v_travel_min_clearance_m": v.min_clearance_m,
                                  "x_travel_synchronized_holds": xh, "x_travel_min_clearance_m": xlb,
-                                 "gamma_max_reverse_travel": g_rev, "witness": v.witness})
+                                 "gamma_max_reverse_travel": g_rev, "witness": witness})
     return dataclasses.replace(
         v,
+        min_clearance_m=lb,
+        least_found_m=least,
+        witness=witness,
         claim=("With the wake order following the direction of travel (front boat boosted in reverse columns), "
                "column neighbours still never touch, within a cycle and across synchronized jumps."),
         holds=holds,
@@ -564,3 +572,16 @@ def obligation_r(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
         findings=(finding,),
         seconds=time.perf_counter() - t0,
     )
+
+
+def _r_failing_case(design: TailDesign, v: ObligationResult, xh: bool, xworst) -> str:
+    """The failing case of claim R in words: pair, region, angles and clearance."""
+    if not v.holds:
+        w = v.witness
+        return (f"within a cycle, {w['pair']} neighbours ({w['region']}) reach clearance "
+                f"{w['clearance_m'] * 1000:.2f} mm at angles ({w['phi_a_rad']:.3f}, {w['phi_b_rad']:.3f}) rad.")
+    kind, reg, res, _case = xworst
+    c = float(signed_clearance(design, kind, *res.witness))
+    return (f"V still holds (least clearance {v.min_clearance_m * 1000:.2f} mm), but a synchronized cycle-boundary "
+            f"jump of {kind} neighbours ({reg['label']}) reaches clearance {c * 1000:.2f} mm at angles "
+            f"({res.witness[0]:.3f}, {res.witness[1]:.3f}) rad.")

@@ -83,6 +83,7 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         out.append("None.")
     for f in cert.findings:
         out.append(f"- **[{f.id}]** {f.message}")
+    out += _hint_section(cert)
     conf = cert.configurations
     out += [
         "",
@@ -125,6 +126,16 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         for kind, rel in figures.items():
             out += [f"### {kind}", "", f"![{kind} collision space]({rel})", ""]
     return "\n".join(out).rstrip() + "\n"
+
+
+def _hint_section(cert) -> list[str]:
+    hints = getattr(cert, "hints", ())
+    if not hints:
+        return []
+    return ["", "## Hints", "",
+            "Where an obligation fails or holds with little margin: the nearest change of verdict along each "
+            "parameter (others as designed), by bisection with the same checker; both ends are checked.", ""] + \
+        [f"- {h['message']}" for h in hints]
 
 
 def _g(v) -> str:

@@ -1,0 +1,206 @@
+"""Hints: what to change when an obligation fails or holds with little margin.
+
+For each such obligation and each parameter that matters to it, the nearest
+value along that parameter (others held as designed) at which the verdict
+changes is found with the same rigorous checker as the certificate: a scan
+outwards from the design's value in both directions, then bisection between
+the last value with the design's verdict and the first with the other one.
+Both ends of each bracket are checked, so a hint says "H holds at r_p =
+0.0153 m and fails at 0.0154 m"; it does not claim the verdict for values it
+did not check.
+"""
+
+from __future__ import annotations
+
+import math
+
+from ..model.design import TailDesign
+from .executor import Executor, SerialExecutor
+from .parameters import admissible_range, check_parameter, parameter_value
+from .sweep import DEFAULT_BOUNDARY_TOL, evaluate_point
+
+__all__ = ["design_hints", "HINT_OBLIGATIONS", "format_hint"]
+
+HINT_OBLIGATIONS = ("H", "V", "D", "X", "B")
+_SCAN = (1 / 16, 1 / 4, 1.0)  # scan distances as fractions of the way to the admissible bound
+
+
+def _parameters_for(oid: str, design: TailDesign) -> list[str]:
+    if design.profile == "tent":
+        shape = ["r_p", "theta_w"]
+    else:
+        tip = max(range(len(design.knots)), key=lambda i: design.knots[i][1])
+        shape = [f"knot[{tip}].r"]
+    if oid == "D":
+        return shape + ["r_t"]
+    out = shape + ["A_max"]
+    if oid in ("V", "B"):
+        out += [f"gamma({k})" for k in range(2, len(design.gamma) + 1)]
+    return out
+
+
+def _needs_hint(res, margin: float, small: float) -> bool:
+    if not res.holds:
+        return True
+    return res.min_clearance_m is not None and math.isfinite(res.min_clearance_m) and \
+        res.min_clearance_m - margin < small
+
+
+def _candidates(design: TailDesign, margin: float, p: str) -> list[float]:
+    v0 = parameter_value(design, margin, p)
+    lo, hi, _ = admissible_range(design, p)
+    out = []
+    for bound in (lo, hi):
+        if math.isinf(bound):
+            bound = v0 + math.copysign(max(abs(v0), 1e-3), bound)
+        span = bound - v0
+        for f in _SCAN:
+            # stop short of an open bound: the design there is degenerate, not merely different
+            v = v0 + span * f * (1.0 - 1e-6 if f == 1.0 else 1.0)
+            if v != v0:
+                out.append(v)
+    return out
+
+
+def _task(design, margin, oids, transition, tol, values) -> dict:
+    return {"design": design.to_sections(), "name": design.name, "margin_m": margin, "values": values,
+            "obligations": list(oids), "tol_m": tol, "transition": transition}
+
+
+def _holds(point: dict, oid: str) -> bool | None:
+    if point["verdict"] == "invalid":
+        return None
+    return bool(point["obligations"][oid]["holds"])
+
+
+def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, transition: str = "synchronized",
+                 small_margin: float = 1e-3, tol: float = 1e-5, executor: Executor | None = None,
+                 parameters=None) -> list[dict]:
+    """Hints for every obligation of ``results`` that fails or holds with less than ``small_margin`` left.
+
+    Parameters
+    ----------
+    design : TailDesign
+    results : dict
+        Obligation id -> ObligationResult (as certify computed them).
+    margin : float, m
+    transition : str
+    small_margin : float, m
+        An obligation that holds with less margin left than this gets hints too.
+    tol : float, m
+        Region-check tolerance of the checks behind the hints.
+    executor : Executor, optional
+        Where the checks run (default this process).
+    parameters : sequence of str, optional
+        Only these parameters (default: those that matter to each obligation:
+        the tail's shape, A_max, gamma(k) for V and B, r_t for D).
+
+    Returns
+    -------
+    list of dict
+        Per obligation and parameter: ``obligation``, ``parameter``, ``unit``,
+        ``value`` (as designed), ``holds`` (as designed), and, where a change
+        of verdict was found, ``holds_at``, ``fails_at``, ``tolerance``,
+        ``direction`` (``"<="``, ``">="``) and ``message``; margin hints have
+        ``parameter = "margin"`` and ``largest_margin_m``.
+    """
+    ex = executor or SerialExecutor()
+    todo = [(oid, r) for oid, r in results.items() if oid in HINT_OBLIGATIONS and _needs_hint(r, margin, small_margin)]
+    hints: list[dict] = []
+    for oid, res in todo:
+        if res.min_clearance_m is not None and math.isfinite(res.min_clearance_m):
+            if res.holds:
+                msg = (f"{oid}: largest margin achievable: {res.min_clearance_m * 1000:.3f} mm (the certified least "
+                       "clearance; --margin-mm below it keeps the proof)")
+            else:
+                msg = (f"{oid}: no margin makes it hold as designed (clearance {res.least_found_m * 1000:.3f} mm "
+                       "found); the design must change")
+            hints.append({"obligation": oid, "parameter": "margin", "unit": "m", "holds": bool(res.holds),
+                          "largest_margin_m": float(res.min_clearance_m) if res.holds else None, "message": msg})
+    # one search per parameter: every obligation that needs a hint is checked at each value tried, so the
+    # obligations that share a boundary (X contains H's regions) share its checks
+    by_param: dict[str, list[str]] = {}
+    for oid, _res in todo:
+        for p in _parameters_for(oid, design):
+            if parameters is not None and p not in parameters:
+                continue
+            by_param.setdefault(p, []).append(oid)
+    cache: dict[tuple[str, float], dict] = {}
+
+    def run(requests):
+        """Check (parameter, value) pairs not yet checked, all at once on the executor."""
+        new = list(dict.fromkeys(r for r in requests if r not in cache))
+        pts = ex.map(evaluate_point, [_task(design, margin, by_param[p], transition, tol, {p: v}) for p, v in new])
+        cache.update(zip(new, pts))
+
+    cands = {p: _candidates(design, margin, p) for p in by_param}
+    run([(p, v) for p, vs in cands.items() for v in vs])
+    brackets = []
+    for p, oids in by_param.items():
+        v0 = parameter_value(design, margin, p)
+        for oid in oids:
+            h0 = bool(results[oid].holds)
+            scan = [(v, _holds(cache[(p, v)], oid)) for v in cands[p]]
+            b = {"obligation": oid, "parameter": p, "value": v0, "holds": h0, "scan": scan, "found": False}
+            brackets.append(b)
+            flips = [(abs(v - v0), v) for v, h in scan if h is not None and h != h0]
+            if not flips:
+                continue
+            far = min(flips)[1]
+            # the farthest checked value short of it, on its side, with the design's verdict (else the design)
+            same = [v for v, h in scan if h == h0 and (v - v0) * (far - v0) > 0 and abs(v - v0) < abs(far - v0)]
+            near = max(same, key=lambda v: abs(v - v0)) if same else v0
+            # a hint needs about four significant digits, not the sweep's boundary precision
+            tol_p = max(DEFAULT_BOUNDARY_TOL[check_parameter(p).unit], 1e-3 * abs(v0))
+            b.update(found=True, same=near, other=far, tol=tol_p)
+    while True:
+        active = [b for b in brackets if b["found"] and abs(b["other"] - b["same"]) > b["tol"]
+                  and 0.5 * (b["same"] + b["other"]) not in (b["same"], b["other"])]
+        if not active:
+            break
+        run([(b["parameter"], 0.5 * (b["same"] + b["other"])) for b in active])
+        for b in active:
+            m = 0.5 * (b["same"] + b["other"])
+            # the admissible values of one parameter form an interval, so every midpoint is a design
+            if _holds(cache[(b["parameter"], m)], b["obligation"]) == b["holds"]:
+                b["same"] = m
+            else:
+                b["other"] = m
+    for b in brackets:
+        hints.append(_hint_row(design, b))
+    return hints
+
+
+def _context(design: TailDesign, p: str) -> str:
+    if design.profile == "tent" and p in ("r_p", "theta_w", "r_t", "A_max") or p.startswith("gamma"):
+        others = [("r_p", design.r_p, "m"), ("theta_w", design.theta_w, "rad")] if design.profile == "tent" else []
+        return ", ".join(f"{n} = {v:g} {u}" for n, v, u in others if n != p)
+    return ""
+
+
+def _hint_row(design: TailDesign, b: dict) -> dict:
+    p = check_parameter(b["parameter"])
+    unit = "" if p.unit == "-" else f" {p.unit}"
+    row = {"obligation": b["obligation"], "parameter": str(p), "unit": p.unit, "value": b["value"],
+           "holds": b["holds"], "checked_values": len(b.get("scan", ()))}
+    ctx = _context(design, str(p))
+    at = f" at {ctx}" if ctx else ""
+    if not b.get("found"):
+        lo, hi, _ = admissible_range(design, p)
+        row["message"] = (f"{b['obligation']}: changing {p} alone (from {b['value']:.6g}{unit}, within "
+                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at the {row['checked_values']} "
+                          "values checked")
+        return row
+    holds_at, fails_at = (b["same"], b["other"]) if b["holds"] else (b["other"], b["same"])
+    direction = "<=" if holds_at < fails_at else ">="
+    row.update(holds_at=holds_at, fails_at=fails_at, tolerance=b["tol"], direction=direction)
+    verb = "holds" if b["holds"] else "would hold"
+    row["message"] = (f"{b['obligation']} {verb} for {p} {direction} {holds_at:.6g}{unit}{at} (checked: holds at "
+                      f"{holds_at:.6g}, fails at {fails_at:.6g}; bisection to {b['tol']:.2g}{unit}; as designed "
+                      f"{b['value']:.6g})")
+    return row
+
+
+def format_hint(h: dict) -> str:
+    """One line of text for a hint."""
+    return h["message"]
