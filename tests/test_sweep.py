@@ -264,3 +264,26 @@ def test_one_line_configuration_names():
 
     lat = Lattice.from_cells([(0, 0), (0, 1), (0, 2), (1, 0)])
     assert lat.label == "#./#./##" and "\n" not in lat.label
+
+
+# ---------------------------------------------------------------------- wording of findings
+def test_b_finding_wording_follows_the_sign():
+    from modboat_verify.proof.gamma import obligation_b
+
+    ok = next(f for f in obligation_b(precision=1e-2).findings if "paper's construction" in f.message)
+    assert "conservative" in ok.message and ok.data["clearance_at_paper_gamma_m"] > 0
+    tight = obligation_b(margin=0.006, precision=1e-2)  # 1.9 leaves about 4.7 mm: inside a 6 mm margin
+    f = next(f for f in tight.findings if "paper's construction" in f.message)
+    assert "conservative" not in f.message and "not safe for this design" in f.message
+
+
+def test_r_failure_shows_the_failing_case():
+    from modboat_verify.proof.obligations import obligation_r
+
+    d = PAPER.replace(wake={"gamma": [1.0, 3.2, 1.07]})
+    r = obligation_r(d, tol=1e-4)
+    (f,) = r.findings
+    assert not r.holds and "see the witness" not in f.message and "rad" in f.message
+    assert r.min_clearance_m <= 0.0
+    w = r.witness
+    assert reference_clearance(d, w["pair"], w["phi_a_rad"], w["phi_b_rad"]) <= 1e-4

@@ -179,7 +179,8 @@ def obligation_b(design=None, *, margin: float = 0.0, precision: float = 1e-4) -
             verdict = (f"at slope {PAPER_GAMMA_MAX} the lines still clear by {reg_min * 1000:.2f} mm, so the paper's "
                        f"value is conservative for this design (it matches a margin of about {reg_min * 1000:.1f} mm)")
         else:
-            verdict = (f"at slope {PAPER_GAMMA_MAX} the lines already touch (least clearance {reg_min * 1000:.2f} mm, "
+            how = "already touch" if reg_min <= 0 else "come closer than the margin"
+            verdict = (f"at slope {PAPER_GAMMA_MAX} the lines {how} (least clearance {reg_min * 1000:.2f} mm, "
                        f"margin {margin * 1000:g} mm), so the paper's value is not safe for this design: keep every "
                        f"gamma below {gu:.4f}")
         findings.append(
