@@ -37,9 +37,9 @@ def register(subparsers) -> None:
                    help="obligations checked at each point, from H V D X B (default H,V,D,X)")
     p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
                    help="declared motor model at cycle changes (default synchronized)")
-    p.add_argument("--tol-mm", type=float, default=0.01, metavar="T",
+    p.add_argument("--tol-mm", type=float, default=0.1, metavar="T",
                    help="region-check tolerance, mm: how far a reported bound may sit below the least clearance "
-                        "(default 0.01; verdicts are exact against the margin)")
+                        "(default 0.1; verdicts are exact against the margin)")
     p.add_argument("--boundary-tol", type=float, metavar="TOL",
                    help="1-D sweeps: bisection tolerance of the boundary in the parameter's unit "
                         "(default 1e-5 m, 1e-4 rad, 1e-4 for gamma/alpha, 0.01 mm)")

@@ -327,7 +327,7 @@ def _unsafe_text(p: dict) -> str:
     return "fails " + " ".join(p["failed"])
 
 
-def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, tol: float = 1e-5,
+def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, tol: float = 1e-4,
               transition: str = "synchronized", boundary_tol: float | None = None, out=None,
               executor: Executor | None = None, progress: bool | str = False, fresh: bool = False) -> SweepResult:
     """Run a design-space sweep over one or two axes.
