@@ -197,3 +197,22 @@ def test_audit_of_an_unrelated_jsonl_file_fails(tmp_path, capsys):
     assert _run(capsys, ["audit", str(tmp_path / "empty.jsonl")])[0] == 2
     (tmp_path / "text.jsonl").write_text("hello\nworld\n", encoding="utf-8")
     assert _run(capsys, ["audit", str(tmp_path / "text.jsonl"), "--json"])[0] == 2
+
+
+def test_certify_reports_every_step_to_its_bar():
+    """Catches a bar whose total is wrong (it would stop short of 100 % or overflow)."""
+    from modboat_verify import certify
+
+    seen = []
+    certify(configurations=["L", "parallel-2"], on_step=lambda done, total: seen.append((done, total)))
+    totals = {t for _, t in seen}
+    assert len(totals) == 1 and [d for d, _ in seen] == list(range(1, len(seen) + 1))
+    assert seen[-1][0] == seen[-1][1] == 1 + 8 + 2  # the fields, eight claims, two configurations
+
+
+def test_experiments_report_every_run_to_their_bar():
+    from modboat_verify.sim.experiments import run_experiments
+
+    seen = []
+    run_experiments(repeats=1, configs=("parallel-2",), variants=False, on_run=lambda d, t: seen.append((d, t)))
+    assert seen and seen[-1][0] == seen[-1][1] and [d for d, _ in seen] == list(range(1, len(seen) + 1))
