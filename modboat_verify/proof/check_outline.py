@@ -31,7 +31,7 @@ Speed.  Each boundary is cut into chains of 8 edges with bounding discs.
 The exact distance of the chain pair whose discs are closest is an upper
 bound ``D`` (a distance between actual boundary points); only chain pairs
 whose discs come within ``D`` can hold a nearer pair, and only those are
-compared edge by edge.  The result is the exact polygon distance (the
+compared edge by edge, nearest discs first, ``D`` tightened as they go.  The result is the exact polygon distance (the
 boundaries' distance; the outlines cannot nest, their centres being farther
 apart than ``r_max``; closer centres fall back to whole polygons).
 """
@@ -50,6 +50,7 @@ __all__ = ["OwnOutline", "own_outline", "clearance_lower_bound", "polygon_distan
 ROUNDING = 1e-12
 _TWO_PI = 2.0 * math.pi
 _CHAIN = 8  # edges per chain of the pruning step
+_ROUND = 3  # chain pairs per leaf compared before the bound is tightened again
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -256,12 +257,21 @@ def _distance_chunk(outline, dx, dy, dist, pa, pb):
     best = np.argmin(lb.reshape(m, -1), axis=1)
     upper = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, best // nch, best % nch)
     rows, ka, kb = np.nonzero(lb <= upper[:, None, None])
+    lbv = lb[rows, ka, kb]
+    order = np.lexsort((lbv, rows))  # per leaf, the most promising chain pairs first
+    rows, ka, kb, lbv = rows[order], ka[order], kb[order], lbv[order]
+    rank = np.arange(len(rows)) - np.searchsorted(rows, rows, side="left")
     out = upper.copy()
-    step = 2048
-    for s in range(0, len(rows), step):
-        r = rows[s:s + step]
-        d = _chain_pair_distance(ch, psi_a[r], psi_b[r], dx, dy, ka[s:s + step], kb[s:s + step])
-        np.minimum.at(out, r, d)
+    r = 0
+    while True:
+        live = (rank >= r) & (lbv <= out[rows])  # a pair whose discs are farther than the best found is done
+        if not live.any():
+            break
+        sel = np.nonzero(live & (rank < r + _ROUND))[0]
+        if len(sel):
+            d = _chain_pair_distance(ch, psi_a[rows[sel]], psi_b[rows[sel]], dx, dy, ka[sel], kb[sel])
+            np.minimum.at(out, rows[sel], d)
+        r += _ROUND
     return out
 
 
