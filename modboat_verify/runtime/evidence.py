@@ -22,7 +22,8 @@ import numpy as np
 
 from ..kernel.evidence import cover_region
 
-__all__ = ["GUARD_PROOF_FORMAT", "decision_evidence", "motion_regions"]
+__all__ = ["GUARD_PROOF_FORMAT", "decision_evidence", "motion_regions", "guard_evidence", "open_evidence",
+           "check_proofs_flag"]
 
 GUARD_PROOF_FORMAT = "modboat-verify.guard-proof/1"
 
@@ -71,3 +72,25 @@ def decision_evidence(design, pairs, index, released, prev_boundary, *, margin, 
             rows = np.c_[c.boxes, c.points, c.values].tolist()
             out.append({"pair": p, "motion": motion, "closed": c.closed, "leaves": rows})
     return {"format": GUARD_PROOF_FORMAT, "pairs": out}
+
+
+def check_proofs_flag(proofs) -> bool:
+    """The ``proofs`` argument of :class:`~modboat_verify.runtime.guard.Guard`, checked."""
+    if not isinstance(proofs, bool):
+        raise TypeError(f"proofs={proofs!r} must be True or False")
+    return proofs
+
+
+def open_evidence(guard) -> dict:
+    """What the open record carries for ``audit --check``: the format, the design's sections, the pairs."""
+    return {"proofs": {"format": GUARD_PROOF_FORMAT, "design": guard.design.to_sections(),
+                       "pairs": [list(p) for p in guard.pairs]}}
+
+
+def guard_evidence(guard, released) -> dict:
+    """The ``"proof"`` entry for a command the guard releases (never raises: an error is recorded instead)."""
+    try:
+        return decision_evidence(guard.design, guard.pairs, guard._index, released, guard._prev_boundary,
+                                 margin=guard.margin, transition=guard.transition, settled=guard._settled)
+    except Exception as exc:  # noqa: BLE001 - the evidence is for the audit; the decision stands
+        return {"format": GUARD_PROOF_FORMAT, "error": f"{type(exc).__name__}: {exc}"}

@@ -79,7 +79,7 @@ from ..model.lattice import Lattice
 from ..runtime import _guard_kernels
 from ._parse import CommandParser, OutsideDomain, boundary_combinations
 from .audit import AuditError, AuditLog, jsonable
-from .evidence import GUARD_PROOF_FORMAT, decision_evidence
+from .evidence import check_proofs_flag, guard_evidence, open_evidence
 from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
 
 __all__ = ['Guard']
@@ -159,9 +159,8 @@ class Guard:
     observe : bool
         Report only: decide and log, but release the controller's command.
     proofs : bool
-        With an audit log: write into each decision record the leaf evidence
-        of the released command (:mod:`modboat_verify.runtime.evidence`), for
-        ``modboat-verify audit --check LOG``.  Costs milliseconds per decision.
+        Log each released command's leaf evidence (:mod:`modboat_verify.runtime.evidence`)
+        for ``modboat-verify audit --check LOG``; milliseconds per decision.
     initial : CycleCommand, dict or None
         The command the boats are executing when the guard starts (None: at rest).
     uncertain : sequence of CycleCommand or dict
@@ -300,9 +299,7 @@ class Guard:
         self._prev_boundary = np.zeros(n)
         self._cycle = 0
         self._own_log = False
-        if not isinstance(proofs, bool):
-            raise TypeError(f"proofs={proofs!r} must be True or False")
-        self.proofs = proofs
+        self.proofs = check_proofs_flag(proofs)
         if audit_log is None or isinstance(audit_log, AuditLog):
             self.audit_log = audit_log
         else:
@@ -357,8 +354,7 @@ class Guard:
             "observe": self.observe,
             "fsync": self.audit_log.fsync,
             "initial": self.previous if resumed else "rest",
-            **({"proofs": {"format": GUARD_PROOF_FORMAT, "design": self.design.to_sections(),
-                           "pairs": [list(p) for p in self.pairs]}} if self.proofs else {}),
+            **(open_evidence(self) if self.proofs else {}),
         }
 
     # ------------------------------------------------------------------ parsing
@@ -649,12 +645,7 @@ class Guard:
             try:
                 rec = d.to_record(latency_s=time.perf_counter() - t0)
                 if self.proofs and d._rel is not None:
-                    try:
-                        rec["proof"] = decision_evidence(self.design, self.pairs, self._index, d._rel,
-                                                         self._prev_boundary, margin=self.margin,
-                                                         transition=self.transition, settled=self._settled)
-                    except Exception as exc:  # noqa: BLE001 - evidence is for the audit; the decision stands
-                        rec["proof"] = {"format": GUARD_PROOF_FORMAT, "error": f"{type(exc).__name__}: {exc}"}
+                    rec["proof"] = guard_evidence(self, d._rel)
                 self.audit_log.write(rec)
                 d.logged = True
             except AuditError as exc:
