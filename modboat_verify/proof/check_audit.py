@@ -6,7 +6,8 @@ its own reader, rebuilds every pair's regions from the logged commands
 themselves (the cycle segment ``phi0 + cos(phi0) A c``, ``c in [-1, 1]``, and the
 jump from the previous released command's boundary ``phi0 + A cos(phi0)``:
 a segment for ``synchronized`` motors, the spanned rectangle for
-``independent``), and checks cover and leaves exactly as ``check-proof``
+``independent``, and for ``equal-speed`` the triangle of the start, the point
+where the nearer motor arrives, and the end), and checks cover and leaves exactly as ``check-proof``
 does (:mod:`.check_proof`, :mod:`.check_outline`; nothing of the kernels,
 the region code or the guard).  The neighbour pairs are rebuilt from the
 logged picture of the configuration when its boats are numbered row-major
@@ -147,8 +148,9 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
                                     f"{sorted(own ^ set(pairs))[:4]}")
             margin = float(rec.get("margin_m", 0.0))
             transition = rec.get("transition")
-            if transition not in ("synchronized", "independent"):
-                raise ProofError(f"transition={transition!r}: the checker knows 'synchronized' and 'independent'")
+            if transition not in ("synchronized", "independent", "equal-speed"):
+                raise ProofError(f"transition={transition!r}: the checker knows 'synchronized', 'independent' "
+                                 "and 'equal-speed'")
             diag_ok = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max > margin
             session = (d, own_outline(d.knots, n=n), pairs, ids, margin, transition, diag_ok)
             init = rec.get("initial")
@@ -192,6 +194,10 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         start, end = (prev[a], prev[b]), cycle[1]
         if transition == "independent":
             jump = [start, (end[0], start[1]), end, (start[0], end[1])]
+        elif transition == "equal-speed":  # equal rates until one motor arrives: within this triangle
+            da, db = end[0] - start[0], end[1] - start[1]
+            m = min(abs(da), abs(db))
+            jump = [start, (start[0] + math.copysign(m, da), start[1] + math.copysign(m, db)), end]
         else:
             jump = [start, end]
         for motion, verts in (("cycle", cycle), ("jump", jump)):

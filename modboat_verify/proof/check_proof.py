@@ -204,13 +204,8 @@ def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
     - D: settled by ``2 sqrt(2) r_t - 2 r_max > margin`` when that holds
       (each outline lies in its disc), else the torus for both diagonal kinds.
 
-    Raises
-    ------
-    ProofError
-        A motor model the checker does not know.
+    ``out["X"]`` is None for a motor model the checker does not know.
     """
-    if transition not in ("synchronized", "independent"):
-        raise ProofError(f"transition={transition!r}: the checker knows 'synchronized' and 'independent'")
     A = d.a_max
     out = {"H": [], "V": [], "X": [], "D": []}
     for pa in (0.0, _PI):
@@ -226,6 +221,9 @@ def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
                 pts = [(p0 + s * c * u, p0 + s * c * v) for u, v in _fan(A, r)]
                 out["V"].append(("vertical", f"ratio {r:.6g}, phi0={_nm(p0)}, c={'+' if c > 0 else '-'}", _poly(pts)))
     for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
+        if transition not in ("synchronized", "independent"):
+            out["X"] = None  # a motor model the checker has no regions for: X cannot be verified here
+            break
         sets = _boundary_sets(d, kind, ratio)
         for i in range(len(sets)):
             for j in range(i, len(sets)):
@@ -479,14 +477,16 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
 
     outline = own_outline(d.knots, n=n)
     claims = {o.get("id"): bool(o.get("holds")) for o in cert["obligations"] if isinstance(o, dict)}
-    need = required_regions(d, transition if transition in ("synchronized", "independent") else "synchronized",
-                            margin) if transition in ("synchronized", "independent") else None
-    if need is None:
-        raise ProofError(f"proof transition={transition!r}: the checker knows 'synchronized' and 'independent'")
+    need = required_regions(d, str(transition), margin)
     summary = {}
     for oid in ("H", "V", "X", "D"):
         if not claims.get(oid):
             summary[oid] = {"status": "not claimed", "leaves": 0}
+            continue
+        if oid == "X" and need["X"] is None:
+            problems.append(f"X: the motor model {transition!r} is unknown to the checker (it rebuilds X's regions "
+                            "for 'synchronized' and 'independent'); the claim is not verified")
+            summary[oid] = {"status": "failed", "leaves": 0}
             continue
         if oid == "D" and not need["D"]:
             bound = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max

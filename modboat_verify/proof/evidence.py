@@ -50,7 +50,11 @@ def proof_regions(design: TailDesign, transition: str) -> list[dict]:
                 out.append({"obligation": "V", "pair": "vertical", "label": r["label"], "vertices": r["vertices"]})
     x_cases = [("horizontal", 1.0)] + [("vertical", c["ratio"]) for c in _ratio_cases(design)]
     for kind, ratio in x_cases:
-        for r in transition_regions(design, kind=kind, transition=transition, ratio=ratio):
+        try:
+            regs = transition_regions(design, kind=kind, transition=transition, ratio=ratio)
+        except ValueError:
+            return out  # a motor model without convex jump regions: X gets no leaves (check-proof says so)
+        for r in regs:
             label = f"{kind} ratio {ratio:.6g}: {r['label']}" if kind == "vertical" else f"{kind}: {r['label']}"
             out.append({"obligation": "X", "pair": kind, "label": label, "vertices": r["vertices"]})
     return out
@@ -103,6 +107,9 @@ def build_proof(cert, *, allowance: float = DEFAULT_ALLOWANCE, progress=None) ->
             continue
         mine = [r for r in regions if r["obligation"] == oid]
         if not mine:
+            if oid == "X":
+                obligations["X"]["status"] = "not provable"
+                obligations["X"]["note"] = f"no jump regions for motor model {cert.transition!r}"
             continue
         say(f"proof: obligation {oid}, {len(mine)} regions")
         ok = True

@@ -37,6 +37,10 @@ def motion_regions(phi0_a, amp_a, phi0_b, amp_b, start_a, start_b, transition):
         lo = (min(start_a, end[0]), min(start_b, end[1]))
         hi = (max(start_a, end[0]), max(start_b, end[1]))
         jump = [lo, (hi[0], lo[1]), hi, (lo[0], hi[1])]
+    elif transition == "equal-speed":  # both at one rate until one arrives: the triangle holds the path
+        da, db = end[0] - start_a, end[1] - start_b
+        m = min(abs(da), abs(db))
+        jump = [(start_a, start_b), (start_a + math.copysign(m, da), start_b + math.copysign(m, db)), end]
     else:
         jump = [(start_a, start_b), end]
     return cycle, jump
