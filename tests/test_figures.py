@@ -166,3 +166,11 @@ def test_report_figures_follow_the_format(cert, tmp_path):
     assert len(svgs) == 4 and all(p.exists() for p in svgs)
     md = (tmp_path / "report.md").read_text()
     assert "collision-vertical.svg" in md and ".png" not in md
+
+
+@pytest.mark.parametrize("argv", [["map", "--out", "d"], ["certify", "--out", "d"], ["sim", "L", "--protocol", "yaw-step"],
+                                  ["sweep", "--out", "d", "--vary", "r_p=0.01:0.02:3"]])
+def test_every_figure_command_takes_dpi(argv):
+    from modboat_verify.cli import build_parser
+
+    assert build_parser().parse_args(argv + ["--dpi", "200"]).dpi == 200

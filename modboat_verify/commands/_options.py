@@ -16,6 +16,7 @@ __all__ = [
     "add_margin_mm",
     "add_quiet",
     "add_figure_options",
+    "add_dpi",
     "progress_bar",
     "FIGURE_FORMATS",
 ]
@@ -79,8 +80,13 @@ def add_figure_options(parser: argparse.ArgumentParser, *, flag: str = "--format
     """Add the figure file format (``--format png|svg|pdf``, default png) and ``--dpi`` (default 150)."""
     parser.add_argument(flag, choices=FIGURE_FORMATS, default="png", dest=dest,
                         help="figure file format (default png)")
-    parser.add_argument("--dpi", type=_dpi, default=150, metavar="DPI",
-                        help="figure resolution in dots per inch, for png (default 150)")
+    add_dpi(parser)
+
+
+def add_dpi(parser: argparse.ArgumentParser, default: int = 150) -> None:
+    """Add ``--dpi DPI``: the resolution of PNG figures, 20..1200 dots per inch."""
+    parser.add_argument("--dpi", type=_dpi, default=default, metavar="DPI",
+                        help=f"figure resolution in dots per inch, for png (default {default})")
 
 
 class _NoBar:

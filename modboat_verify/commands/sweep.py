@@ -11,6 +11,8 @@ import math
 import sys
 from pathlib import Path
 
+from ._options import add_dpi
+
 __all__ = ["register", "run"]
 
 
@@ -46,6 +48,7 @@ def register(subparsers) -> None:
     p.add_argument("--out", required=True, metavar="DIR", help="directory for points, results.json and the map")
     p.add_argument("--format", default="png", metavar="FMT",
                    help="figure formats, comma-separated from png, svg, pdf (default png)")
+    add_dpi(p)
     p.add_argument("--scheduler", metavar="ADDRESS",
                    help="run on a Dask cluster: its scheduler address (tcp://host:8786), or local:N for a "
                         "LocalCluster of N workers (needs the 'cluster' extra)")
@@ -98,7 +101,7 @@ def run(args) -> int:
                         transition=args.transition, boundary_tol=args.boundary_tol, out=out, executor=ex,
                         progress=not args.quiet and "points", fresh=args.fresh)
     (out / "results.json").write_text(res.to_json(), encoding="utf-8")
-    written = sweep_figure(res, out / ("map" if len(axes) == 2 else "profile"), formats=formats)
+    written = sweep_figure(res, out / ("map" if len(axes) == 2 else "profile"), formats=formats, dpi=args.dpi)
     if args.json:
         print(res.to_json())
     else:

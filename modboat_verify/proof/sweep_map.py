@@ -19,7 +19,7 @@ def _edges(v: tuple) -> np.ndarray:
     return np.concatenate([[v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]])
 
 
-def sweep_figure(result, path, *, formats=("png",)) -> list[Path]:
+def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path]:
     """Draw a sweep and write it as ``path`` with each suffix of ``formats``.
 
     A 2-D sweep is a map over the two parameters: the least margin left
@@ -35,6 +35,8 @@ def sweep_figure(result, path, *, formats=("png",)) -> list[Path]:
     path : path
         File name without suffix (``DIR/map``).
     formats : sequence of {"png", "svg", "pdf"}
+    dpi : int
+        Resolution of a PNG, dots per inch.
 
     Returns
     -------
@@ -55,7 +57,7 @@ def sweep_figure(result, path, *, formats=("png",)) -> list[Path]:
     verdict = [p["verdict"] for p in pts]
     title = (f"{result.spec['design_name']}: obligations {' '.join(result.spec['obligations'])}, margin "
              f"{result.spec['margin_m'] * 1000:g} mm, motors '{result.spec['transition']}'")
-    fig, ax = plt.subplots(figsize=(7.2, 5.6) if len(axes) == 2 else (7.2, 4.2), dpi=120)
+    fig, ax = plt.subplots(figsize=(7.2, 5.6) if len(axes) == 2 else (7.2, 4.2), dpi=dpi)
     if len(axes) == 2:
         ny, nx = axes[0].n, axes[1].n  # first axis on y, second on x
         z = margin_mm.reshape(ny, nx)
@@ -116,7 +118,7 @@ def sweep_figure(result, path, *, formats=("png",)) -> list[Path]:
     base.parent.mkdir(parents=True, exist_ok=True)
     for f in formats:
         p = base.with_suffix(f".{f}")
-        fig.savefig(p)
+        fig.savefig(p, dpi=dpi)
         out.append(p)
     plt.close(fig)
     return out
