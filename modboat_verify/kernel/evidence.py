@@ -11,7 +11,7 @@ at its centre ``c`` gives a value ``v`` with
 ``v - kernel_error_bound - allowance - r_max * L1radius > margin``
 
 where ``L1radius = half_width + half_height`` is the largest L1 distance from
-``c`` to a point of the box (SPEC §3: the clearance is Lipschitz with
+``c`` to a point of the box (docs/conventions.md §3: the clearance is Lipschitz with
 constant ``r_max`` per angle).  ``allowance`` (m) is extra slack left for the
 checker, whose own evaluator has its own, larger error bound; a leaf that
 closes here then closes there too.  Boxes that miss the region are dropped;
