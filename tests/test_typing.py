@@ -35,5 +35,7 @@ def test_entry_point_is_annotated(fn):
     if fn.__name__ != "__init__":
         assert sig.return_annotation is not inspect.Signature.empty, f"{fn.__qualname__}: no return annotation"
     # and the annotations resolve (names imported only for type checkers are supplied here)
-    ns = {**vars(inspect.getmodule(fn)), "TailDesign": TailDesign, "Lattice": Lattice}
+    from modboat_verify.proof.executor import Executor
+
+    ns = {**vars(inspect.getmodule(fn)), "TailDesign": TailDesign, "Lattice": Lattice, "Executor": Executor}
     typing.get_type_hints(fn, globalns=ns)

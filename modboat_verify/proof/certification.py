@@ -33,6 +33,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Callable, Iterable
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -44,6 +45,9 @@ from ..model.lattice import PAPER_CONFIGS, Lattice, fixed_polyominoes
 from .gamma import obligation_b
 from .obligations import obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
 from .results import Finding, OBLIGATION_IDS, PAPER_GAMMA_MAX, _reference
+
+if TYPE_CHECKING:  # annotations only
+    from .executor import Executor
 from .certificate import Certificate, _jsonable
 from .configurations import (
     _KINDS,
@@ -117,7 +121,7 @@ def certify(
     on_step: Callable[[int, int], None] | None = None,
     hints: bool = False,
     hint_margin: float = 1e-3,
-    executor=None,
+    executor: Executor | None = None,
 ) -> Certificate:
     """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
 

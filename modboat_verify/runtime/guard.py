@@ -67,6 +67,7 @@ import math
 import numbers
 import time
 import traceback
+from collections.abc import Mapping
 
 import numpy as np
 
