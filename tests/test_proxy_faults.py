@@ -553,3 +553,19 @@ def test_resumed_process_stages_through_the_stop(column, controller, tmp_path):
     recs = read_audit(log).decisions
     start = [r for r in recs if r.get("origin") == "start-up"]
     assert len(start) == 1 and start[0]["verdict"] == "stopped"
+
+
+def test_a_failure_that_repeats_backs_off_instead_of_a_storm_of_stops(boats, controller, tmp_path):
+    px, t = start(boats, tmp_path)
+    real = px._drain
+
+    def broken():
+        raise OSError("planted: the socket keeps failing")
+
+    px._drain = broken
+    controller.sendto(enc(cmd([0.4] * 4)), px.address)
+    time.sleep(1.0)
+    stops = len(boats[1].got)
+    assert 1 <= stops <= 10, stops  # backing off: a handful in a second, not thousands
+    px._drain = real
+    stop(px, t)

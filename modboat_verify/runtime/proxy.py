@@ -459,11 +459,20 @@ class GuardProxy:
                 ready()
             self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
             self._next_summary = time.monotonic() + self.summary_interval_s
+            failing = 0
             while self._stop_reason is None:
                 try:
                     self._step()
+                    failing = 0
                 except Exception as exc:  # noqa: BLE001 — crash containment: one bad moment never ends the proxy
                     self._contain(exc)
+                    failing += 1
+                    if failing > 1:  # the same failure again and again: no storm of stops, back off (<= 1 s)
+                        self._wake_r.settimeout(min(1.0, 0.01 * 2.0 ** failing))
+                        try:
+                            self._wake_r.recv(1)
+                        except OSError:
+                            pass
         finally:
             self._finish(self._stop_reason or "serve loop ended")
             for sig, h in old.items():
