@@ -440,9 +440,13 @@ def test_hull_contains_every_point(pts):
     hx, hy = np.empty(32), np.empty(32)
     k = _region._hull(p[:, 0].copy(), p[:, 1].copy(), len(p), hx, hy, np.empty(len(p), dtype=np.int64))
     assert 1 <= k <= len(p)
-    hull = shapely.MultiPoint(np.column_stack([hx[:k], hy[:k]])).convex_hull
-    scale = 1.0 + float(np.max(np.abs(p)))
-    assert all(hull.distance(shapely.Point(q)) <= 1e-13 * scale for q in p)
+    # GEOS measures distances to a hull of subnormal extent as inf; a power-of-two scale is exact and avoids that
+    big = float(np.max(np.abs(p)))
+    s2 = 2.0 ** 1000 if 0.0 < big < 1e-100 else 1.0
+    hull = shapely.MultiPoint(np.column_stack([hx[:k] * s2, hy[:k] * s2])).convex_hull
+    scale = 1.0 + big * s2
+    dist = [hull.distance(shapely.Point(q * s2)) for q in p]
+    assert all(math.isfinite(d) and d <= 1e-13 * scale for d in dist), dist
     if k >= 3:  # counter-clockwise, convex
         x, y = hx[:k], hy[:k]
         cross = (np.roll(x, -1) - x) * (np.roll(y, -2) - np.roll(y, -1)) - (np.roll(y, -1) - y) * (np.roll(x, -2) - np.roll(x, -1))
