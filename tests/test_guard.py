@@ -70,8 +70,10 @@ def oracle_least(lattice, released, previous_boundary, transition, k=17):
 def test_paper_controller_commands_pass(name):
     # Theorem 1 (and docs/conventions.md §5 H/V for the paper's design): the paper's controller's commands are safe,
     # so a guard that rejects them is wrong (it would catch an over-conservative or broken check).
+    # The cycle changes are claim X: synchronized motors here (the paper design's own declaration,
+    # independent, is tested with staging below).
     lat = Lattice.from_file(name)
-    g = Guard(lat)
+    g = Guard(lat, transition="synchronized")
     for w in [(0.5, 0.0), (0.8, 0.05), (-0.3, 0.02), (0.2, -0.04)]:
         d = g.check(command_for_wrench(lat, DESIGN, w))
         assert d.verdict == "pass", (w, d.reasons)
@@ -116,7 +118,7 @@ def test_transition_hazard_depends_on_motor_model():
     assert oracle_least(lat, X_NEXT, prev_b, "synchronized")[0] > REF_ERR
     least, where = oracle_least(lat, X_NEXT, prev_b, "independent")
     assert least < -REF_ERR and where[3] == "transition"
-    sync = Guard(lat, initial=X_PREV).check(X_NEXT)
+    sync = Guard(lat, transition="synchronized", initial=X_PREV).check(X_NEXT)
     assert sync.verdict == "pass"
     ind = Guard(lat, transition="independent", initial=X_PREV).check(X_NEXT)
     assert ind.verdict == "rejected"
@@ -238,7 +240,7 @@ BAD_INPUTS = {
 @pytest.mark.parametrize("name", sorted(BAD_INPUTS))
 def test_malformed_input_rejected_with_reason(name):
     make, needle = BAD_INPUTS[name]
-    g = Guard(Lattice.from_ascii("##\n##"))
+    g = Guard(Lattice.from_ascii("##\n##"), transition="synchronized")
     assert g.check(cmd([1.0, 1.0, 1.0, 1.0], [PI, PI, PI, PI])).verdict == "pass"
     d = g.check(make())
     assert d.verdict == "rejected"

@@ -10,8 +10,11 @@ what is its least value?*  The sets that occur are convex polygons in the
   traversed back and forth (:func:`cycle_region`);
 - a cycle-boundary jump under the ``synchronized`` motor model (every motor
   slews linearly over the same interval) is the segment between the two
-  boundary points; under ``independent`` (any timing) it is the rectangle they
-  span (:func:`transition_region`);
+  boundary points; under ``equal-speed`` (every motor at the same maximum
+  rate, all starting together) it is the diagonal segment to the corner where
+  the shorter move ends, then the segment along the other axis; under
+  ``independent`` (any timing) it is the rectangle they span
+  (:func:`transition_path`);
 - the claims of the paper are unions of such sets (rectangles for H, fans of
   segments for V, lines for B).
 
@@ -38,7 +41,7 @@ import numpy as np
 
 from ..kernel import _kernels, _region
 from ..kernel import cache as _cache
-from ..model.design import TailDesign
+from ..model.design import MOTOR_MODELS, TailDesign
 from .clearance import (
     PAIRS,
     _check_design,
@@ -48,13 +51,13 @@ from .clearance import (
 )
 from .outline import outline_table
 
-__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES', 'ANGLE_LIMIT']
+__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'transition_path', 'equal_speed_corner', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES', 'ANGLE_LIMIT']
 
 SAFE = "safe"
 UNSAFE = "unsafe"
 UNDECIDED = "undecided"
 _STATUS = {_region.SAFE: SAFE, _region.UNSAFE: UNSAFE, _region.UNDECIDED: UNDECIDED}
-TRANSITIONS = ("synchronized", "independent")
+TRANSITIONS = MOTOR_MODELS
 
 #: kinds whose field is the axial / diagonal field turned by a quarter turn (exact rotation symmetry)
 _BASE_KIND = {
@@ -338,13 +341,14 @@ def cycle_region(phi0_a: float, amp_a: float, phi0_b: float, amp_b: float) -> np
 
 
 def transition_region(start, end, transition: str = "synchronized") -> np.ndarray:
-    """Angles visited by a cycle-boundary jump from ``start`` to ``end`` (each ``(phi_a, phi_b)``).
+    """The one convex region a cycle-boundary jump visits, for the models whose path is one region.
 
     ``synchronized``: both motors slew linearly over the same interval, so the
     pair moves along the segment.  ``independent``: each motor moves
     monotonically at its own timing, so any point of the spanned rectangle may
     be visited.  Angles are unwrapped motor angles; a motor moves the direct
-    way between them, never around the other side.
+    way between them, never around the other side.  For ``equal-speed`` (two
+    segments) use :func:`transition_path`.
     """
     (a0, b0), (a1, b1) = start, end
     if transition == "synchronized":
@@ -353,7 +357,84 @@ def transition_region(start, end, transition: str = "synchronized") -> np.ndarra
         xa, xb = min(a0, a1), max(a0, a1)
         ya, yb = min(b0, b1), max(b0, b1)
         return np.array([[xa, ya], [xb, ya], [xb, yb], [xa, yb]], dtype=float)
+    if transition == "equal-speed":
+        raise ValueError("transition='equal-speed' visits two segments; use transition_path(start, end, 'equal-speed')")
     raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+
+
+def equal_speed_corner(start, end) -> tuple[float, float]:
+    """Where an equal-speed jump turns: both motors have moved ``min(|da|, |db|)`` rad.
+
+    Both motors start together and slew at the same rate towards their
+    targets, so the pair moves along a diagonal (slope +-1) until the motor
+    with the shorter move arrives, then along the other axis.  The arriving
+    coordinate is the target's exactly; the other is rounded (at most two
+    roundings, see :func:`transition_path` for how the checker covers them).
+
+    Examples
+    --------
+    >>> equal_speed_corner((0.0, 1.75), (1.72, 2.09))
+    (0.33999999999999986, 2.09)
+    """
+    (a0, b0), (a1, b1) = start, end
+    da = a1 - a0
+    db = b1 - b0
+    if abs(da) <= abs(db):
+        return (float(a1), float(b0 + math.copysign(abs(da), db)))
+    return (float(a0 + math.copysign(abs(db), da)), float(b1))
+
+
+def _corner_slack(v: float) -> float:
+    # The corner's rounded coordinate has two roundings (|error| <= 2 ulp); allow 4 ulp of max(|v|, 8 rad).
+    # ulp(v) <= |v| 2**-52, so this is at least 4 ulp(v). The guard's kernel uses the same formula.
+    return 4.0 * max(abs(v), 8.0) * 2.0**-52
+
+
+def transition_path(start, end, transition: str = "synchronized") -> list[np.ndarray]:
+    """Convex regions that together contain every angle a cycle-boundary jump visits.
+
+    Parameters
+    ----------
+    start, end : (float, float), rad
+        The pair's angles at the end of one cycle and at the start of the next.
+    transition : {"synchronized", "equal-speed", "independent"}
+        The motor model (see :data:`~modboat_verify.model.design.MOTOR_MODELS`).
+
+    Returns
+    -------
+    list of ndarray (k, 2), rad
+        ``synchronized``: one segment.  ``independent``: one rectangle.
+        ``equal-speed``: two thin triangles, ``start -> corner`` and
+        ``corner -> end`` (:func:`equal_speed_corner`), each widened at the
+        corner by four units in the last place along the rounded coordinate,
+        so that they contain the exact path whatever the rounding of the
+        corner (a point or a segment when the jump is along one axis or
+        diagonal).
+
+    Examples
+    --------
+    >>> [r.shape for r in transition_path((0.0, 1.75), (1.72, 2.09), "equal-speed")]
+    [(3, 2), (3, 2)]
+    """
+    (a0, b0), (a1, b1) = (float(v) for v in start), (float(v) for v in end)
+    if transition != "equal-speed":
+        return [transition_region((a0, b0), (a1, b1), transition)]
+    ca, cb = equal_speed_corner((a0, b0), (a1, b1))
+    if abs(a1 - a0) <= abs(b1 - b0):
+        e = _corner_slack(cb)
+        lo, hi = (ca, cb - e), (ca, cb + e)
+    else:
+        e = _corner_slack(ca)
+        lo, hi = (ca - e, cb), (ca + e, cb)
+    return [_ccw([(a0, b0), lo, hi]), _ccw([lo, hi, (a1, b1)])]
+
+
+def _ccw(tri) -> np.ndarray:
+    """A triangle's vertices counter-clockwise (any order is a valid degenerate triangle)."""
+    (x0, y0), (x1, y1), (x2, y2) = tri
+    if (x1 - x0) * (y2 - y0) - (y1 - y0) * (x2 - x0) < 0:
+        tri = [tri[0], tri[2], tri[1]]
+    return np.array(tri, dtype=float)
 
 
 def diagonal_bound(design=None, *, margin: float = 0.0) -> dict:

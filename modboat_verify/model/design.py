@@ -31,7 +31,7 @@ from numpy.typing import ArrayLike
 
 from ..errors import DesignError
 
-__all__ = ['TailDesign', 'wrap_angle']
+__all__ = ['TailDesign', 'wrap_angle', 'MOTOR_MODELS', 'ASSUMED_MOTOR_MODEL', 'check_motor_model']
 
 _PI = math.pi
 _ANGLE_SNAP = 1e-9  # knots within this of +-pi are taken to be exactly +-pi
@@ -103,11 +103,64 @@ _PAPER: dict[str, dict[str, Any]] = {
     },
 }
 
+# The paper's boats (geometry/modboat.toml): the paper says nothing of coordinated motors, so its
+# design declares the model that holds whatever the relative timing of the motors.
+_PAPER_MOTORS = {"model": "independent"}
+
 _TAIL_KEYS = {
     "tent": {"profile", "r_t", "r_p", "theta_w"},
     "piecewise-linear": {"profile", "r_t", "knots"},
 }
 _WAKE_RULES = ("hold-last",)
+
+#: What the boats' motors do between the end of one cycle and the start of the next
+#: (see docs/model.md): ``synchronized`` — all motors slew in proportion (the pair
+#: moves along the straight segment); ``equal-speed`` — each motor slews to its
+#: target at the design's maximum rate, all starting together (identical motors:
+#: diagonally first, then along one axis); ``independent`` — any relative timing
+#: (the pair may visit any point of the spanned rectangle).
+MOTOR_MODELS = ("synchronized", "equal-speed", "independent")
+#: The model assumed for a design that declares none: the only one that holds for motors nobody coordinates.
+ASSUMED_MOTOR_MODEL = "independent"
+_MOTOR_KEYS = {"model", "slew_rate_rad_per_s"}
+
+
+def check_motor_model(model, field: str = "motor_model") -> str:
+    """The motor model name, checked against :data:`MOTOR_MODELS`.
+
+    Raises
+    ------
+    DesignError
+        Anything else (the message names ``field`` and the value).
+
+    Examples
+    --------
+    >>> check_motor_model("equal-speed")
+    'equal-speed'
+    """
+    if not isinstance(model, str) or model not in MOTOR_MODELS:
+        raise DesignError(f"{field}={model!r} is unknown; use one of {list(MOTOR_MODELS)}")
+    return model
+
+
+def _check_motors(given: Any) -> tuple[str | None, float | None]:
+    """``(model, slew_rate)`` of a design file's ``[motors]`` table (None, None when absent)."""
+    if given is None:
+        return None, None
+    if not isinstance(given, dict):
+        raise DesignError(f"[motors]={given!r} must be a table")
+    bad = set(given) - _MOTOR_KEYS
+    if bad:
+        raise DesignError(f"[motors] unknown key(s) {sorted(bad)}; known: {sorted(_MOTOR_KEYS)}")
+    if "model" not in given:
+        raise DesignError(f"[motors]={given!r} must declare model = one of {list(MOTOR_MODELS)}")
+    model = check_motor_model(given["model"], "[motors] model")
+    rate = given.get("slew_rate_rad_per_s")
+    if rate is not None:
+        rate = _number("motors", "slew_rate_rad_per_s", rate, positive=True)
+    if model == "equal-speed" and rate is None:
+        raise DesignError("[motors] model='equal-speed' needs slew_rate_rad_per_s = the motors' maximum rate (rad/s)")
+    return model, rate
 
 
 def _number(section: str, key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -196,6 +249,13 @@ class TailDesign:
         Controller gains (1/s, -, 1/s^2, 1/s).
     drag_c_l, drag_c_r : tuple of float (kg/m, kg m^2)
         Parallel-configuration drag tables for widths 1, 2, ...
+    motor_model : {"synchronized", "equal-speed", "independent"} or None
+        What the firmware's motors do at a cycle change, as the design file's
+        ``[motors] model`` declares it (None: not declared; the guard then
+        assumes :data:`ASSUMED_MOTOR_MODEL`, see :attr:`assumed_motor_model`).
+    slew_rate : float or None, rad/s
+        ``[motors] slew_rate_rad_per_s``: every motor's maximum slew rate
+        (required for ``equal-speed``).
     name : str
     """
 
@@ -223,6 +283,8 @@ class TailDesign:
     drag_c_l: tuple[float, ...]
     drag_c_r: tuple[float, ...]
     name: str = "modboat"
+    motor_model: str | None = None
+    slew_rate: float | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -235,7 +297,7 @@ class TailDesign:
         >>> round(d.r_max, 4)
         0.0912
         """
-        return cls.from_dict({}, name="modboat")
+        return cls.from_dict({"motors": dict(_PAPER_MOTORS)}, name="modboat")
 
     @classmethod
     def from_toml(cls, path: str | Path) -> "TailDesign":
@@ -266,9 +328,10 @@ class TailDesign:
         """Build a design from the sections of a design file, as a dict of dicts."""
         if not isinstance(data, dict):
             raise DesignError(f"design={data!r} must be a table of sections")
-        unknown = set(data) - set(_PAPER)
+        unknown = set(data) - set(_PAPER) - {"motors"}
         if unknown:
-            raise DesignError(f"unknown design section(s) {sorted(unknown)}; known: {sorted(_PAPER)}")
+            raise DesignError(f"unknown design section(s) {sorted(unknown)}; known: {sorted([*_PAPER, 'motors'])}")
+        motor_model, slew_rate = _check_motors(data.get("motors"))
         sec: dict[str, dict[str, Any]] = {}
         for s, defaults in _PAPER.items():
             given = data.get(s, {})
@@ -375,6 +438,8 @@ class TailDesign:
             drag_c_l=c_l,
             drag_c_r=c_r,
             name=name,
+            motor_model=motor_model,
+            slew_rate=slew_rate,
         )
 
     @classmethod
@@ -400,6 +465,9 @@ class TailDesign:
         """
         data = self.to_sections()
         for s, vals in changes.items():
+            if s == "motors":
+                data["motors"] = dict(vals) if isinstance(vals, dict) else vals
+                continue
             if s not in data:
                 raise DesignError(f"unknown design section {s!r}; known: {sorted(data)}")
             if not isinstance(vals, dict):
@@ -415,6 +483,11 @@ class TailDesign:
     def r_max(self) -> float:
         """Largest outline radius (m); the Lipschitz constant of the clearance per angle (docs/conventions.md §3)."""
         return max(r for _, r in self.knots)
+
+    @property
+    def assumed_motor_model(self) -> str:
+        """The motor model the guard and certify assume: the declared one, else :data:`ASSUMED_MOTOR_MODEL`."""
+        return self.motor_model if self.motor_model is not None else ASSUMED_MOTOR_MODEL
 
     @property
     def r_min(self) -> float:
@@ -473,7 +546,7 @@ class TailDesign:
             tail = {"profile": "tent", "r_t": self.r_t, "r_p": self.r_p, "theta_w": self.theta_w}
         else:
             tail = {"profile": self.profile, "r_t": self.r_t, "knots": [list(k) for k in self.knots]}
-        return {
+        out = {
             "tail": tail,
             "waveform": {
                 "period_s": self.period_s,
@@ -488,6 +561,11 @@ class TailDesign:
             "gains": {"k_pv": self.k_pv, "k_dv": self.k_dv, "k_ptheta": self.k_ptheta, "k_dtheta": self.k_dtheta},
             "drag": {"c_l_kg_per_m": list(self.drag_c_l), "c_r_kg_m2": list(self.drag_c_r)},
         }
+        if self.motor_model is not None:
+            out["motors"] = {"model": self.motor_model}
+            if self.slew_rate is not None:
+                out["motors"]["slew_rate_rad_per_s"] = self.slew_rate
+        return out
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-ready dict: name, sections and a content hash."""

@@ -17,7 +17,10 @@ from numba import njit
 
 from ..kernel._region import SAFE, UNSAFE, batch_region_min
 
-__all__ = ['cell_regions', 'assess', 'boundary']
+__all__ = ['cell_regions', 'assess', 'boundary', 'MODEL_CODES']
+
+#: motor models as the kernel takes them (names as in :data:`modboat_verify.model.design.MOTOR_MODELS`)
+MODEL_CODES = {"synchronized": 0, "equal-speed": 1, "independent": 2}
 
 
 @njit(cache=True)
@@ -67,9 +70,15 @@ def cell_regions(kinds, q, h, rxs, rys, kind_out):
 
 
 @njit(cache=True)
-def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, independent,
+def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, model,
            margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr):
     """Decide every pair's cycle and cycle change; True when all are safe.
+
+    ``model`` is a :data:`MODEL_CODES` value; the cycle change is checked on
+    the regions of :func:`modboat_verify.kernel.checker.transition_path` (one
+    segment, two corner-widened triangles, or one rectangle).  Buffers hold
+    ``3 P`` rows (P pairs).  For ``equal-speed`` a pair's cycle change is the
+    worse of its two pieces.
 
     Per pair ``j`` (lattice pair order) ``cyc[j]`` and ``tr[j]`` receive
     ``(status, clearance, witness_a, witness_b)``: the certified lower bound
@@ -87,6 +96,7 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
                 o[j, 2] = np.nan
                 o[j, 3] = np.nan
             continue
+        tr[j, 0] = -1.0  # not yet written (equal-speed writes two pieces per pair)
         a = ia[j]
         b = ib[j]
         k = codes[j]
@@ -132,7 +142,8 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
             tr[j, 3] = np.nan
             continue
         kbuf[m] = k
-        if independent:
+        rowmap[m] = len(codes) + j
+        if model == 2:
             x0 = min(a0, ea)
             x1 = max(a0, ea)
             y0 = min(b0, eb)
@@ -146,13 +157,15 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
             rybuf[m, 2] = y1
             rybuf[m, 3] = y1
             nvbuf[m] = 4
+        elif model == 1:
+            m = _equal_speed_rows(a0, b0, ea, eb, k, len(codes) + j, m, kbuf, rxbuf, rybuf, nvbuf, rowmap)
+            continue
         else:
             rxbuf[m, 0] = a0
             rxbuf[m, 1] = ea
             rybuf[m, 0] = b0
             rybuf[m, 1] = eb
             nvbuf[m] = 2
-        rowmap[m] = len(codes) + j
         m += 1
     if m > 0:
         batch_region_min(*kargs, kbuf[:m], rxbuf[:m], rybuf[:m], nvbuf[:m], margin, np.inf, ptol, False,
@@ -160,18 +173,63 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
     n = len(codes)
     for r in range(m):
         j = rowmap[r]
-        o = cyc if j < n else tr
-        if j >= n:
+        is_tr = j >= n
+        o = tr if is_tr else cyc
+        if is_tr:
             j -= n
         st = rbuf[r, 0]
+        v = rbuf[r, 2] if st == UNSAFE else rbuf[r, 1]
+        if is_tr and o[j, 0] >= 0.0:
+            # keep the worse piece: unsafe over undecided over safe, then the lower value
+            old = o[j, 0]
+            rank_new = 2 if st == UNSAFE else (1 if st != SAFE else 0)
+            rank_old = 2 if old == UNSAFE else (1 if old != SAFE else 0)
+            if rank_new < rank_old or (rank_new == rank_old and not v < o[j, 1]):
+                continue
         o[j, 0] = st
-        o[j, 1] = rbuf[r, 2] if st == UNSAFE else rbuf[r, 1]
+        o[j, 1] = v
         o[j, 2] = rbuf[r, 3]
         o[j, 3] = rbuf[r, 4]
     for j in range(n):
         if cyc[j, 0] != SAFE or tr[j, 0] != SAFE:
             return False
     return True
+
+
+@njit(cache=True)
+def _equal_speed_rows(a0, b0, a1, b1, k, tag, m, kbuf, rxbuf, rybuf, nvbuf, rowmap):
+    """Write the two triangles of an equal-speed jump (as :func:`~modboat_verify.kernel.checker.transition_path`)."""
+    da = a1 - a0
+    db = b1 - b0
+    if abs(da) <= abs(db):
+        ca = a1
+        cb = b0 + math.copysign(abs(da), db)
+        e = 4.0 * max(abs(cb), 8.0) * 2.0**-52
+        la, lb_, ha, hb = ca, cb - e, ca, cb + e
+    else:
+        ca = a0 + math.copysign(abs(db), da)
+        cb = b1
+        e = 4.0 * max(abs(ca), 8.0) * 2.0**-52
+        la, lb_, ha, hb = ca - e, cb, ca + e, cb
+    for piece in range(2):
+        if piece == 0:
+            xs = (a0, la, ha)
+            ys = (b0, lb_, hb)
+        else:
+            xs = (la, ha, a1)
+            ys = (lb_, hb, b1)
+        flip = (xs[1] - xs[0]) * (ys[2] - ys[0]) - (ys[1] - ys[0]) * (xs[2] - xs[0]) < 0.0
+        for v in range(3):
+            src = v
+            if flip and v > 0:
+                src = 3 - v
+            rxbuf[m, v] = xs[src]
+            rybuf[m, v] = ys[src]
+        nvbuf[m] = 3
+        kbuf[m] = k
+        rowmap[m] = tag
+        m += 1
+    return m
 
 
 @njit(cache=True)

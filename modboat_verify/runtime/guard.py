@@ -10,16 +10,35 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     For every neighbour pair of the lattice, (1) the whole cycle's motion —
     the segment :func:`~modboat_verify.kernel.checker.cycle_region` of the pair's
     two waveforms — and (2) the cycle-boundary jump from the previous cycle's
-    boundary angles to this cycle's (:func:`~modboat_verify.kernel.checker.transition_region`
-    under ``transition="synchronized"`` or ``"independent"``, docs/conventions.md §5 X) are
+    boundary angles to this cycle's (:func:`~modboat_verify.kernel.checker.transition_path`
+    under the declared motor model, docs/conventions.md §5 X) are
     proven to keep the clearance above the margin over the continuum
     (``status == "safe"`` of the shared checker; ``undecided`` fails closed).
+    The motor model of the jump (:data:`~modboat_verify.model.design.MOTOR_MODELS`)
+    is the one the design declares (``[motors] model``); a design that declares
+    none is checked as ``independent``, the model that holds for motors nobody
+    coordinates.  ``equal-speed`` jumps are checked on their two pieces
+    (:func:`~modboat_verify.kernel.checker.transition_path`).
     Diagonal pairs are settled by :func:`~modboat_verify.kernel.checker.diagonal_bound`
     when it holds, and checked like the others when it does not.  The
     geometry of the command as given is judged, whatever produced it (a
     vertical pair with different centrelines is checked as such).
 ``repaired`` (``mode="repair"`` only)
-    The offending boats — those in a failing pair — have their amplitudes
+    *Staged*: when the command's own cycle motion is proven safe but the jump
+    to it from the boats' present state is not, the guard plans a short
+    sequence of intermediate commands, each proven like any command from the
+    state before it, that ends with the controller's command (at most
+    ``max_stages`` commands in all).  Each stage moves the boats it can, front
+    boats first: to their target command, to half its amplitude, to a stop on
+    the target centreline, or to a stop on their present one.  The first
+    intermediate command is released with the reason ``"staged k/n"``; the
+    plan is re-made from the new state at every cycle (the controller's
+    command may change), and counting continues while the target keeps its
+    centrelines.  When the controller's command finally passes, its record
+    says ``"staged n/n"``.  A column reversal under ``independent`` timing is
+    the typical case: the front boat turns first, then the rear.
+
+    *Scaled* (when no staging plan exists, or the cycle itself fails): the offending boats — those in a failing pair — have their amplitudes
     scaled by one common factor ``s`` in ``[0, 1)``, the largest that
     bisection (``repair_steps`` halvings, default 12, so within ``2**-12``)
     finds to make the whole command pass; ``Decision.changes`` says which
@@ -149,8 +168,11 @@ class Guard:
         Default: the paper's Modboat.
     margin : float, m
         Safe means clearance > margin for every pair, at every instant.
-    transition : {"synchronized", "independent"}
-        Motor model of the cycle-boundary jump (docs/conventions.md §5 X).
+    transition : {"synchronized", "equal-speed", "independent"} or None
+        Motor model of the cycle-boundary jump.  None (default): the model
+        the design declares, ``independent`` where it declares none
+        (:attr:`TailDesign.assumed_motor_model`).  Giving a model overrides
+        the declaration (to study what another firmware would allow).
     mode : {"reject", "repair"}
         What to do with a well-formed command that fails: release the safe
         stop, or first try the documented repair (see the module docstring).
@@ -182,6 +204,9 @@ class Guard:
         Kernel budget per region; exhausting it is ``undecided``, which fails.
     repair_steps, repair_rounds : int
         Bisection halvings and set-growing rounds of the repair.
+    max_stages : int
+        Most commands in a staged transition, the controller's own included
+        (``1`` disables staging).
     field_n : int
         Grid of the checker's clearance fields (built once, cached on disk).
     cell_rad : float or None, rad
@@ -211,7 +236,7 @@ class Guard:
         design=None,
         *,
         margin: float = 0.0,
-        transition: str = "synchronized",
+        transition: str | None = None,
         mode: str = "reject",
         audit_log=None,
         observe: bool = False,
@@ -221,6 +246,7 @@ class Guard:
         max_evaluations: int = 20_000,
         repair_steps: int = 12,
         repair_rounds: int = 3,
+        max_stages: int = 4,
         field_n: int = 1024,
         cell_rad: float | None = 2.0**-5,
         proofs: bool = False,
@@ -236,6 +262,8 @@ class Guard:
                 f"lattice pitch {lattice.pitch!r} m does not match the design's 2 r_t = {design.pitch!r} m; "
                 "build the lattice with the same design"
             )
+        if transition is None:
+            transition = design.assumed_motor_model
         if transition not in TRANSITIONS:
             raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
         if mode not in MODES:
@@ -249,7 +277,7 @@ class Guard:
         if not (isinstance(report_tol, numbers.Real) and report_tol > 0):
             raise ValueError(f"report_tol={report_tol!r} must be a positive length in m (inf allowed)")
         for name, v, lo in (("max_evaluations", max_evaluations, 1), ("repair_steps", repair_steps, 1),
-                            ("repair_rounds", repair_rounds, 1)):
+                            ("repair_rounds", repair_rounds, 1), ("max_stages", max_stages, 1)):
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
                 raise ValueError(f"{name}={v!r} must be an integer >= {lo}")
         self.lattice = lattice
@@ -261,6 +289,7 @@ class Guard:
         self.max_evaluations = int(max_evaluations)
         self.repair_steps = int(repair_steps)
         self.repair_rounds = int(repair_rounds)
+        self.max_stages = int(max_stages)
         self.checker = PairChecker(design, margin=margin, field_n=field_n)
         self.margin = self.checker.margin
         self.pairs = lattice.pairs()
@@ -285,13 +314,16 @@ class Guard:
             kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s}
             self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
             self._inv_h = 1.0 / cell_rad
-        self._kbuf = np.zeros(2 * p, dtype=np.int64)
-        self._rxbuf = np.zeros((2 * p, 4))
-        self._rybuf = np.zeros((2 * p, 4))
-        self._nvbuf = np.zeros(2 * p, dtype=np.int64)
-        self._rbuf = np.zeros((2 * p, 7))
-        self._rowmap = np.zeros(2 * p, dtype=np.int64)
-        self._independent = transition == "independent"
+        self._kbuf = np.zeros(3 * p, dtype=np.int64)
+        self._rxbuf = np.zeros((3 * p, 4))
+        self._rybuf = np.zeros((3 * p, 4))
+        self._nvbuf = np.zeros(3 * p, dtype=np.int64)
+        self._rbuf = np.zeros((3 * p, 7))
+        self._rowmap = np.zeros(3 * p, dtype=np.int64)
+        self._model = _guard_kernels.MODEL_CODES[transition]
+        # front boats first when staging (row grows forward), then left to right
+        self._stage_order = sorted(range(n), key=lambda k: (-float(lattice.y[k]), float(lattice.x[k])))
+        self._plan = None  # (target phi0 array, stages released so far) of a staged transition in progress
         self._n = n
         self._a_max = float(design.amplitude_max)
         self._parser = CommandParser(design, lattice)
@@ -374,13 +406,14 @@ class Guard:
         return out
 
     # ------------------------------------------------------------------ the check
-    def _assess(self, phi0, amp) -> _Assessment:
+    def _assess(self, phi0, amp, prev_boundary=None) -> _Assessment:
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
+        prevb = self._prev_boundary if prev_boundary is None else prev_boundary
         safe = _guard_kernels.assess(
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
-            self._diag_value, phi0, amp, self._prev_boundary, self._independent, self.margin, self.report_tol,
+            self._diag_value, phi0, amp, prevb, self._model, self.margin, self.report_tol,
             self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
             cyc, tr,
         )
@@ -473,6 +506,62 @@ class Guard:
             if amp[k] != best_amp[k]:
                 changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
         return (period, phi0, best_amp), best_a, changes
+
+    def _stage_plan(self, cmd):
+        """Proven intermediate commands from the present state to ``cmd``: ``[(triple, assessment), ...]`` or None.
+
+        The last entry is ``cmd`` itself.  Greedy, one stage per cycle: every
+        boat (front boats first) takes the first of its levels — target,
+        half the target amplitude, stop on the target centreline, stop on
+        its present centreline — that keeps the whole command proven from the
+        state before the stage; a stage that moves nobody ends the search.
+        """
+        period, tphi0, tamp = cmd
+        cur_phi0, cur_amp = self._prev[1].copy(), self._prev[2].copy()
+        cur_b = self._prev_boundary.copy()
+        steps = []
+        for stage in range(self.max_stages):
+            if stage > 0:
+                a = self._assess(tphi0, tamp, cur_b)
+                if a.safe:
+                    steps.append((cmd, a))
+                    return steps
+            if stage == self.max_stages - 1:
+                return None
+            phi0, amp = cur_phi0.copy(), cur_amp.copy()
+            last = None
+            for k in self._stage_order:
+                if phi0[k] == tphi0[k] and amp[k] == tamp[k]:
+                    continue
+                for lp, la in ((tphi0[k], tamp[k]), (tphi0[k], 0.5 * tamp[k]), (tphi0[k], 0.0),
+                               (cur_phi0[k], 0.0)):
+                    if lp == cur_phi0[k] and la == cur_amp[k]:
+                        break  # the boat's present command: nothing left to try
+                    p0, a0 = phi0[k], amp[k]
+                    phi0[k], amp[k] = lp, la
+                    a = self._assess(phi0, amp, cur_b)
+                    if a.safe:
+                        last = a
+                        break
+                    phi0[k], amp[k] = p0, a0
+            if last is None:
+                return None
+            if np.array_equal(phi0, tphi0) and np.array_equal(amp, tamp):
+                steps.append((cmd, last))
+                return steps
+            steps.append(((period, phi0, amp), last))
+            cur_phi0, cur_amp = phi0, amp
+            cur_b = self._boundary(phi0, amp)
+        return None
+
+    def _describe_stage(self, out, target) -> list[str]:
+        changes = []
+        for k in range(self._n):
+            p, a = out[1][k], out[2][k]
+            if p != target[1][k] or a != target[2][k]:
+                changes.append(f"boat {self._ids[k]}: phi0 {target[1][k]:.6f} -> {p:.6f} rad, "
+                               f"amplitude {target[2][k]:.6f} -> {a:.6f} rad (intermediate)")
+        return changes
 
     def check(self, command: CycleCommand | Mapping) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
@@ -577,12 +666,27 @@ class Guard:
                                 record_input, t0)
         a = self._assess(cmd[1], cmd[2])
         in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
+        plan, self._plan = self._plan, None
         if self._uncertain and not self.observe:
             return self._decide_uncertain(cmd, a, record_input, t0)
         if a.safe:
-            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
+            reasons = []
+            if plan is not None and np.array_equal(plan[0], cmd[1]):
+                reasons = [f"staged {plan[1] + 1}/{plan[1] + 1}: the controller's command is reached"]
+            return self._finish("pass", reasons, [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
         reasons, boats = self._failures(a)
         if self.mode == "repair":
+            if not self.observe and self.max_stages > 1 and bool(np.all(a.cyc[:, 0] == _SAFE)):
+                steps = self._stage_plan(cmd)
+                if steps is not None:
+                    done = plan[1] if plan is not None and np.array_equal(plan[0], cmd[1]) else 0
+                    out, sa = steps[0]
+                    k, n = done + 1, done + len(steps)
+                    self._plan = (cmd[1].copy(), k)
+                    reasons = [f"staged {k}/{n}: the jump to the controller's command is not proven under "
+                               f"{self.transition} motors; releasing a proven intermediate command"] + reasons
+                    return self._finish("repaired", reasons, self._describe_stage(out, cmd), out, out, sa,
+                                        in_cyc, in_tr, record_input, t0)
             fixed = self._repair(cmd, boats)
             if fixed is not None:
                 out, fa, changes = fixed
