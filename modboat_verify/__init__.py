@@ -25,7 +25,7 @@ import types as _types
 
 from ._version import __version__
 from .errors import CommandError, ControlError, DataError, DesignError, LatticeError, ModboatVerifyError, ProofError
-from .model.design import TailDesign, wrap_angle
+from .model.design import MOTOR_MODELS, TailDesign, check_motor_model, wrap_angle
 from .model.lattice import Lattice, config_names, fixed_polyominoes
 from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
 from .model.command import BoatCommand, CycleCommand, check_command, screen_input
@@ -41,6 +41,7 @@ from .kernel.clearance import (
     signed_clearance,
 )
 from .kernel.warmup import warmup
+from .kernel.checker import equal_speed_corner, transition_path
 from .model.controller import (
     CollectiveController,
     Observation,
@@ -65,7 +66,8 @@ from .runtime.proxy import GuardProxy
 from .testing.fuzz import replay, run_campaign
 from .testing.campaign import register_target
 from .sim.monitor import Contact, ContactMonitor
-from .sim.plant import MotionCapture, Plant, Tank
+from .sim.plant import PLANT_MOTORS, MotionCapture, Plant, Tank
+from .sim.motor_study import MOTOR_CASES, MotorCase, motor_study
 from .sim.simulator import SimResult, Simulator, setpoint_schedule, simulate
 from .sim.metrics import rise_time, rms_after
 from .sim.experiments import run_experiments, run_protocol
@@ -89,6 +91,8 @@ __all__ = [
     "cover_region",
     "Cover",
     "TailDesign",
+    "MOTOR_MODELS",
+    "check_motor_model",
     "wrap_angle",
     "Lattice",
     "config_names",
@@ -112,6 +116,12 @@ __all__ = [
     "pair_offset",
     "signed_clearance",
     "warmup",
+    "transition_path",
+    "equal_speed_corner",
+    "PLANT_MOTORS",
+    "MotorCase",
+    "MOTOR_CASES",
+    "motor_study",
     "CollectiveController",
     "Observation",
     "Setpoint",

@@ -33,7 +33,9 @@ def _strip_timings(obj):
 
 @pytest.fixture(scope="module")
 def small_cert():
-    return certify(configurations=["square", "L"], named_sweep=COARSE, tol=1e-5, precision=1e-3)
+    # the verdict under synchronized motors (the paper design's own declaration, independent, fails X: below)
+    return certify(configurations=["square", "L"], named_sweep=COARSE, tol=1e-5, precision=1e-3,
+                   transition="synchronized")
 
 
 def test_certificate_has_the_fields_of_the_schema(small_cert):
@@ -57,6 +59,21 @@ def test_paper_design_is_safe_with_findings(small_cert):
     assert {"K", "B", "X", "R"} <= ids  # table mismatch, 1.9 vs ours, independent jumps, reverse wake order
     text = small_cert.summary()
     assert "verdict: SAFE" in text and "gamma_max" in text
+
+
+def test_default_verdict_names_the_declared_model_and_x_is_reported_under_every_model():
+    cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
+    assert cert.transition == "independent" and cert.motor_model_source == "declared"
+    assert cert.verdict == "unsafe" and not cert.obligation("X").holds
+    d = cert.to_dict()
+    assert d["transition"] == "independent" and d["transition_source"] == "declared"
+    assert {m: r["holds"] for m, r in d["x_by_model"].items()} == {
+        "synchronized": True, "equal-speed": True, "independent": False}
+    assert "verdict: UNSAFE with independent motors at cycle changes (declared by the design file)" in cert.summary()
+    bare = certify(TailDesign.from_dict({"tail": {"r_t": 0.0762}}), configurations=["square"], named_sweep=COARSE,
+                   tol=1e-4, precision=1e-2)
+    assert bare.transition == "independent" and bare.motor_model_source == "assumed"
+    assert "assumed: the design declares no motor model" in bare.summary()
 
 
 def test_gamma_above_gamma_max_makes_the_design_unsafe():
@@ -105,7 +122,8 @@ def test_sweep_reports_a_reachable_least_clearance():
 
 @pytest.mark.parametrize("n", [4, pytest.param(5, marks=pytest.mark.slow)])
 def test_polyomino_counts_and_controllable_subset(n):
-    cert = certify(configurations=[], max_boats=n, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2)
+    cert = certify(configurations=[], max_boats=n, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2,
+                   transition="synchronized")
     conf = cert.configurations
     assert {int(k): v for k, v in conf["by_size"].items()} == {k: FIXED_POLYOMINOES[k] for k in range(1, n + 1)}
     # one-column polyominoes: exactly one per size (the straight column)
@@ -154,7 +172,8 @@ def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
 
 
 def test_cli_exit_0_json_and_out(tmp_path, capsys):
-    assert main(["certify", "--config", "square", "--json", "--quiet", "--out", str(tmp_path)]) == 0
+    assert main(["certify", "--config", "square", "--json", "--quiet", "--out", str(tmp_path),
+                 "--transition", "synchronized"]) == 0
     d = json.loads(capsys.readouterr().out)
     assert d["verdict"] == "safe"
     for name in ("certificate.json", "report.md", "collision-vertical.png", "collision-horizontal.png"):

@@ -164,17 +164,15 @@ def test_a_catches_a_planted_allocation_bug(paper, monkeypatch):
 
 # ---------------------------------------------------------------------- X and R
 def test_x_synchronized_holds_independent_is_a_finding(paper):
-    r = obligation_x(paper, tol=1e-4)
+    r = obligation_x(paper, transition="synchronized", tol=1e-4)
     assert r.holds
     assert r.details["other_model"]["holds"] is False
     f = next(f for f in r.findings if f.id == "X")
-    assert f.data["pair"] == "vertical"
+    assert f.data["pair"] == "vertical" and f.data["transition"] == "independent"
     assert reference_clearance(paper, "vertical", f.data["phi_a_rad"], f.data["phi_b_rad"]) <= _slack(paper)
-
-
-def test_x_independent_declared_fails(paper):
-    r = obligation_x(paper, transition="independent", tol=1e-4)
-    assert not r.holds
+    # every model is checked on the same call; the paper design's declaration (independent) fails
+    assert r.details["models"]["independent"]["holds"] is False
+    assert r.details["models"]["equal-speed"]["holds"] is True
 
 
 def test_r_holds_and_reports_the_wake_order(paper):

@@ -90,7 +90,7 @@ FAST = TailDesign.modboat().replace(waveform={"period_s": 0.05, "period_min_s": 
 
 def start(boats, tmp_path, **kw):
     g = Guard(LAT, kw.pop("design", None), audit_log=tmp_path / "audit.jsonl", observe=kw.pop("observe", False),
-              mode=kw.pop("mode", "reject"))
+              mode=kw.pop("mode", "reject"), transition=kw.pop("transition", "synchronized"))
     px = GuardProxy(g, {i: b.address for i, b in boats.items()}, **kw)
     t = px.run_in_thread()
     return px, t
@@ -230,7 +230,7 @@ def test_formatter_is_replaceable(boats, controller, tmp_path):
     sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
     sock.bind(("127.0.0.1", 0))
     sock.settimeout(2)
-    g = Guard(LAT)
+    g = Guard(LAT, transition="synchronized")
     px = GuardProxy(g, {i: sock.getsockname() for i in LAT.ids}, formatter=csv)
     t = px.run_in_thread()
     controller.sendto(json.dumps(cmd([0.5] * 4)).encode(), px.address)
@@ -334,7 +334,7 @@ def test_sigterm_sends_stop_and_closes_log(boats, controller, tmp_path):
     finally:
         p.send_signal(signal.SIGTERM)
         p.wait(10)
-    p2, port2, log2, _ = _spawn(tmp_path, boats)
+    p2, port2, log2, _ = _spawn(tmp_path, boats, "--transition", "synchronized")
     controller.sendto(json.dumps(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4)).encode(), ("127.0.0.1", port2))
     assert wait_for(lambda: all(b.got and b.got[-1][1]["amplitude"] == 1.0 for b in boats.values()))
     n = len(boats[1].got)
@@ -359,7 +359,7 @@ def test_resume_from_log_starts_from_the_last_released_command(tmp_path):
     from modboat_verify.commands.guard import _last_released
 
     p = tmp_path / "r.jsonl"
-    g = Guard(LAT, audit_log=p)
+    g = Guard(LAT, audit_log=p, transition="synchronized")
     g.check(cmd([1.0, 1.0, 1.0, 1.0], [PI] * 4))
     g.check(cmd([0.6, 1.0, 2.5, 1.0]))  # rejected: the stop on the pi centrelines is what went out
     g.close()

@@ -36,8 +36,9 @@ def register(subparsers) -> None:
     p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
                    help="configuration to sweep (repeatable); default the paper's configurations")
     p.add_argument("--max-boats", type=int, metavar="N", help="also sweep every fixed polyomino of up to N boats")
-    p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
-                   help="declared motor model at cycle changes (default synchronized)")
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default=None,
+                   help="motor model of the verdict at cycle changes (default: the design's [motors] model, "
+                        "independent where it declares none); claim X is reported under every model")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
     p.add_argument("--out", metavar="DIR",
                    help="also write certificate.json, its proof (certificate.proof.npz, for check-proof), a Markdown "

@@ -40,8 +40,9 @@ def register(subparsers) -> None:
     s.add_argument("--no-fsync", action="store_true",
                    help="do not fsync each audit record (survives a killed process, not a power cut)")
     s.add_argument("--mode", choices=("reject", "repair"), default="reject")
-    s.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
-                   help="motor model of the cycle-boundary jump (docs/conventions.md §5 X)")
+    s.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default=None,
+                   help="motor model of the cycle-boundary jump (default: the design's [motors] model, "
+                        "independent where it declares none)")
     add_margin_mm(s, what="required clearance")
     s.add_argument("--observe", action="store_true",
                    help="REPORT ONLY: decide and log, but forward the controller's commands unchanged")
@@ -185,7 +186,7 @@ def run_serve(args) -> int:
         # From here the proxy's own handlers take over (installed by serve): the guard's stop, then serve.
         proxy.serve(install_signals=True, start_stop=not args.observe, ready=lambda: print(
             f"guard proxy listening on {host}:{port} ({lattice.n} boats, {len(guard.pairs)} pairs, mode {args.mode}, "
-            f"{args.transition} motors, margin {args.margin_mm:g} mm, watchdog {args.watchdog_periods:g} periods, "
+            f"{guard.transition} motors, margin {args.margin_mm:g} mm, watchdog {args.watchdog_periods:g} periods, "
             f"audit log {args.audit_log or 'none'}{', OBSERVE ONLY' if args.observe else ''}, from "
             f"{'the logged state' if initial else 'rest'}; session {proxy.session})",
             file=sys.stderr, flush=True))

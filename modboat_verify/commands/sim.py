@@ -65,8 +65,12 @@ def register(subparsers) -> None:
                    help="the simulated water without --ideal: 'tank' (uncalibrated, default) or 'calibrated' "
                         "(see 'identify calibrate')")
     p.add_argument("--walls", action="store_true", help="the 4.5 m x 3.0 m tank's walls end the run")
-    p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
                    help="the guard's motor model for cycle-boundary jumps")
+    p.add_argument("--guard-mode", choices=("reject", "repair"), default="reject",
+                   help="the guard's mode (repair stages cycle changes it cannot prove in one jump)")
+    p.add_argument("--motors", choices=("synchronized", "equal-speed", "random-timing"), default=None,
+                   help="what the simulated motors do between cycles (default: as the guard's model says)")
     add_margin_mm(p, what="clearance margin of guard and monitor", metres_alias=True)
     p.add_argument("--out", metavar="DIR", help="write trajectory, plots and metrics.json here")
     p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format (default csv)")
@@ -197,9 +201,13 @@ def run_sim(args) -> int:
         plant = calibrated_plant()
     else:
         plant = Plant.tank()
+    if args.motors is not None:
+        import dataclasses
+
+        plant = dataclasses.replace(plant, motors=args.motors)
     mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
     sim = Simulator(lat, design, plant=plant, mocap=mocap, tank=Tank() if args.walls else None, seed=args.seed,
-                    margin=args.margin_mm / 1e3, transition=args.transition)
+                    margin=args.margin_mm / 1e3, transition=args.transition, guard_mode=args.guard_mode)
     res = sim.run(protocol_setpoints(args.protocol, step), seconds)
     met = run_metrics(res, args.protocol, step)
     report = {

@@ -73,6 +73,23 @@ class Certificate:
     def safe(self) -> bool:
         return self.verdict == "safe"
 
+    @property
+    def motor_model_source(self) -> str:
+        """How the motor model of the verdict was chosen: ``declared``, ``assumed`` or ``given``."""
+        d = self.design
+        if d.motor_model is None:
+            return "assumed" if self.transition == d.assumed_motor_model else "given"
+        return "declared" if self.transition == d.motor_model else "given"
+
+    @property
+    def x_by_model(self) -> dict:
+        """Claim X under every motor model: ``{model: {holds, lower_bound_m, least_found_m, pair, region, witness_rad}}``."""
+        try:
+            models = self.obligation("X").details.get("models", {})
+        except KeyError:
+            return {}
+        return {m: {k: v for k, v in r.items() if k != "cases"} for m, r in models.items()}
+
     def obligation(self, oid: str):
         """The :class:`~modboat_verify.obligations.ObligationResult` with this id."""
         for o in self.obligations:
@@ -95,6 +112,8 @@ class Certificate:
             "design": self.design.to_dict(),
             "margin_m": self.margin_m,
             "transition": self.transition,
+            "transition_source": self.motor_model_source,
+            "x_by_model": self.x_by_model,
             "gamma_max": self.gamma_max,
             "rigour": self.rigour,
             "obligations": [o.to_dict(timings=timings) for o in self.obligations],
@@ -144,13 +163,17 @@ def _mm(v) -> str:
     return f"{v * 1000:.3f} mm"
 
 
+_SOURCE = {"declared": "declared by the design file", "assumed": "assumed: the design declares no motor model",
+           "given": "given on the command line; the design declares otherwise"}
+
+
 def format_summary(cert: Certificate) -> str:
     """Plain-text rendering of a certificate (what ``modboat-verify certify`` prints)."""
     d = cert.design
     lines = [
         f"modboat-verify {__version__} certificate for design {d.name!r} (sha256 {d.content_hash()[:12]})",
-        f"verdict: {cert.verdict.upper()}   margin {cert.margin_m * 1000:g} mm   motors at cycle changes: "
-        f"{cert.transition}",
+        f"verdict: {cert.verdict.upper()} with {cert.transition} motors at cycle changes "
+        f"({_SOURCE[cert.motor_model_source]})   margin {cert.margin_m * 1000:g} mm",
         f"rigour: Lipschitz {d.r_max * 1000:.1f} mm/rad per angle, kernel error <= "
         f"{kernel_error_bound(d) * 1e6:.3f} um; region checks are proofs over the continuum, the configuration "
         "sweep is sampled",
@@ -174,6 +197,11 @@ def format_summary(cert: Certificate) -> str:
         if o.id == "A":
             extra = f"  {o.details['allocations_checked']} allocations, bitwise per column"
         lines.append(f"  {o.id}  {tag:<16} [{how}]{extra}")
+        if o.id == "X":
+            for m, r in cert.x_by_model.items():
+                mark = " (verdict)" if m == cert.transition else ""
+                lines.append(f"       {m + mark:<26} {'holds' if r['holds'] else 'FAILS':<6} "
+                             f"min clearance {_mm(r['lower_bound_m'])} ({r['pair']})")
     conf = cert.configurations
     lines += ["", f"configurations: {conf['certified']} swept ({conf['commands']} commands, sampled), "
                   f"{conf['one_column']} one-column skipped; by size {conf['by_size']}"]

@@ -38,12 +38,12 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from ..errors import DesignError, LatticeError
-from ..kernel.checker import PairChecker, clearance_field
+from ..kernel.checker import TRANSITIONS, PairChecker, clearance_field
 from ..kernel.clearance import _check_margin, kernel_error_bound
 from ..model.design import TailDesign
 from ..model.lattice import PAPER_CONFIGS, Lattice, fixed_polyominoes
 from .gamma import obligation_b
-from .obligations import obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
+from .obligations import _other_model, obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
 from .results import Finding, OBLIGATION_IDS, PAPER_GAMMA_MAX, _reference
 
 if TYPE_CHECKING:  # annotations only
@@ -112,7 +112,7 @@ def certify(
     margin: float = 0.0,
     configurations: Iterable[str | Lattice] | None = None,
     max_boats: int | None = None,
-    transition: str = "synchronized",
+    transition: str | None = None,
     tol: float = 1e-6,
     precision: float = 1e-4,
     progress: Callable[[str], None] | None = None,
@@ -138,8 +138,10 @@ def certify(
     max_boats : int, optional
         Also sweep every fixed polyomino of 1..max_boats cells (those at least
         two columns wide; all are counted in ``by_size``).
-    transition : {"synchronized", "independent"}
-        Declared motor model for cycle-boundary jumps (docs/conventions.md §5 X).
+    transition : {"synchronized", "equal-speed", "independent"} or None
+        Motor model of the verdict for cycle-boundary jumps; None (default):
+        the design's declaration, ``independent`` where it declares none.
+        Claim X is checked under every model either way.
     tol : float, m
         Refinement tolerance of the H, V, D, R region checks.
     precision : float
@@ -188,8 +190,10 @@ def certify(
     if wake:
         design = design.replace(wake=wake)
     margin = _check_margin(margin)
-    if transition not in ("synchronized", "independent"):
-        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    if transition is None:
+        transition = design.assumed_motor_model
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     if max_boats is not None and (isinstance(max_boats, bool) or not isinstance(max_boats, (int, np.integer))
                                   or not 1 <= max_boats <= 12):
         raise ValueError(f"max_boats={max_boats!r} must be an integer from 1 to 12")
@@ -259,7 +263,12 @@ def certify(
 
     def counterexample(model):
         best = None
-        key = "jump" if model == transition else "jump_other"
+        if model == transition:
+            key = "jump"
+        elif model == _other_model(transition):
+            key = "jump_other"
+        else:
+            return None  # the sweep samples the declared model and the one it is contrasted with
         for s in sweeps:
             for kind, e in s["kinds"].items():
                 v = e.get(key)

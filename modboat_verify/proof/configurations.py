@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..kernel.checker import PairChecker, region_min
+from ..kernel.checker import TRANSITIONS, PairChecker, region_min
 from ..model.allocation import allocate
 from ..model.controller import amplitudes_for_forces
 from ..model.design import TailDesign
@@ -135,8 +135,10 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     checker : PairChecker
         For this design and the certificate's margin.
     settings : SweepSettings, optional
-    transition : {"synchronized", "independent"}
-        The declared motor model; jumps are also checked under the other one.
+    transition : {"synchronized", "equal-speed", "independent"}
+        The declared motor model; jumps are also checked under the model it
+        is contrasted with (``synchronized``, or ``independent`` when the
+        declared one is ``synchronized``).
     refine : bool
         Re-check the worst region of each pair kind and motion with a tight
         tolerance, for its least clearance and the angles where it occurs
@@ -158,10 +160,10 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     (0, 0)
     """
     settings = settings or NAMED_SWEEP
-    if transition not in ("synchronized", "independent"):
-        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     lattice.check_controllable()
-    other = "independent" if transition == "synchronized" else "synchronized"
+    other = "synchronized" if transition != "synchronized" else "independent"
     kinds = _KINDS if not checker.diagonal["holds"] else ("vertical", "horizontal")
     kc, ia, ib, rows = _pair_index(lattice, kinds)
     wr = _wrenches(lattice, design, settings)
@@ -217,6 +219,9 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     box = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1),
                     np.stack([x0, y1], -1)], axis=2)  # (nj, npair, 4, 2)
     jump_regions = {"synchronized": seg, "independent": box}
+    if "equal-speed" in (transition, other):
+        # two triangles per jump (transition_path), stacked as rows 2 r and 2 r + 1 of jump r
+        jump_regions["equal-speed"] = _equal_speed_triangles(pa, pb, qa, qb)
 
     def describe_cmd(src, idx):
         if src == "stop":
@@ -226,8 +231,10 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
                 "boats": [{"id": b, "phi0": float(phi0[idx, k]), "amplitude": float(amp[idx, k])}
                           for k, b in enumerate(lattice.ids)]}
 
-    for motion, regions, nrep in (("cycle", cyc, m), ("jump", jump_regions[transition], nj),
-                                  ("jump_other", jump_regions[other], nj)):
+    for motion, model in (("cycle", None), ("jump", transition), ("jump_other", other)):
+        regions = cyc if model is None else jump_regions[model]
+        nrep = regions.shape[0]
+        per_jump = 2 if model == "equal-speed" else 1
         kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
         reg = regions.reshape(nrep * npair, regions.shape[2], 2)
         br, inv = _batch(checker, kk, reg, settings.report_tol, memo)
@@ -239,6 +246,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
             sel = np.nonzero(kk == code)[0]
             j = sel[np.argmin(lb[sel])]
             rep, p = divmod(int(j), npair)
+            rep //= per_jump
             kind, a_id, b_id = rows[p][0], lattice.ids[rows[p][1]], lattice.ids[rows[p][2]]
             ce = {"configuration": out["name"], "ascii": out["ascii"], "pair": [kind, a_id, b_id],
                   "region_rad": reg[j].tolist()}
@@ -260,6 +268,29 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
             if refine:
                 refine_entry(design, entry[motion], checker.margin)
     return out
+
+
+def _equal_speed_triangles(pa, pb, qa, qb) -> np.ndarray:
+    """:func:`~modboat_verify.kernel.checker.transition_path` ('equal-speed') for arrays of jumps.
+
+    Returns (2 nj, npair, 3, 2): rows ``2 r`` and ``2 r + 1`` are jump ``r``'s
+    two corner-widened triangles (the same corner and widening as the scalar
+    function; vertex order does not matter to the region kernel's triangles).
+    """
+    da, db = qa - pa, qb - pb
+    a_first = np.abs(da) <= np.abs(db)
+    ca = np.where(a_first, qa, pa + np.copysign(np.abs(db), da))
+    cb = np.where(a_first, pb + np.copysign(np.abs(da), db), qb)
+    e = 4.0 * np.maximum(np.abs(np.where(a_first, cb, ca)), 8.0) * 2.0**-52
+    lo = np.stack([np.where(a_first, ca, ca - e), np.where(a_first, cb - e, cb)], -1)
+    hi = np.stack([np.where(a_first, ca, ca + e), np.where(a_first, cb + e, cb)], -1)
+    p = np.stack([pa, pb], -1)
+    q = np.stack([qa, qb], -1)
+    nj, npair = pa.shape
+    out = np.empty((nj, 2, npair, 3, 2))
+    out[:, 0] = np.stack([p, lo, hi], axis=2)
+    out[:, 1] = np.stack([lo, hi, q], axis=2)
+    return out.reshape(2 * nj, npair, 3, 2)
 
 
 def refine_entry(design: TailDesign, entry: dict, margin: float, tol: float = 1e-6) -> dict:

@@ -27,10 +27,11 @@ The sets (all convex polygons in ``(phi_a, phi_b)``, unwrapped, rad):
   least slope at which the union of lines (a wedge, convex) or the fan
   first touches, by bisection (:func:`gamma_max`).
 - **X**: at a cycle boundary each boat sits at ``phi0 + A cos(phi0)``; the
-  jump to the next cycle's start goes along the segment (``synchronized``) or
-  anywhere in the spanned rectangle (``independent``); over all reachable
-  boundary points that is the convex hull (resp. the bounding box) of two
-  boundary sets (:func:`transition_regions`).
+  jump to the next cycle's start goes along the segment (``synchronized``),
+  diagonally then along one axis (``equal-speed``) or anywhere in the
+  spanned rectangle (``independent``); over all reachable boundary points
+  that is the convex hull, a few hulls per piece of the jump set, or the
+  bounding box of two boundary sets (:func:`transition_regions`).
 
 Soundness: ``region_min`` returns ``safe`` only when its lower bound (kernel
 samples minus the kernel error bound minus ``r_max`` times the distance to a
@@ -49,7 +50,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..kernel.checker import diagonal_bound, region_min
+from ..kernel.checker import TRANSITIONS, diagonal_bound, region_min
 from ..kernel.clearance import _check_design, _check_margin, signed_clearance
 from ..model.allocation import allocate
 from ..model.controller import amplitudes_for_forces
@@ -425,74 +426,101 @@ def _x_cases(design: TailDesign, transition: str, margin: float, tol: float, fro
     return holds, lb_min, worst, rows
 
 
-def obligation_x(design=None, *, margin: float = 0.0, transition: str = "synchronized", tol: float = 1e-5,
+def _other_model(transition: str) -> str:
+    """The model a certificate contrasts with the declared one (``details.other_model``)."""
+    return "synchronized" if transition != "synchronized" else "independent"
+
+
+def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = None, tol: float = 1e-5,
                  counterexample=None) -> ObligationResult:
     """Claim X (beyond the paper): cycle-boundary jumps are collision-free under the declared motor model.
 
     Checks :func:`transition_regions` for horizontal pairs and for column
-    pairs at every ratio in use, under ``transition`` (the verdict) and under
-    the other model (a hazard there is a finding).  Diagonal pairs are
-    covered by D.
+    pairs at every ratio in use, under every motor model of
+    :data:`~modboat_verify.model.design.MOTOR_MODELS`; the verdict is the
+    one under ``transition``, a hazard under another model is a finding.
+    Diagonal pairs are covered by D.
 
     Parameters
     ----------
     design : TailDesign or None
     margin, tol : float, m
-    transition : {"synchronized", "independent"}
+    transition : {"synchronized", "equal-speed", "independent"} or None
+        The model assumed for the verdict; None: the design's declaration
+        (``independent`` where it declares none).
     counterexample : callable or None
         ``counterexample(model) -> dict or None``: a concrete reachable jump
         (configuration, commands, angles, clearance) to attach to a hazard;
         :func:`~modboat_verify.proof.certification.certify` passes one from its sweep.
 
+    Returns
+    -------
+    ObligationResult
+        ``details["models"]`` holds, per model, ``holds``, ``lower_bound_m``,
+        ``least_found_m``, the witness angles and region, and the cases.
+
     Examples
     --------
     >>> r = obligation_x(tol=1e-3)
-    >>> r.holds, [f.id for f in r.findings]
-    (True, ['X'])
+    >>> r.holds, r.details["transition"], {m: v["holds"] for m, v in r.details["models"].items()}
+    (False, 'independent', {'synchronized': True, 'equal-speed': True, 'independent': False})
     """
     t0 = time.perf_counter()
     design = _check_design(design)
     margin = _check_margin(margin)
     tol = _check_tol(tol)
-    if transition not in ("synchronized", "independent"):
-        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
-    other = "independent" if transition == "synchronized" else "synchronized"
-    holds, lb, worst, rows = _x_cases(design, transition, margin, tol)
-    o_holds, o_lb, o_worst, o_rows = _x_cases(design, other, margin, tol)
+    if transition is None:
+        transition = design.assumed_motor_model
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+    per = {m: _x_cases(design, m, margin, tol) for m in TRANSITIONS}
+    holds, lb, worst, rows = per[transition]
     kind, reg, res, case = worst
     findings = []
-    if not o_holds:
-        ok, oreg, ores, ocase = o_worst
-        data = {"transition": other, "pair": ok, "region": oreg["label"],
-                "phi_a_rad": ores.witness[0], "phi_b_rad": ores.witness[1],
-                "clearance_m": float(signed_clearance(design, ok, *ores.witness)),
-                "clearance_reference_m": _reference(design, ok, *ores.witness)}
+    models = {}
+    for m in TRANSITIONS:
+        m_holds, m_lb, (mk, mreg, mres, _), m_rows = per[m]
+        models[m] = {"holds": m_holds, "lower_bound_m": _num(m_lb), "least_found_m": _num(mres.least_found),
+                     "pair": mk, "region": mreg["label"],
+                     "witness_rad": [float(mres.witness[0]), float(mres.witness[1])], "cases": m_rows}
+        if m_holds or m == transition:
+            continue
+        data = {"transition": m, "pair": mk, "region": mreg["label"],
+                "phi_a_rad": mres.witness[0], "phi_b_rad": mres.witness[1],
+                "clearance_m": float(signed_clearance(design, mk, *mres.witness)),
+                "clearance_reference_m": _reference(design, mk, *mres.witness)}
         concrete = ""
         if counterexample is not None:
-            ce = counterexample(other)
+            ce = counterexample(m)
             if ce:
                 data["counterexample"] = ce
                 concrete = (f" Reached by the controller: configuration {ce['configuration']!r}, pair "
                             f"{ce['pair'][0]} {ce['pair'][1]}-{ce['pair'][2]}, jump '{ce.get('jump')}', clearance "
                             f"{ce['clearance_m'] * 1000:.2f} mm at ({ce['phi_a_rad']:.3f}, {ce['phi_b_rad']:.3f}) rad.")
+        where = ("a point of a region that covers the paths" if m == "equal-speed" else "angles")
         findings.append(
             Finding(
                 "X",
-                f"Under the '{other}' motor model a cycle-boundary jump can make {ok} neighbours touch "
-                f"({oreg['label']}; least clearance {ores.least_found * 1000:.2f} mm at angles "
-                f"({ores.witness[0]:.3f}, {ores.witness[1]:.3f}) rad).{concrete} The paper's proof covers only "
-                "motion within a cycle; the jump between cycles needs the motors to slew together.",
+                f"Under the '{m}' motor model a cycle-boundary jump can make {mk} neighbours touch "
+                f"({mreg['label']}; least clearance {mres.least_found * 1000:.2f} mm at {where} "
+                f"({mres.witness[0]:.3f}, {mres.witness[1]:.3f}) rad).{concrete} The paper's proof covers only "
+                "motion within a cycle; the jump between cycles depends on how the motors slew.",
                 data,
             )
         )
     if not holds:
-        data = {"transition": transition, "pair": kind, "region": reg["label"]}
+        data = {"transition": transition, "pair": kind, "region": reg["label"],
+                "phi_a_rad": res.witness[0], "phi_b_rad": res.witness[1]}
         if counterexample is not None:
             ce = counterexample(transition)
             if ce:
                 data["counterexample"] = ce
         findings.append(Finding("X", f"Under the declared '{transition}' model a cycle-boundary jump can make "
-                                     f"{kind} neighbours touch ({reg['label']}).", data))
+                                     f"{kind} neighbours touch ({reg['label']}; least clearance "
+                                     f"{res.least_found * 1000:.2f} mm). In repair mode the guard stages such "
+                                     "jumps through proven intermediate commands.", data))
+    other = _other_model(transition)
+    o_holds, o_lb, _, o_rows = per[other]
     return ObligationResult(
         id="X",
         claim=(f"The jump from one cycle's end to the next cycle's start never makes neighbours touch, for any "
@@ -500,10 +528,11 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str = "synchro
         holds=holds, safety=True, proven=True,
         min_clearance_m=lb, least_found_m=res.least_found,
         witness=_witness(design, kind, res, reg["label"], {"transition": transition}),
-        method=("region_min over convex hulls (synchronized) or bounding boxes (independent) of pairs of "
-                "cycle-boundary sets, horizontal and column pairs, every ratio in use"),
+        method=("region_min over convex hulls (synchronized), the two segment hulls of each piece (equal-speed) "
+                "or bounding boxes (independent) of pairs of cycle-boundary sets, horizontal and column pairs, "
+                "every ratio in use, under every motor model"),
         bound=_bound(design, margin, tol, lb),
-        details={"transition": transition, "cases": rows,
+        details={"transition": transition, "cases": rows, "models": models,
                  "other_model": {"transition": other, "holds": o_holds, "lower_bound_m": _num(o_lb), "cases": o_rows}},
         findings=tuple(findings),
         seconds=time.perf_counter() - t0,

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
+import itertools
 import math
 
 import numpy as np
 
-from ..kernel.checker import region_min
+from ..kernel.checker import TRANSITIONS, region_min
 from ..kernel.clearance import _check_design
 from ..model.design import TailDesign
 from .results import _PI, _check_amax, _check_ratio, _num
@@ -230,8 +232,24 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     sweep the segments from ``S_i`` to ``S_j``, whose union is the convex hull
     of ``S_i`` and ``S_j``; ``independent`` jumps (any timing) sweep the
     rectangles spanned by a point of each, whose union is the bounding box of
-    ``S_i`` and ``S_j``.  All ordered choices ``i <= j`` are returned (the
-    sets do not depend on the direction of the jump).
+    ``S_i`` and ``S_j``.  For these two the sets do not depend on the
+    direction of the jump, and the choices ``i <= j`` are returned.
+
+    ``equal-speed`` jumps (both motors start together at the same rate) go
+    diagonally from ``p`` in ``S_i`` to a corner ``c(p, q)``, then along one
+    axis to ``q`` in ``S_j`` (:func:`~modboat_verify.kernel.checker.equal_speed_corner`).
+    The pairs ``(p, q)`` split into eight pieces (the signs of the two moves
+    and which motor arrives first); on each piece ``c`` is affine in
+    ``(p, q)``, so the piece is a 4-D polytope whose vertices ``v`` give
+    every reachable corner as a convex combination.  The first segments of
+    the piece lie in the hull of the points ``p(v)`` and ``c(v)``, the second
+    in the hull of ``c(v)`` and ``q(v)``: two convex regions per piece (split
+    into triangles when a hull has more than eight vertices), for every
+    ordered choice ``(i, j)`` (the path depends on the direction).  The
+    vertices are computed in floating point and kept only where they meet
+    their defining constraints within ``1e-9`` rad; :func:`_check_regions`
+    covers the rounding by checking against the margin plus ``r_max`` times
+    ``2e-9`` rad.
 
     Returns
     -------
@@ -242,10 +260,18 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     >>> len(transition_regions(kind="horizontal")), len(transition_regions(kind="vertical", ratio=1.4))
     (10, 3)
     """
-    if transition not in ("synchronized", "independent"):
-        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
     out = []
+    if transition == "equal-speed":
+        for (li, si), (lj, sj) in itertools.product(sets, sets):
+            for piece, (first, second) in _equal_speed_pieces(si, sj):
+                for part, verts in (("diagonal", first), ("axis", second)):
+                    for t, tri in enumerate(_at_most_8(verts)):
+                        out.append({"label": f"{li} -> {lj}, {piece}, {part} segment" + (f" #{t}" if t else ""),
+                                    "vertices": tri, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK})
+        return out
     for i in range(len(sets)):
         for j in range(i, len(sets)):
             (li, si), (lj, sj) = sets[i], sets[j]
@@ -255,12 +281,102 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     return out
 
 
+_VERTEX_SLACK = 1e-9  # rad: how far a computed polytope vertex may be from its exact position (see transition_regions)
+
+
+def _halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, h)`` with ``poly = {x : G x <= h}`` for a convex polygon, segment or point (ccw vertices)."""
+    p = np.asarray(poly, dtype=float).reshape(-1, 2)
+    rows, rhs = [], []
+    if len(p) == 1:
+        for g in ((1, 0), (-1, 0), (0, 1), (0, -1)):
+            rows.append(g)
+            rhs.append(g[0] * p[0, 0] + g[1] * p[0, 1])
+    elif len(p) == 2:
+        e = p[1] - p[0]
+        nrm = np.array([e[1], -e[0]])
+        for g in (nrm, -nrm, -e, e):
+            rows.append(g)
+        rhs = [nrm @ p[0], -(nrm @ p[0]), -(e @ p[0]), e @ p[1]]
+    else:
+        for k in range(len(p)):
+            e = p[(k + 1) % len(p)] - p[k]
+            g = np.array([e[1], -e[0]])  # outward normal of a counter-clockwise polygon
+            rows.append(g)
+            rhs.append(g @ p[k])
+    g = np.array(rows, dtype=float)
+    scale = np.linalg.norm(g, axis=1)
+    return g / scale[:, None], np.array(rhs, dtype=float) / scale
+
+
+def _polytope_vertices(G: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Vertices of the bounded polytope ``{x in R^4 : G x <= h}`` (rows of 4), by enumeration of bases."""
+    verts = []
+    for idx in itertools.combinations(range(len(G)), 4):
+        m = G[list(idx)]
+        if abs(np.linalg.det(m)) < 1e-12:
+            continue
+        x = np.linalg.solve(m, h[list(idx)])
+        if np.all(G @ x <= h + _VERTEX_SLACK):
+            verts.append(x)
+    if not verts:
+        return np.zeros((0, 4))
+    return np.unique(np.round(np.array(verts), 15), axis=0)
+
+
+def _equal_speed_pieces(si: np.ndarray, sj: np.ndarray):
+    """``(label, (first-segment hull, second-segment hull))`` for each non-empty piece of ``S_i x S_j``."""
+    gi, hi = _halfspaces(si)
+    gj, hj = _halfspaces(sj)
+    base_g = np.zeros((len(gi) + len(gj), 4))
+    base_g[: len(gi), :2] = gi
+    base_g[len(gi):, 2:] = gj
+    base_h = np.concatenate([hi, hj])
+    out = []
+    for sa, sb, a_first in itertools.product((1.0, -1.0), (1.0, -1.0), (True, False)):
+        # x = (p_a, p_b, q_a, q_b); s_a (q_a - p_a) >= 0, s_b (q_b - p_b) >= 0, and the arriving motor's move
+        # is the shorter one
+        extra = [
+            (np.array([sa, 0.0, -sa, 0.0]), 0.0),
+            (np.array([0.0, sb, 0.0, -sb]), 0.0),
+        ]
+        if a_first:
+            extra.append((np.array([-sa, sb, sa, -sb]) / 2.0, 0.0))  # s_a da <= s_b db
+        else:
+            extra.append((np.array([sa, -sb, -sa, sb]) / 2.0, 0.0))
+        g = np.vstack([base_g] + [e[0][None, :] for e in extra])
+        h = np.concatenate([base_h, [e[1] for e in extra]])
+        v = _polytope_vertices(g, h)
+        if len(v) == 0:
+            continue
+        p, q = v[:, :2], v[:, 2:]
+        if a_first:
+            c = np.stack([q[:, 0], p[:, 1] + sb * sa * (q[:, 0] - p[:, 0])], axis=1)
+        else:
+            c = np.stack([p[:, 0] + sa * sb * (q[:, 1] - p[:, 1]), q[:, 1]], axis=1)
+        label = f"moves ({'+' if sa > 0 else '-'}, {'+' if sb > 0 else '-'}), {'a' if a_first else 'b'} arrives first"
+        out.append((label, (_hull(np.vstack([p, c])), _hull(np.vstack([c, q])))))
+    return out
+
+
+def _at_most_8(verts: np.ndarray) -> list[np.ndarray]:
+    """A convex polygon as itself, or as a fan of triangles when it has more than eight vertices."""
+    if len(verts) <= 8:
+        return [verts]
+    return [np.array([verts[0], verts[k], verts[k + 1]]) for k in range(1, len(verts) - 1)]
+
+
 # ---------------------------------------------------------------------- checks
 def _check_regions(design, kind, regions, *, margin, tol, max_evaluations=400_000):
     """region_min over each region; the least lower bound, the least found value and its region."""
     results = []
     for reg in regions:
-        res = region_min(design, kind, reg["vertices"], margin=margin, tol=tol, max_evaluations=max_evaluations)
+        # regions built from rounded vertices may miss points within slack_rad of them (L1 2 slack_rad)
+        extra = design.r_max * 2.0 * reg.get("slack_rad", 0.0)
+        res = region_min(design, kind, reg["vertices"], margin=margin + extra, tol=tol,
+                         max_evaluations=max_evaluations)
+        if extra:
+            res = dataclasses.replace(res, lower_bound=res.lower_bound - extra)
         results.append((reg, res))
     worst_lb = min(results, key=lambda t: t[1].lower_bound)
     worst_found = min(results, key=lambda t: t[1].least_found)

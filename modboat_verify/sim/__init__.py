@@ -3,16 +3,16 @@
 The plant, motion capture and tank (:mod:`.plant`), the closed-loop
 simulator (:mod:`.simulator`), the independent contact monitor
 (:mod:`.monitor`), step-response metrics (:mod:`.metrics`), the paper's
-experiments (:mod:`.experiments`), measurement files (:mod:`.logs`), the paper's
+experiments (:mod:`.experiments`), the motor-model study (:mod:`.motor_study`), measurement files (:mod:`.logs`), the paper's
 identification procedures (:mod:`.identify`) and the ``closed-loop`` fuzz target
 (:mod:`.target`).
 
 May import: every layer below it (model, kernel, proof, runtime, testing).
 """
 
-from .plant import WAKE_MODELS, MotionCapture, Plant, Tank
+from .plant import PLANT_MOTORS, WAKE_MODELS, MotionCapture, Plant, Tank
 from .simulator import DEFAULT_DT, Decision, SimResult, Simulator, setpoint_schedule, simulate
 from . import target as _target  # noqa: F401  (registers the "closed-loop" fuzz target)
 
 __all__ = ["Plant", "MotionCapture", "Tank", "Simulator", "SimResult", "Decision", "setpoint_schedule", "simulate",
-           "DEFAULT_DT", "WAKE_MODELS"]
+           "DEFAULT_DT", "WAKE_MODELS", "PLANT_MOTORS"]

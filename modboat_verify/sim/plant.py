@@ -11,10 +11,12 @@ from ..model.allocation import drag_at_width, drag_coefficients
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 
-__all__ = ['WAKE_MODELS', 'Plant', 'MotionCapture', 'Tank']
+__all__ = ['WAKE_MODELS', 'PLANT_MOTORS', 'Plant', 'MotionCapture', 'Tank']
 
 #: How the wake is ordered: by the raft's forward axis, by the direction of travel, or not at all.
 WAKE_MODELS = ("forward", "travel", "none")
+#: what simulated motors do between cycles (see :class:`Plant`)
+PLANT_MOTORS = ("synchronized", "equal-speed", "random-timing")
 
 
 def _num(name: str, v, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
@@ -59,6 +61,13 @@ class Plant:
         along each boat's direction of travel), ``"none"``.
     motor_speed : float, rad/s
         Slew speed of a motor between cycles.
+    motors : {"synchronized", "equal-speed", "random-timing"} or None
+        What the simulated motors do between cycles: all slew over one
+        common interval (the largest jump at ``motor_speed``); each slews at
+        ``motor_speed``, all starting together; or each starts after its own
+        random delay and slews at its own random speed in
+        ``[0.5, 1] motor_speed`` (seeded).  None (default): what the guard's
+        motor model says (``independent`` is simulated as ``random-timing``).
     added_mass, added_inertia : float
         Hydrodynamic added mass and yaw inertia as fractions of ``m`` and
         ``I`` (the water the raft drags along; the controller's model has
@@ -89,6 +98,7 @@ class Plant:
     switch_noise: float = 0.0
     wake: str = "forward"
     motor_speed: float = 10.0
+    motors: str | None = None
     added_mass: float = 0.0
     added_inertia: float = 0.0
     yaw_drag_scale: float = 1.0
@@ -115,6 +125,8 @@ class Plant:
                            _num("yaw_drag_scale", self.yaw_drag_scale, lo=0.0, lo_open=True, hi=1000.0))
         if not isinstance(self.name, str) or len(self.name) > 200:
             raise ValueError(f"name={self.name!r} must be a string of at most 200 characters")
+        if self.motors is not None and self.motors not in PLANT_MOTORS:
+            raise ValueError(f"motors={self.motors!r} is unknown; choose one of {', '.join(PLANT_MOTORS)} or None")
         if self.wake not in WAKE_MODELS:
             raise ValueError(f"wake={self.wake!r} is unknown; choose one of {', '.join(WAKE_MODELS)}")
 

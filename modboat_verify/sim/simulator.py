@@ -13,10 +13,13 @@ The loop (one decision per waveform cycle, as in the paper's Sec. V)
    repaired or rejected; **only the guard's command reaches the boats**.
 3. The motors move from the previous cycle's end angles to the new cycle's
    start angles (:func:`~modboat_verify.model.waveform.boundary_angles`) under the
-   guard's declared motor model (``synchronized``: every moving motor slews
-   linearly over one common interval, as long as the largest jump needs at
-   ``motor_speed``; ``independent``: each motor slews at ``motor_speed``
-   after its own seeded random delay).  No thrust is produced while the
+   plant's motor option (:attr:`Plant.motors`; by default the guard's motor
+   model): ``synchronized``, every moving motor slews linearly over one
+   common interval, as long as the largest jump needs at ``motor_speed``;
+   ``equal-speed``, every motor slews at ``motor_speed``, all starting
+   together; ``random-timing`` (the guard's ``independent``), each motor
+   starts after its own seeded random delay and slews at its own random
+   speed in ``[0.5, 1] motor_speed``.  No thrust is produced while the
    tails slew; this is where the centreline-change disturbance acts.
 4. The motors then follow the waveform ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``
    for one period ``T`` while the boats produce thrust.
@@ -97,7 +100,8 @@ __all__ = ['Simulator', 'SimResult', 'Decision', 'setpoint_schedule', 'simulate'
 
 #: The integrator's default fixed step (s): one motion-capture frame at 120 Hz.
 DEFAULT_DT = 1.0 / 120.0
-_TRANSITIONS = ("synchronized", "independent")
+_TRANSITIONS = ("synchronized", "equal-speed", "independent")
+_PLANT_OF_GUARD = {"synchronized": "synchronized", "equal-speed": "equal-speed", "independent": "random-timing"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -160,10 +164,10 @@ def _reason_of(decision) -> str:
     return str(getattr(decision, "reason", "") or "")
 
 
-def _default_guard(lattice, design, margin, transition):
+def _default_guard(lattice, design, margin, transition, mode="reject"):
     from ..runtime.guard import Guard
 
-    return Guard(lattice, design, margin=margin, transition=transition, mode="reject")
+    return Guard(lattice, design, margin=margin, transition=transition, mode=mode)
 
 
 # ---------------------------------------------------------------------- dynamics
@@ -331,8 +335,11 @@ class Simulator:
         independent slew delays): equal seeds give equal runs.
     margin : float, m
         Clearance margin of the default guard and of the monitor.
-    transition : {"synchronized", "independent"}
+    transition : {"synchronized", "equal-speed", "independent"}
         Motor model of the default guard.
+    guard_mode : {"reject", "repair"}
+        Mode of the default guard (``repair`` stages cycle changes it cannot
+        prove in one jump, see docs/guard.md).
     monitor : bool
         Run the contact monitor.
 
@@ -358,6 +365,7 @@ class Simulator:
         seed: int = 0,
         margin: float = 0.0,
         transition: str = "synchronized",
+        guard_mode: str = "reject",
         monitor: bool = True,
     ) -> None:
         if not isinstance(lattice, Lattice):
@@ -372,13 +380,18 @@ class Simulator:
         if transition not in _TRANSITIONS:
             raise ValueError(f"transition={transition!r} is unknown; choose one of {', '.join(_TRANSITIONS)}")
         self.margin = _num("margin", margin, lo=0.0)
-        self.guard = guard if guard is not None else _default_guard(lattice, self.design, self.margin, transition)
+        if guard_mode not in ("reject", "repair"):
+            raise ValueError(f"guard_mode={guard_mode!r} is unknown; choose 'reject' or 'repair'")
+        self.guard = guard if guard is not None else _default_guard(lattice, self.design, self.margin, transition,
+                                                                    guard_mode)
         if not callable(getattr(self.guard, "check", None)):
             raise ValueError(f"guard={self.guard!r} must have a check(command) method")
         self.transition = getattr(self.guard, "transition", transition)
         if self.transition not in _TRANSITIONS:
             raise ValueError(f"the guard's transition={self.transition!r} is not a known motor model")
         self.plant = plant if plant is not None else Plant.ideal()
+        self.motors = (self.plant.motors if isinstance(self.plant, Plant) and self.plant.motors is not None
+                       else _PLANT_OF_GUARD[self.transition])
         self.mocap = mocap if mocap is not None else MotionCapture.ideal()
         if not isinstance(self.plant, Plant):
             raise ValueError(f"plant={plant!r} must be a Plant")
@@ -596,6 +609,7 @@ class Simulator:
             "seed": self.seed,
             "seconds": seconds,
             "transition": self.transition,
+            "plant_motors": self.motors,
             "margin_m": self.margin,
             "plant": self.plant.to_dict(),
             "true_drag": {"c_l_kg_per_m": c_l, "c_r_kg_m2": c_r, "c_s_kg_per_m": c_s},
@@ -641,13 +655,17 @@ class Simulator:
         """Steps, angle and rate functions, and per-boat lateral force / torque of one transition."""
         dt, speed = self.dt, self.plant.motor_speed
         dur = np.abs(jump) / speed
-        if self.transition == "synchronized":
+        if self.motors == "synchronized":
             total = float(dur.max())
             delay = np.zeros_like(dur)
             span = np.full_like(dur, total)  # all motors share one interval
+        elif self.motors == "equal-speed":
+            delay = np.zeros_like(dur)
+            span = dur.copy()  # each at full speed from the same instant
+            total = float(span.max())
         else:
             delay = rng.uniform(0.0, 1.0, dur.size) * float(dur.max())
-            span = dur.copy()
+            span = dur / rng.uniform(0.5, 1.0, dur.size)
             total = float((delay + span).max())
         n = max(1, int(math.ceil(total / dt - 1e-9)))
         scale = n * dt / total if total > 0 else 1.0  # stretch to whole steps
