@@ -63,7 +63,7 @@ def bench_check(sizes, count: int) -> None:
           f"{'cpu p99':>9} {'cpu p99/pair':>12} verdicts")
     for n in sizes:
         lat = square(n)
-        g = Guard(lat)
+        g = Guard(lat, transition="synchronized")  # the figures the README states; bench_motor_models for the others
         cmds = controller_commands(lat, count + 20, seed=n)
         for label, seq in (("controller walk", cmds), ("repeated", [cmds[0]] * (count + 20))):
             ts, cpu, verdicts = [], [], {}
@@ -93,6 +93,24 @@ def bench_check(sizes, count: int) -> None:
             log.close()
             p50, p99, mx = pct(ts[20:])
             print(f"{'3x3':>8} {len(g.pairs):>6} {'with audit log':>16} {p50:9.1f} {p99:9.1f} {mx:9.1f}   fsync={fsync}")
+
+
+def bench_motor_models(count: int) -> None:
+    """Guard.check on the 3 x 3 lattice under each motor model, repair mode (staging included)."""
+    print("guard.check, 3 x 3, controller walk, repair mode, per motor model (us, wall clock)")
+    lat = square(3)
+    cmds = controller_commands(lat, count + 20, seed=3)
+    for model in ("synchronized", "equal-speed", "independent"):
+        g = Guard(lat, transition=model, mode="repair")
+        ts, verdicts = [], {}
+        for c in cmds:
+            t0 = time.perf_counter()
+            d = g.check(c)
+            ts.append(time.perf_counter() - t0)
+            key = d.verdict + (" (staged)" if d.reasons and d.reasons[0].startswith("staged") else "")
+            verdicts[key] = verdicts.get(key, 0) + 1
+        p50, p99, mx = pct(ts[20:])
+        print(f"{model:>14} p50 {p50:8.1f} p99 {p99:8.1f} max {mx:8.1f} {verdicts}")
 
 
 def _spawn_proxy(tmp: Path, boat_socks, fsync: bool):
@@ -434,6 +452,7 @@ def main() -> None:
     Guard(square(3))
     print(f"guard construction (fields from the disk cache, cell table): {time.perf_counter() - t0:.2f} s\n")
     bench_check([3, 10, 20, 30], count)
+    bench_motor_models(count)
     bench_handle(count)
     bench_proxy(200 if args.quick else 1000, 100.0)
     bench_goals(args.quick)

@@ -70,7 +70,7 @@ class Context:
     max_boats : int
     margin : float, m
         Clearance required by the guard and by the guard oracle.
-    transition : {"synchronized", "independent"}
+    transition : {"synchronized", "equal-speed", "independent"}
         Motor model of the cycle-boundary jump (docs/conventions.md §5 X).
     hooks : dict
         Substitute implementations by name (see the module docstring).

@@ -328,6 +328,14 @@ class GuardTarget(Target):
                 seg = cycle_region(ph[ia], am[ia], ph[ib], am[ib])
                 pts = seg[0] + s[:, None] * (seg[1] - seg[0])
                 samples.append((j, verdict, "cycle", kind, pts, (ia, ib)))
+                if self.ctx.transition == "equal-speed":
+                    # the path itself, stepped in time (both motors at one rate from the same instant)
+                    p0 = np.array([prev[ia], prev[ib]])
+                    d = np.array([bnd[ia], bnd[ib]]) - p0
+                    tt = s * float(np.max(np.abs(d)))
+                    pts = p0 + np.sign(d) * np.minimum(tt[:, None], np.abs(d))
+                    samples.append((j, verdict, "transition", kind, pts, (ia, ib)))
+                    continue
                 tr = transition_region((prev[ia], prev[ib]), (bnd[ia], bnd[ib]), self.ctx.transition)
                 if len(tr) == 2:
                     pts = tr[0] + s[:, None] * (tr[1] - tr[0])
