@@ -52,9 +52,15 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         f"# Certificate: {d.name}",
         "",
         f"- verdict: **{cert.verdict}** (every safety obligation H, V, A, B, D, X holds and the sampled sweep found "
-        "no contact under the declared motor model)" if cert.safe else f"- verdict: **{cert.verdict}**",
+        f"no contact under `{cert.transition}` motors)" if cert.safe
+        else f"- verdict: **{cert.verdict}** with `{cert.transition}` motors at cycle changes",
         f"- design sha256 `{d.content_hash()}`",
-        f"- margin {cert.margin_m * 1000:g} mm; motors at cycle changes: `{cert.transition}`",
+        f"- margin {cert.margin_m * 1000:g} mm; motors at cycle changes: `{cert.transition}` "
+        f"({ {'declared': 'declared by the design file', 'assumed': 'assumed: the design declares none', 'given': 'given on the command line'}[cert.motor_model_source] })",
+        "- claim X under every motor model: " + "; ".join(
+            f"`{m}` {'holds' if r['holds'] else 'FAILS'} (least clearance "
+            f"{'n/a' if not isinstance(r['lower_bound_m'], float) else format(r['lower_bound_m'] * 1000, '.3f') + ' mm'})"
+            for m, r in cert.x_by_model.items()),
         f"- rigour: Lipschitz constant r_max = {d.r_max * 1000:.1f} mm/rad per angle, kernel error bound "
         f"{cert.rigour['kernel_error_m'] * 1e6:.3f} um, region tolerance {cert.rigour['region_tol_m'] * 1e6:g} um. "
         "Region checks are proofs over the continuum; the configuration sweep and claim A are sampled.",
