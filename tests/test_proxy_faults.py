@@ -2,7 +2,9 @@
 
 Each test reproduces one way the proxy used to fail (deep nesting, huge numbers,
 periods out of range, floods, overload, kill -9 and resume, a full disk, signals
-during start-up, exceptions) and checks what the boats receive.
+during start-up, exceptions) and checks what the boats receive.  The guards here check
+cycle changes under synchronized motors (the paper's design declares independent ones;
+tests/test_motors.py covers the motor models and staging).
 """
 
 from __future__ import annotations
@@ -103,7 +105,8 @@ def wait_for(pred, timeout=5.0):
 
 
 def start(boats, tmp_path, design=None, log=None, observe=False, **kw):
-    g = Guard(LAT, design, audit_log=log if log is not None else tmp_path / "audit.jsonl", observe=observe)
+    g = Guard(LAT, design, audit_log=log if log is not None else tmp_path / "audit.jsonl", observe=observe,
+              transition="synchronized")
     px = GuardProxy(g, {i: b.address for i, b in boats.items()}, **kw)
     return px, px.run_in_thread()
 
@@ -418,7 +421,7 @@ def _spawn(tmp_path, boats, *extra, lattice_text="##\n##\n", wait_listen=True, l
     log = log or tmp_path / "proc.jsonl"
     p = subprocess.Popen(
         [sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg), "--boats", str(bt),
-         "--listen", "127.0.0.1:0", "--audit-log", str(log), *extra],
+         "--listen", "127.0.0.1:0", "--audit-log", str(log), "--transition", "synchronized", *extra],
         stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True,
     )
     lines = []
@@ -472,7 +475,7 @@ def test_killed_proxy_restarted_sends_the_stop_first(boats, controller, tmp_path
 
 def test_sigterm_during_start_up_sends_the_stop(boats, controller, tmp_path):
     log = tmp_path / "resume.jsonl"
-    g = Guard(LAT, audit_log=log)
+    g = Guard(LAT, audit_log=log, transition="synchronized")
     g.check(cmd([1.0] * 4, [PI] * 4))
     g.close()
     p, _, _, lines = _spawn(tmp_path, boats, "--resume-from-log", wait_listen=False, log=log)
@@ -496,7 +499,7 @@ C = cmd([0.38, 1.21])
 
 
 def test_the_resume_hazard_is_real():
-    g = Guard(COL, initial=A)
+    g = Guard(COL, initial=A, transition="synchronized")
     assert g.check(B).verdict == "pass" and g.check(C).verdict == "pass"  # from B, C passes
     ref = min(reference_clearance(TailDesign.modboat(), "vertical", 0.54 + (0.38 - 0.54) * s,
                                   2.41 + (1.21 - 2.41) * s, n=720) for s in np.linspace(0, 1, 41))
@@ -513,7 +516,7 @@ def column():
 
 def _killed_after_b(tmp_path):
     log = tmp_path / "col.jsonl"
-    g = Guard(COL, audit_log=log)
+    g = Guard(COL, audit_log=log, transition="synchronized")
     assert g.check(A).verdict == "pass" and g.check(B).verdict == "pass"  # both recorded; B's sends lost
     g.audit_log._fd, fd = None, g.audit_log._fd  # no close record: as after kill -9
     os.close(fd)
@@ -526,7 +529,7 @@ def test_resume_checks_the_first_command_from_every_combination(column, controll
     log = _killed_after_b(tmp_path)
     history = _last_two_released(log, COL)
     assert history == [A, B]
-    g = Guard(COL, audit_log=log, initial=history[-1], uncertain=history[:-1])
+    g = Guard(COL, audit_log=log, initial=history[-1], uncertain=history[:-1], transition="synchronized")
     px = GuardProxy(g, {i: b.address for i, b in column.items()})
     t = px.run_in_thread()
     controller.sendto(enc(C), px.address)

@@ -38,8 +38,8 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     says ``"staged n/n"``.  A column reversal under ``independent`` timing is
     the typical case: the front boat turns first, then the rear.
 
-    *Scaled* (when no staging plan exists, or the cycle itself fails): the offending boats — those in a failing pair — have their amplitudes
-    scaled by one common factor ``s`` in ``[0, 1)``, the largest that
+    *Scaled* (when no staging plan exists, or the cycle itself fails): the
+    offending boats — those in a failing pair — have their amplitudes scaled by one common factor ``s`` in ``[0, 1)``, the largest that
     bisection (``repair_steps`` halvings, default 12, so within ``2**-12``)
     finds to make the whole command pass; ``Decision.changes`` says which
     boats changed and how.  If even ``s = 0`` fails, the set of boats grows by
@@ -100,6 +100,7 @@ from ..runtime import _guard_kernels
 from ._parse import CommandParser, OutsideDomain, boundary_combinations
 from .audit import AuditError, AuditLog, jsonable
 from .evidence import check_proofs_flag, guard_evidence, open_evidence
+from .staging import plan_stages
 from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
 
 __all__ = ['Guard']
@@ -508,51 +509,9 @@ class Guard:
         return (period, phi0, best_amp), best_a, changes
 
     def _stage_plan(self, cmd):
-        """Proven intermediate commands from the present state to ``cmd``: ``[(triple, assessment), ...]`` or None.
-
-        The last entry is ``cmd`` itself.  Greedy, one stage per cycle: every
-        boat (front boats first) takes the first of its levels — target,
-        half the target amplitude, stop on the target centreline, stop on
-        its present centreline — that keeps the whole command proven from the
-        state before the stage; a stage that moves nobody ends the search.
-        """
-        period, tphi0, tamp = cmd
-        cur_phi0, cur_amp = self._prev[1].copy(), self._prev[2].copy()
-        cur_b = self._prev_boundary.copy()
-        steps = []
-        for stage in range(self.max_stages):
-            if stage > 0:
-                a = self._assess(tphi0, tamp, cur_b)
-                if a.safe:
-                    steps.append((cmd, a))
-                    return steps
-            if stage == self.max_stages - 1:
-                return None
-            phi0, amp = cur_phi0.copy(), cur_amp.copy()
-            last = None
-            for k in self._stage_order:
-                if phi0[k] == tphi0[k] and amp[k] == tamp[k]:
-                    continue
-                for lp, la in ((tphi0[k], tamp[k]), (tphi0[k], 0.5 * tamp[k]), (tphi0[k], 0.0),
-                               (cur_phi0[k], 0.0)):
-                    if lp == cur_phi0[k] and la == cur_amp[k]:
-                        break  # the boat's present command: nothing left to try
-                    p0, a0 = phi0[k], amp[k]
-                    phi0[k], amp[k] = lp, la
-                    a = self._assess(phi0, amp, cur_b)
-                    if a.safe:
-                        last = a
-                        break
-                    phi0[k], amp[k] = p0, a0
-            if last is None:
-                return None
-            if np.array_equal(phi0, tphi0) and np.array_equal(amp, tamp):
-                steps.append((cmd, last))
-                return steps
-            steps.append(((period, phi0, amp), last))
-            cur_phi0, cur_amp = phi0, amp
-            cur_b = self._boundary(phi0, amp)
-        return None
+        """Proven intermediate commands from the present state to ``cmd`` (see :func:`.staging.plan_stages`)."""
+        return plan_stages(self._assess, self._boundary, self._prev, self._prev_boundary, cmd, self._stage_order,
+                           self.max_stages)
 
     def _describe_stage(self, out, target) -> list[str]:
         changes = []
