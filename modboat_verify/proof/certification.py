@@ -42,6 +42,7 @@ from ..kernel.checker import TRANSITIONS, PairChecker, clearance_field
 from ..kernel.clearance import _check_margin, kernel_error_bound
 from ..model.design import TailDesign
 from ..model.lattice import PAPER_CONFIGS, Lattice, fixed_polyominoes
+from .executor import Executor
 from .gamma import obligation_b
 from .obligations import _other_model, obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
 from .results import Finding, OBLIGATION_IDS, PAPER_GAMMA_MAX, _reference
