@@ -51,8 +51,11 @@ def register(subparsers) -> None:
                         "for a LocalCluster of N workers (needs the 'cluster' extra)")
     p.add_argument("--workers", type=int, metavar="N",
                    help="local worker processes without --scheduler (default 1: this process)")
-    p.add_argument("--no-hints", action="store_true",
-                   help="do not search for the nearest safe change of failing or close obligations")
+    hints = p.add_mutually_exclusive_group()
+    hints.add_argument("--hints", action="store_true",
+                       help="search for the nearest safe change of each failing or close obligation (bisection with "
+                            "the rigorous checker: one certification per value tried, so minutes on a failing design)")
+    hints.add_argument("--no-hints", action="store_true", help="do not search for hints (the default)")
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     add_quiet(p)
     p.set_defaults(func=run)
@@ -127,7 +130,7 @@ def run(args) -> int:
             transition=args.transition,
             progress=_progress(args.quiet, bar),
             on_step=on_step,
-            hints=not args.no_hints,
+            hints=bool(args.hints),
             executor=executor,
         )
     finally:
