@@ -28,6 +28,7 @@ from modboat_verify.kernel.reference import reference_clearance, reference_error
 from modboat_verify.runtime.audit import AuditLog, read_audit, summarize
 from modboat_verify.runtime.guard import Guard
 from modboat_verify.runtime.proxy import GuardProxy
+from _udp import FakeBoat  # tests/_udp.py: a boat's loopback endpoint
 
 PI = math.pi
 LAT = Lattice.from_ascii("##\n##")  # boats 1, 2 front; 3, 4 rear
@@ -41,41 +42,10 @@ def cmd(amps, phis=None, period=1.5, ids=None):
     return {"period_s": period, "boats": [{"id": i, "phi0": p, "amplitude": a} for i, p, a in zip(ids, phis, amps)]}
 
 
+
+
 def enc(c) -> bytes:
     return json.dumps(c).encode()
-
-
-class FakeBoat:
-    """A boat's UDP listener in a thread: records every datagram (decoded JSON) with its arrival time."""
-
-    def __init__(self):
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        self.sock.bind(("127.0.0.1", 0))
-        self.sock.settimeout(0.05)
-        self.got = []
-        self._run = True
-        self.t = threading.Thread(target=self._loop, daemon=True)
-        self.t.start()
-
-    @property
-    def address(self):
-        return self.sock.getsockname()
-
-    def _loop(self):
-        while self._run:
-            try:
-                data, _ = self.sock.recvfrom(65536)
-            except (socket.timeout, OSError):
-                continue
-            self.got.append((time.monotonic(), json.loads(data)))
-
-    def amps(self):
-        return [m["amplitude"] for _, m in self.got]
-
-    def close(self):
-        self._run = False
-        self.t.join(1)
-        self.sock.close()
 
 
 @pytest.fixture
