@@ -287,3 +287,16 @@ def test_r_failure_shows_the_failing_case():
     assert r.min_clearance_m <= 0.0
     w = r.witness
     assert reference_clearance(d, w["pair"], w["phi_a_rad"], w["phi_b_rad"]) <= 1e-4
+
+
+def test_every_motor_model_is_swept_and_ordered():
+    """X's least clearance can only shrink as the motor model allows more paths: synchronized ⊂ equal-speed ⊂ independent."""
+    x = {}
+    for model in ("synchronized", "equal-speed", "independent"):
+        task = {**_task({"r_p": 0.015}), "obligations": ["X"], "transition": model}
+        x[model] = evaluate_point(task)["obligations"]["X"]
+    lows = [x[m]["lower_bound_m"] for m in ("synchronized", "equal-speed", "independent")]
+    assert lows[0] >= lows[1] - 1e-9 >= lows[2] - 2e-9, lows
+    assert not x["independent"]["holds"]  # a column reversal with uncoordinated motors touches
+    with pytest.raises(ValueError, match="transition"):
+        run_sweep(PAPER, [parse_axis("r_p=0.014:0.016:2")], transition="telepathic")

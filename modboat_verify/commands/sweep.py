@@ -37,7 +37,7 @@ def register(subparsers) -> None:
     p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
     p.add_argument("--obligations", default="H,V,D,X", metavar="IDS",
                    help="obligations checked at each point, from H V D X B (default H,V,D,X)")
-    p.add_argument("--transition", choices=("synchronized", "independent"), default="synchronized",
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
                    help="declared motor model at cycle changes (default synchronized)")
     p.add_argument("--tol-mm", type=float, default=0.1, metavar="T",
                    help="region-check tolerance, mm: how far a reported bound may sit below the least clearance "

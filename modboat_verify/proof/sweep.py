@@ -345,7 +345,7 @@ def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, to
         Refinement tolerance of the region checks (the verdict is decided
         against the margin exactly; ``tol`` bounds how far the reported lower
         bound may sit below the least clearance found).
-    transition : {"synchronized", "independent"}
+    transition : {"synchronized", "equal-speed", "independent"}
     boundary_tol : float, optional
         Bisection tolerance of 1-D boundaries, in the parameter's unit
         (default :data:`DEFAULT_BOUNDARY_TOL` for its unit).
@@ -382,8 +382,10 @@ def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, to
     obligations = _check_obligations(obligations)
     if not (isinstance(tol, (int, float)) and not isinstance(tol, bool) and 0 < tol < 1):
         raise ValueError(f"tol={tol!r} must be a length in (0, 1) m")
-    if transition not in ("synchronized", "independent"):
-        raise ValueError(f"transition={transition!r} is unknown; use 'synchronized' or 'independent'")
+    from ..kernel.checker import TRANSITIONS
+
+    if transition not in TRANSITIONS:
+        raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     if len(axes) == 1:
         btol = DEFAULT_BOUNDARY_TOL[axes[0].parameter.unit] if boundary_tol is None else boundary_tol
         if isinstance(btol, bool) or not isinstance(btol, (int, float)) or not (btol > 0 and math.isfinite(btol)):
