@@ -80,9 +80,11 @@ def test_a_changed_command_no_longer_matches_its_leaves(session, tmp_path):
     recs = _records(session)
     r, _ = _first_pass_with_leaves(recs)
     cmd = r["output"] if r["released"] == "output" else r["released"]
+    # move every boat to the other centreline: the edited command's regions lie where no leaf is
+    # (shrinking an amplitude would not do: a smaller region stays covered by the same leaves)
     for b in cmd["boats"]:
-        if b["amplitude"] > 0.1:
-            b["amplitude"] *= 0.5
+        b["phi0"] = 0.0 if b["phi0"] > 1.0 else math.pi
+        b["amplitude"] = max(b["amplitude"], 1.0)
     bad = tmp_path / "edit.jsonl"
     _write(bad, recs)
     assert not check_audit(bad).verified
