@@ -200,11 +200,18 @@ def cover_region(design, pair, vertices, *, margin: float = 0.0, allowance: floa
             break
         bad = ~ok
         worst = int(np.argmin(np.where(bad, val, np.inf)))
-        if val[worst] <= margin and geom.intersects(_point(cx[worst], cy[worst])):
-            failure = {"reason": f"the kernel gives clearance {val[worst]:.6g} m <= margin {margin:g} m here",
-                       "point_rad": [float(cx[worst]), float(cy[worst])], "value_m": float(val[worst]),
-                       "half_size_rad": float(half[worst])}
-            break
+        # a point of the region where the kernel is not above margin + allowance (less its error) lies in no
+        # leaf: a leaf holding it would make the true clearance there exceed margin + allowance
+        low = np.nonzero(bad & (val <= margin + allowance - err))[0]
+        if len(low):
+            inside = low[_points_in(geom, cx[low], cy[low])]
+            if len(inside):
+                w = int(inside[np.argmin(val[inside])])
+                failure = {"reason": (f"the kernel gives clearance {val[w]:.6g} m here, not above margin "
+                                      f"{margin:g} m + allowance {allowance:g} m - its error {err:.3g} m"),
+                           "point_rad": [float(cx[w]), float(cy[w])], "value_m": float(val[w]),
+                           "half_size_rad": float(half[w])}
+                break
         if np.any(half[bad] < _MIN_HALF):
             j = int(np.argmin(np.where(bad, half, np.inf)))
             failure = {"reason": f"a box of half-size {half[j]:.3g} rad still does not close",
@@ -229,8 +236,9 @@ def cover_region(design, pair, vertices, *, margin: float = 0.0, allowance: floa
                  kernel_error=err, allowance=float(allowance), r_max=r_max, evaluations=evals, failure=failure)
 
 
-def _point(x: float, y: float):
+def _points_in(geom, x, y) -> np.ndarray:
+    """Which points ``(x, y)`` lie in the (closed) region ``geom``."""
     import shapely
 
-    return shapely.points(x, y)
+    return np.asarray(shapely.intersects(geom, shapely.points(np.c_[x, y])), dtype=bool)
 

@@ -27,7 +27,9 @@ value that is never above the true distance (and 0 minus that error when the
 polygons meet).  ``ROUNDING`` covers the float rounding of the vertex
 coordinates and of the distance (values about 0.1 m, so about 1e-17 m each).
 
-Speed.  Each boundary is cut into chains of 8 edges with bounding discs.
+Speed.  Each boundary is cut into chains of 8 edges with bounding discs
+(grouped, for polygons of more than 1,024 vertices, into about 128 groups
+with discs of their own, pruned first).
 The exact distance of the chain pair whose discs are closest is an upper
 bound ``D`` (a distance between actual boundary points); only chain pairs
 whose discs come within ``D`` can hold a nearer pair, and only those are
@@ -51,6 +53,7 @@ ROUNDING = 1e-12
 _TWO_PI = 2.0 * math.pi
 _CHAIN = 8  # edges per chain of the pruning step
 _ROUND = 3  # chain pairs per leaf compared before the bound is tightened again
+_GROUPS = 128  # chains beyond this many are grouped for a first pruning step
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -89,6 +92,24 @@ class OwnOutline:
             c = _chains(self)
             object.__setattr__(self, "_chain_cache", c)
         return c
+
+    @property
+    def _groups(self):
+        """Discs of groups of consecutive chains (about 128 groups): ``(size, cx, cy, rad)``, or None for one chain each."""
+        if "_group_cache" not in self.__dict__:
+            tx, ty, _, _, _ = self._chains
+            size = len(tx) // _GROUPS
+            g = None
+            if size >= 2:
+                m = -(-len(tx) // size)
+                idx = np.minimum(np.arange(m)[:, None] * size + np.arange(size)[None, :], len(tx) - 1)
+                gx, gy = tx[idx].reshape(m, -1), ty[idx].reshape(m, -1)
+                cx = 0.5 * (gx.min(axis=1) + gx.max(axis=1))
+                cy = 0.5 * (gy.min(axis=1) + gy.max(axis=1))
+                rad = np.sqrt(((gx - cx[:, None]) ** 2 + (gy - cy[:, None]) ** 2).max(axis=1)) * (1 + 1e-12) + 1e-15
+                g = (size, cx, cy, rad)
+            object.__setattr__(self, "_group_cache", g)
+        return self.__dict__["_group_cache"]
 
     def boundary(self, phi: float, centre=(0.0, 0.0)) -> np.ndarray:
         """Vertices (n, 2), m, of the polygon of a boat at motor angle ``phi`` (rad)."""
@@ -199,14 +220,27 @@ def _segment_distance(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1):
 
 
 def _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka, kb):
-    """Exact distance between chain ``ka`` of boat a and chain ``kb`` of boat b, one per row."""
+    """Exact distance between chain ``ka`` of boat a and chain ``kb`` of boat b, one per row.
+
+    Two polylines that do not cross are nearest at a vertex of one of them,
+    so the distance is the least vertex-to-segment distance both ways, or 0
+    when two of their segments meet (collinear ones read as meeting).
+    """
     tx, ty = ch[0], ch[1]
     ax, ay = _rot(tx[ka], ty[ka], psi_a[:, None])
     bx, by = _rot(tx[kb], ty[kb], psi_b[:, None])
     bx, by = bx + dx, by + dy
-    d = _segment_distance(ax[:, :-1, None], ay[:, :-1, None], ax[:, 1:, None], ay[:, 1:, None],
-                          bx[:, None, :-1], by[:, None, :-1], bx[:, None, 1:], by[:, None, 1:])
-    return d.min(axis=(1, 2))
+    a0x, a0y, a1x, a1y = ax[:, :-1, None], ay[:, :-1, None], ax[:, 1:, None], ay[:, 1:, None]
+    b0x, b0y, b1x, b1y = bx[:, None, :-1], by[:, None, :-1], bx[:, None, 1:], by[:, None, 1:]
+    o1 = (a1x - a0x) * (b0y - a0y) - (a1y - a0y) * (b0x - a0x)
+    o2 = (a1x - a0x) * (b1y - a0y) - (a1y - a0y) * (b1x - a0x)
+    o3 = (b1x - b0x) * (a0y - b0y) - (b1y - b0y) * (a0x - b0x)
+    o4 = (b1x - b0x) * (a1y - b0y) - (b1y - b0y) * (a1x - b0x)
+    meet = ((o1 * o2 <= 0) & (o3 * o4 <= 0)).any(axis=(1, 2))
+    d_ab = _point_segment(ax[:, :, None], ay[:, :, None], b0x, b0y, b1x, b1y).min(axis=(1, 2))
+    d_ba = _point_segment(bx[:, :, None], by[:, :, None], ax[:, :-1][:, None, :], ay[:, :-1][:, None, :],
+                          ax[:, 1:][:, None, :], ay[:, 1:][:, None, :]).min(axis=(1, 2))
+    return np.where(meet, 0.0, np.minimum(d_ab, d_ba))
 
 
 def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 64) -> np.ndarray:
@@ -246,18 +280,30 @@ def _distance_chunk(outline, dx, dy, dist, pa, pb):
     psi_a = pa - 0.5 * math.pi
     psi_b = pb - 0.5 * math.pi
     ch = outline._chains
-    _, _, cx, cy, rad = ch
-    ax, ay = _rot(cx[None, :], cy[None, :], psi_a[:, None])
-    bx, by = _rot(cx[None, :], cy[None, :], psi_b[:, None])
-    bx, by = bx + dx, by + dy
-    # a lower bound of each chain pair's distance, from the bounding discs
-    lb = (np.hypot(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
-          - rad[None, :, None] - rad[None, None, :])
-    m, nch = lb.shape[0], lb.shape[1]
-    best = np.argmin(lb.reshape(m, -1), axis=1)
-    upper = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, best // nch, best % nch)
-    rows, ka, kb = np.nonzero(lb <= upper[:, None, None])
-    lbv = lb[rows, ka, kb]
+    groups = outline._groups
+    if groups is None:
+        rows, ka, kb, lbv, upper = _candidates(ch, ch[2], ch[3], ch[4], psi_a, psi_b, dx, dy)
+    else:
+        # groups first: a chain pair can only be nearer than the best found if its groups' discs are
+        size, gcx, gcy, grad = groups
+        g_rows, ga, gb, _, _ = _candidates(None, gcx, gcy, grad, psi_a, psi_b, dx, dy, upper=math.inf)
+        # the groups' exact bound comes from chain pairs, so take each leaf's nearest group pair's chains first
+        _, _, cx, cy, rad = ch
+        nch = len(cx)
+        i = np.arange(size)
+        ka = np.minimum(ga[:, None, None] * size + i[None, :, None], nch - 1) + 0 * i[None, None, :]
+        kb = np.minimum(gb[:, None, None] * size + i[None, None, :], nch - 1) + 0 * i[None, :, None]
+        rows = np.broadcast_to(g_rows[:, None, None], ka.shape).ravel()
+        ka, kb = ka.ravel(), kb.ravel()
+        axc, ayc = _rot(cx[ka], cy[ka], psi_a[rows])
+        bxc, byc = _rot(cx[kb], cy[kb], psi_b[rows])
+        lbv = np.hypot(axc - bxc - dx, ayc - byc - dy) - rad[ka] - rad[kb]
+        order = np.lexsort((lbv, rows))
+        rows, ka, kb, lbv = rows[order], ka[order], kb[order], lbv[order]
+        first = np.searchsorted(rows, np.arange(len(pa)), side="left")
+        upper = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka[first], kb[first])
+        keep = lbv <= upper[rows]
+        rows, ka, kb, lbv = rows[keep], ka[keep], kb[keep], lbv[keep]
     order = np.lexsort((lbv, rows))  # per leaf, the most promising chain pairs first
     rows, ka, kb, lbv = rows[order], ka[order], kb[order], lbv[order]
     rank = np.arange(len(rows)) - np.searchsorted(rows, rows, side="left")
@@ -273,6 +319,32 @@ def _distance_chunk(outline, dx, dy, dist, pa, pb):
             np.minimum.at(out, rows[sel], d)
         r += _ROUND
     return out
+
+
+def _candidates(ch, cx, cy, rad, psi_a, psi_b, dx, dy, upper=None):
+    """Disc pairs (one disc of each boat) that may hold a nearer pair than the best found, per leaf.
+
+    Returns ``rows, ka, kb, lower bounds, upper`` with ``upper`` the exact
+    distance of each leaf's most promising chain pair (``ch`` given), or the
+    pairs below ``upper`` (a number) without it.
+    """
+    ax, ay = _rot(cx[None, :], cy[None, :], psi_a[:, None])
+    bx, by = _rot(cx[None, :], cy[None, :], psi_b[:, None])
+    bx, by = bx + dx, by + dy
+    # a lower bound of each disc pair's distance
+    lb = (np.hypot(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
+          - rad[None, :, None] - rad[None, None, :])
+    m, nch = lb.shape[0], lb.shape[1]
+    if upper is None:
+        best = np.argmin(lb.reshape(m, -1), axis=1)
+        up = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, best // nch, best % nch)
+    else:
+        # the groups' own bound: the least over group pairs of (centre distance + both radii)
+        ub = (np.hypot(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
+              + rad[None, :, None] + rad[None, None, :])
+        up = ub.reshape(m, -1).min(axis=1)
+    rows, ka, kb = np.nonzero(lb <= up[:, None, None])
+    return rows, ka, kb, lb[rows, ka, kb], up
 
 
 def clearance_lower_bound(outline: OwnOutline, offset, phi_a, phi_b) -> tuple[np.ndarray, float]:

@@ -46,9 +46,14 @@ from .check_outline import OwnOutline, own_outline, polygon_distance
 __all__ = ["ProofError", "ProofCheck", "DesignReading", "read_design", "required_regions", "check_leaves",
            "check_proof", "load_proof", "CHECKER_N", "PROOF_FORMATS"]
 
-PROOF_FORMATS = ("modboat-verify.proof/1",)
+PROOF_FORMATS = ("modboat-verify.proof/1", "modboat-verify.proof/2")
 #: chords per turn of the checker's polygons (error 2 e about 1 um for the paper's tail)
 CHECKER_N = 1024
+#: finer polygons (chords per turn as multiples of ``n``) for the leaves that do not close on the first:
+#: the error falls with the square, so 4 n gives 2 e about 0.06 um for the paper's tail
+CHECKER_REFINE = (4,)
+#: obligations whose regions the checker rebuilds and whose leaves it re-checks, in report order
+CHECKED = ("H", "V", "B", "X", "D", "R")
 _PI = math.pi
 _TOL = 1e-9  # m: slack on comparisons of claimed and recomputed values
 _KINDS = {"vertical": (0.0, -1.0), "horizontal": (1.0, 0.0), "diagonal-right": (1.0, -1.0),
@@ -168,12 +173,16 @@ def _fan(a_max: float, r: float) -> list:
     return [(0.0, 0.0), (a_max, r * a_max), (a_max, a_max)]
 
 
-def _boundary_sets(d: DesignReading, kind: str, ratio: float) -> list:
-    """Where a pair can stand at a cycle boundary (cos(wt) = 1): phi0 + A cos(phi0), A in [0, A_max]."""
+def _boundary_sets(d: DesignReading, kind: str, ratio: float, reverse: bool = False) -> list:
+    """Where a pair can stand at a cycle boundary (cos(wt) = 1): phi0 + A cos(phi0), A in [0, A_max].
+
+    ``reverse``: a reverse column's front boat has the larger amplitude (the wake order of travel, claim R).
+    """
     A = d.a_max
     if kind == "vertical":  # a column shares phi0; its amplitudes lie in the fan
         f = _fan(A, ratio)
-        return [("column phi0=0", f), ("column phi0=pi", [(_PI - u, _PI - v) for u, v in f])]
+        back = _fan(A, 1.0 / ratio) if reverse else f
+        return [("column phi0=0", f), ("column phi0=pi", [(_PI - u, _PI - v) for u, v in back])]
     seg = {0.0: (0.0, A), _PI: (_PI - A, _PI)}
     out = []
     for pa in (0.0, _PI):
@@ -187,7 +196,91 @@ def _nm(p):
     return "0" if p == 0.0 else "pi"
 
 
-def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
+def _wedge(g: float, centre: tuple, half: int, low: float):
+    """The paper's construction: lines through ``centre`` with slopes in ``[low, g]``, inside the square of side pi.
+
+    Built as the cone between the two slopes, cut by the square ``[0, pi]^2``
+    (shapely), then placed at ``centre`` on the side ``half`` (+1 or -1).
+    """
+    cone = shapely.Polygon([(0.0, 0.0), (_PI, low * _PI), (_PI, g * _PI)]) if g > low else \
+        shapely.LineString([(0.0, 0.0), (_PI, g * _PI)])
+    w = cone.intersection(shapely.box(0.0, 0.0, _PI, _PI))
+    pts = shapely.get_coordinates(w)
+    cx, cy = centre
+    return _poly([(cx + half * x, cy + half * y) for x, y in pts])
+
+
+def _columns(d: DesignReading, r: float, reverse: bool) -> list:
+    """Column fans of ratio ``r`` about both centrelines, both signs of c; ``reverse`` as in :func:`_boundary_sets`."""
+    out = []
+    for p0 in (0.0, _PI):
+        s = math.cos(p0)
+        rr = 1.0 / r if (reverse and p0 == _PI) else r
+        for c in (1.0, -1.0):
+            pts = [(p0 + s * c * u, p0 + s * c * v) for u, v in _fan(d.a_max, rr)]
+            out.append(("vertical", f"ratio {r:.6g}, phi0={_nm(p0)}, c={'+' if c > 0 else '-'}", _poly(pts)))
+    return out
+
+
+def _jumps(d: DesignReading, transition: str, reverse: bool = False):
+    """X's regions: every two cycle-boundary sets joined as the motor model allows (None: a model unknown here)."""
+    if transition not in ("synchronized", "independent"):
+        return None
+    out = []
+    for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
+        sets = _boundary_sets(d, kind, ratio, reverse)
+        for i in range(len(sets)):
+            for j in range(i, len(sets)):
+                pts = np.array(list(sets[i][1]) + list(sets[j][1]), dtype=float)
+                if transition == "independent":
+                    lo, hi = pts.min(axis=0), pts.max(axis=0)
+                    pts = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
+                lab = f"{kind}{'' if kind == 'horizontal' else f' ratio {ratio:.6g}'}: {sets[i][0]} -> {sets[j][0]}"
+                out.append((kind, lab, _poly(pts)))
+    return out
+
+
+#: claim B's bracket cases: (name in the certificate, region builder for ratio g)
+def b_regions(d: DesignReading, case: str, g: float) -> list:
+    """Claim B's regions for one bracket case at ratio ``g``: capped fans, or the uncapped wedges."""
+    if case == "capped":
+        return [(k, f"capped fan, {lab}", geom) for k, lab, geom in _columns(d, g, reverse=False)]
+    centre, low = ((0.0, 0.0), 0.0) if case == "uncapped" else ((_PI, _PI), 1.0)
+    return [("vertical", f"{case.replace('_', ' ')} wedge, slopes {low:g} to {g:.6g}, half {h:+d}",
+             _wedge(g, centre, h, low)) for h in (1, -1)]
+
+
+B_CASES = ("capped", "uncapped", "uncapped_reverse")
+
+
+def b_brackets(cert: dict) -> dict:
+    """Claim B's brackets as the certificate states them: per case ``bracket``, ``witness_rad``, ``witness_status``."""
+    ob = next((o for o in cert.get("obligations", []) if isinstance(o, dict) and o.get("id") == "B"), None)
+    det = ob.get("details") if isinstance(ob, dict) else None
+    out = {}
+    if not isinstance(det, dict):
+        return out
+    for case in B_CASES:
+        c = det.get(case)
+        if not isinstance(c, dict):
+            continue
+        br = c.get("bracket")
+        if not (isinstance(br, list) and len(br) == 2):
+            raise ProofError(f"certificate B details.{case}.bracket={br!r} must be [safe end, contact end]")
+        for v in br:
+            if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
+                                  or v < 0):
+                raise ProofError(f"certificate B details.{case}.bracket={br!r} must hold ratios >= 0 or null")
+        w = c.get("witness_rad")
+        if w is not None and not (isinstance(w, list) and len(w) == 2 and all(
+                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in w)):
+            raise ProofError(f"certificate B details.{case}.witness_rad={w!r} must be two finite angles")
+        out[case] = {"bracket": br, "witness_rad": w, "witness_status": c.get("witness_status"),
+                     "touches_at_start": bool(c.get("touches_at_start"))}
+    return out
+
+
+def required_regions(d: DesignReading, transition: str, margin: float, brackets: dict | None = None) -> dict:
     """Per obligation, the ``(pair, label, geometry)`` the leaves must cover, built from the model.
 
     - H: a horizontal pair, any centrelines ``phi0_a, phi0_b in {0, pi}``, any
@@ -203,11 +296,24 @@ def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
       spanned rectangle, hence the bounding box.
     - D: settled by ``2 sqrt(2) r_t - 2 r_max > margin`` when that holds
       (each outline lies in its disc), else the torus for both diagonal kinds.
+    - B (from the certificate's ``brackets``, :func:`b_brackets`): at the
+      safe end ``g`` of each bracket, the capped fans to ratio ``g`` about
+      both centrelines, or the paper's uncapped lines through ``(0, 0)``
+      with slopes in ``[0, g]`` (through ``(pi, pi)``: ``[1, g]``) inside
+      the square of side pi, both halves.
+    - R: V's fans and X's synchronized jump regions with the wake order of
+      travel: a reverse column's front boat has the larger amplitude.
 
     ``out["X"]`` is None for a motor model the checker does not know.
     """
     A = d.a_max
-    out = {"H": [], "V": [], "X": [], "D": []}
+    out = {"H": [], "V": [], "B": [], "X": [], "D": [], "R": []}
+    for case, b in (brackets or {}).items():
+        if b["bracket"][0] is not None:
+            out["B"] += b_regions(d, case, float(b["bracket"][0]))
+    for r in d.ratios():
+        out["R"] += [(k, f"travel order: {lab}", g) for k, lab, g in _columns(d, r, reverse=True)]
+    out["R"] += [(k, f"travel order, synchronized jump {lab}", g) for k, lab, g in _jumps(d, "synchronized", True)]
     for pa in (0.0, _PI):
         for pb in (0.0, _PI):
             sa, sb = math.cos(pa), math.cos(pb)
@@ -215,24 +321,8 @@ def required_regions(d: DesignReading, transition: str, margin: float) -> dict:
                 pts = [(pa, pb), (pa + sa * A * c, pb), (pa + sa * A * c, pb + sb * A * c), (pa, pb + sb * A * c)]
                 out["H"].append(("horizontal", f"phi0=({_nm(pa)}, {_nm(pb)}), c={'+' if c > 0 else '-'}", _poly(pts)))
     for r in d.ratios():
-        for p0 in (0.0, _PI):
-            s = math.cos(p0)
-            for c in (1.0, -1.0):
-                pts = [(p0 + s * c * u, p0 + s * c * v) for u, v in _fan(A, r)]
-                out["V"].append(("vertical", f"ratio {r:.6g}, phi0={_nm(p0)}, c={'+' if c > 0 else '-'}", _poly(pts)))
-    for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
-        if transition not in ("synchronized", "independent"):
-            out["X"] = None  # a motor model the checker has no regions for: X cannot be verified here
-            break
-        sets = _boundary_sets(d, kind, ratio)
-        for i in range(len(sets)):
-            for j in range(i, len(sets)):
-                pts = np.array(list(sets[i][1]) + list(sets[j][1]), dtype=float)
-                if transition == "independent":
-                    lo, hi = pts.min(axis=0), pts.max(axis=0)
-                    pts = np.array([lo, [hi[0], lo[1]], hi, [lo[0], hi[1]]])
-                lab = f"{kind}{'' if kind == 'horizontal' else f' ratio {ratio:.6g}'}: {sets[i][0]} -> {sets[j][0]}"
-                out["X"].append((kind, lab, _poly(pts)))
+        out["V"] += _columns(d, r, reverse=False)
+    out["X"] = _jumps(d, transition)  # None: a motor model the checker has no regions for
     bound = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max
     if not bound > margin:
         sq = _poly([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])
@@ -248,8 +338,12 @@ def l1_radius(box: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 
 def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, value, margin: float, *,
-                 kernel_error: float, labels=None) -> tuple[list[str], dict]:
+                 kernel_error: float, labels=None, finer=()) -> tuple[list[str], dict]:
     """Recompute every leaf of one pair kind; the problems found (first of each kind) and figures.
+
+    A leaf that does not close on ``outline`` is recomputed on each of the
+    ``finer`` outlines in turn (smaller error); it fails only if it closes on
+    none.  The consistency of the kernel's value is judged on ``outline``.
 
     Parameters
     ----------
@@ -263,6 +357,8 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
         The error bound the proof's kernel states (for the consistency check only).
     labels : sequence of str, optional
         A name per leaf for messages.
+    finer : sequence of OwnOutline
+        Finer polygons of the same outline, coarsest first.
     """
     problems = []
     n = len(value)
@@ -281,15 +377,31 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
     pts = point[ok]
     dist = polygon_distance(outline, d.offset(kind), pts[:, 0], pts[:, 1])
     err = 2.0 * outline.chord_error + 1e-12
-    lower = dist - err - d.r_max * l1_radius(box[ok], pts)
+    lip = d.r_max * l1_radius(box[ok], pts)
+    lower = dist - err - lip
+    clear = dist - err  # the clearance bound at each leaf point, on the polygons that gave ``lower``
     bad = lower <= margin
+    refined = 0
+    for fine in finer:
+        if not bad.any():
+            break
+        sel = np.nonzero(bad)[0]
+        refined += len(sel)
+        f_err = 2.0 * fine.chord_error + 1e-12
+        f_dist = polygon_distance(fine, d.offset(kind), pts[sel, 0], pts[sel, 1], chunk=8)
+        f_lower = f_dist - f_err - lip[sel]
+        better = f_lower > lower[sel]
+        lower[sel[better]] = f_lower[better]
+        clear[sel[better]] = f_dist[better] - f_err
+        bad = lower <= margin
     if bad.any():
         j = int(np.argmin(np.where(bad, lower, np.inf)))
         i = int(ok[j])
         problems.append(
             f"{name(i)} ({kind}) does not close: at ({pts[j, 0]:.6f}, {pts[j, 1]:.6f}) rad the checker finds "
             f"clearance {dist[j] * 1e3:.6f} mm, minus its error {err * 1e3:.6f} mm and r_max x L1 radius "
-            f"{d.r_max * l1_radius(box[i:i + 1], point[i:i + 1])[0] * 1e3:.6f} mm = {lower[j] * 1e3:.6f} mm, "
+            f"{lip[j] * 1e3:.6f} mm: its best bound {lower[j] * 1e3:.6f} mm (finest polygons tried: "
+            f"{(finer[-1] if finer else outline).n_vertices} vertices) is "
             f"not above the margin {margin * 1e3:g} mm ({int(bad.sum())} leaves fail)")
     claimed = value[ok]
     gap = claimed - dist  # the kernel's value should lie in [true, true + kernel_error], ours in [true, true + 2e]
@@ -302,8 +414,9 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
             f"({pts[j, 0]:.6f}, {pts[j, 1]:.6f}) rad, the checker finds {dist[j] * 1e3:.6f} mm: they differ by "
             f"{gap[j] * 1e3:+.6f} mm, outside the stated error bounds (kernel {kernel_error * 1e3:.6f} mm, "
             f"checker {err * 1e3:.6f} mm) ({int(off.sum())} leaves disagree)")
-    return problems, {"leaves": int(n), "least_bound_m": float(lower.min()) if len(lower) else None,
-                      "least_clearance_m": float((dist - err).min()) if len(dist) else None,
+    return problems, {"leaves": int(n), "refined": refined,
+                      "least_bound_m": float(lower.min()) if len(lower) else None,
+                      "least_clearance_m": float(clear.min()) if len(dist) else None,
                       "largest_disagreement_m": float(np.abs(gap).max()) if len(gap) else 0.0}
 
 
@@ -380,15 +493,26 @@ class ProofCheck:
 
     def summary(self) -> str:
         head = "VERIFIED" if self.verified else "FAILED"
+        fine = "".join(f", refined {f['n_vertices']} vertices, error {f['error_m'] * 1e6:.4f} um"
+                       for f in self.checker.get("finer", ()))
         lines = [f"check-proof: {head} ({self.leaves} leaves, {self.seconds:.1f} s; checker polygons "
-                 f"{self.checker['n_vertices']} vertices, error {self.checker['error_m'] * 1e6:.3f} um)"]
+                 f"{self.checker['n_vertices']} vertices, error {self.checker['error_m'] * 1e6:.3f} um{fine})"]
         for oid, o in self.obligations.items():
             extra = f", {o['leaves']} leaves" if o.get("leaves") else ""
             if o.get("least_clearance_m") is not None:
                 extra += (f", least clearance at a leaf point {o['least_clearance_m'] * 1e3:.3f} mm, least "
                           f"bound over a leaf {o['least_bound_m'] * 1e3:.4f} mm"
                           if o["status"] != "bound" else f", disc bound {o['least_bound_m'] * 1e3:.3f} mm")
+            if o.get("refined"):
+                extra += f" ({o['refined']} leaf checks repeated on the finer polygons)"
             lines.append(f"  {oid}: {o['status']}{extra}")
+            for case, row in (o.get("cases") or {}).items():
+                hi = "none found" if row["contact_end"] is None else f"{row['contact_end']:.6g}"
+                tail = ""
+                if row["contact"] is not None:
+                    tail = f" ({row['contact']}: clearance there at most {row['witness_bound_m'] * 1e3:.6f} mm)"
+                lo = "none" if row["safe_end"] is None else f"{row['safe_end']:.6g}"
+                lines.append(f"    gamma_max {case.replace('_', ' ')}: safe up to {lo}, contact at {hi}{tail}")
         for p in self.problems:
             lines.append(f"  problem: {p}")
         return "\n".join(lines)
@@ -469,19 +593,25 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
 
     lip = arr["lipschitz"]
     l1 = l1_radius(arr["box"], arr["point"])
-    short = lip < d.r_max * l1 * (1 - 1e-12)
+    short = lip < d.r_max * l1 * (1 - 1e-12) - 1e-15  # m: rounding of box centres of tiny boxes
     if short.any():
         i = int(np.nonzero(short)[0][0])
         problems.append(f"leaf {i}: the proof's Lipschitz term {lip[i] * 1e3:.6f} mm is below r_max x L1 radius "
                         f"= {d.r_max * l1[i] * 1e3:.6f} mm ({int(short.sum())} leaves)")
 
     outline = own_outline(d.knots, n=n)
+    finer = [own_outline(d.knots, n=n * k) for k in CHECKER_REFINE]
     claims = {o.get("id"): bool(o.get("holds")) for o in cert["obligations"] if isinstance(o, dict)}
-    need = required_regions(d, str(transition), margin)
+    brackets = b_brackets(cert)
+    need = required_regions(d, str(transition), margin, brackets)
     summary = {}
-    for oid in ("H", "V", "X", "D"):
-        if not claims.get(oid):
+    for oid in CHECKED:
+        # B's gamma_max brackets are statements of the certificate whether or not the design meets them
+        if not (claims.get(oid) or (oid == "B" and need["B"])):
             summary[oid] = {"status": "not claimed", "leaves": 0}
+            if oid == "B" and claims.get("B"):
+                problems.append("B: the certificate claims B holds but states no gamma_max bracket with a safe end")
+                summary[oid]["status"] = "failed"
             continue
         if oid == "X" and need["X"] is None:
             problems.append(f"X: the motor model {transition!r} is unknown to the checker (it rebuilds X's regions "
@@ -494,6 +624,7 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
             continue
         mine = leaf_obl == oid
         found: list[str] = []
+        refined = 0
         least = math.inf
         least_c = math.inf
         for kind in sorted({k for k, _, _ in need[oid]}):
@@ -502,21 +633,79 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
             found += check_cover(geoms, arr["box"][sel], kind, oid)
             labels = [f"{oid} leaf {int(i)}" for i in sel]
             p, fig = check_leaves(d, outline, kind, arr["box"][sel], arr["point"][sel], arr["value"][sel], margin,
-                                  kernel_error=float(kerr), labels=labels)
+                                  kernel_error=float(kerr), labels=labels, finer=finer)
             found += [f"{oid}: {x}" for x in p]
+            refined += fig.get("refined", 0)
             if fig["least_bound_m"] is not None:
                 least = min(least, fig["least_bound_m"])
                 least_c = min(least_c, fig["least_clearance_m"])
+        extra = {}
+        if oid == "B":
+            p, extra = check_gamma_max(d, finer[-1] if finer else outline, brackets, margin, claims.get("B", False))
+            found += [f"B: {x}" for x in p]
         problems += found
         summary[oid] = {"status": "failed" if found else "verified", "leaves": int(mine.sum()),
+                        "refined": refined,
                         "least_bound_m": None if least == math.inf else least,
-                        "least_clearance_m": None if least_c == math.inf else least_c}
-    unknown = sorted({o for o in own if o not in ("H", "V", "X", "D")}, key=str)
+                        "least_clearance_m": None if least_c == math.inf else least_c, **extra}
+    unknown = sorted({o for o in own if o not in CHECKED}, key=str)
     if unknown:
         problems.append(f"the proof has regions of unknown obligations {unknown}")
     return ProofCheck(verified=not problems, problems=problems, obligations=summary,
                       seconds=time.perf_counter() - t0, leaves=int(len(arr["value"])),
-                      checker={"n_vertices": outline.n_vertices, "error_m": 2.0 * outline.chord_error + 1e-12})
+                      checker={"n_vertices": outline.n_vertices, "error_m": 2.0 * outline.chord_error + 1e-12,
+                               "finer": [{"n_vertices": f.n_vertices, "error_m": 2.0 * f.chord_error + 1e-12}
+                                         for f in finer]})
+
+
+def check_gamma_max(d: DesignReading, outline: OwnOutline, brackets: dict, margin: float,
+                    claims_hold: bool) -> tuple[list[str], dict]:
+    """Claim B beyond its leaves: the ratios in use below the capped safe end, and each contact end.
+
+    The checker's polygons are inscribed, so the true clearance at a point is
+    at most their distance there: a witness whose polygon distance is at most
+    the margin proves a contact; one within the polygons' error ``2 e`` of it
+    confirms the contact to that resolution.  A contact end the certificate
+    marks ``unsafe`` (a contact found) must be confirmed, and its witness must
+    lie in the region of that ratio; one marked undecided is reported only.
+
+    Returns
+    -------
+    (problems, figures)
+        figures: ``largest_ratio_in_use``, and per case ``safe_end``,
+        ``contact_end``, ``witness_bound_m`` (clearance at most), ``contact``
+        (``proven``, ``within resolution``, ``not confirmed`` or None).
+    """
+    problems = []
+    used = max(d.ratios())
+    figs = {"largest_ratio_in_use": used, "cases": {}}
+    cap = brackets.get("capped")
+    if claims_hold and (cap is None or cap["touches_at_start"] or cap["bracket"][0] is None
+                        or not used < cap["bracket"][0]):
+        safe = None if cap is None else cap["bracket"][0]
+        problems.append(f"the certificate claims B holds, but the largest amplitude ratio in use ({used:.6g}, read "
+                        f"here from the wake tables) is not below the capped fan's proven-safe ratio {safe!r}")
+    err = 2.0 * outline.chord_error + 1e-12
+    for case, b in brackets.items():
+        lo, hi = b["bracket"]
+        row = {"safe_end": lo, "contact_end": hi, "witness_bound_m": None, "contact": None}
+        figs["cases"][case] = row
+        w = b["witness_rad"]
+        if hi is None or w is None:
+            continue
+        regs = b_regions(d, case, float(hi))
+        pt = shapely.Point(float(w[0]), float(w[1]))
+        inside = any(g.buffer(1e-9).covers(pt) for _, _, g in regs)
+        dist = float(polygon_distance(outline, d.offset("vertical"), [w[0]], [w[1]])[0])
+        row["witness_bound_m"] = dist
+        row["contact"] = ("proven" if dist <= margin else "within resolution" if dist <= margin + err + _TOL
+                          else "not confirmed") if inside else "not confirmed"
+        if b["witness_status"] == "unsafe" and row["contact"] == "not confirmed":
+            where = "lies in no region of ratio" if not inside else "is not a contact at ratio"
+            problems.append(f"{case} bracket {lo!r} to {hi!r}: the witness ({w[0]:.6f}, {w[1]:.6f}) rad {where} "
+                            f"{hi!r}: the checker's clearance there is at most {dist * 1e3:.6f} mm, above the margin "
+                            f"{margin * 1e3:g} mm plus its error {err * 1e3:.6f} mm")
+    return problems, figs
 
 
 def _compare_design_file(d: DesignReading, path) -> list[str]:

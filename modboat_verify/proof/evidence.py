@@ -1,4 +1,4 @@
-"""The proof a certificate carries: leaf evidence for every region of H, V, X and D (``STEM.proof.npz``).
+"""The proof a certificate carries: leaf evidence for every region of H, V, B, X, D and R (``STEM.proof.npz``).
 
 :func:`build_proof` covers each region of each region obligation that the
 certificate claims holds with leaves closed by kernel samples
@@ -9,9 +9,16 @@ the versioned format of ``proofs/schema.md``.  ``modboat-verify check-proof``
 re-checks the file with code that shares nothing with the kernels, the
 region code or the checker (:mod:`modboat_verify.proof.check_proof`).
 
-B, A, K and R carry no leaves: B's safety content (every amplitude ratio in
-use is safe) is V's fans at those ratios, A is sampled, K is arithmetic and
-R is a finding, not a safety claim.
+B's leaves back the safe end of each ``gamma_max`` bracket the certificate
+states: the capped fans, and the paper's uncapped wedges about ``(0, 0)`` and
+``(pi, pi)``, at that ratio.  R's leaves cover V's fans and the synchronized
+jump regions with the reversed wake order.  A is sampled and K is arithmetic:
+they carry none.
+
+Leaves are closed with the allowance ``DEFAULT_ALLOWANCE`` (2 um) where they
+can be, else with the finer tiers of :data:`ALLOWANCE_TIERS`; each region row
+states the allowance it used, which the checker needs to beat with its own
+error (check-proof refines its polygons for the leaves that need it).
 """
 
 from __future__ import annotations
@@ -26,21 +33,78 @@ from ..kernel.checker import diagonal_bound
 from ..kernel.clearance import PAIRS, kernel_error_bound
 from ..kernel.evidence import DEFAULT_ALLOWANCE, cover_region
 from ..model.design import TailDesign
-from .regions import _PI, _hull, _ratio_cases, column_regions, horizontal_regions, transition_regions
+from .regions import (_PI, _hull, _ratio_cases, column_regions, horizontal_regions, transition_regions,
+                      wedge_region)
 
-__all__ = ["PROOF_FORMAT", "PROVED_OBLIGATIONS", "proof_regions", "build_proof", "write_proof", "proof_path"]
+__all__ = ["PROOF_FORMAT", "PROVED_OBLIGATIONS", "ALLOWANCE_TIERS", "proof_regions", "build_proof", "write_proof",
+           "proof_path"]
 
-PROOF_FORMAT = "modboat-verify.proof/1"
+PROOF_FORMAT = "modboat-verify.proof/2"
 #: The obligations whose regions carry leaf evidence, in the order they are written.
-PROVED_OBLIGATIONS = ("H", "V", "X", "D")
+PROVED_OBLIGATIONS = ("H", "V", "B", "X", "D", "R")
+#: Allowances (m) tried in turn for a region whose leaves do not close with the first; the checker's
+#: finest polygons (``check_proof.CHECKER_LEVELS``) have an error below the last.
+ALLOWANCE_TIERS = (DEFAULT_ALLOWANCE, 1e-7)
 
 
-def proof_regions(design: TailDesign, transition: str) -> list[dict]:
+def _b_regions(design: TailDesign, b_details: dict) -> list[dict]:
+    """Regions backing the safe end of each gamma_max bracket of claim B (see :func:`proof_regions`)."""
+    out = []
+    cap = (b_details.get("capped") or {}).get("bracket") or [None, None]
+    if cap[0] is not None:
+        g = float(cap[0])
+        for p0 in (0.0, _PI):
+            for r in column_regions(design, g, phi0=p0):
+                out.append({"obligation": "B", "pair": "vertical", "label": f"capped fan to ratio {g!r}: {r['label']}",
+                            "vertices": r["vertices"]})
+    for case, centre, low in (("uncapped", (0.0, 0.0), 0.0), ("uncapped_reverse", (_PI, _PI), 1.0)):
+        br = (b_details.get(case) or {}).get("bracket") or [None, None]
+        if br[0] is None:
+            continue
+        g = float(br[0])
+        for half in (1, -1):
+            out.append({"obligation": "B", "pair": "vertical",
+                        "label": f"{case.replace('_', ' ')} wedge, slopes {low:g} to {g!r}, half {half:+d}",
+                        "vertices": wedge_region(g, centre=centre, half=half, low_slope=low)})
+    return out
+
+
+def proof_regions(design: TailDesign, transition: str, b_details: dict | None = None) -> list[dict]:
     """Every region the proof must cover: ``obligation``, ``pair``, ``label``, ``vertices`` (k, 2) rad.
 
+    - H, V, X: as the obligations check them (X under ``transition``; a model
+      without convex jump regions gives X none).
+    - B (with ``b_details``, claim B's ``details``): for each bracket
+      ``[safe, contact]`` of ``capped``, ``uncapped`` and ``uncapped_reverse``
+      with a safe end ``g``: the capped fans to ratio ``g`` about both
+      centrelines, or the uncapped wedge of slopes ``[0, g]`` about
+      ``(0, 0)`` (``[1, g]`` about ``(pi, pi)``), both halves.
+    - R: V's fans with the front boat of a reverse column the larger, and the
+      synchronized jump regions with that ordering (horizontal and column).
+
     D has regions only when the disc bound ``2 sqrt(2) r_t - 2 r_max`` does
-    not settle it (then the whole torus, for both diagonal kinds).
+    not settle it (then the whole torus, for both diagonal kinds; see
+    :func:`build_proof`).
     """
+    out = _hv_x_regions(design, transition)
+    if b_details:
+        out += _b_regions(design, b_details)
+    cases = _ratio_cases(design)
+    for case in cases:
+        for p0 in (0.0, _PI):
+            for r in column_regions(design, case["ratio"], phi0=p0, front_larger=p0 == _PI):
+                out.append({"obligation": "R", "pair": "vertical", "label": f"travel order: {r['label']}",
+                            "vertices": r["vertices"]})
+    for kind, ratio in [("horizontal", 1.0)] + [("vertical", c["ratio"]) for c in cases]:
+        for r in transition_regions(design, kind=kind, transition="synchronized", ratio=ratio,
+                                    front_larger_reverse=True):
+            label = f"{kind} ratio {ratio:.6g}: {r['label']}" if kind == "vertical" else f"{kind}: {r['label']}"
+            out.append({"obligation": "R", "pair": kind, "label": f"travel order, synchronized jump {label}",
+                        "vertices": r["vertices"]})
+    return out
+
+
+def _hv_x_regions(design: TailDesign, transition: str) -> list[dict]:
     out = []
     for r in horizontal_regions(design):
         out.append({"obligation": "H", "pair": "horizontal", "label": r["label"], "vertices": r["vertices"]})
@@ -90,7 +154,11 @@ def build_proof(cert, *, allowance: float = DEFAULT_ALLOWANCE, progress=None) ->
     margin = float(cert.margin_m)
     say = progress or (lambda msg: None)
     claimed = {o.id: bool(o.holds) for o in cert.obligations}
-    regions = [r for r in proof_regions(design, cert.transition)]
+    b = next((o for o in cert.obligations if o.id == "B"), None)
+    b_details = dict(b.details) if b is not None and isinstance(b.details, dict) else None
+    # B's brackets are statements of the certificate whether or not the design meets them: always backed
+    claimed["B"] = b_details is not None
+    regions = [r for r in proof_regions(design, cert.transition, b_details)]
     db = diagonal_bound(design, margin=margin)
     if not db["holds"]:
         regions += _diagonal_regions(design)
@@ -114,11 +182,15 @@ def build_proof(cert, *, allowance: float = DEFAULT_ALLOWANCE, progress=None) ->
         say(f"proof: obligation {oid}, {len(mine)} regions")
         ok = True
         for reg in mine:
-            cov = cover_region(design, reg["pair"], reg["vertices"], margin=margin, allowance=allowance)
+            for tier in (allowance,) + tuple(a for a in ALLOWANCE_TIERS if a < allowance):
+                cov = cover_region(design, reg["pair"], reg["vertices"], margin=margin, allowance=tier)
+                if cov.closed:
+                    break
             idx = len(rows)
             rows.append({"obligation": oid, "pair": reg["pair"], "label": reg["label"],
                          "vertices_rad": np.asarray(reg["vertices"], dtype=float).tolist(),
-                         "leaves": cov.n_leaves, "closed": cov.closed, "failure": cov.failure})
+                         "leaves": cov.n_leaves, "closed": cov.closed, "failure": cov.failure,
+                         "allowance_m": float(cov.allowance)})
             ok &= cov.closed
             boxes.append(cov.boxes)
             points.append(cov.points)
