@@ -16,7 +16,7 @@ from pathlib import Path
 import numpy as np
 import pytest
 import shapely
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from modboat_verify.cli import main
@@ -37,6 +37,7 @@ COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
 CHECKER_MODULES = ("check_proof.py", "check_outline.py", "check_audit.py")
 ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
+                   "concurrent.futures", "multiprocessing", "os", "itertools",
                    "numpy", "shapely", "modboat_verify.errors"}
 
 
@@ -78,7 +79,7 @@ knot_sets = st.lists(st.floats(0.03, 0.1), min_size=2, max_size=7).flatmap(
     .map(lambda ds: tuple(zip(sorted(ds), rs))))
 
 
-@given(knot_sets, st.sampled_from([64, 256, 1024]))
+@given(knot_sets, st.sampled_from([64, 256, 1024, 4096]))
 def test_polygon_is_inside_the_outline_and_the_outline_within_the_stated_error(knots, n):
     """Catches: a wrong chord-error formula, chords outside the region, vertices off the outline."""
     o = own_outline(knots, n=n)
@@ -97,6 +98,25 @@ def test_polygon_is_inside_the_outline_and_the_outline_within_the_stated_error(k
         p = v + t * (w - v)
         ang = np.arctan2(p[:, 1], p[:, 0]) + 0.5 * math.pi
         assert np.all(np.hypot(p[:, 0], p[:, 1]) <= _radius(knots, ang) + 1e-15)
+
+
+@settings(max_examples=25, deadline=None)
+@given(knot_sets, st.sampled_from([512, 1024, 2048, 4096, 8192]), st.sampled_from(["vertical", "horizontal"]),
+       st.integers(0, 2**32 - 1))
+def test_polygon_distance_is_the_polygons_distance_at_every_resolution(knots, n, kind, seed):
+    """Catches: chain or group pruning that drops the nearest pair (finer polygons group their chains).
+
+    The judge is shapely's distance between the same two polygons.
+    """
+    o = own_outline(knots, n=n)
+    pitch = 2.0 * min(r for _, r in knots) + 0.5 * (o.r_max - min(r for _, r in knots))
+    off = (0.0, -pitch) if kind == "vertical" else (pitch, 0.0)
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(-4, 4, 12), rng.uniform(-4, 4, 12)
+    got = polygon_distance(o, off, a, b)
+    ga = shapely.polygons([o.boundary(x) for x in a])
+    gb = shapely.polygons([o.boundary(y, off) for y in b])
+    np.testing.assert_allclose(got, shapely.distance(ga, gb), rtol=0, atol=1e-15)
 
 
 def test_evaluator_brackets_the_kernel_within_both_stated_bounds():
@@ -156,14 +176,14 @@ def _rewrite(path: Path, change):
         np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **arr)
 
 
-def _h_leaves(meta, arr):
-    rows = [i for i, r in enumerate(meta["regions"]) if r["obligation"] == "H"]
+def _h_leaves(meta, arr, oid="H", kind=None):
+    rows = [i for i, r in enumerate(meta["regions"]) if r["obligation"] == oid and kind in (None, r["pair"])]
     return np.nonzero(np.isin(arr["region"], rows))[0]
 
 
-def _lone_leaf(meta, arr):
-    """An H leaf whose centre no other H leaf covers (H's regions overlap, so most leaves have company)."""
-    idx = _h_leaves(meta, arr)
+def _lone_leaf(meta, arr, oid="H", kind=None):
+    """A leaf of ``oid`` whose centre no other leaf of it covers (regions overlap, so most leaves have company)."""
+    idx = _h_leaves(meta, arr, oid, kind)
     b, p = arr["box"][idx], arr["point"][idx]
     for k, (x, y) in enumerate(p):
         inside = (b[:, 0] <= x) & (x <= b[:, 2]) & (b[:, 1] <= y) & (y <= b[:, 3])
@@ -181,10 +201,129 @@ def test_fresh_proof_verifies_and_counts_its_leaves(small):
     assert 4.9e-3 < res.obligations["H"]["least_clearance_m"] < 8e-3  # the least clearance over H is 4.92 mm
 
 
+def test_fresh_proof_backs_b_and_r_with_leaves(small):
+    """B's brackets and R's regions are re-checked, not taken on trust."""
+    res = check_proof(small)
+    assert res.obligations["B"]["status"] == "verified" and res.obligations["B"]["leaves"] > 0
+    assert res.obligations["R"]["status"] == "verified" and res.obligations["R"]["leaves"] > 0
+    cases = res.obligations["B"]["cases"]
+    assert cases["capped"]["contact"] in ("proven", "within resolution")
+    cert = json.loads(small.read_text())
+    assert cases["capped"]["safe_end"] == cert["gamma_max"]["capped_bracket"][0]
+
+
 def test_committed_certificate_verifies_through_the_cli(capsys):
-    """The committed proof of the paper's design (what CI re-checks) verifies: exit 0."""
+    """The committed proof of the paper's design (what CI re-checks) verifies: exit 0, B and R included."""
     assert main(["check-proof", str(COMMITTED), "--design", str(ROOT / "geometry" / "modboat.toml")]) == 0
-    assert "VERIFIED" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "VERIFIED" in out
+    assert "  B: verified" in out and "  R: verified" in out
+    assert "gamma_max capped: safe up to 2.76417, contact at 2.76423 (proven" in out
+
+
+# ---------------------------------------------------------------------- claim B on the committed proof
+@pytest.fixture
+def capped_only(tmp_path):
+    """The committed certificate and proof with B's uncapped cases taken out (about 1,400 B leaves to re-check).
+
+    Its capped fans graze the first contact (the bisection's safe end), so
+    many of their leaves close only on the checker's finer polygons.
+    """
+    cj = json.loads(COMMITTED.read_text())
+    b = next(o for o in cj["obligations"] if o["id"] == "B")
+    for case in ("uncapped", "uncapped_reverse"):
+        b["details"].pop(case)
+    for o in cj["obligations"]:
+        if o["id"] not in ("B",):
+            o["holds"] = False
+    dst = tmp_path / "c.json"
+    dst.write_text(json.dumps(cj))
+    meta, arr = load_proof(COMMITTED.with_name("modboat.proof.npz"))
+    wedge = [i for i, r in enumerate(meta["regions"]) if "wedge" in r["label"]]
+    keep = ~np.isin(arr["region"], wedge)
+    with open(tmp_path / "c.proof.npz", "wb") as fh:
+        np.savez_compressed(fh, meta=np.array(json.dumps(meta)), **{k: v[keep] for k, v in arr.items()})
+    return dst
+
+
+def _edit_b(path: Path, change):
+    cj = json.loads(path.read_text())
+    change(next(o for o in cj["obligations"] if o["id"] == "B")["details"]["capped"], cj)
+    path.write_text(json.dumps(cj))
+
+
+def test_capped_bracket_verifies_with_finer_polygons(capped_only):
+    res = check_proof(capped_only)
+    assert res.verified, res.problems
+    assert res.obligations["B"]["refined"] > 0  # leaves that the 1,024-vertex polygons cannot close
+    assert res.obligations["B"]["cases"]["capped"]["contact"] == "proven"
+
+
+def test_widening_a_grazing_leaf_is_found_even_with_finer_polygons(capped_only):
+    """Catches: refinement that accepts a leaf its own finest bound does not close."""
+    def widen(meta, arr):
+        rows = [i for i, r in enumerate(meta["regions"]) if r["obligation"] == "B"]
+        idx = np.nonzero(np.isin(arr["region"], rows))[0]
+        i = int(idx[np.argmin(arr["value"][idx])])  # the leaf nearest the contact
+        p = arr["point"][i]
+        h = 4.0 * max(arr["box"][i, 2] - arr["box"][i, 0], arr["box"][i, 3] - arr["box"][i, 1])
+        arr["box"][i] = [p[0] - h, p[1] - h, p[0] + h, p[1] + h]
+        arr["lipschitz"][i] = meta["r_max_m"] * 2 * h
+    _rewrite(capped_only.with_name("c.proof.npz"), widen)
+    res = check_proof(capped_only)
+    assert not res.verified
+    assert any(p.startswith("B:") and "does not close" in p for p in res.problems), res.problems
+
+
+def test_raising_the_stated_gamma_max_is_found(capped_only):
+    def raise_(c, cj):
+        c["bracket"] = [c["bracket"][0] + 0.05, c["bracket"][1] + 0.05]
+    _edit_b(capped_only, raise_)
+    res = check_proof(capped_only)
+    assert not res.verified
+    assert any(p.startswith("B:") and "not covered" in p for p in res.problems), res.problems
+
+
+def test_a_contact_witness_that_is_no_contact_is_found(capped_only):
+    def move(c, cj):
+        c["witness_rad"] = [0.3, 0.6]  # inside the fan, about 20 mm clear
+    _edit_b(capped_only, move)
+    res = check_proof(capped_only)
+    assert not res.verified
+    assert any("is not a contact" in p for p in res.problems), res.problems
+
+
+def test_b_claimed_to_hold_below_a_ratio_in_use_is_found(capped_only):
+    """The certificate says B holds, but its proven-safe ratio is below gamma(2) = 1.49 (read by the checker)."""
+    def lower(c, cj):
+        c["bracket"] = [1.3, 1.31]
+        next(o for o in cj["obligations"] if o["id"] == "B")["holds"] = True
+    _edit_b(capped_only, lower)
+    res = check_proof(capped_only)
+    assert not res.verified
+    assert any("largest amplitude ratio in use (1.49" in p for p in res.problems), res.problems
+
+
+def test_dropping_r_leaves_is_found(small, tmp_path):
+    cj = json.loads(small.read_text())
+    for o in cj["obligations"]:
+        if o["id"] != "R":
+            o["holds"] = False
+    b = next(o for o in cj["obligations"] if o["id"] == "B")
+    b["details"] = {}
+    dst = tmp_path / "r.json"
+    dst.write_text(json.dumps(cj))
+    shutil.copy(small.with_name("small.proof.npz"), tmp_path / "r.proof.npz")
+    assert check_proof(dst).verified
+
+    def drop(meta, arr):
+        i = _lone_leaf(meta, arr, "R", "vertical")
+        for k in arr:
+            arr[k] = np.delete(arr[k], i, axis=0)
+    _rewrite(tmp_path / "r.proof.npz", drop)
+    res = check_proof(dst)
+    assert not res.verified and res.obligations["R"]["status"] == "failed"
+    assert any(p.startswith("R:") and "not covered" in p for p in res.problems), res.problems
 
 
 # ---------------------------------------------------------------------- tampered
@@ -297,3 +436,65 @@ def test_planted_kernel_bug_certifies_safe_but_the_check_fails(tmp_path, monkeyp
     assert not res.verified
     assert res.obligations["V"]["status"] == "failed"
     assert any(p.startswith("V:") and ("does not close" in p or "outside the stated" in p) for p in res.problems)
+
+
+# ---------------------------------------------------------------------- X under equal-speed motors
+@settings(max_examples=30, deadline=None)
+@given(st.sampled_from(["horizontal", "vertical"]), st.floats(1.0, 3.0), st.integers(0, 2**32 - 1))
+def test_equal_speed_regions_hold_every_path_between_boundary_sets(kind, ratio, seed):
+    """Catches: checker regions that miss part of an equal-speed jump (diagonal leg, then axis leg).
+
+    The judge is dense sampling of actual paths between random boundary points, tested with shapely.
+    """
+    from modboat_verify.proof.check_proof import _boundary_sets, _jumps, read_design
+
+    d = read_design(TailDesign.modboat().to_sections())
+    regs = [g for k, _, g in _jumps(d, "equal-speed") if k == kind and (kind == "horizontal" or f"{ratio:.6g}" in _)]
+    if kind == "vertical":  # the design's own ratios; build one more set of regions at this ratio
+        d = read_design({**TailDesign.modboat().to_sections(),
+                         "wake": {"alpha": [1.0, 1.0 / ratio], "gamma": [1.0, ratio], "beyond_table": "hold-last"}})
+        regs = [g for k, _, g in _jumps(d, "equal-speed") if k == kind]
+    union = shapely.union_all(regs).buffer(1e-9)
+    sets = _boundary_sets(d, kind, ratio if kind == "vertical" else 1.0)
+    rng = np.random.default_rng(seed)
+    pts = []
+    for _ in range(40):
+        (_, si), (_, sj) = sets[rng.integers(len(sets))], sets[rng.integers(len(sets))]
+        p, q = (np.asarray(s, dtype=float)[rng.integers(len(s))] for s in (si, sj))
+        # a random point of each set: a convex combination of its vertices
+        p = (rng.dirichlet(np.ones(len(si))) @ np.asarray(si, dtype=float)) if rng.random() < 0.8 else p
+        q = (rng.dirichlet(np.ones(len(sj))) @ np.asarray(sj, dtype=float)) if rng.random() < 0.8 else q
+        dd = q - p
+        m = min(abs(dd[0]), abs(dd[1]))
+        c = p + m * np.sign(dd)
+        t = np.linspace(0.0, 1.0, 50)[:, None]
+        pts += [p + t * (c - p), c + t * (q - c)]
+    pts = np.vstack(pts)
+    inside = shapely.intersects(union, shapely.points(pts))
+    assert inside.all(), f"path points outside every region, e.g. {pts[~inside][:3].tolist()}"
+
+
+def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
+    """X under the equal-speed model is re-checked; the same leaves claimed for independent motors are not enough."""
+    cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-5, precision=1e-3, transition="equal-speed")
+    assert cert.obligation("X").holds
+    write_report(cert, tmp_path, stem="es")
+    write_proof(cert, tmp_path, stem="es")
+    cj = json.loads((tmp_path / "es.json").read_text())
+    for o in cj["obligations"]:
+        o["holds"] = o["id"] == "X"
+        if o["id"] == "B":
+            o["details"] = {}
+    (tmp_path / "es.json").write_text(json.dumps(cj))
+    res = check_proof(tmp_path / "es.json")
+    assert res.verified, res.problems
+    assert res.obligations["X"]["status"] == "verified" and res.obligations["X"]["leaves"] > 0
+
+    def relabel(meta, arr):
+        meta["transition"] = "independent"
+    cj["transition"] = "independent"
+    (tmp_path / "es.json").write_text(json.dumps(cj))
+    _rewrite(tmp_path / "es.proof.npz", relabel)
+    res = check_proof(tmp_path / "es.json")
+    assert not res.verified
+    assert any(p.startswith("X:") and ("not covered" in p or "does not close" in p) for p in res.problems)

@@ -54,6 +54,7 @@ _TWO_PI = 2.0 * math.pi
 _CHAIN = 8  # edges per chain of the pruning step
 _ROUND = 3  # chain pairs per leaf compared before the bound is tightened again
 _GROUPS = 128  # chains beyond this many are grouped for a first pruning step
+_PARALLEL_MIN = 1024  # leaves per job when a batch is shared between processes
 
 
 @dataclasses.dataclass(frozen=True, eq=False)
@@ -203,7 +204,9 @@ def _rot(x, y, psi):
 
 def _point_segment(px, py, sx0, sy0, sx1, sy1):
     ux, uy = sx1 - sx0, sy1 - sy0
-    t = np.clip(((px - sx0) * ux + (py - sy0) * uy) / (ux * ux + uy * uy), 0.0, 1.0)
+    den = ux * ux + uy * uy
+    # a chain padded with repeats of a vertex has segments of length 0: the distance is to that vertex
+    t = np.clip(((px - sx0) * ux + (py - sy0) * uy) / np.where(den > 0, den, 1.0), 0.0, 1.0)
     return np.hypot(px - sx0 - t * ux, py - sy0 - t * uy)
 
 
@@ -243,7 +246,7 @@ def _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka, kb):
     return np.where(meet, 0.0, np.minimum(d_ab, d_ba))
 
 
-def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 64) -> np.ndarray:
+def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 64, pool=None) -> np.ndarray:
     """Distance (m) between the polygons of boat a (centre 0) and boat b (centre ``offset``), 0 where they meet.
 
     Parameters
@@ -252,6 +255,10 @@ def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 
     offset : (float, float), m
         Boat b's centre relative to boat a's.
     phi_a, phi_b : array_like (n,), rad
+    chunk : int
+        Leaves evaluated together (memory grows with it).
+    pool : concurrent.futures.Executor, optional
+        Processes to share a long batch between (the result is the same).
 
     Returns
     -------
@@ -264,6 +271,10 @@ def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 
     if not (np.all(np.isfinite(pa)) and np.all(np.isfinite(pb))):
         raise ValueError("angles must be finite (rad)")
     dx, dy = float(offset[0]), float(offset[1])
+    if pool is not None and len(pa) >= 2 * _PARALLEL_MIN:
+        parts = np.array_split(np.arange(len(pa)), max(2, len(pa) // _PARALLEL_MIN))
+        jobs = [pool.submit(polygon_distance, outline, (dx, dy), pa[i], pb[i], chunk=chunk) for i in parts]
+        return np.concatenate([j.result() for j in jobs])
     dist = math.hypot(dx, dy)
     out = np.empty(len(pa))
     for s in range(0, len(pa), chunk):

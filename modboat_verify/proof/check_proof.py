@@ -29,10 +29,14 @@ gap of each kind named.
 
 from __future__ import annotations
 
+import concurrent.futures
 import dataclasses
 import hashlib
+import itertools
 import json
 import math
+import multiprocessing
+import os
 import time
 import zipfile
 from pathlib import Path
@@ -56,6 +60,9 @@ CHECKER_REFINE = (4,)
 CHECKED = ("H", "V", "B", "X", "D", "R")
 _PI = math.pi
 _TOL = 1e-9  # m: slack on comparisons of claimed and recomputed values
+#: rad: every leaf box is taken grown by this much on each side, for the cover and for its Lipschitz term, so
+#: that regions rebuilt here from rounded vertices need not match the writer's to the last bit
+COVER_PAD = 1e-9
 _KINDS = {"vertical": (0.0, -1.0), "horizontal": (1.0, 0.0), "diagonal-right": (1.0, -1.0),
           "diagonal-left": (-1.0, -1.0)}
 
@@ -222,13 +229,88 @@ def _columns(d: DesignReading, r: float, reverse: bool) -> list:
     return out
 
 
+def _halfspaces(points) -> tuple[np.ndarray, np.ndarray]:
+    """``(G, h)`` with the convex hull of ``points`` equal to ``{x : G x <= h}`` (polygon, segment or point)."""
+    hull = _poly(points)
+    if hull.geom_type == "Polygon":
+        ring = shapely.get_coordinates(shapely.orient_polygons(hull).exterior)[:-1]  # counter-clockwise
+        e = np.roll(ring, -1, axis=0) - ring
+        g = np.c_[e[:, 1], -e[:, 0]]  # outward normals
+        return g, np.einsum("ij,ij->i", g, ring)
+    pts = shapely.get_coordinates(hull)
+    a, b = pts[0], pts[-1]
+    rows = [np.array([1.0, 0.0]), np.array([-1.0, 0.0]), np.array([0.0, 1.0]), np.array([0.0, -1.0])]
+    if hull.geom_type == "LineString":
+        e = b - a
+        nrm = np.array([e[1], -e[0]])
+        rows = [nrm, -nrm, -e, e]
+        return np.array(rows), np.array([nrm @ a, -(nrm @ a), -(e @ a), e @ b])
+    return np.array(rows), np.array([a[0], -a[0], a[1], -a[1]])
+
+
+def _vertices(g: np.ndarray, h: np.ndarray) -> np.ndarray:
+    """Vertices of the bounded polytope ``{x in R^4 : g x <= h}``: every feasible point where 4 constraints bind."""
+    scale = np.abs(h).max() + 1.0
+    out = []
+    for idx in itertools.combinations(range(len(g)), 4):
+        a = g[list(idx)]
+        if abs(np.linalg.det(a)) < 1e-12:
+            continue
+        x = np.linalg.solve(a, h[list(idx)])
+        if np.all(g @ x <= h + 1e-12 * scale):
+            out.append(x)
+    return np.array(out).reshape(-1, 4)
+
+
+def _equal_speed(si, sj) -> list:
+    """Where equal-speed jumps from a point of ``si`` to a point of ``sj`` can pass, as convex pieces.
+
+    Both motors start together and turn at one rate, so the pair moves along
+    a diagonal until the motor with the shorter move ``m = min(|da|, |db|)``
+    arrives, then along the other axis.  Split the pairs ``(p, q)`` by the
+    signs of the two moves and by which motor arrives first: on each part,
+    a polytope in ``(p, q)``, the turning point ``c = p + m (s_a, s_b)`` is
+    affine in ``(p, q)``.  The diagonal legs then lie in the hull of the
+    points ``p`` and ``c`` at the polytope's vertices, the axis legs in the
+    hull of ``c`` and ``q`` there.
+    """
+    gi, hi = _halfspaces(si)
+    gj, hj = _halfspaces(sj)
+    out = []
+    for sa in (1.0, -1.0):
+        for sb in (1.0, -1.0):
+            for a_first in (True, False):
+                rows = [np.r_[gi_row, 0.0, 0.0] for gi_row in gi] + [np.r_[0.0, 0.0, gj_row] for gj_row in gj]
+                rhs = list(hi) + list(hj)
+                rows += [np.array([sa, 0.0, -sa, 0.0]), np.array([0.0, sb, 0.0, -sb])]  # s (q - p) >= 0
+                # |da| <= |db| when a arrives first, else |db| <= |da|
+                rows.append(np.array([-sa, sb, sa, -sb]) if a_first else np.array([sa, -sb, -sa, sb]))
+                rhs += [0.0, 0.0, 0.0]
+                v = _vertices(np.array(rows), np.array(rhs))
+                if not len(v):
+                    continue
+                p, q = v[:, :2], v[:, 2:]
+                m = sa * (q[:, 0] - p[:, 0]) if a_first else sb * (q[:, 1] - p[:, 1])
+                c = p + m[:, None] * np.array([sa, sb])
+                tag = f"moves ({'+' if sa > 0 else '-'}, {'+' if sb > 0 else '-'}), {'a' if a_first else 'b'} first"
+                out.append((f"{tag}, diagonal leg", _poly(np.vstack([p, c]))))
+                out.append((f"{tag}, axis leg", _poly(np.vstack([c, q]))))
+    return out
+
+
 def _jumps(d: DesignReading, transition: str, reverse: bool = False):
     """X's regions: every two cycle-boundary sets joined as the motor model allows (None: a model unknown here)."""
-    if transition not in ("synchronized", "independent"):
+    if transition not in ("synchronized", "independent", "equal-speed"):
         return None
     out = []
     for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
         sets = _boundary_sets(d, kind, ratio, reverse)
+        if transition == "equal-speed":  # the path depends on the direction: every ordered choice
+            for li, si in sets:
+                for lj, sj in sets:
+                    lab = f"{kind}{'' if kind == 'horizontal' else f' ratio {ratio:.6g}'}: {li} -> {lj}"
+                    out += [(kind, f"{lab}, {piece}", g) for piece, g in _equal_speed(si, sj)]
+            continue
         for i in range(len(sets)):
             for j in range(i, len(sets)):
                 pts = np.array(list(sets[i][1]) + list(sets[j][1]), dtype=float)
@@ -293,7 +375,8 @@ def required_regions(d: DesignReading, transition: str, margin: float, brackets:
     - X: at a cycle boundary a pair stands in one of its boundary sets;
       a ``synchronized`` jump sweeps a segment between two of them, hence the
       convex hull of each two (one included); ``independent`` sweeps the
-      spanned rectangle, hence the bounding box.
+      spanned rectangle, hence the bounding box; ``equal-speed`` a diagonal
+      then an axis-parallel leg (:func:`_equal_speed`).
     - D: settled by ``2 sqrt(2) r_t - 2 r_max > margin`` when that holds
       (each outline lies in its disc), else the torus for both diagonal kinds.
     - B (from the certificate's ``brackets``, :func:`b_brackets`): at the
@@ -338,7 +421,7 @@ def l1_radius(box: np.ndarray, point: np.ndarray) -> np.ndarray:
 
 
 def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, value, margin: float, *,
-                 kernel_error: float, labels=None, finer=()) -> tuple[list[str], dict]:
+                 kernel_error: float, labels=None, finer=(), pool=None) -> tuple[list[str], dict]:
     """Recompute every leaf of one pair kind; the problems found (first of each kind) and figures.
 
     A leaf that does not close on ``outline`` is recomputed on each of the
@@ -359,6 +442,8 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
         A name per leaf for messages.
     finer : sequence of OwnOutline
         Finer polygons of the same outline, coarsest first.
+    pool : concurrent.futures.Executor, optional
+        Processes for the clearance evaluations.
     """
     problems = []
     n = len(value)
@@ -375,12 +460,12 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
                         "malformed (non-finite, empty, or the point outside its box)")
     ok = np.nonzero(inside)[0]
     pts = point[ok]
-    dist = polygon_distance(outline, d.offset(kind), pts[:, 0], pts[:, 1])
+    dist = polygon_distance(outline, d.offset(kind), pts[:, 0], pts[:, 1], pool=pool)
     err = 2.0 * outline.chord_error + 1e-12
-    lip = d.r_max * l1_radius(box[ok], pts)
+    lip = d.r_max * (l1_radius(box[ok], pts) + 2.0 * COVER_PAD)  # the grown box (see COVER_PAD)
     lower = dist - err - lip
     clear = dist - err  # the clearance bound at each leaf point, on the polygons that gave ``lower``
-    bad = lower <= margin
+    bad = ~(lower > margin)  # a value that is not a number closes nothing
     refined = 0
     for fine in finer:
         if not bad.any():
@@ -388,12 +473,12 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
         sel = np.nonzero(bad)[0]
         refined += len(sel)
         f_err = 2.0 * fine.chord_error + 1e-12
-        f_dist = polygon_distance(fine, d.offset(kind), pts[sel, 0], pts[sel, 1], chunk=8)
+        f_dist = polygon_distance(fine, d.offset(kind), pts[sel, 0], pts[sel, 1], pool=pool)
         f_lower = f_dist - f_err - lip[sel]
         better = f_lower > lower[sel]
         lower[sel[better]] = f_lower[better]
         clear[sel[better]] = f_dist[better] - f_err
-        bad = lower <= margin
+        bad = ~(lower > margin)
     if bad.any():
         j = int(np.argmin(np.where(bad, lower, np.inf)))
         i = int(ok[j])
@@ -423,7 +508,8 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
 def check_cover(geoms: list, box: np.ndarray, kind: str, obligation: str) -> list[str]:
     """Whether the union of the leaf boxes covers every region geometry; the first gap of each uncovered region."""
     if len(box):
-        union = shapely.union_all(shapely.box(box[:, 0], box[:, 1], box[:, 2], box[:, 3]))
+        union = shapely.union_all(shapely.box(box[:, 0] - COVER_PAD, box[:, 1] - COVER_PAD, box[:, 2] + COVER_PAD,
+                                              box[:, 3] + COVER_PAD))
     else:
         union = shapely.Polygon()
     problems = []
@@ -518,7 +604,8 @@ class ProofCheck:
         return "\n".join(lines)
 
 
-def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHECKER_N) -> ProofCheck:
+def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHECKER_N,
+                workers: int | None = None) -> ProofCheck:
     """Re-check ``DIR/STEM.json`` against ``DIR/STEM.proof.npz`` with the independent checker.
 
     Parameters
@@ -531,6 +618,10 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
         A design TOML the proof must be about (compared in what the claims depend on).
     n : int
         Chords per turn of the checker's polygons.
+    workers : int, optional
+        Processes that share the leaf evaluations (default: the machine's
+        cores, at most 8; 1 evaluates in this process).  The answer does not
+        depend on it.
 
     Returns
     -------
@@ -599,8 +690,25 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
         problems.append(f"leaf {i}: the proof's Lipschitz term {lip[i] * 1e3:.6f} mm is below r_max x L1 radius "
                         f"= {d.r_max * l1[i] * 1e3:.6f} mm ({int(short.sum())} leaves)")
 
+    if workers is None:
+        workers = min(8, os.cpu_count() or 1)
+    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+        raise ProofError(f"workers={workers!r} must be a positive integer")
     outline = own_outline(d.knots, n=n)
     finer = [own_outline(d.knots, n=n * k) for k in CHECKER_REFINE]
+    pool = None
+    if workers > 1 and len(arr["value"]) >= 4096:
+        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+    try:
+        return _check_obligations(cert, d, arr, meta, problems, margin, transition, float(kerr), leaf_obl,
+                                  leaf_kind, own, outline, finer, pool, t0)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+
+
+def _check_obligations(cert, d, arr, meta, problems, margin, transition, kerr, leaf_obl, leaf_kind, own, outline,
+                       finer, pool, t0) -> ProofCheck:
     claims = {o.get("id"): bool(o.get("holds")) for o in cert["obligations"] if isinstance(o, dict)}
     brackets = b_brackets(cert)
     need = required_regions(d, str(transition), margin, brackets)
@@ -615,7 +723,7 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
             continue
         if oid == "X" and need["X"] is None:
             problems.append(f"X: the motor model {transition!r} is unknown to the checker (it rebuilds X's regions "
-                            "for 'synchronized' and 'independent'); the claim is not verified")
+                            "for 'synchronized', 'equal-speed' and 'independent'); the claim is not verified")
             summary[oid] = {"status": "failed", "leaves": 0}
             continue
         if oid == "D" and not need["D"]:
@@ -633,7 +741,7 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
             found += check_cover(geoms, arr["box"][sel], kind, oid)
             labels = [f"{oid} leaf {int(i)}" for i in sel]
             p, fig = check_leaves(d, outline, kind, arr["box"][sel], arr["point"][sel], arr["value"][sel], margin,
-                                  kernel_error=float(kerr), labels=labels, finer=finer)
+                                  kernel_error=kerr, labels=labels, finer=finer, pool=pool)
             found += [f"{oid}: {x}" for x in p]
             refined += fig.get("refined", 0)
             if fig["least_bound_m"] is not None:
