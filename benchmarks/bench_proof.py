@@ -76,6 +76,39 @@ def main() -> int:
           f"+{kerr * 1e6:.4f}] um: {'inside' if inside else 'OUTSIDE'}; checker {t_eval / n * 1e6:.0f} us per pair "
           f"({o.n_vertices}-vertex polygons)")
     ok &= inside
+    # the finer polygons (for leaves next to a contact) against the kernel, and both against shapely's distance
+    from modboat_verify.proof.check_proof import CHECKER_REFINE
+    import shapely
+
+    fine = own_outline(d.knots, n=CHECKER_N * CHECKER_REFINE[-1])
+    m = max(1000, n // 20)
+    a, b = rng.uniform(-np.pi, np.pi, m), rng.uniform(-np.pi, np.pi, m)
+    k = signed_clearance(d, "vertical", a, b)
+    t = time.perf_counter()
+    p = polygon_distance(fine, pair_offset(d, "vertical"), a, b)
+    t_fine = time.perf_counter() - t
+    sel = k > 0
+    g = k[sel] - p[sel]
+    inside_f = g.min() >= -2 * fine.chord_error - 1e-12 and g.max() <= kerr + 1e-12
+    print(f"finer polygons ({fine.n_vertices} vertices) vs kernel on {m} vertical pairs: kernel - checker in "
+          f"[{g.min() * 1e6:+.4f}, {g.max() * 1e6:+.4f}] um; stated [-{2 * fine.chord_error * 1e6:.4f}, "
+          f"+{kerr * 1e6:.4f}] um: {'inside' if inside_f else 'OUTSIDE'}; {t_fine / m * 1e6:.0f} us per pair")
+    ok &= bool(inside_f)
+    for poly, label in ((o, "coarse"), (fine, "finer")):
+        q = 300
+        t = time.perf_counter()
+        mine = polygon_distance(poly, pair_offset(d, "vertical"), a[:q], b[:q])
+        t_mine = time.perf_counter() - t
+        t = time.perf_counter()
+        ga = shapely.polygons([poly.boundary(x) for x in a[:q]])
+        gb = shapely.polygons([poly.boundary(y, pair_offset(d, "vertical")) for y in b[:q]])
+        ref = shapely.distance(ga, gb)
+        t_ref = time.perf_counter() - t
+        same = float(np.abs(mine - ref).max())
+        print(f"{label} polygons: the checker's distance vs shapely's on {q} pairs: largest difference "
+              f"{same:.1e} m; checker {t_mine / q * 1e6:.0f} us, shapely {t_ref / q * 1e6:.0f} us per pair "
+              f"(shapely / checker = {t_ref / t_mine:.1f}x)")
+        ok &= same <= 1e-15
     return 0 if ok else 1
 
 

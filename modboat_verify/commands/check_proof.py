@@ -18,7 +18,7 @@ def register(subparsers) -> None:
         help="re-check a certificate's leaf evidence with code independent of the kernels and the search",
         description=(
             "Re-check DIR/STEM.json against DIR/STEM.proof.npz (written by certify --out): rebuild every region "
-            "of H, V, X and D from the design and its tables, check that the leaves cover them, and recompute "
+            "of H, V, B, X, D and R from the design, its tables and the certificate's gamma_max brackets, check that the leaves cover them, and recompute "
             "the clearance at every leaf with an own polygon evaluator. Shares no code with the numba kernels, "
             "the region code or the branch and bound. Exit 0 verified, 1 failed, 2 bad input."
         ),
