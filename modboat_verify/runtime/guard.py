@@ -71,13 +71,9 @@ record is on disk before :meth:`Guard.check` returns; if it cannot be written,
 the decision becomes the safe stop (``logged=False``): no motion command is
 ever released without its record.
 
-Speed: the checker's fields are built (or loaded from the disk cache) once
-at construction, together with a table of certified amplitude cells (the
-shared checker proves the polygons that contain every cycle with amplitudes
-in a cell; a cycle inside a certified cell is safe by inclusion, any other is
-checked exactly), and each check is then one numba call of the shared batched
-region kernel over preallocated arrays.  The verdicts are exactly those of
-the checker without the table.
+Speed: the checker's fields are built (or loaded from the disk cache) once at
+construction, with a table of certified amplitude cells (:mod:`.cells`); each
+check is then one numba call of the shared batched region kernel.
 """
 
 from __future__ import annotations
@@ -97,68 +93,17 @@ from ..model.command import CycleCommand
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from ..runtime import _guard_kernels
-from ._parse import CommandParser, OutsideDomain, boundary_combinations
+from ._parse import CommandParser, OutsideDomain
 from .audit import AuditError, AuditLog, jsonable
 from .evidence import check_proofs_flag, guard_evidence, open_evidence
-from .staging import plan_stages
-from .decision import _MAX_REASONS, _SAFE, _UNSAFE, MODES, Decision
+from .cells import _Assessment, _cell_table
+from .decision import _SAFE, MODES, Decision
+from .remedies import Remedies
 
 __all__ = ['Guard']
 
 
-class _Assessment:
-    """Checker output for one command against one previous state (internal).
-
-    ``cyc`` and ``tr`` are (P, 4) arrays over all lattice pairs: status code,
-    clearance (m), witness angles (rad).
-    """
-
-    __slots__ = ("cyc", "tr", "safe")
-
-    def __init__(self, cyc, tr, safe):
-        self.cyc = cyc
-        self.tr = tr
-        self.safe = safe
-
-
-def _build_cell_table(checker: PairChecker, kinds, cell_rad: float, ptol: float, max_evaluations: int):
-    """Certified lower bounds of every amplitude cell's cycle polygons (see :func:`_guard_kernels.cell_regions`)."""
-    a_max = checker.design.amplitude_max
-    q = int(math.ceil(a_max / cell_rad))
-    table = np.full((4, 4, q, q), -math.inf)
-    kinds = np.array(sorted(kinds), dtype=np.int64)
-    if len(kinds) == 0:
-        return table, q
-    rows = len(kinds) * 4 * q * q * 2
-    rxs = np.zeros((rows, 4))
-    rys = np.zeros((rows, 4))
-    kind_rows = np.zeros(rows, dtype=np.int64)
-    _guard_kernels.cell_regions(kinds, q, cell_rad, rxs, rys, kind_rows)
-    res = checker.check(kind_rows, np.stack([rxs, rys], axis=2), tol=math.inf, report_tol=ptol,
-                        max_evaluations=max_evaluations)
-    lb = np.where(res.status == "safe", res.lower_bound, -math.inf).reshape(len(kinds), 4, q, q, 2).min(axis=4)
-    # A cycle's rounded end points (pi -/+ A) lie within a few float steps of the rounded cell polygons,
-    # not always inside them: allow r_max times that distance (L1, rad).
-    table[kinds] = lb - checker.design.r_max * _CELL_ROUNDING_RAD
-    return table, q
-
-
-_CELL_ROUNDING_RAD = 2.0**-40
-
-
-_TABLES: dict = {}
-
-
-def _cell_table(checker, kinds, cell_rad, ptol, max_evaluations):
-    key = (checker.design.content_hash(), checker.margin, tuple(sorted(kinds)), cell_rad, ptol, max_evaluations,
-           tuple(f.n for f in checker.fields.values()))
-    hit = _TABLES.get(key)
-    if hit is None:
-        hit = _TABLES[key] = _build_cell_table(checker, kinds, cell_rad, ptol, max_evaluations)
-    return hit
-
-
-class Guard:
+class Guard(Remedies):
     """Check every cycle command of one configuration before it is released (docs/conventions.md §6).
 
     Parameters
@@ -420,108 +365,6 @@ class Guard:
         )
         return _Assessment(cyc, tr, bool(safe))
 
-    def _failures(self, a: _Assessment) -> tuple[list[str], set[int]]:
-        """Reasons for every failing region (the first few by name) and the boats involved."""
-        reasons = []
-        boats: set[int] = set()
-        bad = 0
-        for label, res in (("cycle motion", a.cyc), (f"cycle change ({self.transition} motors)", a.tr)):
-            status, value, wit = res[:, 0], res[:, 1], res[:, 2:4]
-            for j in np.nonzero(status != _SAFE)[0]:
-                p = int(j)
-                kind, ida, idb = self.pairs[p]
-                boats.update(self._pair_boats[p])
-                bad += 1
-                if len(reasons) >= _MAX_REASONS:
-                    continue
-                if status[j] == _UNSAFE:
-                    reasons.append(
-                        f"{kind} pair ({ida}, {idb}): {label} reaches clearance {value[j] * 1e3:.3f} mm "
-                        f"<= margin {self.margin * 1e3:.3f} mm at phi = ({wit[j, 0]:.4f}, {wit[j, 1]:.4f}) rad"
-                    )
-                else:
-                    reasons.append(
-                        f"{kind} pair ({ida}, {idb}): {label} not proven above margin {self.margin * 1e3:.3f} mm "
-                        f"within {self.max_evaluations} evaluations (lower bound {value[j] * 1e3:.3f} mm); "
-                        "failing closed"
-                    )
-        if bad > len(reasons):
-            reasons.append(f"... and {bad - len(reasons)} more failing pair regions")
-        return reasons, boats
-
-    def _safe_stop(self, reasons: list[str]):
-        """Choose the stop to release: ``(triple, assessment or None)``; appends to ``reasons``."""
-        period, prev_phi0, prev_amp = self._prev
-        stop = (period, prev_phi0.copy(), np.zeros(self._n))
-        try:
-            a = self._assess(stop[1], stop[2])
-        except Exception as exc:  # noqa: BLE001 — never fail open: the plain stop is still the least motion
-            reasons.append(f"the safe stop could not be checked ({type(exc).__name__}: {exc}); released unchecked")
-            return stop, None
-        if a.safe:
-            return stop, a
-        r, _ = self._failures(a)
-        reasons.append("the safe stop itself fails its check: " + "; ".join(r[:2]))
-        if np.any(prev_amp != 0.0):
-            try:
-                h = self._assess(prev_phi0, prev_amp)
-            except Exception:  # noqa: BLE001
-                h = None
-            if h is not None and h.safe:
-                reasons.append(
-                    "repeating the previous cycle's command instead (its motion passed; its boundary jump is zero)"
-                )
-                return self._prev, h
-        reasons.append("no command passes from this state; releasing the safe stop anyway (nothing moves less)")
-        return stop, a
-
-    def _repair(self, cmd, boats: set[int]):
-        """Scale the offending boats' amplitudes down; ``(triple, assessment, changes)`` or None."""
-        period, phi0, amp = cmd
-        mask = np.zeros(self._n, dtype=bool)
-        mask[list(boats)] = True
-        for _ in range(self.repair_rounds):
-            trial = np.where(mask, 0.0, amp)
-            a0 = self._assess(phi0, trial)
-            if a0.safe:
-                break
-            _, more = self._failures(a0)
-            if not more - set(np.nonzero(mask)[0].tolist()):
-                return None
-            mask[list(more)] = True
-        else:
-            return None
-        lo, best_amp, best_a = 0.0, trial, a0
-        hi = 1.0
-        for _ in range(self.repair_steps):
-            mid = 0.5 * (lo + hi)
-            trial = np.where(mask, amp * mid, amp)
-            a = self._assess(phi0, trial)
-            if a.safe:
-                lo, best_amp, best_a = mid, trial, a
-            else:
-                hi = mid
-        changes = [f"amplitudes of boats {[self._ids[k] for k in np.nonzero(mask)[0]]} scaled by {lo:.6f} "
-                   f"(largest safe common factor found by {self.repair_steps} bisection steps)"]
-        for k in np.nonzero(mask)[0]:
-            if amp[k] != best_amp[k]:
-                changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
-        return (period, phi0, best_amp), best_a, changes
-
-    def _stage_plan(self, cmd):
-        """Proven intermediate commands from the present state to ``cmd`` (see :func:`.staging.plan_stages`)."""
-        return plan_stages(self._assess, self._boundary, self._prev, self._prev_boundary, cmd, self._stage_order,
-                           self.max_stages)
-
-    def _describe_stage(self, out, target) -> list[str]:
-        changes = []
-        for k in range(self._n):
-            p, a = out[1][k], out[2][k]
-            if p != target[1][k] or a != target[2][k]:
-                changes.append(f"boat {self._ids[k]}: phi0 {target[1][k]:.6f} -> {p:.6f} rad, "
-                               f"amplitude {target[2][k]:.6f} -> {a:.6f} rad (intermediate)")
-        return changes
-
     def check(self, command: CycleCommand | Mapping) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
 
@@ -584,33 +427,6 @@ class Guard:
         else:
             d._rel = None
         return d
-
-    def _uncertain_boundaries(self, uncertain) -> list:
-        """Boundary-angle vectors (lattice order) to check from besides the current one; see ``uncertain``."""
-        if isinstance(uncertain, (dict, CycleCommand)) or not isinstance(uncertain, (list, tuple)):
-            raise TypeError(f"uncertain={uncertain!r} must be a list of commands (CycleCommand or dict)")
-        states = [self._prev_boundary]
-        for u in uncertain:
-            c = self._parse(u)
-            b = self._boundary(c[1], c[2])
-            if not any(np.array_equal(b, x) for x in states):
-                states.append(b)
-        return boundary_combinations(self.lattice.cells, self._prev_boundary, states)
-
-    def _uncertain_failures(self, phi0, amp) -> list[str]:
-        """Reasons why ``(phi0, amp)`` is not proven from one of the uncertain states ([] when it is)."""
-        saved = self._prev_boundary
-        try:
-            for vec in self._uncertain:
-                self._prev_boundary = vec
-                a = self._assess(phi0, amp)
-                if not a.safe:
-                    r, _ = self._failures(a)
-                    return ["the boats' state is uncertain (resumed from a log: each boat may be in either of the "
-                            "last two released states); from one combination: " + r[0]]
-        finally:
-            self._prev_boundary = saved
-        return []
 
     def _decide(self, command, record_input, t0) -> Decision:
         nanp = np.full(len(self.pairs), math.nan)
