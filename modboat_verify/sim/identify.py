@@ -280,7 +280,7 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     >>> round(float(log.t[-1]), 3)
     6.0
     """
-    from .simulator import _rk4_segment
+    from .plant import _rk4_segment
 
     d = design if design is not None else TailDesign.modboat()
     pl = plant if plant is not None else Plant.ideal()

@@ -236,3 +236,46 @@ class Tank:
     def to_dict(self) -> dict:
         return {"width_m": self.width_m, "length_m": self.length_m, "start_m": list(self.start_m),
                 "start_yaw_rad": self.start_yaw_rad}
+
+
+# ---------------------------------------------------------------------- dynamics
+def _rk4_segment(s, n, dt, t0, p):
+    """Integrate ``n`` fixed RK4 steps from state ``s``; returns the (n + 1, 6) states.
+
+    ``p``: (m, I, c_l, c_s, c_r, Fy0, tau0, Fx0, taux, osc_a, w2, tc) with thrust
+    ``(Fy0, tau0) * (1 - osc_a cos(w2 (t - tc)))`` and constant ``Fx0, taux``.
+    Plain floats and the math module: ~10 us a step, no compilation.
+    """
+    m, inertia, c_l, c_s, c_r, fy0, tau0, fx0, taux, osc, w2, tc = p
+    cos, sin = math.cos, math.sin
+
+    def deriv(t, x, y, th, vx, vy, om):
+        c, sn = cos(th), sin(th)
+        u = vx * c + vy * sn
+        v = -vx * sn + vy * c
+        g = 1.0 - osc * cos(w2 * (t - tc)) if osc else 1.0
+        fx = fx0 - c_s * abs(u) * u
+        fy = fy0 * g - c_l * abs(v) * v
+        tq = tau0 * g + taux - c_r * abs(om) * om
+        return vx, vy, om, (fx * c - fy * sn) / m, (fx * sn + fy * c) / m, tq / inertia
+
+    out = np.empty((n + 1, 6))
+    x, y, th, vx, vy, om = (float(v) for v in s)
+    out[0] = (x, y, th, vx, vy, om)
+    h = dt
+    for i in range(n):
+        t = t0 + i * h
+        k1 = deriv(t, x, y, th, vx, vy, om)
+        a = 0.5 * h
+        k2 = deriv(t + a, x + a * k1[0], y + a * k1[1], th + a * k1[2], vx + a * k1[3], vy + a * k1[4], om + a * k1[5])
+        k3 = deriv(t + a, x + a * k2[0], y + a * k2[1], th + a * k2[2], vx + a * k2[3], vy + a * k2[4], om + a * k2[5])
+        k4 = deriv(t + h, x + h * k3[0], y + h * k3[1], th + h * k3[2], vx + h * k3[3], vy + h * k3[4], om + h * k3[5])
+        b = h / 6.0
+        x += b * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
+        y += b * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
+        th += b * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
+        vx += b * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
+        vy += b * (k1[4] + 2 * k2[4] + 2 * k3[4] + k4[4])
+        om += b * (k1[5] + 2 * k2[5] + 2 * k3[5] + k4[5])
+        out[i + 1] = (x, y, th, vx, vy, om)
+    return out

@@ -80,11 +80,9 @@ Tank.  Optionally (:class:`Tank`) the run ends when any boat's top body
 
 from __future__ import annotations
 
-import csv
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
-from pathlib import Path
 
 import numpy as np
 
@@ -94,7 +92,8 @@ from ..model.design import TailDesign, wrap_angle
 from ..model.lattice import Lattice
 from ..model.waveform import boundary_angles
 from .monitor import ContactMonitor
-from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num
+from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num, _rk4_segment
+from .result import SimResult
 
 __all__ = ['Simulator', 'SimResult', 'Decision', 'setpoint_schedule', 'simulate', 'DEFAULT_DT', 'WAKE_MODELS']
 
@@ -168,141 +167,6 @@ def _default_guard(lattice, design, margin, transition, mode="reject"):
     from ..runtime.guard import Guard
 
     return Guard(lattice, design, margin=margin, transition=transition, mode=mode)
-
-
-# ---------------------------------------------------------------------- dynamics
-def _rk4_segment(s, n, dt, t0, p):
-    """Integrate ``n`` fixed RK4 steps from state ``s``; returns the (n + 1, 6) states.
-
-    ``p``: (m, I, c_l, c_s, c_r, Fy0, tau0, Fx0, taux, osc_a, w2, tc) with thrust
-    ``(Fy0, tau0) * (1 - osc_a cos(w2 (t - tc)))`` and constant ``Fx0, taux``.
-    Plain floats and the math module: ~10 us a step, no compilation.
-    """
-    m, inertia, c_l, c_s, c_r, fy0, tau0, fx0, taux, osc, w2, tc = p
-    cos, sin = math.cos, math.sin
-
-    def deriv(t, x, y, th, vx, vy, om):
-        c, sn = cos(th), sin(th)
-        u = vx * c + vy * sn
-        v = -vx * sn + vy * c
-        g = 1.0 - osc * cos(w2 * (t - tc)) if osc else 1.0
-        fx = fx0 - c_s * abs(u) * u
-        fy = fy0 * g - c_l * abs(v) * v
-        tq = tau0 * g + taux - c_r * abs(om) * om
-        return vx, vy, om, (fx * c - fy * sn) / m, (fx * sn + fy * c) / m, tq / inertia
-
-    out = np.empty((n + 1, 6))
-    x, y, th, vx, vy, om = (float(v) for v in s)
-    out[0] = (x, y, th, vx, vy, om)
-    h = dt
-    for i in range(n):
-        t = t0 + i * h
-        k1 = deriv(t, x, y, th, vx, vy, om)
-        a = 0.5 * h
-        k2 = deriv(t + a, x + a * k1[0], y + a * k1[1], th + a * k1[2], vx + a * k1[3], vy + a * k1[4], om + a * k1[5])
-        k3 = deriv(t + a, x + a * k2[0], y + a * k2[1], th + a * k2[2], vx + a * k2[3], vy + a * k2[4], om + a * k2[5])
-        k4 = deriv(t + h, x + h * k3[0], y + h * k3[1], th + h * k3[2], vx + h * k3[3], vy + h * k3[4], om + h * k3[5])
-        b = h / 6.0
-        x += b * (k1[0] + 2 * k2[0] + 2 * k3[0] + k4[0])
-        y += b * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
-        th += b * (k1[2] + 2 * k2[2] + 2 * k3[2] + k4[2])
-        vx += b * (k1[3] + 2 * k2[3] + 2 * k3[3] + k4[3])
-        vy += b * (k1[4] + 2 * k2[4] + 2 * k3[4] + k4[4])
-        om += b * (k1[5] + 2 * k2[5] + 2 * k3[5] + k4[5])
-        out[i + 1] = (x, y, th, vx, vy, om)
-    return out
-
-
-# ---------------------------------------------------------------------- result
-@dataclasses.dataclass
-class SimResult:
-    """Everything one run produced.
-
-    Attributes
-    ----------
-    t : ndarray (T,), s
-    state : ndarray (T, 6)
-        True ``x, y (m), theta (rad, unwrapped), vx, vy (m/s, world), omega (rad/s)`` of the COM.
-    measured : ndarray (M, 6)
-        Motion-capture samples ``x, y, theta (wrapped), surge v, sway u, omega`` at ``t_measured``.
-    t_measured : ndarray (M,), s
-    phi : ndarray (T, N), rad
-        Motor angles, boats in lattice order.
-    v_d, theta_des : ndarray (T,)
-        Set points (NaN where the loop is off).
-    decisions : list of Decision
-    contacts : list of Contact
-    monitor : dict
-        :meth:`ContactMonitor.summary`.
-    ended_by : {"time", "wall"}
-    lattice : Lattice
-    info : dict
-        Parameters of the run (JSON-ready).
-    """
-
-    t: np.ndarray
-    state: np.ndarray
-    t_measured: np.ndarray
-    measured: np.ndarray
-    phi: np.ndarray
-    v_d: np.ndarray
-    theta_des: np.ndarray
-    decisions: list
-    contacts: list
-    monitor: dict
-    ended_by: str
-    lattice: Lattice
-    info: dict
-
-    @property
-    def surge(self) -> np.ndarray:
-        """True surge velocity (m/s) along the body +y axis."""
-        th = self.state[:, 2]
-        return -self.state[:, 3] * np.sin(th) + self.state[:, 4] * np.cos(th)
-
-    @property
-    def sway(self) -> np.ndarray:
-        """True sway velocity (m/s) along the body +x axis."""
-        th = self.state[:, 2]
-        return self.state[:, 3] * np.cos(th) + self.state[:, 4] * np.sin(th)
-
-    @property
-    def interventions(self) -> list:
-        """Decisions the guard did not pass unchanged."""
-        return [d for d in self.decisions if d.verdict != "pass"]
-
-    def boat_tracks(self) -> np.ndarray:
-        """World positions of every boat centre, shape (T, N, 2), m."""
-        th = self.state[:, 2][:, None]
-        bx = np.asarray(self.lattice.x)[None, :]
-        by = np.asarray(self.lattice.y)[None, :]
-        wx = self.state[:, 0][:, None] + bx * np.cos(th) - by * np.sin(th)
-        wy = self.state[:, 1][:, None] + bx * np.sin(th) + by * np.cos(th)
-        return np.stack([wx, wy], axis=-1)
-
-    def to_npz(self, path) -> Path:
-        """Write the trajectory arrays to ``path`` (NumPy ``.npz``)."""
-        path = Path(path)
-        np.savez_compressed(
-            path, t_s=self.t, state=self.state, t_measured_s=self.t_measured, measured=self.measured,
-            phi_rad=self.phi, v_d_m_s=self.v_d, theta_des_rad=self.theta_des, boat_ids=np.array(self.lattice.ids),
-            boat_tracks_m=self.boat_tracks(),
-        )
-        return path
-
-    def to_csv(self, path) -> Path:
-        """Write one row per step: time, COM state, surge, set points, motor angles (SI units in the header)."""
-        path = Path(path)
-        with open(path, "w", newline="", encoding="utf-8") as fh:
-            w = csv.writer(fh)
-            w.writerow(["t_s", "x_m", "y_m", "theta_rad", "vx_m_s", "vy_m_s", "omega_rad_s", "surge_m_s",
-                        "sway_m_s", "v_d_m_s", "theta_des_rad"] + [f"phi_{b}_rad" for b in self.lattice.ids])
-            surge, sway = self.surge, self.sway
-            for i in range(self.t.size):
-                w.writerow([f"{self.t[i]:.6f}"] + [f"{v:.9g}" for v in self.state[i]]
-                           + [f"{surge[i]:.9g}", f"{sway[i]:.9g}", f"{self.v_d[i]:.9g}", f"{self.theta_des[i]:.9g}"]
-                           + [f"{v:.9g}" for v in self.phi[i]])
-        return path
 
 
 # ---------------------------------------------------------------------- simulator
