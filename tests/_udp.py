@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import contextlib
 import json
 import socket
 import threading
@@ -39,3 +40,36 @@ class FakeBoat:
         self._run = False
         self.t.join(1)
         self.sock.close()
+
+
+@contextlib.contextmanager
+def fake_boats(ids):
+    """One :class:`FakeBoat` per boat id, closed afterwards."""
+    bs = {i: FakeBoat() for i in ids}
+    try:
+        yield bs
+    finally:
+        for b in bs.values():
+            b.close()
+
+
+@contextlib.contextmanager
+def controller_socket(timeout=None):
+    """The controller's UDP socket on loopback (an ephemeral port)."""
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", 0))
+    s.settimeout(timeout)
+    try:
+        yield s
+    finally:
+        s.close()
+
+
+def wait_for(pred, timeout=5.0):
+    """Poll ``pred`` until it holds or ``timeout`` s pass; its last value."""
+    end = time.monotonic() + timeout
+    while time.monotonic() < end:
+        if pred():
+            return True
+        time.sleep(0.005)
+    return pred()

@@ -18,7 +18,7 @@ from modboat_verify import Lattice, TailDesign
 from modboat_verify.runtime.audit import read_audit
 from modboat_verify.runtime.guard import Guard
 from modboat_verify.runtime.proxy import GuardProxy, format_boat_message, load_boats, parse_address
-from _udp import FakeBoat  # tests/_udp.py: a boat's loopback endpoint
+from _udp import controller_socket, fake_boats, wait_for  # tests/_udp.py: loopback endpoints
 
 PI = math.pi
 LAT = Lattice.from_ascii("##\n##")  # boats 1, 2 front; 3, 4 rear
@@ -35,27 +35,14 @@ def cmd(amps, phis=None, period=1.5):
 
 @pytest.fixture
 def boats():
-    bs = {i: FakeBoat() for i in LAT.ids}
-    yield bs
-    for b in bs.values():
-        b.close()
+    with fake_boats(LAT.ids) as bs:
+        yield bs
 
 
 @pytest.fixture
 def controller():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    yield s
-    s.close()
-
-
-def wait_for(pred, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.005)
-    return pred()
+    with controller_socket() as s:
+        yield s
 
 
 #: a design whose admissible periods are short, for watchdog tests that must not wait seconds

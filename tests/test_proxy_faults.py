@@ -28,7 +28,7 @@ from modboat_verify.kernel.reference import reference_clearance, reference_error
 from modboat_verify.runtime.audit import AuditLog, read_audit, summarize
 from modboat_verify.runtime.guard import Guard
 from modboat_verify.runtime.proxy import GuardProxy
-from _udp import FakeBoat  # tests/_udp.py: a boat's loopback endpoint
+from _udp import FakeBoat, controller_socket, fake_boats, wait_for  # tests/_udp.py: loopback endpoints
 
 PI = math.pi
 LAT = Lattice.from_ascii("##\n##")  # boats 1, 2 front; 3, 4 rear
@@ -50,28 +50,14 @@ def enc(c) -> bytes:
 
 @pytest.fixture
 def boats():
-    bs = {i: FakeBoat() for i in LAT.ids}
-    yield bs
-    for b in bs.values():
-        b.close()
+    with fake_boats(LAT.ids) as bs:
+        yield bs
 
 
 @pytest.fixture
 def controller():
-    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-    s.bind(("127.0.0.1", 0))
-    s.settimeout(2.0)
-    yield s
-    s.close()
-
-
-def wait_for(pred, timeout=5.0):
-    end = time.monotonic() + timeout
-    while time.monotonic() < end:
-        if pred():
-            return True
-        time.sleep(0.005)
-    return pred()
+    with controller_socket(2.0) as s:
+        yield s
 
 
 def start(boats, tmp_path, design=None, log=None, observe=False, **kw):
