@@ -37,7 +37,7 @@ COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
 CHECKER_MODULES = ("check_proof.py", "check_outline.py", "check_audit.py")
 ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
-                   "concurrent.futures", "multiprocessing", "os", "itertools",
+                   "concurrent.futures", "concurrent.futures.process", "multiprocessing", "os", "itertools",
                    "numpy", "shapely", "modboat_verify.errors"}
 
 
@@ -498,3 +498,15 @@ def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
     res = check_proof(tmp_path / "es.json")
     assert not res.verified
     assert any(p.startswith("X:") and ("not covered" in p or "does not close" in p) for p in res.problems)
+
+
+@pytest.mark.parametrize("bracket", [[1e308, None], [True, 2.0], [0.5, 0.6], ["2", 3.0], [2.0], None])
+def test_malformed_b_brackets_are_input_errors(small, tmp_path, capsys, bracket):
+    """A certificate whose gamma_max bracket is not two ratios in range is refused (exit 2), naming the field."""
+    cj = json.loads(small.read_text())
+    next(o for o in cj["obligations"] if o["id"] == "B")["details"]["capped"]["bracket"] = bracket
+    dst = tmp_path / "m.json"
+    dst.write_text(json.dumps(cj))
+    shutil.copy(small.with_name("small.proof.npz"), tmp_path / "m.proof.npz")
+    assert main(["check-proof", str(dst)]) == 2
+    assert "details.capped.bracket" in capsys.readouterr().err

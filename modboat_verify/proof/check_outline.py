@@ -40,6 +40,8 @@ apart than ``r_max``; closer centres fall back to whole polygons).
 
 from __future__ import annotations
 
+import concurrent.futures
+import concurrent.futures.process
 import dataclasses
 import math
 
@@ -273,8 +275,11 @@ def polygon_distance(outline: OwnOutline, offset, phi_a, phi_b, *, chunk: int = 
     dx, dy = float(offset[0]), float(offset[1])
     if pool is not None and len(pa) >= 2 * _PARALLEL_MIN:
         parts = np.array_split(np.arange(len(pa)), max(2, len(pa) // _PARALLEL_MIN))
-        jobs = [pool.submit(polygon_distance, outline, (dx, dy), pa[i], pb[i], chunk=chunk) for i in parts]
-        return np.concatenate([j.result() for j in jobs])
+        try:
+            jobs = [pool.submit(polygon_distance, outline, (dx, dy), pa[i], pb[i], chunk=chunk) for i in parts]
+            return np.concatenate([j.result() for j in jobs])
+        except (concurrent.futures.process.BrokenProcessPool, RuntimeError, OSError):
+            pass  # the processes could not start or died: evaluate here
     dist = math.hypot(dx, dy)
     out = np.empty(len(pa))
     for s in range(0, len(pa), chunk):

@@ -333,6 +333,7 @@ def b_regions(d: DesignReading, case: str, g: float) -> list:
 
 
 B_CASES = ("capped", "uncapped", "uncapped_reverse")
+_RATIO_MAX = 1e6  # the largest amplitude ratio a bracket may state (the search stops at 64)
 
 
 def b_brackets(cert: dict) -> dict:
@@ -349,10 +350,12 @@ def b_brackets(cert: dict) -> dict:
         br = c.get("bracket")
         if not (isinstance(br, list) and len(br) == 2):
             raise ProofError(f"certificate B details.{case}.bracket={br!r} must be [safe end, contact end]")
+        low = 0.0 if case == "uncapped" else 1.0
         for v in br:
             if v is not None and (isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v)
-                                  or v < 0):
-                raise ProofError(f"certificate B details.{case}.bracket={br!r} must hold ratios >= 0 or null")
+                                  or not low <= v <= _RATIO_MAX):
+                raise ProofError(f"certificate B details.{case}.bracket={br!r} must hold ratios in [{low:g}, "
+                                 f"{_RATIO_MAX:g}] or null")
         w = c.get("witness_rad")
         if w is not None and not (isinstance(w, list) and len(w) == 2 and all(
                 isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x) for x in w)):
@@ -698,7 +701,10 @@ def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHEC
     finer = [own_outline(d.knots, n=n * k) for k in CHECKER_REFINE]
     pool = None
     if workers > 1 and len(arr["value"]) >= 4096:
-        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+        try:
+            pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("fork"))
+        except (OSError, ValueError, AssertionError):  # no processes here (a daemon, a sandbox): one process
+            pool = None
     try:
         return _check_obligations(cert, d, arr, meta, problems, margin, transition, float(kerr), leaf_obl,
                                   leaf_kind, own, outline, finer, pool, t0)
