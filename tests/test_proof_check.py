@@ -510,3 +510,37 @@ def test_malformed_b_brackets_are_input_errors(small, tmp_path, capsys, bracket)
     shutil.copy(small.with_name("small.proof.npz"), tmp_path / "m.proof.npz")
     assert main(["check-proof", str(dst)]) == 2
     assert "details.capped.bracket" in capsys.readouterr().err
+
+
+def test_planted_search_bug_certifies_safe_but_the_check_fails(tmp_path):
+    """The branch and bound is planted with the old seeding failure: a region it cannot seed is "safe, bound inf".
+
+    Here every column region is read that way, so a gamma of 3.2 (truly touching) certifies V; the proof's
+    writer covers the same regions with its own leaves, cannot close them, and the independent check fails.
+    """
+    import dataclasses
+
+    from modboat_verify.proof import regions as pregions
+
+    real = pregions.region_min
+
+    def planted(design, kind, vertices, **kw):
+        r = real(design, kind, vertices, **kw)
+        if kind == "vertical":
+            return dataclasses.replace(r, status="safe", lower_bound=math.inf)
+        return r
+
+    mp = pytest.MonkeyPatch()
+    mp.setattr(pregions, "region_min", planted)
+    try:
+        cert = certify(gammas=[1.0, 3.2, 1.07], configurations=["square"], named_sweep=COARSE, tol=1e-4,
+                       precision=1e-2)
+    finally:
+        mp.undo()
+    assert cert.obligation("V").holds  # the planted search says the fans at ratio 3.2 are safe
+    write_report(cert, tmp_path, stem="bug")
+    write_proof(cert, tmp_path, stem="bug")
+    res = check_proof(tmp_path / "bug.json")
+    assert not res.verified
+    assert res.obligations["V"]["status"] == "failed"
+    assert any(p.startswith("V:") and "not covered" in p for p in res.problems), res.problems
