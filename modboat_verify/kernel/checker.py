@@ -35,6 +35,7 @@ import hashlib
 import math
 import numbers
 import os
+from collections.abc import Iterable
 from pathlib import Path
 
 import numpy as np
@@ -362,7 +363,7 @@ def transition_region(start, end, transition: str = "synchronized") -> np.ndarra
     raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
 
 
-def equal_speed_corner(start, end) -> tuple[float, float]:
+def equal_speed_corner(start: Iterable[float], end: Iterable[float]) -> tuple[float, float]:
     """Where an equal-speed jump turns: both motors have moved ``min(|da|, |db|)`` rad.
 
     Both motors start together and slew at the same rate towards their
@@ -390,7 +391,7 @@ def _corner_slack(v: float) -> float:
     return 4.0 * max(abs(v), 8.0) * 2.0**-52
 
 
-def transition_path(start, end, transition: str = "synchronized") -> list[np.ndarray]:
+def transition_path(start: Iterable[float], end: Iterable[float], transition: str = "synchronized") -> list[np.ndarray]:
     """Convex regions that together contain every angle a cycle-boundary jump visits.
 
     Parameters

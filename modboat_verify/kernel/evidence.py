@@ -25,10 +25,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .clearance import _check_design, _check_margin, kernel_error_bound, signed_clearance
+
+if TYPE_CHECKING:  # annotations only
+    from ..model.design import TailDesign
 
 __all__ = ["Cover", "cover_region", "DEFAULT_ALLOWANCE", "region_geometry"]
 
@@ -127,8 +132,8 @@ def _split(boxes: np.ndarray) -> np.ndarray:
     return np.vstack(out) if out else np.zeros((0, 4))
 
 
-def cover_region(design, pair, vertices, *, margin: float = 0.0, allowance: float = DEFAULT_ALLOWANCE,
-                 max_evaluations: int = 2_000_000) -> Cover:
+def cover_region(design: TailDesign | None, pair: str | tuple[float, float], vertices: ArrayLike, *,
+                 margin: float = 0.0, allowance: float = DEFAULT_ALLOWANCE, max_evaluations: int = 2_000_000) -> Cover:
     """Cover a convex region of motor angles with leaves closed by kernel samples.
 
     Parameters

@@ -20,10 +20,15 @@ import difflib
 import json
 import math
 from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from ..errors import CommandError
+
+if TYPE_CHECKING:  # annotations only
+    from .design import TailDesign
+    from .lattice import Lattice
 
 __all__ = ['BoatCommand', 'CycleCommand', 'check_command', 'check_phi0', 'screen_input', 'PHI0_TOLERANCE',
            'MAX_INPUT_DEPTH', 'MAX_INPUT_NODES']
@@ -141,7 +146,7 @@ def _short(value, limit: int = 80) -> str:
     return text if len(text) <= limit else text[: limit - 3] + "..."
 
 
-def screen_input(value, *, max_depth: int = MAX_INPUT_DEPTH, max_nodes: int = MAX_INPUT_NODES):
+def screen_input(value: object, *, max_depth: int = MAX_INPUT_DEPTH, max_nodes: int = MAX_INPUT_NODES) -> str | None:
     """Why ``value`` lies outside the domain of command input, or None when it lies inside.
 
     The walk is iterative and bounded (it never recurses and visits at most
@@ -313,7 +318,8 @@ class CycleCommand:
 
     # ------------------------------------------------------------------ construction
     @classmethod
-    def from_arrays(cls, ids, phi0, amplitudes, period_s: float) -> "CycleCommand":
+    def from_arrays(cls, ids: Iterable[int], phi0: Iterable[float], amplitudes: Iterable[float],
+                    period_s: float) -> "CycleCommand":
         """Build from parallel sequences of ids, centrelines (rad) and amplitudes (rad)."""
         ids = list(ids)
         phi0 = list(phi0)
@@ -358,7 +364,8 @@ class CycleCommand:
         return cls(period_s, tuple(boats))
 
     @classmethod
-    def from_dict(cls, data, *, design=None, lattice=None) -> "CycleCommand":
+    def from_dict(cls, data: Mapping[str, Any], *, design: TailDesign | None = None,
+                  lattice: Lattice | None = None) -> "CycleCommand":
         """Parse and validate the JSON-ready form.
 
         Parameters
@@ -403,7 +410,8 @@ class CycleCommand:
         return check_command(cmd, design=design, lattice=lattice)
 
     @classmethod
-    def from_json(cls, text, *, design=None, lattice=None) -> "CycleCommand":
+    def from_json(cls, text: str | bytes | bytearray, *, design: TailDesign | None = None,
+                  lattice: Lattice | None = None) -> "CycleCommand":
         """Parse a JSON command; see :meth:`from_dict`.
 
         ``NaN`` and ``Infinity`` literals parse but are rejected as non-finite.
@@ -425,12 +433,13 @@ class CycleCommand:
     def to_dict(self) -> dict:
         return {"period_s": self.period_s, "boats": [b.to_dict() for b in self.boats]}
 
-    def to_json(self, **kwargs) -> str:
+    def to_json(self, **kwargs: Any) -> str:
         """JSON text; floats round-trip exactly (``repr`` precision), non-finite never occurs."""
         return json.dumps(self.to_dict(), allow_nan=False, **kwargs)
 
 
-def check_command(command: CycleCommand, *, design=None, lattice=None) -> CycleCommand:
+def check_command(command: CycleCommand, *, design: TailDesign | None = None,
+                  lattice: Lattice | None = None) -> CycleCommand:
     """Check a command against a design's amplitude cap and a lattice's boats; return it.
 
     Parameters

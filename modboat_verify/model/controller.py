@@ -33,8 +33,10 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from typing import TypedDict, Unpack
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import ControlError
 from .allocation import DragCoefficients, allocate, drag_coefficients
@@ -42,7 +44,7 @@ from .command import BoatCommand, CycleCommand
 from .design import TailDesign, wrap_angle
 from .lattice import Lattice
 
-__all__ = ['Observation', 'Setpoint', 'CollectiveController', 'WAKE_RULES', 'WAKE_DIRECTIONS', 'wake_ks', 'amplitudes_for_forces', 'command_for_forces', 'command_for_wrench', 'inverse_thrust']
+__all__ = ['Observation', 'Setpoint', 'CollectiveController', 'WAKE_RULES', 'WAKE_DIRECTIONS', 'wake_ks', 'amplitudes_for_forces', 'command_for_forces', 'command_for_wrench', 'inverse_thrust', 'WakeRules']
 
 WAKE_RULES = ("amplitude", "thrust", "none")
 WAKE_DIRECTIONS = ("forward", "travel")
@@ -138,10 +140,18 @@ def wake_ks(lattice: Lattice, phi0, *, wake_direction: str = "forward") -> np.nd
     return k
 
 
+class WakeRules(TypedDict, total=False):
+    """The keyword arguments of :func:`amplitudes_for_forces`, as ``**rules`` passes them on."""
+
+    wake_rule: str
+    wake_direction: str
+    zero_force_n: float
+
+
 def amplitudes_for_forces(
     lattice: Lattice,
     design: TailDesign,
-    forces,
+    forces: ArrayLike,
     *,
     wake_rule: str = "amplitude",
     wake_direction: str = "forward",
@@ -210,7 +220,8 @@ def amplitudes_for_forces(
     return phi0, amp
 
 
-def command_for_forces(lattice: Lattice, design: TailDesign, forces, **rules) -> CycleCommand:
+def command_for_forces(lattice: Lattice, design: TailDesign, forces: ArrayLike,
+                       **rules: Unpack[WakeRules]) -> CycleCommand:
     """A :class:`CycleCommand` (boats in lattice order, the design's period) for module forces.
 
     ``rules`` are the keyword arguments of :func:`amplitudes_for_forces`.
@@ -220,7 +231,8 @@ def command_for_forces(lattice: Lattice, design: TailDesign, forces, **rules) ->
     return CycleCommand(design.period_s, boats)
 
 
-def command_for_wrench(lattice: Lattice, design: TailDesign, wrench, **rules) -> CycleCommand:
+def command_for_wrench(lattice: Lattice, design: TailDesign, wrench: ArrayLike,
+                       **rules: Unpack[WakeRules]) -> CycleCommand:
     """Wrench ``(F N, tau N m)`` → :func:`allocate` → :func:`command_for_forces`; for sweeps and fuzzers.
 
     Examples

@@ -125,7 +125,7 @@ ASSUMED_MOTOR_MODEL = "independent"
 _MOTOR_KEYS = {"model", "slew_rate_rad_per_s"}
 
 
-def check_motor_model(model, field: str = "motor_model") -> str:
+def check_motor_model(model: object, field: str = "motor_model") -> str:
     """The motor model name, checked against :data:`MOTOR_MODELS`.
 
     Raises
@@ -457,7 +457,7 @@ class TailDesign:
         data.update(sections)
         return cls.from_dict(data, name=name)
 
-    def replace(self, **changes) -> "TailDesign":
+    def replace(self, **changes: dict[str, Any] | None) -> "TailDesign":
         """A copy with some section values changed, re-validated (keys as in the design file).
 
         ``changes`` maps section names to dicts, e.g.

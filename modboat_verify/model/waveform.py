@@ -20,13 +20,14 @@ excursion), not wrapped to (-pi, pi].
 from __future__ import annotations
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from .command import CycleCommand
 
 __all__ = ['motor_angles', 'boundary_angles', 'check_cycle_time']
 
 
-def check_cycle_time(t, period_s: float) -> np.ndarray:
+def check_cycle_time(t: ArrayLike, period_s: float) -> np.ndarray:
     """Validate times within one cycle, ``0 <= t <= period_s``; return them as a float array.
 
     Raises
@@ -43,7 +44,7 @@ def check_cycle_time(t, period_s: float) -> np.ndarray:
     return arr
 
 
-def motor_angles(command: CycleCommand, t) -> np.ndarray:
+def motor_angles(command: CycleCommand, t: ArrayLike) -> np.ndarray:
     """Motor angles ``phi_i(t)`` of every boat within one cycle.
 
     Parameters

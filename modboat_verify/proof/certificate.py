@@ -5,12 +5,16 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from .._version import __version__
 from ..kernel.clearance import kernel_error_bound
 from ..model.design import TailDesign
+
+if TYPE_CHECKING:  # annotations only
+    from .results import ObligationResult
 
 __all__ = ['Certificate', 'SCHEMA_VERSION', 'format_summary', 'certificate_schema']
 
@@ -90,7 +94,7 @@ class Certificate:
             return {}
         return {m: {k: v for k, v in r.items() if k != "cases"} for m, r in models.items()}
 
-    def obligation(self, oid: str):
+    def obligation(self, oid: str) -> ObligationResult:
         """The :class:`~modboat_verify.obligations.ObligationResult` with this id."""
         for o in self.obligations:
             if o.id == oid:

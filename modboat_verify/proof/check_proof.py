@@ -607,7 +607,8 @@ class ProofCheck:
         return "\n".join(lines)
 
 
-def check_proof(certificate_json, *, proof=None, design_file=None, n: int = CHECKER_N,
+def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.PathLike[str] | None = None,
+                design_file: str | os.PathLike[str] | None = None, n: int = CHECKER_N,
                 workers: int | None = None) -> ProofCheck:
     """Re-check ``DIR/STEM.json`` against ``DIR/STEM.proof.npz`` with the independent checker.
 

@@ -24,7 +24,10 @@ error (check-proof refines its polygons for the leaves that need it).
 from __future__ import annotations
 
 import json
+import os
+from collections.abc import Callable
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -35,6 +38,9 @@ from ..kernel.evidence import DEFAULT_ALLOWANCE, cover_region
 from ..model.design import TailDesign
 from .regions import (_PI, _hull, _ratio_cases, column_regions, horizontal_regions, transition_regions,
                       wedge_region)
+
+if TYPE_CHECKING:  # annotations only
+    from .certificate import Certificate
 
 __all__ = ["PROOF_FORMAT", "PROVED_OBLIGATIONS", "ALLOWANCE_TIERS", "proof_regions", "build_proof", "write_proof",
            "proof_path"]
@@ -130,7 +136,8 @@ def _diagonal_regions(design: TailDesign) -> list[dict]:
             for k in ("diagonal-right", "diagonal-left")]
 
 
-def build_proof(cert, *, allowance: float = DEFAULT_ALLOWANCE, progress=None) -> tuple[dict, dict]:
+def build_proof(cert: Certificate, *, allowance: float = DEFAULT_ALLOWANCE,
+                progress: Callable[[str], None] | None = None) -> tuple[dict, dict]:
     """Leaf evidence for a certificate: ``(meta, arrays)``.
 
     Parameters
@@ -230,14 +237,14 @@ def build_proof(cert, *, allowance: float = DEFAULT_ALLOWANCE, progress=None) ->
     return meta, arrays
 
 
-def proof_path(certificate_json) -> Path:
+def proof_path(certificate_json: str | os.PathLike[str]) -> Path:
     """``DIR/STEM.proof.npz`` for ``DIR/STEM.json`` (``DIR/certificate.proof.npz`` for ``certificate.json``)."""
     p = Path(certificate_json)
     return p.with_name(p.name[:-5] + ".proof.npz" if p.name.endswith(".json") else p.name + ".proof.npz")
 
 
-def write_proof(cert, out_dir, *, stem: str | None = None, allowance: float = DEFAULT_ALLOWANCE,
-                progress=None) -> Path:
+def write_proof(cert: Certificate, out_dir: str | os.PathLike[str], *, stem: str | None = None,
+                allowance: float = DEFAULT_ALLOWANCE, progress: Callable[[str], None] | None = None) -> Path:
     """Write ``STEM.proof.npz`` (``certificate.proof.npz`` without a stem) next to the certificate JSON.
 
     Returns

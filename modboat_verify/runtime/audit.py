@@ -44,6 +44,7 @@ import json
 import math
 import os
 import time
+from collections.abc import Callable
 from pathlib import Path
 
 from ..errors import ModboatVerifyError
@@ -115,6 +116,9 @@ class AuditLog:
     fsync : bool
         ``fsync(2)`` after every record (default).  Without it a killed process
         still loses nothing, but a power cut may.
+    writer : callable, optional
+        Writes like ``os.write(fd, data) -> int`` (the default), e.g. a
+        stand-in for a disk that fills up.
 
     Raises
     ------
@@ -131,7 +135,8 @@ class AuditLog:
     ['event', 'close']
     """
 
-    def __init__(self, path, *, fsync: bool = True, writer=None):
+    def __init__(self, path: str | os.PathLike[str], *, fsync: bool = True,
+                 writer: Callable[[int, memoryview], int] | None = None) -> None:
         if not isinstance(fsync, bool):
             raise TypeError(f"fsync={fsync!r} must be True or False")
         if writer is not None and not callable(writer):

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable, Sequence
 
 import numpy as np
 
@@ -19,6 +20,9 @@ MODES = ("reject", "repair")
 _SAFE = _region.SAFE
 _UNSAFE = _region.UNSAFE
 _MAX_REASONS = 8  # failing regions listed by name; the rest are counted
+
+#: a command as the guard holds it: ``(period_s, phi0, amplitude)``, the arrays in lattice order
+_Triple = tuple[float, np.ndarray, np.ndarray]
 
 
 class Decision:
@@ -62,8 +66,10 @@ class Decision:
         "observe", "input", "_out", "_rel", "_ids", "_cmd_dict", "_rel_dict", "origin",
     )
 
-    def __init__(self, *, verdict, reasons, changes, pairs, ids, out, rel, cycle_clear, trans_clear,
-                 in_cycle, in_trans, check_time_s, cycle, observe, input, origin="controller"):
+    def __init__(self, *, verdict: str, reasons: Iterable[str], changes: Iterable[str],
+                 pairs: Sequence[tuple[str, int, int]], ids: Sequence[int], out: _Triple, rel: _Triple | None,
+                 cycle_clear: np.ndarray, trans_clear: np.ndarray, in_cycle: np.ndarray, in_trans: np.ndarray,
+                 check_time_s: float, cycle: int, observe: bool, input: object, origin: str = "controller") -> None:
         self.verdict = verdict
         self.reasons = tuple(reasons)
         self.changes = tuple(changes)

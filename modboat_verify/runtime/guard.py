@@ -80,9 +80,11 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 import time
 import traceback
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -178,16 +180,16 @@ class Guard(Remedies):
 
     def __init__(
         self,
-        lattice,
-        design=None,
+        lattice: Lattice,
+        design: TailDesign | None = None,
         *,
         margin: float = 0.0,
         transition: str | None = None,
         mode: str = "reject",
-        audit_log=None,
+        audit_log: AuditLog | str | os.PathLike[str] | None = None,
         observe: bool = False,
-        initial=None,
-        uncertain=(),
+        initial: CycleCommand | Mapping[str, Any] | None = None,
+        uncertain: Sequence[CycleCommand | Mapping[str, Any]] = (),
         report_tol: float = 5e-3,
         max_evaluations: int = 20_000,
         repair_steps: int = 12,
@@ -196,7 +198,7 @@ class Guard(Remedies):
         field_n: int = 1024,
         cell_rad: float | None = 2.0**-5,
         proofs: bool = False,
-    ):
+    ) -> None:
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
         if design is None:
@@ -559,7 +561,7 @@ class Guard(Remedies):
         return s
 
     # ------------------------------------------------------------------ lifetime
-    def event(self, event: str, *, sync: bool = True, **detail) -> None:
+    def event(self, event: str, *, sync: bool = True, **detail: object) -> None:
         """Append a non-decision record (dropped datagrams, the watchdog) to the audit log, if any.
 
         Never raises for a full disk: the record is kept and written later

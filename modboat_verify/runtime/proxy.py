@@ -74,6 +74,8 @@ import sys
 import threading
 import time
 import traceback
+from collections.abc import Callable, Iterable, Mapping
+from typing import TYPE_CHECKING
 
 from ._proxy_io import (
     AllowList,
@@ -84,6 +86,10 @@ from ._proxy_io import (
     parse_address,
     stop_messages,
 )
+
+if TYPE_CHECKING:  # annotations only
+    from .decision import Decision
+    from .guard import Guard
 
 __all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter', 'AllowList', 'GuardProxy',
            'DEFAULT_MAX_BYTES', 'stop_messages']
@@ -171,10 +177,12 @@ class GuardProxy:
     '127.0.0.1'
     """
 
-    def __init__(self, guard, boats, *, listen=("127.0.0.1", 0), allow=("127.0.0.1",), watchdog_periods=3.0,
-                 max_bytes: int = DEFAULT_MAX_BYTES, formatter=format_boat_message, freshness_s=None,
+    def __init__(self, guard: Guard, boats: Mapping[int, tuple[str, int]], *,
+                 listen: tuple[str, int] = ("127.0.0.1", 0), allow: str | Iterable[str] = ("127.0.0.1",),
+                 watchdog_periods: float = 3.0, max_bytes: int = DEFAULT_MAX_BYTES,
+                 formatter: Callable[..., bytes] = format_boat_message, freshness_s: float | None = None,
                  reply: bool = False, summary_interval_s: float = 1.0, session: str | None = None,
-                 max_drain: int = 4096):
+                 max_drain: int = 4096) -> None:
         missing = sorted(set(guard.lattice.ids) - set(boats))
         if missing:
             raise ValueError(f"boats has no address for boats {missing}")
@@ -385,7 +393,7 @@ class GuardProxy:
         else:
             log.warning("cycle %d %s: %s", d.cycle, d.verdict, "; ".join(r[:200] for r in d.reasons[:2]))
 
-    def handle(self, data: bytes, sender) -> object:
+    def handle(self, data: bytes, sender: tuple[str, int]) -> Decision | None:
         """Process one datagram on its own (no queue); returns the Decision, or None when it was dropped."""
         self.stats["received"] += 1
         obj = self._screen(data, sender)
@@ -440,7 +448,8 @@ class GuardProxy:
         except OSError:
             pass
 
-    def serve(self, *, install_signals: bool = False, ready=None, start_stop: bool = False) -> None:
+    def serve(self, *, install_signals: bool = False, ready: Callable[[], object] | None = None,
+              start_stop: bool = False) -> None:
         """Run until :meth:`shutdown` (or SIGINT/SIGTERM with ``install_signals``).
 
         With ``start_stop`` the guard's safe stop is released first (a
@@ -532,7 +541,7 @@ class GuardProxy:
     def __exit__(self, *exc) -> None:
         self.close()
 
-    def run_in_thread(self, **serve_kwargs) -> threading.Thread:
+    def run_in_thread(self, **serve_kwargs: bool | Callable[[], object] | None) -> threading.Thread:
         """Start :meth:`serve` in a daemon thread (for tests and embedding); returns the thread."""
         ev = threading.Event()
         t = threading.Thread(target=self.serve, kwargs={"ready": ev.set, **serve_kwargs}, daemon=True,

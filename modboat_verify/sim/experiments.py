@@ -34,11 +34,15 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import os
 import time
+from collections.abc import Callable, Iterable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
-from ..model.allocation import drag_coefficients
+from ..model.allocation import DragCoefficients, drag_coefficients
 from ..model.controller import CollectiveController, Setpoint
 from ..model.design import TailDesign, wrap_angle
 from ..model.lattice import Lattice
@@ -233,7 +237,7 @@ def run_metrics(result: SimResult, protocol: str, step: float, *, turn_at_s: flo
 
 
 def run_protocol(
-    config,
+    config: str | os.PathLike[str] | Lattice,
     protocol: str,
     step: float,
     *,
@@ -242,12 +246,12 @@ def run_protocol(
     seed: int = 0,
     plant: Plant | None = None,
     mocap: MotionCapture | None = None,
-    drag=None,
+    drag: DragCoefficients | None = None,
     repeat: int = 0,
     keep_result: bool = False,
     wake_rule: str = "amplitude",
-    initial_offset=None,
-    **sim_kwargs,
+    initial_offset: ArrayLike | None = None,
+    **sim_kwargs: Any,
 ) -> ExperimentRun:
     """Run one protocol on one configuration and compute its metrics.
 
@@ -303,13 +307,13 @@ def run_experiments(
     *,
     repeats: int = 5,
     seed: int = 0,
-    configs=PAPER_CONFIGS,
+    configs: Iterable[str] = PAPER_CONFIGS,
     design: TailDesign | None = None,
     plant: Plant | None = None,
     mocap: MotionCapture | None = None,
     variants: bool = True,
-    progress=None,
-    on_run=None,
+    progress: Callable[[str], None] | None = None,
+    on_run: Callable[[int, int], None] | None = None,
     vary: bool = True,
 ) -> dict:
     """The paper's whole protocol, with repeats and seeded noise, and the tables.

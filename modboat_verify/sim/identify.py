@@ -38,6 +38,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -145,8 +146,9 @@ def _window(log, s, start_s, end_s):
     return i0, i1
 
 
-def fit_drag(logs, lattice: Lattice, *, motion: str = "auto", start_s=None, end_s=None,
-             confidence: float = 0.95, added_inertia: float = 0.0) -> DragFit:
+def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: str = "auto",
+             start_s: float | None = None, end_s: float | None = None, confidence: float = 0.95,
+             added_inertia: float = 0.0) -> DragFit:
     """Fit ``C_L`` or ``C_R`` to one or more impulse responses of one raft (the paper's procedure).
 
     Parameters
@@ -418,8 +420,8 @@ def _alpha_point(case, amp, thr, ks):
     return float(c1), float(a0), slopes, alpha
 
 
-def fit_alpha(table: ThrustTable, *, amplitude_range=None, confidence: float = 0.95, resamples: int = 2000,
-              seed: int = 0) -> AlphaFit:
+def fit_alpha(table: ThrustTable, *, amplitude_range: Iterable[float] | None = None, confidence: float = 0.95,
+              resamples: int = 2000, seed: int = 0) -> AlphaFit:
     """The paper's findAlpha: ``alpha(k) = (m_k - m_(k-1)) / m0`` from thrust-stand lines sharing an x-intercept.
 
     Parameters

@@ -26,6 +26,7 @@ from __future__ import annotations
 import csv
 import dataclasses
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -154,7 +155,7 @@ def _float(p, lineno, col, cell) -> float:
     return v
 
 
-def read_mocap_csv(path) -> MocapLog:
+def read_mocap_csv(path: str | os.PathLike[str]) -> MocapLog:
     """Read a motion-capture log (``t_s,x_m,y_m,yaw_rad``, extra columns ignored).
 
     Raises
@@ -200,7 +201,7 @@ def write_mocap_csv(path, t, x, y, yaw, *, comment: str = "") -> Path:
     return p
 
 
-def read_thrust_csv(path) -> ThrustTable:
+def read_thrust_csv(path: str | os.PathLike[str]) -> ThrustTable:
     """Read a thrust-stand table (``case,amplitude_rad,thrust_n``, extra columns ignored).
 
     Raises

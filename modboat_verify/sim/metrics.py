@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 __all__ = ['rise_time', 'settle_time', 'rms_after', 'iqr']
 
@@ -34,7 +35,8 @@ def _first_crossing(t, y, level, rising) -> float:
     return float(t[i - 1] + f * (t[i] - t[i - 1]))
 
 
-def rise_time(t, y, y_start: float, y_final: float, *, lo: float = 0.3, hi: float = 0.9, t_from: float = 0.0) -> float:
+def rise_time(t: ArrayLike, y: ArrayLike, y_start: float, y_final: float, *, lo: float = 0.3, hi: float = 0.9,
+              t_from: float = 0.0) -> float:
     """Rise time (s) from ``lo`` to ``hi`` of a step from ``y_start`` to ``y_final`` (paper: 0.3 to 0.9).
 
     Parameters
@@ -99,7 +101,7 @@ def settle_time(t, y, y_start: float, y_final: float, *, fraction: float = 0.9, 
     return _first_crossing(t[keep], y[keep], y_start + fraction * step, step > 0)
 
 
-def rms_after(t, err, t_from: float, t_to: float = math.inf) -> float:
+def rms_after(t: ArrayLike, err: ArrayLike, t_from: float, t_to: float = math.inf) -> float:
     """Root mean square of ``err`` over the samples with ``t_from <= t < t_to``; NaN if none or ``t_from`` is NaN.
 
     Examples

@@ -30,11 +30,17 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable
+from typing import TYPE_CHECKING
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..kernel.clearance import _check_design, _check_margin, signed_clearance
 from ..model.lattice import Lattice
+
+if TYPE_CHECKING:  # annotations only
+    from ..model.design import TailDesign
 
 __all__ = ['Contact', 'ContactMonitor']
 
@@ -124,7 +130,8 @@ class ContactMonitor:
     ([], 2)
     """
 
-    def __init__(self, lattice: Lattice, design=None, *, margin: float = 0.0, refine_levels: int = 6) -> None:
+    def __init__(self, lattice: Lattice, design: TailDesign | None = None, *, margin: float = 0.0,
+                 refine_levels: int = 6) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={lattice!r} must be a Lattice")
         if isinstance(refine_levels, bool) or not isinstance(refine_levels, int) or not 0 <= refine_levels <= 30:
@@ -187,7 +194,8 @@ class ContactMonitor:
             raise ValueError(f"t[0]={t[0]!r} s is before the last observed sample {self._last_t!r} s")
         return t, phi
 
-    def observe(self, t, phi, *, rates=None, angles_at=None) -> None:
+    def observe(self, t: ArrayLike, phi: ArrayLike, *, rates: ArrayLike | None = None,
+                angles_at: Callable[[np.ndarray], ArrayLike] | None = None) -> None:
         """Evaluate every pair at each sample and record contacts.
 
         Parameters

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+from collections.abc import Callable, Iterable, Mapping, Sequence
 
 import numpy as np
 
@@ -59,9 +60,11 @@ MOTOR_CASES = (
 )
 
 
-def motor_study(configs=("L", "T", "square", "4LT", "4LW", "P"), protocols=PROTOCOLS, *, seeds=(0, 1),
-                cases=MOTOR_CASES, design: TailDesign | None = None, slew_rate_rad_per_s: float = 10.0,
-                seconds: dict | None = None, progress=None) -> list[dict]:
+def motor_study(configs: Sequence[str] = ("L", "T", "square", "4LT", "4LW", "P"),
+                protocols: Sequence[str] = PROTOCOLS, *, seeds: Sequence[int] = (0, 1),
+                cases: Iterable[MotorCase] = MOTOR_CASES, design: TailDesign | None = None,
+                slew_rate_rad_per_s: float = 10.0, seconds: Mapping[str, float] | None = None,
+                progress: Callable[[str], None] | None = None) -> list[dict]:
     """Run every case on every configuration, protocol and seed; one summary row per case.
 
     Parameters

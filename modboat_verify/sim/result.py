@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import csv
 import dataclasses
+import os
 from pathlib import Path
 
 import numpy as np
@@ -79,7 +80,7 @@ class SimResult:
         wy = self.state[:, 1][:, None] + bx * np.sin(th) + by * np.cos(th)
         return np.stack([wx, wy], axis=-1)
 
-    def to_npz(self, path) -> Path:
+    def to_npz(self, path: str | os.PathLike[str]) -> Path:
         """Write the trajectory arrays to ``path`` (NumPy ``.npz``)."""
         path = Path(path)
         np.savez_compressed(
@@ -89,7 +90,7 @@ class SimResult:
         )
         return path
 
-    def to_csv(self, path) -> Path:
+    def to_csv(self, path: str | os.PathLike[str]) -> Path:
         """Write one row per step: time, COM state, surge, set points, motor angles (SI units in the header)."""
         path = Path(path)
         with open(path, "w", newline="", encoding="utf-8") as fh:

@@ -83,8 +83,10 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Sequence
+from typing import Any, Protocol
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..model.command import CycleCommand
 from ..model.controller import CollectiveController, Observation, Setpoint
@@ -95,7 +97,8 @@ from .monitor import ContactMonitor
 from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num, _rk4_segment
 from .result import SimResult
 
-__all__ = ['Simulator', 'SimResult', 'Decision', 'setpoint_schedule', 'simulate', 'DEFAULT_DT', 'WAKE_MODELS']
+__all__ = ['Simulator', 'SimResult', 'Decision', 'CommandGuard', 'setpoint_schedule', 'simulate', 'DEFAULT_DT',
+           'WAKE_MODELS']
 
 #: The integrator's default fixed step (s): one motion-capture frame at 120 Hz.
 DEFAULT_DT = 1.0 / 120.0
@@ -115,6 +118,18 @@ class Decision:
 
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+class CommandGuard(Protocol):
+    """What :class:`Simulator` asks of a guard (a :class:`~modboat_verify.runtime.guard.Guard` or a stand-in).
+
+    ``check(command)`` answers with a decision that has ``verdict``,
+    ``command`` (what to apply: a :class:`CycleCommand` or its dict form) and
+    ``reasons`` or ``reason``.  A ``transition`` attribute, when the guard has
+    one, is the motor model the simulator follows.
+    """
+
+    def check(self, command: CycleCommand, /) -> Any: ...
 
 
 def setpoint_schedule(steps: Sequence) -> Callable[[float], Setpoint]:
@@ -181,7 +196,7 @@ class Simulator:
         Default the paper's.
     controller : CollectiveController, optional
         Default ``CollectiveController(lattice, design)``.
-    guard : object with ``check(command) -> decision``, optional
+    guard : object with ``check(command) -> decision`` (:class:`CommandGuard`), optional
         Default ``Guard(lattice, design, margin=margin, transition=transition,
         mode="reject")``.  Its ``transition`` attribute, when present, is the
         motor model the simulator follows.
@@ -221,7 +236,7 @@ class Simulator:
         design: TailDesign | None = None,
         *,
         controller: CollectiveController | None = None,
-        guard=None,
+        guard: CommandGuard | None = None,
         plant: Plant | None = None,
         mocap: MotionCapture | None = None,
         tank: Tank | None = None,
@@ -329,7 +344,8 @@ class Simulator:
         return int(rows[0]) if rows.size else None
 
     # -------------------------------------------------------------- run
-    def run(self, setpoints, seconds: float, *, initial_offset=None) -> SimResult:
+    def run(self, setpoints: Setpoint | Callable[[float], Setpoint], seconds: float, *,
+            initial_offset: ArrayLike | None = None) -> SimResult:
         """Run the loop for ``seconds`` of simulated time (or until a wall).
 
         Parameters
@@ -567,7 +583,8 @@ class Simulator:
         return n, angles, rates, fx, tq
 
 
-def simulate(lattice, setpoints, seconds: float, **kwargs) -> SimResult:
+def simulate(lattice: Lattice, setpoints: Setpoint | Callable[[float], Setpoint], seconds: float,
+             **kwargs: Any) -> SimResult:
     """``Simulator(lattice, **kwargs).run(setpoints, seconds)`` in one call.
 
     Examples
