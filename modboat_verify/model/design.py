@@ -125,7 +125,7 @@ ASSUMED_MOTOR_MODEL = "independent"
 _MOTOR_KEYS = {"model", "slew_rate_rad_per_s"}
 
 
-def check_motor_model(model: object, field: str = "motor_model") -> str:
+def check_motor_model(model: str, field: str = "motor_model") -> str:
     """The motor model name, checked against :data:`MOTOR_MODELS`.
 
     Raises
@@ -463,7 +463,7 @@ class TailDesign:
         ``changes`` maps section names to dicts, e.g.
         ``design.replace(wake={"gamma": [1.0, 2.1, 1.07]})``.
         """
-        data = self.to_sections()
+        data: dict[str, Any] = self.to_sections()
         for s, vals in changes.items():
             if s == "motors":
                 data["motors"] = dict(vals) if isinstance(vals, dict) else vals

@@ -19,6 +19,7 @@ up to a size.
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Iterable, Iterator
 from importlib import resources
 from pathlib import Path
@@ -354,7 +355,7 @@ class Lattice:
         return cls(cells, ids=ids if ids is not None else file_ids, design=design, name=name)
 
     @classmethod
-    def from_file(cls, path_or_name: str | Path, *, design: TailDesign | None = None) -> "Lattice":
+    def from_file(cls, path_or_name: str | os.PathLike[str], *, design: TailDesign | None = None) -> "Lattice":
         """Read a configuration file, or one of the embedded configurations by name.
 
         Parameters

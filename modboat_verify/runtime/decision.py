@@ -85,10 +85,10 @@ class Decision:
         self.cycle = cycle
         self.observe = observe
         self.input = input
-        self.logged = None
+        self.logged: bool | None = None
         self.origin = origin
-        self._cmd_dict = None
-        self._rel_dict = None
+        self._cmd_dict: dict | None = None
+        self._rel_dict: dict | None = None
 
     @staticmethod
     def _as_dict(ids, triple) -> dict:

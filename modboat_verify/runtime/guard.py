@@ -281,6 +281,7 @@ class Guard(Remedies):
         self._cycle = 0
         self._own_log = False
         self.proofs = check_proofs_flag(proofs)
+        self.audit_log: AuditLog | None
         if audit_log is None or isinstance(audit_log, AuditLog):
             self.audit_log = audit_log
         else:

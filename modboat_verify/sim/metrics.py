@@ -11,7 +11,7 @@ __all__ = ['rise_time', 'settle_time', 'rms_after', 'iqr']
 
 
 # ---------------------------------------------------------------------- metrics
-def _series(t, y):
+def _series(t: ArrayLike, y: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
     t = np.asarray(t, dtype=float)
     y = np.asarray(y, dtype=float)
     if t.ndim != 1 or y.shape != t.shape:

@@ -177,7 +177,7 @@ class ContactMonitor:
             out[kind] = np.asarray(c).reshape(phi.shape[0], ia.size)
         return out
 
-    def _check_inputs(self, t, phi):
+    def _check_inputs(self, t: ArrayLike, phi: ArrayLike) -> tuple[np.ndarray, np.ndarray]:
         t = np.asarray(t, dtype=float)
         phi = np.asarray(phi, dtype=float)
         if t.ndim != 1:

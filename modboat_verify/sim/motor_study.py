@@ -15,6 +15,7 @@ from __future__ import annotations
 import dataclasses
 import math
 from collections.abc import Callable, Iterable, Mapping, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -100,7 +101,7 @@ def motor_study(configs: Sequence[str] = ("L", "T", "square", "4LT", "4LW", "P")
     rows = []
     for ci, case in enumerate(cases):
         gd = d.replace(motors={"model": case.guard_model, "slew_rate_rad_per_s": float(slew_rate_rad_per_s)})
-        row = {"case": case.name, "plant_motors": case.plant_motors, "guard_model": case.guard_model,
+        row: dict[str, Any] = {"case": case.name, "plant_motors": case.plant_motors, "guard_model": case.guard_model,
                "guard_mode": case.guard_mode, "runs": 0, "contacts": 0, "runs_with_contact": 0, "staged_cycles": 0,
                "other_interventions": 0, "decisions": 0, "rise_s": {p: [] for p in protocols}, "rise_cost_s": []}
         for name in configs:
