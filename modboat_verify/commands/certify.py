@@ -12,7 +12,10 @@ from pathlib import Path
 
 from ._options import add_figure_options, add_quiet, progress_bar
 
-__all__ = ["register", "run"]
+__all__ = ["register", "run", "DEFAULT_HINT_SECONDS"]
+
+#: seconds the hint search may take by default (the search on the paper's design finishes well within it)
+DEFAULT_HINT_SECONDS = 30.0
 
 
 def register(subparsers) -> None:
@@ -53,9 +56,13 @@ def register(subparsers) -> None:
                    help="local worker processes without --scheduler (default 1: this process)")
     hints = p.add_mutually_exclusive_group()
     hints.add_argument("--hints", action="store_true",
-                       help="search for the nearest safe change of each failing or close obligation (bisection with "
-                            "the rigorous checker: one certification per value tried, so minutes on a failing design)")
-    hints.add_argument("--no-hints", action="store_true", help="do not search for hints (the default)")
+                       help="search every hint to the end, however long it takes (the same as --hints-seconds inf)")
+    hints.add_argument("--no-hints", action="store_true",
+                       help="do not search for hints (by default certify searches, within --hints-seconds, for the "
+                            "nearest change that makes each failing or close obligation hold)")
+    p.add_argument("--hints-seconds", type=float, default=DEFAULT_HINT_SECONDS, metavar="S",
+                   help=f"time budget of the hint search, s (default {DEFAULT_HINT_SECONDS:g}; inf for none): hints "
+                        "not found within it are reported as cut short")
     p.add_argument("--strict", action="store_true", help="exit 1 when any finding exists")
     add_quiet(p)
     p.set_defaults(func=run)
@@ -106,6 +113,10 @@ def run(args) -> int:
     m = args.margin_mm
     if not (math.isfinite(m) and m >= 0):
         raise ValueError(f"--margin-mm={m!r} must be a finite length >= 0 (mm)")
+    hs = args.hints_seconds
+    if not hs >= 0:  # inf allowed: no budget
+        raise ValueError(f"--hints-seconds={hs!r} must be a time budget >= 0 (s), or inf for none")
+    hint_seconds = None if args.hints or math.isinf(hs) else float(hs)
     gammas, alphas = args.gamma, args.alpha
     if args.alpha_from is not None:
         gammas, alphas = _tables_from_thrust(args)
@@ -130,7 +141,8 @@ def run(args) -> int:
             transition=args.transition,
             progress=_progress(args.quiet, bar),
             on_step=on_step,
-            hints=bool(args.hints),
+            hints=not args.no_hints,
+            hint_seconds=hint_seconds,
             executor=executor,
         )
     finally:

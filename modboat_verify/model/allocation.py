@@ -34,7 +34,8 @@ from .lattice import Lattice
 if TYPE_CHECKING:  # annotations only
     from .design import TailDesign
 
-__all__ = ['DragCoefficients', 'drag_coefficients', 'drag_at_width', 'structural_matrix', 'allocate', 'check_wrench']
+__all__ = ['DragCoefficients', 'drag_coefficients', 'drag_at_width', 'structural_matrix', 'allocate', 'allocate_many',
+           'check_wrench']
 
 
 @dataclasses.dataclass(frozen=True)
@@ -197,14 +198,19 @@ def check_wrench(wrench) -> np.ndarray:
     return w
 
 
-def _line_coefficients(lattice: Lattice, w: np.ndarray) -> tuple[float, float]:
-    """Solve ``(P P^T) (a, c) = b`` for the force line ``f(x) = a + c x``."""
+def _moments(lattice: Lattice) -> tuple[float, float, float, float]:
+    """``n``, ``sum x``, ``sum x^2`` and ``det(P P^T)`` of a lattice."""
     x = lattice.x
     n = float(lattice.n)
     # fsum: the entries of P P^T exactly rounded, so the solve does not depend on boat order.
     sx = math.fsum(float(v) for v in x)
     sxx = math.fsum(float(v) * float(v) for v in x)
-    det = n * sxx - sx * sx
+    return n, sx, sxx, n * sxx - sx * sx
+
+
+def _line_coefficients(lattice: Lattice, w: np.ndarray) -> tuple[float, float]:
+    """Solve ``(P P^T) (a, c) = b`` for the force line ``f(x) = a + c x``."""
+    n, sx, sxx, det = _moments(lattice)
     f, tau = float(w[0]), float(w[1])
     a = (sxx * f - sx * tau) / det
     c = (n * tau - sx * f) / det
@@ -251,4 +257,56 @@ def allocate(lattice: Lattice, wrench: ArrayLike) -> np.ndarray:
     if not np.all(np.isfinite(out)):
         # A finite but enormous wrench can overflow the solve; never hand inf/nan to the boats.
         raise ValueError(f"wrench={w.tolist()!r} is too large: the module forces overflow float64")
+    return out
+
+
+def allocate_many(lattice: Lattice, wrenches: ArrayLike) -> np.ndarray:
+    """:func:`allocate` for many wrenches at once: row ``i`` is ``allocate(lattice, wrenches[i])``, bit for bit.
+
+    The same IEEE operations on the same operands as :func:`allocate`, one
+    wrench per row (elementwise ufuncs, no reductions), so a sweep of
+    commands can allocate a whole batch of wrenches in one call.
+
+    Parameters
+    ----------
+    lattice : Lattice
+        At least two columns wide.
+    wrenches : array-like, shape (m, 2)
+        Rows ``(F N, tau N m)``, finite.
+
+    Returns
+    -------
+    ndarray, shape (m, N), N
+
+    Raises
+    ------
+    ControlError
+        A one-column lattice.
+    ValueError
+        Wrenches not of shape (m, 2), not finite, or so large that a force overflows.
+
+    Examples
+    --------
+    >>> lat = Lattice.from_file("parallel-2")
+    >>> allocate_many(lat, [(0.02, 0.0), (0.0, 0.0)]).tolist()
+    [[0.01, 0.01], [0.0, 0.0]]
+    """
+    lattice.check_controllable()
+    w = np.asarray(wrenches)
+    if w.ndim != 2 or w.shape[1] != 2 or w.dtype == bool or not (
+            np.issubdtype(w.dtype, np.integer) or np.issubdtype(w.dtype, np.floating)):
+        raise ValueError(f"wrenches of shape {w.shape} and dtype {w.dtype} must be real numbers of shape (m, 2): "
+                         "(surge force N, yaw torque N m) per row")
+    w = w.astype(float)
+    if not np.all(np.isfinite(w)):
+        bad = int(np.nonzero(~np.all(np.isfinite(w), axis=1))[0][0])
+        raise ValueError(f"wrenches[{bad}]={w[bad].tolist()!r} must be finite")
+    n, sx, sxx, det = _moments(lattice)
+    f, tau = w[:, 0], w[:, 1]
+    a = (sxx * f - sx * tau) / det
+    c = (n * tau - sx * f) / det
+    out = a[:, None] + c[:, None] * np.asarray(lattice.x, dtype=float)[None, :]
+    if not np.all(np.isfinite(out)):
+        bad = int(np.nonzero(~np.all(np.isfinite(out), axis=1))[0][0])
+        raise ValueError(f"wrench={w[bad].tolist()!r} is too large: the module forces overflow float64")
     return out

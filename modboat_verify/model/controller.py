@@ -163,8 +163,10 @@ def amplitudes_for_forces(
     ----------
     lattice : Lattice
     design : TailDesign
-    forces : ndarray, shape (N,), N
-        Module forces in boat order (e.g. from :func:`allocate`).
+    forces : ndarray, shape (N,) or (m, N), N
+        Module forces in boat order (e.g. from :func:`allocate`), or one row
+        of them per command (from :func:`~modboat_verify.model.allocation.allocate_many`);
+        each row gives the same bits as on its own.
     wake_rule : {"amplitude", "thrust", "none"}
         ``"amplitude"``: ``A = f0^-1(|f|) / alpha(k)`` (the paper);
         ``"thrust"``: ``A = f0^-1(|f| / alpha(k))``; ``"none"``: no wake
@@ -176,9 +178,9 @@ def amplitudes_for_forces(
 
     Returns
     -------
-    phi0 : ndarray, shape (N,), rad
+    phi0 : ndarray, shape of ``forces``, rad
         ``0.0`` where ``f >= 0``, ``math.pi`` where ``f < 0``.
-    amplitude : ndarray, shape (N,), rad
+    amplitude : ndarray, shape of ``forces``, rad
         In ``[0, A_max]``.
 
     Raises
@@ -200,14 +202,16 @@ def amplitudes_for_forces(
     if zero_force_n < 0:
         raise ValueError(f"zero_force_n={zero_force_n!r} N must be >= 0")
     f = np.asarray(forces, dtype=float)
-    if f.shape != (lattice.n,):
-        raise ValueError(f"forces has shape {f.shape}; expected ({lattice.n},) for {lattice.n} boats")
+    if f.ndim not in (1, 2) or f.shape[-1] != lattice.n:
+        raise ValueError(f"forces has shape {f.shape}; expected ({lattice.n},) or (m, {lattice.n}) for "
+                         f"{lattice.n} boats")
     if not np.all(np.isfinite(f)):
         raise ValueError(f"forces={f.tolist()!r} N must be finite")
     # Centreline by the sign of f (docs/conventions.md §4); -0.0 >= 0 is True, so it swims forward like +0.0.
     phi0 = np.where(f >= 0.0, 0.0, math.pi)
     ks = wake_ks(lattice, phi0, wake_direction=wake_direction)
-    alpha = np.array([design.alpha_of(int(k)) for k in ks], dtype=float)
+    uk, where = np.unique(ks, return_inverse=True)
+    alpha = np.array([design.alpha_of(int(k)) for k in uk], dtype=float)[np.reshape(where, ks.shape)]
     mag = np.abs(f)
     if wake_rule == "none":
         amp = inverse_thrust(mag, design, zero_force_n=zero_force_n)

@@ -122,6 +122,7 @@ def certify(
     on_step: Callable[[int, int], None] | None = None,
     hints: bool = False,
     hint_margin: float = 1e-3,
+    hint_seconds: float | None = None,
     executor: Executor | None = None,
 ) -> Certificate:
     """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
@@ -152,10 +153,15 @@ def certify(
     named_sweep, polyomino_sweep : SweepSettings, optional
         Sampling density of the configuration sweep.
     hints : bool
-        (``modboat-verify certify`` turns this on.)  For each obligation that fails or holds with less than
+        For each obligation that fails or holds with less than
         ``hint_margin`` (m) left, find the nearest safe change along each
         parameter that matters (:func:`~modboat_verify.proof.hints.design_hints`).
+        Off by default here, so that a certificate depends on its inputs only;
+        ``modboat-verify certify`` turns it on with a time budget.
     hint_margin : float, m
+    hint_seconds : float or None, s
+        Time budget of the hint search (None: search to the end); hints the
+        budget cut short say so.
     executor : Executor, optional
         Where the hints' checks and the polyomino sweep run
         (:func:`~modboat_verify.proof.executor.make_executor`); default this process.
@@ -198,6 +204,9 @@ def certify(
     if max_boats is not None and (isinstance(max_boats, bool) or not isinstance(max_boats, (int, np.integer))
                                   or not 1 <= max_boats <= 12):
         raise ValueError(f"max_boats={max_boats!r} must be an integer from 1 to 12")
+    if hint_seconds is not None and (isinstance(hint_seconds, bool) or not isinstance(hint_seconds, (int, float))
+                                     or not hint_seconds >= 0):
+        raise ValueError(f"hint_seconds={hint_seconds!r} must be a time budget >= 0 (s), or None for none")
     named_sweep = named_sweep or NAMED_SWEEP
     polyomino_sweep = polyomino_sweep or POLYOMINO_SWEEP
     say = progress or (lambda msg: None)
@@ -342,7 +351,7 @@ def certify(
                       "the sample, refined until that bound exceeds the margin. Sampled results are evidence only."),
     }
     t = time.perf_counter()
-    hint_rows = _hints(design, results, margin, transition, hint_margin, executor, say) if hints else []
+    hint_rows = _hints(design, results, margin, transition, hint_margin, hint_seconds, executor, say) if hints else []
     timings["hints"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t_all
     return Certificate(
@@ -441,12 +450,13 @@ def _worst(sweeps: list[dict], design: TailDesign, margin: float) -> dict:
     return out
 
 
-def _hints(design, results, margin, transition, hint_margin, executor, say) -> list[dict]:
+def _hints(design, results, margin, transition, hint_margin, hint_seconds, executor, say) -> list[dict]:
     """What to change, for the obligations that fail or hold with little margin (see :mod:`.hints`)."""
     from .hints import design_hints
 
     if isinstance(hint_margin, bool) or not isinstance(hint_margin, (int, float)) or not hint_margin >= 0:
         raise ValueError(f"hint_margin={hint_margin!r} must be a length >= 0 (m)")
-    say("hints: bisecting the parameters of obligations that fail or hold with little margin")
+    budget = "" if hint_seconds is None else f" (time budget {hint_seconds:g} s)"
+    say(f"hints: bisecting the parameters of obligations that fail or hold with little margin{budget}")
     return design_hints(design, results, margin=margin, transition=transition, small_margin=float(hint_margin),
-                        executor=executor)
+                        executor=executor, seconds=hint_seconds)

@@ -9,7 +9,7 @@ from collections.abc import Sequence
 import numpy as np
 
 from ..kernel.checker import TRANSITIONS, PairChecker, region_min
-from ..model.allocation import allocate
+from ..model.allocation import allocate_many
 from ..model.controller import amplitudes_for_forces
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
@@ -93,8 +93,127 @@ class _Batch:
         self.status, self.lower_bound, self.least_found = status, lower_bound, least_found
 
 
+_STATUS_NAMES = np.array(["safe", "unsafe", "undecided"], dtype=object)
+_STATUS_CODE = {"safe": 0, "unsafe": 1, "undecided": 2}
+_HASH_MUL = np.uint64(0x9E3779B97F4A7C15)
+
+
+def _row_hashes(rows: np.ndarray) -> np.ndarray:
+    """A 64-bit hash of each row's bits (rows of float64; equal rows, equal hashes; the converse is checked)."""
+    u = np.ascontiguousarray(rows).view(np.uint64)
+    h = np.full(len(u), np.uint64(0xCBF29CE484222325))
+    with np.errstate(over="ignore"):
+        for j in range(u.shape[1]):
+            h = (h ^ u[:, j]) * _HASH_MUL
+            h ^= h >> np.uint64(29)
+    return h
+
+
+def _unique_rows(key: np.ndarray):
+    """``(unique rows, inverse, their hashes)``, exact: a hash collision falls back to sorting the rows."""
+    h = _row_hashes(key)
+    hu, first, inv = np.unique(h, return_index=True, return_inverse=True)
+    inv = np.asarray(inv).reshape(-1)
+    uniq = key[first]
+    if not np.array_equal(uniq[inv], key):  # two different rows share a hash
+        uniq, inv = np.unique(key, axis=0, return_inverse=True)
+        return uniq, np.asarray(inv).reshape(-1), _row_hashes(uniq)
+    return uniq, inv, hu
+
+
+class _HashIndex:
+    """64-bit hash -> slot, looked up a batch at a time: sorted runs, merged as they grow (a binary counter).
+
+    Each hash is added at most once.  A lookup is a ``searchsorted`` per run
+    (about ``log2`` of the entries), so a batch costs no Python per row.
+    """
+
+    def __init__(self):
+        self.runs: list[tuple[np.ndarray, np.ndarray]] = []
+
+    def get(self, h: np.ndarray) -> np.ndarray:
+        """The slot of each hash, -1 where it was never added."""
+        out = np.full(len(h), -1, dtype=np.int64)
+        for keys, slots in self.runs:
+            pos = np.minimum(np.searchsorted(keys, h), len(keys) - 1)
+            found = keys[pos] == h
+            out[found] = slots[pos[found]]
+        return out
+
+    def add(self, h: np.ndarray, slots: np.ndarray) -> None:
+        """Add hashes not added before (distinct among themselves) with their slots."""
+        o = np.argsort(h, kind="stable")
+        self.runs.append((h[o], slots[o]))
+        while len(self.runs) >= 2 and len(self.runs[-2][0]) <= 2 * len(self.runs[-1][0]):
+            (k1, s1), (k2, s2) = self.runs.pop(), self.runs.pop()
+            k = np.concatenate([k2, k1])
+            v = np.concatenate([s2, s1])
+            o = np.argsort(k, kind="stable")
+            self.runs.append((k[o], v[o]))
+
+
+class _MotionMemo:
+    """Pair motions already checked for one design, margin and settings: exact rows, found by their hash.
+
+    A region's result depends on the region, the design and the margin only,
+    so a result read back here is the result checking the region again would
+    give, bit for bit.  A hash shared by two different rows is never taken for
+    a match: the rows themselves are compared.
+    """
+
+    def __init__(self, max_rows: int = 4_000_000):
+        self.max_rows = max_rows
+        self.tables: dict[int, list] = {}  # row width -> [index, rows, status codes, lower bounds, least found, n]
+        self.size = 0
+
+    def __len__(self) -> int:
+        return self.size
+
+    def results(self, uniq: np.ndarray, hashes: np.ndarray, check) -> tuple:
+        """Status codes, lower bounds and least values found for distinct rows; ``check(rows)`` for the new ones."""
+        if self.size > self.max_rows:
+            self.tables.clear()  # keep memory bounded
+            self.size = 0
+        width = uniq.shape[1]
+        t = self.tables.get(width)
+        if t is None:
+            t = self.tables[width] = [_HashIndex(), np.empty((1024, width)), np.empty(1024, np.int8),
+                                      np.empty(1024), np.empty(1024), 0]
+        slots = t[0].get(hashes)
+        hit = slots >= 0
+        if hit.any():
+            same = np.all(t[1][slots[hit]] == uniq[hit], axis=1)
+            if not same.all():
+                slots[np.nonzero(hit)[0][~same]] = -2  # a colliding hash: check the row, do not store it
+                hit = slots >= 0
+        m = len(uniq)
+        st = np.empty(m, np.int8)
+        lb = np.empty(m)
+        lf = np.empty(m)
+        st[hit], lb[hit], lf[hit] = t[2][slots[hit]], t[3][slots[hit]], t[4][slots[hit]]
+        miss = np.nonzero(~hit)[0]
+        if len(miss):
+            st[miss], lb[miss], lf[miss] = check(uniq[miss])
+            new = miss[slots[miss] == -1]
+            new = new[np.unique(hashes[new], return_index=True)[1]]  # one row per hash
+            if len(new):
+                n0 = t[5]
+                n1 = n0 + len(new)
+                if n1 > len(t[1]):
+                    cap = max(n1, 2 * len(t[1]))
+                    for q in (1, 2, 3, 4):
+                        grown = np.empty((cap,) + t[q].shape[1:], dtype=t[q].dtype)
+                        grown[:n0] = t[q][:n0]
+                        t[q] = grown
+                t[1][n0:n1], t[2][n0:n1], t[3][n0:n1], t[4][n0:n1] = uniq[new], st[new], lb[new], lf[new]
+                t[0].add(hashes[new], np.arange(n0, n1, dtype=np.int64))
+                t[5] = n1
+                self.size += len(new)
+        return st, lb, lf
+
+
 def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_tol: float,
-           memo: dict | None = None):
+           memo: _MotionMemo | None = None):
     """Check regions, each distinct (kind, region) once, and each once per ``memo`` (pair motions already checked).
 
     A region's result depends on the region, the design and the margin only, so
@@ -102,29 +221,23 @@ def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_
     """
     if len(kinds) == 0:
         return None
-    key = np.concatenate([kinds[:, None].astype(float), regions.reshape(len(kinds), -1)], axis=1)
-    uniq, inv = np.unique(key, axis=0, return_inverse=True)
-    inv = np.asarray(inv).reshape(-1)
-    if memo is None:
-        res = checker.check(uniq[:, 0].astype(np.int64), uniq[:, 1:].reshape(len(uniq), -1, 2),
+    # + 0.0 turns -0.0 into 0.0: rows equal as numbers are equal as bits
+    key = np.concatenate([kinds[:, None].astype(float), regions.reshape(len(kinds), -1)], axis=1) + 0.0
+    uniq, inv, hashes = _unique_rows(key)
+
+    def check(rows):
+        res = checker.check(rows[:, 0].astype(np.int64), rows[:, 1:].reshape(len(rows), -1, 2),
                             tol=math.inf, report_tol=report_tol)
-        return _Batch(res.status, res.lower_bound, res.least_found), inv
-    keys = [row.tobytes() for row in uniq]
-    miss = [i for i, k in enumerate(keys) if k not in memo]
-    if miss:
-        sub = uniq[miss]
-        res = checker.check(sub[:, 0].astype(np.int64), sub[:, 1:].reshape(len(sub), -1, 2),
-                            tol=math.inf, report_tol=report_tol)
-        for j, i in enumerate(miss):
-            memo[keys[i]] = (res.status[j], float(res.lower_bound[j]), float(res.least_found[j]))
-    rows = [memo[k] for k in keys]
-    return _Batch(np.array([r[0] for r in rows]), np.array([r[1] for r in rows]),
-                  np.array([r[2] for r in rows])), inv
+        codes = np.array([_STATUS_CODE[v] for v in res.status], dtype=np.int8)
+        return codes, res.lower_bound, res.least_found
+
+    st, lb, lf = check(uniq) if memo is None else memo.results(uniq, hashes, check)
+    return _Batch(_STATUS_NAMES[st], lb, lf), inv
 
 
 def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairChecker, *,
                         settings: SweepSettings | None = None, transition: str = "synchronized",
-                        refine: bool = True, memo: dict | None = None) -> dict:
+                        refine: bool = True, memo: _MotionMemo | None = None) -> dict:
     """Sample the controller's commands on one configuration and check every neighbour pair's motion.
 
     Parameters
@@ -168,10 +281,8 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     kc, ia, ib, rows = _pair_index(lattice, kinds)
     wr = _wrenches(lattice, design, settings)
     m = len(wr)
-    phi0 = np.empty((m, lattice.n))
-    amp = np.empty((m, lattice.n))
-    for i, w in enumerate(wr):
-        phi0[i], amp[i] = amplitudes_for_forces(lattice, design, allocate(lattice, w))
+    # row i: the controller's command for wrench i, the same bits as allocate() and amplitudes_for_forces() on it
+    phi0, amp = amplitudes_for_forces(lattice, design, allocate_many(lattice, wr))
     sign = np.where(phi0 == 0.0, 1.0, -1.0)
     bnd = phi0 + amp * sign  # cycle-boundary angles (cos(wt) = 1)
     low = phi0 - amp * sign  # half-cycle angles (cos(wt) = -1)
@@ -191,28 +302,24 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     # jumps: (from, to) command pairs; "stop" rows are commands with amplitude 0 on the same centrelines
     rng = np.random.default_rng(settings.seed + lattice.n)
     neg = _negation_index(wr)
-    jf, jt, jlabel = [], [], []
     stop = phi0  # boundary angle of a stopped boat is its centreline
-    starts = {"cmd": bnd, "stop": stop}
-    for i in range(m):
-        for (fa, fi), (ta, ti), lab in (
-            (("cmd", i), ("cmd", neg[i]), "reverse the wrench"),
-            (("cmd", i), ("stop", i), "safe stop"),
-            (("stop", neg[i]), ("cmd", i), "start from a stop"),
-            (("cmd", i), ("cmd", (i + 1) % m), "next sample"),
-            *((("cmd", i), ("cmd", int(j)), "random") for j in rng.integers(0, m, settings.random_jumps)),
-        ):
-            jf.append((fa, fi))
-            jt.append((ta, ti))
-            jlabel.append(lab)
-    nj = len(jf)
-    pa = np.empty((nj, npair))
-    pb = np.empty((nj, npair))
-    qa = np.empty((nj, npair))
-    qb = np.empty((nj, npair))
-    for r, ((fa, fi), (ta, ti)) in enumerate(zip(jf, jt)):
-        pa[r], pb[r] = starts[fa][fi, ia], starts[fa][fi, ib]
-        qa[r], qb[r] = starts[ta][ti, ia], starts[ta][ti, ib]
+    # boundary angles of every command, then of every stop: row i of `both` is command i, row m + i its stop
+    both = np.concatenate([bnd, stop])
+    # per command i, in this order: reverse the wrench, safe stop, start from a stop, next sample, random others
+    i = np.arange(m)
+    cols_from = [i, i, m + neg, i, *([i] * settings.random_jumps)]
+    cols_to = [neg, m + i, i, (i + 1) % m]
+    jlabels = ["reverse the wrench", "safe stop", "start from a stop", "next sample"]
+    if settings.random_jumps:
+        # one draw per command, in command order (the seeded sequence the sweep has always used)
+        rand = np.array([rng.integers(0, m, settings.random_jumps) for _ in range(m)], dtype=np.int64)
+        cols_to += [rand[:, q] for q in range(settings.random_jumps)]
+        jlabels += ["random"] * settings.random_jumps
+    f_row = np.stack(cols_from, axis=1).reshape(-1)  # jump r = command r // per, kind r % per
+    t_row = np.stack(cols_to, axis=1).reshape(-1)
+    per = len(jlabels)
+    pa, pb = both[f_row][:, ia], both[f_row][:, ib]
+    qa, qb = both[t_row][:, ia], both[t_row][:, ib]
     seg = np.stack([np.stack([pa, pb], -1), np.stack([qa, qb], -1)], axis=2)  # (nj, npair, 2, 2)
     x0, x1 = np.minimum(pa, qa), np.maximum(pa, qa)
     y0, y1 = np.minimum(pb, qb), np.maximum(pb, qb)
@@ -239,7 +346,6 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
         reg = regions.reshape(nrep * npair, regions.shape[2], 2)
         br, inv = _batch(checker, kk, reg, settings.report_tol, memo)
         lb = br.lower_bound[inv]
-        lf = br.least_found[inv]
         st = br.status[inv]
         out["unsafe"][motion] = int(np.sum(st != "safe"))
         for code in np.unique(kc):
@@ -253,8 +359,9 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
             if motion == "cycle":
                 ce["command"] = describe_cmd("cmd", rep)
             else:
-                (fa, fi), (ta, ti) = jf[rep], jt[rep]
-                ce["jump"] = jlabel[rep]
+                fr, tr = int(f_row[rep]), int(t_row[rep])
+                (fa, fi), (ta, ti) = ("stop" if fr >= m else "cmd", fr % m), ("stop" if tr >= m else "cmd", tr % m)
+                ce["jump"] = jlabels[rep % per]
                 ce["transition"] = transition if motion == "jump" else other
                 ce["from"] = describe_cmd(fa, fi)
                 ce["to"] = describe_cmd(ta, ti)
@@ -353,10 +460,8 @@ def sweep_polyomino_chunk(task: dict) -> dict:
     key = (design.content_hash(), margin, repr(sorted(st.items())), task["transition"])
     if key not in _MEMOS:
         _MEMOS.clear()  # one design at a time: keep memory bounded
-        _MEMOS[key] = ({}, PairChecker(design, margin=margin))
+        _MEMOS[key] = (_MotionMemo(), PairChecker(design, margin=margin))
     memo, checker = _MEMOS[key]
-    if len(memo) > 4_000_000:
-        memo.clear()
     total = {"name": "", "ascii": "", "n_boats": 0, "commands": 0, "pairs": 0,
              "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
     best: dict = {}

@@ -8,20 +8,34 @@ the last value with the design's verdict and the first with the other one.
 Both ends of each bracket are checked, so a hint says "H holds at r_p =
 0.0153 m and fails at 0.0154 m"; it does not claim the verdict for values it
 did not check.
+
+Each value tried is one design checked as a sweep point checks it
+(:mod:`.sweep_point`), for its verdict only: searches stop at the first
+witness, within a budget of :data:`HINT_EVALUATIONS` kernel evaluations per
+value (a value the budget does not decide is neither side of a bracket).
+The search as a whole may have a time budget (``seconds``): the values
+nearest the design are tried first, a search cut short says so, and a
+bracket found but not bisected to its tolerance is reported at the width
+reached, both ends checked.
 """
 
 from __future__ import annotations
 
 import math
+import time
 
 from ..model.design import TailDesign
 from .executor import Executor, SerialExecutor
 from .parameters import admissible_range, check_parameter, parameter_value
-from .sweep import DEFAULT_BOUNDARY_TOL, evaluate_point
+from .sweep import DEFAULT_BOUNDARY_TOL
+from .sweep_point import evaluate_point
 
-__all__ = ["design_hints", "HINT_OBLIGATIONS", "format_hint"]
+__all__ = ["design_hints", "HINT_OBLIGATIONS", "HINT_EVALUATIONS", "format_hint"]
 
 HINT_OBLIGATIONS = ("H", "V", "D", "X", "B")
+#: kernel evaluations per value tried (a design whose clearance sits at the margin over a whole region,
+#: such as the round tail r_p = 0 at margin 0, is undecided after it rather than searched for ever)
+HINT_EVALUATIONS = 1_000_000
 _SCAN = (1 / 16, 1 / 4, 1.0)  # scan distances as fractions of the way to the admissible bound
 
 
@@ -46,7 +60,8 @@ def _needs_hint(res, margin: float, small: float) -> bool:
         res.min_clearance_m - margin < small
 
 
-def _candidates(design: TailDesign, margin: float, p: str) -> list[float]:
+def _candidates(design: TailDesign, margin: float, p: str) -> list[tuple[int, float]]:
+    """The scan's values of one parameter, each with its rank (0: the nearest step of :data:`_SCAN`)."""
     v0 = parameter_value(design, margin, p)
     lo, hi, _ = admissible_range(design, p)
     out = []
@@ -54,28 +69,33 @@ def _candidates(design: TailDesign, margin: float, p: str) -> list[float]:
         if math.isinf(bound):
             bound = v0 + math.copysign(max(abs(v0), 1e-3), bound)
         span = bound - v0
-        for f in _SCAN:
+        for rank, f in enumerate(_SCAN):
             # stop short of an open bound: the design there is degenerate, not merely different
             v = v0 + span * f * (1.0 - 1e-6 if f == 1.0 else 1.0)
             if v != v0:
-                out.append(v)
+                out.append((rank, v))
     return out
 
 
 def _task(design, margin, oids, transition, tol, values) -> dict:
     return {"design": design.to_sections(), "name": design.name, "margin_m": margin, "values": values,
-            "obligations": list(oids), "tol_m": tol, "transition": transition}
+            "obligations": list(oids), "tol_m": tol, "transition": transition, "decide_only": True,
+            "max_evaluations": HINT_EVALUATIONS}
 
 
-def _holds(point: dict, oid: str) -> bool | None:
-    if point["verdict"] == "invalid":
+def _holds(point: dict | None, oid: str) -> bool | None:
+    """The obligation's verdict at a value tried; None: not tried, not a design, or not decided."""
+    if point is None or point["verdict"] == "invalid":
         return None
-    return bool(point["obligations"][oid]["holds"])
+    row = point["obligations"][oid]
+    if row.get("undecided"):
+        return None
+    return bool(row["holds"])
 
 
 def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, transition: str = "synchronized",
                  small_margin: float = 1e-3, tol: float = 1e-5, executor: Executor | None = None,
-                 parameters=None) -> list[dict]:
+                 parameters=None, seconds: float | None = None) -> list[dict]:
     """Hints for every obligation of ``results`` that fails or holds with less than ``small_margin`` left.
 
     Parameters
@@ -94,16 +114,28 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
     parameters : sequence of str, optional
         Only these parameters (default: those that matter to each obligation:
         the tail's shape, A_max, gamma(k) for V and B, r_t for D).
+    seconds : float, optional
+        Time budget of the search (None: search to the end).  No new value is
+        tried once it is spent; what was found so far is reported, and each
+        hint says whether the budget cut it short (``cut_short``).
 
     Returns
     -------
     list of dict
         Per obligation and parameter: ``obligation``, ``parameter``, ``unit``,
-        ``value`` (as designed), ``holds`` (as designed), and, where a change
-        of verdict was found, ``holds_at``, ``fails_at``, ``tolerance``,
-        ``direction`` (``"<="``, ``">="``) and ``message``; margin hints have
-        ``parameter = "margin"`` and ``largest_margin_m``.
+        ``value`` (as designed), ``holds`` (as designed), ``checked_values``,
+        ``cut_short``, and, where a change of verdict was found,
+        ``holds_at``, ``fails_at``, ``tolerance`` (the bracket's width when
+        the budget stopped it sooner), ``direction`` (``"<="``, ``">="``) and
+        ``message``; margin hints have ``parameter = "margin"`` and
+        ``largest_margin_m``; a claim X that fails under the declared motor
+        model but holds under another has ``parameter = "motors"`` and
+        ``holds_with``.
     """
+    if seconds is not None and (isinstance(seconds, bool) or not isinstance(seconds, (int, float))
+                                or not seconds >= 0):
+        raise ValueError(f"seconds={seconds!r} must be a time budget >= 0 (s), or None for none")
+    deadline = None if seconds is None or math.isinf(seconds) else time.monotonic() + float(seconds)
     ex = executor or SerialExecutor()
     todo = [(oid, r) for oid, r in results.items() if oid in HINT_OBLIGATIONS and _needs_hint(r, margin, small_margin)]
     hints: list[dict] = []
@@ -117,6 +149,8 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
                        "found); the design must change")
             hints.append({"obligation": oid, "parameter": "margin", "unit": "m", "holds": bool(res.holds),
                           "largest_margin_m": float(res.min_clearance_m) if res.holds else None, "message": msg})
+        if oid == "X" and not res.holds:
+            hints.extend(_motor_hint(res, transition))
     # one search per parameter: every obligation that needs a hint is checked at each value tried, so the
     # obligations that share a boundary (X contains H's regions) share its checks
     by_param: dict[str, list[str]] = {}
@@ -126,22 +160,33 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
                 continue
             by_param.setdefault(p, []).append(oid)
     cache: dict[tuple[str, float], dict] = {}
+    out_of_time = [False]
 
-    def run(requests):
-        """Check (parameter, value) pairs not yet checked, all at once on the executor."""
+    def run(requests) -> bool:
+        """Check (parameter, value) pairs not yet checked, a few at a time, while the time budget lasts."""
         new = list(dict.fromkeys(r for r in requests if r not in cache))
-        pts = ex.map(evaluate_point, [_task(design, margin, by_param[p], transition, tol, {p: v}) for p, v in new])
-        cache.update(zip(new, pts))
+        step = max(1, int(getattr(ex, "workers", 1)))
+        for i in range(0, len(new), step):
+            if deadline is not None and time.monotonic() >= deadline:
+                out_of_time[0] = True
+                return False
+            chunk = new[i:i + step]
+            pts = ex.map(evaluate_point, [_task(design, margin, by_param[p], transition, tol, {p: v}) for p, v in chunk])
+            cache.update(zip(chunk, pts))
+        return True
 
-    cands = {p: _candidates(design, margin, p) for p in by_param}
-    run([(p, v) for p, vs in cands.items() for v in vs])
+    ranked = {p: _candidates(design, margin, p) for p in by_param}
+    cands = {p: [v for _rank, v in rv] for p, rv in ranked.items()}
+    # nearest values first, every parameter in turn, so a search cut short has looked near the design everywhere
+    run([(p, v) for rank in range(len(_SCAN)) for p, rv in ranked.items() for r, v in rv if r == rank])
     brackets = []
     for p, oids in by_param.items():
         v0 = parameter_value(design, margin, p)
         for oid in oids:
             h0 = bool(results[oid].holds)
-            scan = [(v, _holds(cache[(p, v)], oid)) for v in cands[p]]
-            b = {"obligation": oid, "parameter": p, "value": v0, "holds": h0, "scan": scan, "found": False}
+            scan = [(v, _holds(cache[(p, v)], oid)) for v in cands[p] if (p, v) in cache]
+            b = {"obligation": oid, "parameter": p, "value": v0, "holds": h0, "scan": scan, "found": False,
+                 "cut_short": len(scan) < len(cands[p])}
             brackets.append(b)
             flips = [(abs(v - v0), v) for v, h in scan if h is not None and h != h0]
             if not flips:
@@ -154,21 +199,43 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
             tol_p = max(DEFAULT_BOUNDARY_TOL[check_parameter(p).unit], 1e-3 * abs(v0))
             b.update(found=True, same=near, other=far, tol=tol_p)
     while True:
-        active = [b for b in brackets if b["found"] and abs(b["other"] - b["same"]) > b["tol"]
+        active = [b for b in brackets if b["found"] and not b.get("stuck") and abs(b["other"] - b["same"]) > b["tol"]
                   and 0.5 * (b["same"] + b["other"]) not in (b["same"], b["other"])]
         if not active:
             break
-        run([(b["parameter"], 0.5 * (b["same"] + b["other"])) for b in active])
+        if not run([(b["parameter"], 0.5 * (b["same"] + b["other"])) for b in active]):
+            for b in active:
+                b["cut_short"] = True
+            break
         for b in active:
             m = 0.5 * (b["same"] + b["other"])
             # the admissible values of one parameter form an interval, so every midpoint is a design
-            if _holds(cache[(b["parameter"], m)], b["obligation"]) == b["holds"]:
+            h = _holds(cache[(b["parameter"], m)], b["obligation"])
+            if h is None:
+                b["stuck"] = m  # not decided within its budget: the bracket stays as checked
+            elif h == b["holds"]:
                 b["same"] = m
             else:
                 b["other"] = m
     for b in brackets:
-        hints.append(_hint_row(design, b))
+        hints.append(_hint_row(design, b, seconds if out_of_time[0] else None))
     return hints
+
+
+def _motor_hint(res, transition: str) -> list[dict]:
+    """X fails under the declared motor model: the models under which it holds, from the certificate's own checks."""
+    models = (res.details or {}).get("models") or {}
+    ok = [m for m, v in models.items() if m != transition and v.get("holds")]
+    if not ok:
+        return []
+    least = min(models[m]["lower_bound_m"] for m in ok)
+    names = " and ".join(f"'{m}'" for m in ok)
+    msg = (f"X holds under the {names} motor model{'s' if len(ok) > 1 else ''} (least clearance "
+           f"{least * 1000:.3f} mm, certified above): if the boats' motors slew so, declare it in the design file "
+           f"([motors] model = \"{ok[0]}\"); otherwise the guard in repair mode stages the cycle changes that "
+           f"'{transition}' motors cannot make safely")
+    return [{"obligation": "X", "parameter": "motors", "unit": "-", "value": transition, "holds": False,
+             "holds_with": ok, "message": msg}]
 
 
 def _context(design: TailDesign, p: str) -> str:
@@ -178,26 +245,42 @@ def _context(design: TailDesign, p: str) -> str:
     return ""
 
 
-def _hint_row(design: TailDesign, b: dict) -> dict:
+def _hint_row(design: TailDesign, b: dict, seconds: float | None = None) -> dict:
+    """A hint's row and message; ``seconds``: the time budget, when it ran out before the search ended."""
     p = check_parameter(b["parameter"])
     unit = "" if p.unit == "-" else f" {p.unit}"
+    cut = bool(b.get("cut_short"))
     row = {"obligation": b["obligation"], "parameter": str(p), "unit": p.unit, "value": b["value"],
-           "holds": b["holds"], "checked_values": len(b.get("scan", ()))}
+           "holds": b["holds"], "checked_values": len(b.get("scan", ())), "cut_short": cut}
     ctx = _context(design, str(p))
     at = f" at {ctx}" if ctx else ""
+    budget = f"the time budget ({seconds:g} s, --hints-seconds)" if seconds is not None else "the time budget"
     if not b.get("found"):
         lo, hi, _ = admissible_range(design, p)
+        n = row["checked_values"]
+        if cut and n == 0:
+            row["message"] = (f"{b['obligation']}: {p} not searched: {budget} ran out first")
+            return row
+        undecided = sum(1 for _v, h in b.get("scan", ()) if h is None)
         row["message"] = (f"{b['obligation']}: changing {p} alone (from {b['value']:.6g}{unit}, within "
-                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at the {row['checked_values']} "
-                          "values checked")
+                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at the {n} values checked"
+                          + (f" ({undecided} of them not decided within the evaluation budget)" if undecided else "")
+                          + (f"; {budget} ran out before the others" if cut else ""))
         return row
     holds_at, fails_at = (b["same"], b["other"]) if b["holds"] else (b["other"], b["same"])
     direction = "<=" if holds_at < fails_at else ">="
-    row.update(holds_at=holds_at, fails_at=fails_at, tolerance=b["tol"], direction=direction)
+    width = abs(b["other"] - b["same"])
+    row.update(holds_at=holds_at, fails_at=fails_at, tolerance=max(b["tol"], width), direction=direction)
     verb = "holds" if b["holds"] else "would hold"
+    if cut:
+        how = f"bisection stopped at {width:.2g}{unit} when {budget} ran out"
+    elif b.get("stuck") is not None:
+        how = (f"bisection stopped at {width:.2g}{unit}: {b['stuck']:.6g} was not decided within the evaluation "
+               "budget")
+    else:
+        how = f"bisection to {b['tol']:.2g}{unit}"
     row["message"] = (f"{b['obligation']} {verb} for {p} {direction} {holds_at:.6g}{unit}{at} (checked: holds at "
-                      f"{holds_at:.6g}, fails at {fails_at:.6g}; bisection to {b['tol']:.2g}{unit}; as designed "
-                      f"{b['value']:.6g})")
+                      f"{holds_at:.6g}, fails at {fails_at:.6g}; {how}; as designed {b['value']:.6g})")
     return row
 
 

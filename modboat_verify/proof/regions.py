@@ -8,7 +8,7 @@ import math
 
 import numpy as np
 
-from ..kernel.checker import TRANSITIONS, region_min
+from ..kernel.checker import TRANSITIONS, UNDECIDED, RegionResult, clearance_field, region_min
 from ..kernel.clearance import _check_design
 from ..model.design import TailDesign
 from .results import _PI, _check_amax, _check_ratio, _num
@@ -367,17 +367,91 @@ def _at_most_8(verts: np.ndarray) -> list[np.ndarray]:
 
 
 # ---------------------------------------------------------------------- checks
-def _check_regions(design, kind, regions, *, margin, tol, max_evaluations=400_000):
-    """region_min over each region; the least lower bound, the least found value and its region."""
+class EvaluationBudget:
+    """Kernel evaluations left for a group of region checks (one sweep point): shared, spent in order.
+
+    A region met after the budget is spent is not searched: it is reported
+    ``undecided`` with lower bound ``-inf`` (never ``safe``), and a region
+    searched with what is left may end ``undecided`` too
+    (:func:`~modboat_verify.kernel.checker.region_min` says ``safe`` only on a
+    proof).  ``spent`` counts the evaluations used, ``skipped`` the regions
+    not searched.
+    """
+
+    __slots__ = ("total", "spent", "skipped")
+
+    def __init__(self, total: int):
+        if isinstance(total, bool) or not isinstance(total, int) or total < 0:
+            raise ValueError(f"max_evaluations={total!r} must be an integer >= 0 (kernel evaluations)")
+        self.total = total
+        self.spent = 0
+        self.skipped = 0
+
+    @property
+    def remaining(self) -> int:
+        return max(0, self.total - self.spent)
+
+
+#: the result of a region met after the budget is spent: not searched, so nothing is claimed
+_NOT_SEARCHED = RegionResult(status=UNDECIDED, lower_bound=-math.inf, least_found=math.inf,
+                             witness=(math.nan, math.nan), evaluations=0, boxes=0)
+
+
+def _check_regions(design, kind, regions, *, margin, tol, max_evaluations=400_000, field_n: int | None = None,
+                   budget: EvaluationBudget | None = None, memo: dict | None = None,
+                   first_evaluations: int | None = None, stop_at_witness: bool = False):
+    """region_min over each region; the least lower bound, the least found value and its region.
+
+    ``field_n``: the size of the clearance field the search starts from (default
+    the checker's, 1024); ``budget``: an :class:`EvaluationBudget` shared with
+    other checks (each region gets at most ``max_evaluations`` of what is left);
+    ``memo``: searches already made for this design, keyed by everything a
+    search depends on (pair kind, vertices, margin, tolerance, field size,
+    evaluation cap), so a region met again (X's jump sets contain H's squares)
+    gets the very result it would get again, without spending the budget;
+    ``first_evaluations``: search each region with this cap first and again
+    with the full cap only when that did not decide it (most regions are
+    decided quickly either way; the cap bounds how much of it goes into
+    tightening the bounds of regions that fail); ``stop_at_witness``: only
+    decide (each search stops at its first witness, and the regions after
+    the first that fails are not searched: the answer is then "fails", with
+    that witness, and no lower bound).
+    """
+    field = True if field_n is None else clearance_field(design, kind, field_n)
     results = []
     for reg in regions:
+        cap = max_evaluations
+        if budget is not None:
+            cap = min(cap, budget.remaining)
+            if cap <= 0:
+                budget.skipped += 1
+                results.append((reg, _NOT_SEARCHED))
+                continue
         # regions built from rounded vertices may miss points within slack_rad of them (L1 2 slack_rad)
         extra = design.r_max * 2.0 * reg.get("slack_rad", 0.0)
-        res = region_min(design, kind, reg["vertices"], margin=margin + extra, tol=tol,
-                         max_evaluations=max_evaluations)
+        verts = np.ascontiguousarray(reg["vertices"], dtype=float)
+        first = cap if first_evaluations is None else min(cap, first_evaluations)
+        key = (kind, verts.shape, verts.tobytes(), margin + extra, tol, field_n, first, cap, stop_at_witness)
+        res = memo.get(key) if memo is not None else None
+        if res is None:
+            for n in (first, cap) if first < cap else (cap,):
+                if budget is not None:
+                    n = min(n, budget.remaining)
+                    if n <= 0:
+                        break
+                res = region_min(design, kind, verts, margin=margin + extra, tol=tol, field=field, max_evaluations=n,
+                                 stop_at_witness=stop_at_witness)
+                if budget is not None:
+                    budget.spent += res.evaluations
+                if res.status != UNDECIDED:
+                    break
+            if memo is not None:
+                memo[key] = res
         if extra:
             res = dataclasses.replace(res, lower_bound=res.lower_bound - extra)
         results.append((reg, res))
+        if stop_at_witness and res.status == "unsafe":
+            break
     worst_lb = min(results, key=lambda t: t[1].lower_bound)
     worst_found = min(results, key=lambda t: t[1].least_found)
     holds = all(r.status == "safe" for _, r in results)

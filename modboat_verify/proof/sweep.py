@@ -3,10 +3,13 @@
 A sweep varies one or two parameters (:mod:`.parameters`: ``r_p``,
 ``theta_w``, ``r_t``, ``A_max``, ``knot[i].r``, ``gamma(k)``, ``alpha(k)``,
 ``margin`` ...) over ``lo:hi:n`` grids, and at every grid point runs the same
-region checks as ``certify`` (by default H, V, D and X; B on request).  Each
-point's verdict is a proof over the continuum of motor angles for that one
-design: ``safe`` when every chosen obligation holds, ``unsafe`` when one
-fails, ``invalid`` when the parameters do not make an admissible design.
+region checks as ``certify`` (by default H, V, D and X; B on request), with
+a smaller clearance field and a budget of kernel evaluations per point
+(:mod:`.sweep_point`).  Each point's verdict is a proof over the continuum of
+motor angles for that one design: ``safe`` when every chosen obligation
+holds, ``unsafe`` when one fails (with a witness), ``undecided`` when the
+budget ran out before one was proved or refuted, ``invalid`` when the
+parameters do not make an admissible design.
 
 A 1-D sweep also locates each change of verdict by bisection with the same
 checker, to a stated tolerance ("largest safe r_p = R m +- 1e-05 m").
@@ -20,7 +23,6 @@ every executor.
 
 from __future__ import annotations
 
-import contextlib
 import dataclasses
 import json
 import math
@@ -28,15 +30,16 @@ import os
 from pathlib import Path
 
 from ..errors import DesignError
-from ..model.design import TailDesign
 from .executor import Executor, SerialExecutor
-from .parameters import Parameter, apply_parameters, check_parameter, parameter_value
+from .parameters import Parameter, check_parameter, parameter_value
+from .sweep_point import POINT_EVALUATIONS, SWEEP_FIELD_N, evaluate_point
 
 __all__ = ["Axis", "parse_axis", "evaluate_point", "run_sweep", "SweepResult", "SWEEP_OBLIGATIONS",
            "DEFAULT_BOUNDARY_TOL"]
 
-SCHEMA = "modboat-verify.sweep/1"
+SCHEMA = "modboat-verify.sweep/2"
 SWEEP_OBLIGATIONS = ("H", "V", "D", "X", "B")
+VERDICTS = ("safe", "unsafe", "undecided", "invalid")
 #: default bisection tolerance of a boundary, per unit of the varied parameter
 DEFAULT_BOUNDARY_TOL = {"m": 1e-5, "mm": 1e-2, "rad": 1e-4, "-": 1e-4}
 _MAX_POINTS = 100_000
@@ -114,91 +117,6 @@ def _check_obligations(obligations) -> tuple[str, ...]:
     if bad or not obs:
         raise ValueError(f"obligations={list(obligations)!r}: choose from {list(SWEEP_OBLIGATIONS)}")
     return obs
-
-
-def _run_obligation(oid: str, design: TailDesign, margin: float, tol: float, transition: str):
-    from .gamma import obligation_b
-    from .obligations import obligation_d, obligation_h, obligation_v, obligation_x
-
-    if oid == "H":
-        return obligation_h(design, margin=margin, tol=tol)
-    if oid == "V":
-        return obligation_v(design, margin=margin, tol=tol)
-    if oid == "D":
-        return obligation_d(design, margin=margin, tol=tol)
-    if oid == "X":
-        return obligation_x(design, margin=margin, tol=max(tol, 1e-5), transition=transition)
-    return obligation_b(design, margin=margin, precision=1e-4)
-
-
-def _obligation_row(oid: str, res, margin: float) -> dict:
-    row = {"holds": bool(res.holds)}
-    if res.min_clearance_m is not None and math.isfinite(res.min_clearance_m):
-        row["lower_bound_m"] = float(res.min_clearance_m)
-        row["margin_left_m"] = float(res.min_clearance_m) - margin
-    if res.least_found_m is not None and math.isfinite(res.least_found_m):
-        row["least_found_m"] = float(res.least_found_m)
-    if not res.holds and res.witness and "phi_a_rad" in res.witness:
-        row["witness"] = {k: res.witness[k] for k in ("pair", "phi_a_rad", "phi_b_rad") if k in res.witness}
-    if oid == "B":
-        g = res.details["gamma_max"]
-        row["gamma_max_capped"] = g["capped"]
-        row["gamma_max_uncapped"] = g["uncapped"]
-        row["largest_ratio_in_use"] = float(res.details["largest_ratio_in_use"])
-    return row
-
-
-@contextlib.contextmanager
-def _no_disk_cache():
-    """Each sweep point is a new design: keep its clearance fields in memory, not in the disk cache."""
-    old = os.environ.get("MODBOAT_VERIFY_CACHE")
-    os.environ["MODBOAT_VERIFY_CACHE"] = ""
-    try:
-        yield
-    finally:
-        if old is None:
-            del os.environ["MODBOAT_VERIFY_CACHE"]
-        else:
-            os.environ["MODBOAT_VERIFY_CACHE"] = old
-
-
-def evaluate_point(task: dict) -> dict:
-    """Check one grid point: the design with the point's parameter values, each chosen obligation.
-
-    Parameters
-    ----------
-    task : dict
-        ``design`` (design-file sections), ``name``, ``margin_m``, ``values``
-        (parameter -> value), ``obligations``, ``tol_m``, ``transition``.
-
-    Returns
-    -------
-    dict
-        ``values``, ``verdict`` (``safe`` / ``unsafe`` / ``invalid``),
-        ``reason`` (for ``invalid``), ``least_margin_m`` (the least certified
-        lower bound of the clearance minus the margin, over the obligations
-        with a clearance; None for ``invalid``), ``failed`` (ids) and
-        ``obligations`` (per id: ``holds``, ``lower_bound_m``,
-        ``least_found_m``, ``margin_left_m``).  No timings: the same inputs
-        give the same dict on every machine.
-    """
-    base = TailDesign.from_dict(task["design"], name=task.get("name", "custom"))
-    values = {k: float(v) for k, v in task["values"].items()}
-    out = {"values": values}
-    try:
-        design, margin = apply_parameters(base, float(task["margin_m"]), values)
-    except DesignError as exc:
-        return {**out, "verdict": "invalid", "reason": str(exc), "least_margin_m": None, "failed": [],
-                "obligations": {}}
-    rows = {}
-    with _no_disk_cache():
-        for oid in task["obligations"]:
-            rows[oid] = _obligation_row(oid, _run_obligation(oid, design, margin, float(task["tol_m"]),
-                                                             task["transition"]), margin)
-    left = [r["margin_left_m"] for r in rows.values() if "margin_left_m" in r]
-    failed = [o for o, r in rows.items() if not r["holds"]]
-    return {**out, "verdict": "unsafe" if failed else "safe", "reason": None,
-            "least_margin_m": min(left) if left else None, "failed": failed, "obligations": rows}
 
 
 # ---------------------------------------------------------------------- store
@@ -289,7 +207,7 @@ class SweepResult:
         return json.dumps(self.to_dict(), indent=indent, allow_nan=False)
 
     def counts(self) -> dict:
-        c = {"safe": 0, "unsafe": 0, "invalid": 0}
+        c = dict.fromkeys(VERDICTS, 0)
         for p in self.points:
             c[p["verdict"]] += 1
         return c
@@ -300,7 +218,8 @@ class SweepResult:
         names = " x ".join(f"{a.parameter} {a.lo:g}..{a.hi:g} {a.parameter.unit} ({a.n})" for a in self.axes)
         lines = [f"sweep of {names}: {len(self.points)} points, obligations {' '.join(self.spec['obligations'])}, "
                  f"margin {self.spec['margin_m'] * 1000:g} mm",
-                 f"  safe {c['safe']}, unsafe {c['unsafe']}, invalid design {c['invalid']}"]
+                 f"  safe {c['safe']}, unsafe {c['unsafe']}, undecided {c['undecided']} (budget "
+                 f"{self.spec['max_evaluations']:,} kernel evaluations per point), invalid design {c['invalid']}"]
         safe = [p for p in self.points if p["verdict"] == "safe"]
         if safe:
             best = max(safe, key=lambda p: p["least_margin_m"] if p["least_margin_m"] is not None else -math.inf)
@@ -314,22 +233,25 @@ class SweepResult:
         return "\n".join(lines)
 
 
-def _spec(design, margin, axes, obligations, tol, transition, boundary_tol) -> dict:
+def _spec(design, margin, axes, obligations, tol, transition, boundary_tol, max_evaluations) -> dict:
     return {"schema": SCHEMA, "design": design.to_sections(), "design_name": design.name,
             "design_sha256": design.content_hash(), "margin_m": margin, "axes": [a.to_dict() for a in axes],
             "obligations": list(obligations), "tol_m": tol, "transition": transition,
-            "boundary_tol": boundary_tol}
+            "boundary_tol": boundary_tol, "max_evaluations": max_evaluations, "field_n": SWEEP_FIELD_N}
 
 
 def _unsafe_text(p: dict) -> str:
     if p["verdict"] == "invalid":
         return "not an admissible design: " + p["reason"].split(" (")[0]
+    if p["verdict"] == "undecided":
+        return "undecided within the evaluation budget: " + " ".join(p["undecided"])
     return "fails " + " ".join(p["failed"])
 
 
 def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, tol: float = 1e-4,
               transition: str = "synchronized", boundary_tol: float | None = None, out=None,
-              executor: Executor | None = None, progress: bool | str = False, fresh: bool = False) -> SweepResult:
+              executor: Executor | None = None, progress: bool | str = False, fresh: bool = False,
+              max_evaluations: int = POINT_EVALUATIONS) -> SweepResult:
     """Run a design-space sweep over one or two axes.
 
     Parameters
@@ -357,6 +279,10 @@ def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, to
         Draw a progress bar with an ETA on stderr.
     fresh : bool
         Discard points stored in ``out`` and start over.
+    max_evaluations : int
+        Budget of kernel evaluations per point (:data:`~.sweep_point.POINT_EVALUATIONS`
+        by default); a point that spends it before every obligation is
+        decided is ``undecided``, never ``safe``.
 
     Returns
     -------
@@ -393,16 +319,21 @@ def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, to
         btol = float(btol)
     else:
         btol = None
+    if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, int) or not \
+            1 <= max_evaluations <= 10**10:
+        raise ValueError(f"max_evaluations={max_evaluations!r} must be an integer from 1 to 1e10 "
+                         "(kernel evaluations per point)")
     n_points = math.prod(a.n for a in axes)
     if n_points > _MAX_POINTS:
         raise ValueError(f"the grid has {n_points} points; at most {_MAX_POINTS}")
-    spec = _spec(design, margin, axes, obligations, float(tol), transition, btol)
+    spec = _spec(design, margin, axes, obligations, float(tol), transition, btol, max_evaluations)
     store = _Store(Path(out) if out is not None else None, spec, fresh)
     ex = executor or SerialExecutor()
 
     grid = [dict(zip([str(a.parameter) for a in axes], vals)) for vals in _product([a.values for a in axes])]
     base_task = {"design": spec["design"], "name": design.name, "margin_m": margin, "obligations": list(obligations),
-                 "tol_m": float(tol), "transition": transition}
+                 "tol_m": float(tol), "transition": transition, "max_evaluations": max_evaluations,
+                 "field_n": SWEEP_FIELD_N}
     todo = [g for g in grid if _key(g) not in store.done]
     reused = len(grid) - len(todo)
     tasks = [{**base_task, "values": g} for g in todo]
