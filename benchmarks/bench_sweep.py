@@ -1,49 +1,68 @@
 """Benchmark: design-space sweeps and the polyomino sweep on the executors.
 
-Goals on the 2-core project machine:
-- a 16 x 16 map of (r_p, theta_w) for the paper's tables, obligations H V D X: <= 10 min;
-- the largest safe r_p at theta_w = 0.62 rad, to 1e-5 m: <= 2 min;
-- every fixed polyomino up to 10 boats (certify --max-boats 10): <= 5 min;
-- the same up to 12 boats on a LocalCluster of 2 workers: the throughput, and the speed-up from 1 worker to 2.
+The four goals of the design tools, on the 2-core project machine:
+- map: a 16 x 16 map of (r_p, theta_w) for the paper's tables, obligations H V D X: <= 10 min;
+- boundary: the largest safe r_p at theta_w = 0.62 rad, to 1e-5 m: <= 2 min;
+- poly: every fixed polyomino up to 10 boats (certify --max-boats 10 --workers 2): <= 5 min;
+- cluster: the same up to 12 boats on a Dask LocalCluster of 2 workers: the throughput, and the speed-up
+  from 1 worker to 2 (every K-th chunk of 400 polyominoes, --cluster-sample K; the throughput is per
+  polyomino swept).
 
 Usage: python benchmarks/bench_sweep.py [--only map,boundary,poly,cluster] [--map-n 16] [--max-boats 10]
        [--cluster-boats 12] [--cluster-sample K] [--workers 2]
 
-``--cluster-sample K`` sweeps every K-th chunk of polyominoes only (the throughput is per polyomino swept).
+Prints one line per goal as it finishes, then the table of all of them.
 """
 
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import tempfile
 import time
+
+ROWS: list[tuple[str, str, str]] = []  # (what, measured, goal)
+
+
+def _load() -> str:
+    try:
+        return "load average %.1f" % os.getloadavg()[0]
+    except OSError:
+        return "load average unknown"
 
 
 def _map(n: int, workers: int) -> None:
     from modboat_verify.proof.executor import make_executor
     from modboat_verify.proof.sweep import run_sweep
 
+    load = _load()
     with tempfile.TemporaryDirectory() as tmp, make_executor(workers=workers) as ex:
         t = time.perf_counter()
         res = run_sweep(axes=[f"r_p=0.010:0.025:{n}", f"theta_w=0.3:1.2:{n}"], out=tmp, executor=ex, progress="map")
         dt = time.perf_counter() - t
     c = res.counts()
-    print(f"{n} x {n} map of (r_p, theta_w), H V D X, {ex.name}: {dt:.1f} s (goal 600 s); "
-          f"safe {c['safe']}, unsafe {c['unsafe']}, invalid {c['invalid']}", flush=True)
+    evals = sum(p["evaluations"] for p in res.points)
+    line = (f"{dt:.0f} s on {ex.name} ({load} at the start); safe {c['safe']}, unsafe {c['unsafe']}, undecided "
+            f"{c['undecided']}, invalid {c['invalid']}; {evals / 1e6:.1f} M kernel evaluations")
+    print(f"{n} x {n} map of (r_p, theta_w), H V D X: {line}", flush=True)
+    ROWS.append((f"{n} x {n} map of (r_p, theta_w), H V D X", line, "<= 600 s"))
 
 
 def _boundary(workers: int) -> None:
     from modboat_verify.proof.executor import make_executor
     from modboat_verify.proof.sweep import run_sweep
 
+    load = _load()
     with make_executor(workers=workers) as ex:
         t = time.perf_counter()
         res = run_sweep(axes=["r_p=0.010:0.0190:4"], boundary_tol=1e-5, executor=ex)
         dt = time.perf_counter() - t
     for b in res.boundaries:
-        print(f"largest safe r_p at theta_w = 0.62 rad: {b['safe_value']:.7f} m +- {b['tolerance']:g} "
-              f"(next: {b['unsafe']}); {dt:.1f} s on {ex.name} (goal 120 s)", flush=True)
+        line = (f"{b['safe_value']:.7f} m +- {b['tolerance']:g} (next: {b['unsafe']}); {dt:.0f} s on {ex.name} "
+                f"({load})")
+        print(f"largest safe r_p at theta_w = 0.62 rad: {line}", flush=True)
+        ROWS.append(("largest safe r_p at theta_w = 0.62 rad, to 1e-5 m", line, "<= 120 s"))
     if not res.boundaries:
         print(f"no change of verdict on the grid; {dt:.1f} s", flush=True)
 
@@ -58,7 +77,7 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
 
     design = TailDesign.modboat()
     base = {"design": design.to_sections(), "name": design.name, "margin_m": 0.0,
-            "settings": POLYOMINO_SWEEP.to_dict(), "transition": "synchronized"}
+            "settings": POLYOMINO_SWEEP.to_dict(), "transition": design.assumed_motor_model}
     t0 = time.perf_counter()
     tasks = []
     for n in range(1, max_boats + 1):
@@ -67,7 +86,10 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
             tasks.append({**base, "cells": polys[i:i + certification._CHUNK]})
     tasks = tasks[::sample]
     t_enum = time.perf_counter() - t0
+    load = _load()
     with make_executor(scheduler, workers) as ex:
+        # the workers' start-up (imports, numba's cache, clearance fields) is not part of the throughput
+        ex.map(sweep_polyomino_chunk, [{**base, "cells": [[[0, 0], [1, 0]]]}] * ex.workers)
         t = time.perf_counter()
         out = ex.map(sweep_polyomino_chunk, tasks, progress=f"polyominoes <= {max_boats} on {ex.name}")
         dt = time.perf_counter() - t
@@ -75,7 +97,7 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
     swept = sum(c["swept"] for c in out)
     note = "" if sample == 1 else f" (every {sample}th chunk)"
     print(f"polyominoes up to {max_boats} boats{note} on {ex.name}: {count} ({swept} swept) in {dt:.1f} s "
-          f"+ {t_enum:.1f} s enumeration: {count / dt:.0f} polyominoes/s", flush=True)
+          f"+ {t_enum:.1f} s enumeration ({load}): {count / dt:.0f} polyominoes/s", flush=True)
     return count / dt
 
 
@@ -83,14 +105,18 @@ def _certify_poly(max_boats: int, workers: int) -> None:
     from modboat_verify.proof.certification import certify
     from modboat_verify.proof.executor import make_executor
 
+    load = _load()
     with make_executor(workers=workers) as ex:
         t = time.perf_counter()
         cert = certify(configurations=[], max_boats=max_boats, executor=ex)
         dt = time.perf_counter() - t
     total = sum(cert.configurations["by_size"].values())
-    print(f"certify --max-boats {max_boats} --workers {workers}: {total} polyominoes "
-          f"({cert.configurations['certified']} swept) in {dt:.1f} s (goal 300 s), verdict {cert.verdict}; "
-          f"configurations phase {cert.timings_s['configurations']:.1f} s", flush=True)
+    line = (f"{total:,} polyominoes ({cert.configurations['certified']:,} swept, "
+            f"{cert.configurations['commands']:,} commands) in {dt:.0f} s ({load}); configurations phase "
+            f"{cert.timings_s['configurations']:.0f} s, verdict {cert.verdict}")
+    print(f"certify --max-boats {max_boats} --workers {workers}: {line}", flush=True)
+    ROWS.append((f"every fixed polyomino up to {max_boats} boats (`certify --max-boats {max_boats} --workers "
+                 f"{workers}`)", line, "<= 300 s"))
 
 
 def main() -> int:
@@ -103,10 +129,10 @@ def main() -> int:
     ap.add_argument("--workers", type=int, default=2)
     args = ap.parse_args()
     only = set(args.only.split(","))
-    if "boundary" in only:
-        _boundary(args.workers)
     if "map" in only:
         _map(args.map_n, args.workers)
+    if "boundary" in only:
+        _boundary(args.workers)
     if "poly" in only:
         _certify_poly(args.max_boats, args.workers)
     if "cluster" in only:
@@ -114,10 +140,18 @@ def main() -> int:
             import distributed  # noqa: F401
         except ImportError:
             print("cluster: Dask distributed is not installed (pip install -e '.[cluster]'); skipped")
-            return 0
-        one = _poly(args.cluster_boats, "local:1", None, args.cluster_sample)
-        two = _poly(args.cluster_boats, "local:2", None, args.cluster_sample)
-        print(f"LocalCluster speed-up from 1 worker to 2: {two / one:.2f}x", flush=True)
+        else:
+            one = _poly(args.cluster_boats, "local:1", None, args.cluster_sample)
+            two = _poly(args.cluster_boats, "local:2", None, args.cluster_sample)
+            line = (f"{one:.0f} per s on 1 worker, {two:.0f} per s on 2 (speed-up {two / one:.2f}x; every "
+                    f"{args.cluster_sample}th chunk of 400)")
+            print(f"LocalCluster, polyominoes up to {args.cluster_boats} boats: {line}", flush=True)
+            ROWS.append((f"polyominoes up to {args.cluster_boats} boats on a Dask LocalCluster", line,
+                         "throughput, speed-up 1 -> 2 workers"))
+    if ROWS:
+        print("\n| what | measured | goal |\n|---|---|---|")
+        for what, measured, goal in ROWS:
+            print(f"| {what} | {measured} | {goal} |")
     return 0
 
 

@@ -196,3 +196,45 @@ def test_pinv_property_fails_under_hypothesis(monkeypatch):
 
     lat, w = find(lattice_and_wrench, breaks, settings=settings(max_examples=2000, database=None))
     assert breaks((lat, w))
+
+
+# ------------------------------------------------------------------ a batch of wrenches at once
+@settings(max_examples=60, deadline=None)
+@given(lattices(min_columns=2), st.data())
+def test_allocate_many_is_allocate_bit_for_bit(lat, data):
+    """Each row of the batched allocation, and of the amplitudes computed from it, has exactly the bits of the
+    one-wrench path (the configuration sweep checks the controller's own commands)."""
+    from modboat_verify.model.allocation import allocate_many
+    from modboat_verify.model.controller import amplitudes_for_forces
+
+    design = TailDesign.modboat()
+    ws = data.draw(st.lists(wrenches(lat), min_size=1, max_size=12))
+    # wrenches that zero a column's force (the signed-zero and sign-flip cases of App. A)
+    x0 = float(lat.x[0])
+    n, sx, sxx = float(lat.n), float(np.sum(lat.x)), float(np.sum(np.square(lat.x)))
+    ws = [np.asarray(w, dtype=float) for w in ws] + [np.array([n * -x0 + sx, sx * -x0 + sxx]), np.zeros(2),
+                                                     np.array([-0.0, 0.0])]
+    many = allocate_many(lat, np.array(ws))
+    one = np.array([allocate(lat, w) for w in ws])
+    assert many.tobytes() == one.tobytes()
+    phi0, amp = amplitudes_for_forces(lat, design, many)
+    for i, f in enumerate(one):
+        p1, a1 = amplitudes_for_forces(lat, design, f)
+        assert phi0[i].tobytes() == p1.tobytes() and amp[i].tobytes() == a1.tobytes()
+    for rule in ("thrust", "none"):
+        _, amp2 = amplitudes_for_forces(lat, design, many, wake_rule=rule, wake_direction="travel")
+        a2 = np.array([amplitudes_for_forces(lat, design, f, wake_rule=rule, wake_direction="travel")[1] for f in one])
+        assert amp2.tobytes() == a2.tobytes()
+
+
+def test_allocate_many_refuses_bad_wrenches():
+    from modboat_verify.model.allocation import allocate_many
+
+    lat = Lattice.from_file("L")
+    for bad in ([1.0, 2.0], [[1.0, 2.0, 3.0]], [[1.0, np.nan]], [[True, False]], [["a", "b"]]):
+        with pytest.raises(ValueError, match="wrench"):
+            allocate_many(lat, bad)
+    with pytest.raises(ValueError, match="overflow"):
+        allocate_many(lat, [[1e308, 1e308]])
+    with pytest.raises(ControlError):
+        allocate_many(Lattice.from_ascii("#\n#"), [[1.0, 0.0]])

@@ -39,6 +39,19 @@ def test_a_fresh_certificate_validates(validator):
     assert not errors, "\n".join(f"{list(e.path)}: {e.message}" for e in errors[:10])
 
 
+def test_a_certificate_with_hints_validates(validator):
+    """A failing design (gamma(2) = 3.2 breaks V) with its hints: the margin hint and a short search."""
+    cert = certify(configurations=["square"], gammas=[1.0, 3.2, 1.07], transition="synchronized", hints=True,
+                   hint_seconds=5.0)
+    d = json.loads(cert.to_json())
+    assert d["hints"] and any(h["parameter"] == "margin" for h in d["hints"])
+    errors = sorted(validator.iter_errors(d), key=str)
+    assert not errors, "\n".join(f"{list(e.path)}: {e.message}" for e in errors[:10])
+    for bad in ({"obligation": "V", "parameter": "gamma(2)"}, {"obligation": "Q", "parameter": "x", "message": "m"},
+                {"obligation": "V", "parameter": "r_p", "message": "m", "direction": "<"}):
+        assert not validator.is_valid({**d, "hints": [bad]})
+
+
 def _drop(d, *path):
     for k in path[:-1]:
         d = d[k]

@@ -188,7 +188,7 @@ def test_committed_certificate_is_reproduced():
     fresh = _strip_timings(json.loads(certify().to_json()))
     diffs = list(_differences(fresh, committed))
     assert not diffs, f"{len(diffs)} differences, first: {diffs[:5]}; regenerate with " \
-        "`modboat-verify certify --out proofs/certificates --name modboat` if the change is intended"
+        "`modboat-verify certify --no-hints --out proofs/certificates --name modboat` if the change is intended"
 
 
 def _differences(a, b, path=""):

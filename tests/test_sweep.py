@@ -300,3 +300,95 @@ def test_every_motor_model_is_swept_and_ordered():
     assert not x["independent"]["holds"]  # a column reversal with uncoordinated motors touches
     with pytest.raises(ValueError, match="transition"):
         run_sweep(PAPER, [parse_axis("r_p=0.014:0.016:2")], transition="telepathic")
+
+
+def test_pair_motion_memo_is_exact_when_every_hash_collides(monkeypatch):
+    """The memo finds rows by a 64-bit hash; with a hash that sends every row to the same value it must still
+    give every chunk exactly its own results (rows are compared, never trusted by their hash)."""
+    import numpy as np
+
+    from modboat_verify.model.lattice import fixed_polyominoes
+    from modboat_verify.proof import configurations as conf
+
+    cells = [[list(map(int, c)) for c in p] for p in fixed_polyominoes(4)]
+    tasks = [{"design": PAPER.to_sections(), "name": "modboat", "margin_m": 0.0,
+              "settings": conf.POLYOMINO_SWEEP.to_dict(), "transition": "independent", "cells": cells[i:i + 7]}
+             for i in range(0, len(cells), 7)]
+    conf._MEMOS.clear()
+    honest = [json.dumps(conf.sweep_polyomino_chunk(t), sort_keys=True) for t in tasks]
+    monkeypatch.setattr(conf, "_row_hashes", lambda rows: np.zeros(len(rows), dtype=np.uint64))
+    conf._MEMOS.clear()
+    colliding = [json.dumps(conf.sweep_polyomino_chunk(t), sort_keys=True) for t in tasks]
+    conf._MEMOS.clear()
+    assert colliding == honest
+
+
+def test_a_different_budget_is_a_different_sweep(tmp_path):
+    run_sweep(PAPER, axes=["r_p=0.012:0.014:2"], obligations="D", out=tmp_path)
+    with pytest.raises(ValueError, match="different sweep"):
+        run_sweep(PAPER, axes=["r_p=0.012:0.014:2"], obligations="D", out=tmp_path, max_evaluations=1000)
+    with pytest.raises(ValueError, match="max_evaluations"):
+        run_sweep(PAPER, axes=["r_p=0.012:0.014:2"], obligations="D", max_evaluations=0)
+
+
+def test_undecided_points_are_counted_and_bound_no_boundary():
+    """A budget too small to decide H: every point undecided, none safe, and the summary says so."""
+    res = run_sweep(PAPER, axes=["r_p=0.012:0.016:3"], obligations="H", max_evaluations=10)
+    assert res.counts() == {"safe": 0, "unsafe": 0, "undecided": 3, "invalid": 0}
+    assert "undecided 3" in res.summary() and res.boundaries == []
+
+
+# ---------------------------------------------------------------------- hints within a time budget
+def test_hints_within_a_time_budget_are_checked_from_scratch():
+    """gamma(2) = 3.2 breaks V. Whatever a time budget lets the search finish, each bracket it reports holds at
+    one end and fails at the other when certify's own V checks them again; with no time at all nothing is
+    claimed."""
+    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.proof.obligations import obligation_v
+
+    d = PAPER.replace(wake={"gamma": [1.0, 3.2, 1.07]})
+    res = obligation_v(d, tol=1e-5)
+    none = design_hints(d, {"V": res}, parameters=["gamma(2)", "A_max"], seconds=0)
+    searched = [h for h in none if h["parameter"] in ("gamma(2)", "A_max")]
+    assert len(searched) == 2 and all(h["cut_short"] and "not searched" in h["message"] for h in searched)
+    assert not any("holds_at" in h for h in none)
+    some = design_hints(d, {"V": res}, parameters=["gamma(2)", "A_max"], seconds=2.0)
+    for h in some:
+        if "holds_at" not in h:
+            continue
+        p = h["parameter"]
+        at = {"gamma(2)": lambda v: d.replace(wake={"gamma": [1.0, v, 1.07]}),
+              "A_max": lambda v: d.replace(waveform={"amplitude_max_rad": v})}[p]
+        assert obligation_v(at(h["holds_at"]), tol=1e-5).holds, h["message"]
+        assert not obligation_v(at(h["fails_at"]), tol=1e-5).holds, h["message"]
+        assert abs(h["fails_at"] - h["holds_at"]) <= h["tolerance"] * (1 + 1e-9)
+
+
+def test_motor_model_hint_and_values_the_budget_does_not_decide():
+    """The paper's design fails X under independent motors only: the hint names the models it holds under, as
+    certify's X computed them; r_p ~ 0 (round tails touching along a curve) is neither side of a bracket."""
+    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.proof.obligations import obligation_x
+
+    x = obligation_x(PAPER, tol=1e-3)
+    hints = design_hints(PAPER, {"X": x}, transition="independent", parameters=["r_p"])
+    (motor,) = [h for h in hints if h["parameter"] == "motors"]
+    assert motor["holds_with"] == [m for m in ("synchronized", "equal-speed") if x.details["models"][m]["holds"]]
+    assert motor["holds_with"] and "[motors] model" in motor["message"]
+    (rp,) = [h for h in hints if h["parameter"] == "r_p"]
+    assert "holds_at" not in rp and "not decided" in rp["message"]
+
+
+def test_certify_searches_hints_by_default_within_its_budget(capsys):
+    from modboat_verify.cli import main
+
+    argv = ["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--transition", "synchronized",
+            "--quiet", "--json"]
+    assert main([*argv, "--hints-seconds", "0"]) == 1
+    hints = json.loads(capsys.readouterr().out)["hints"]
+    assert any(h["parameter"] == "margin" for h in hints)
+    assert any(h.get("cut_short") and "not searched" in h["message"] for h in hints)
+    assert main([*argv, "--no-hints"]) == 1
+    assert json.loads(capsys.readouterr().out)["hints"] == []
+    assert main([*argv, "--hints-seconds", "-1"]) == 2
+    assert "--hints-seconds" in capsys.readouterr().err

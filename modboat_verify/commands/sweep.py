@@ -23,7 +23,8 @@ def register(subparsers) -> None:
         description=(
             "Check the rigorous obligations (default H V D X) at every point of a grid of one or two design or "
             "table parameters: r_p (m), theta_w (rad), r_t (m), A_max (rad), knot[i].r (m), knot[i].delta (rad), "
-            "gamma(k), alpha(k), margin_mm (mm). Each point is a proof for that one design. A 2-D sweep writes "
+            "gamma(k), alpha(k), margin_mm (mm). Each point is a proof for that one design (safe, unsafe with a "
+            "witness, or undecided within its evaluation budget). A 2-D sweep writes "
             "DIR/map.png (verdict, least margin, safe boundary); a 1-D sweep bisects each change of verdict to "
             "--boundary-tol. Finished points are kept in DIR: run the same command again to resume. "
             "Example: modboat-verify sweep --vary r_p=0.010:0.025:16 --vary theta_w=0.3:1.2:16 --out map/"
@@ -42,6 +43,10 @@ def register(subparsers) -> None:
     p.add_argument("--tol-mm", type=float, default=0.1, metavar="T",
                    help="region-check tolerance, mm: how far a reported bound may sit below the least clearance "
                         "(default 0.1; verdicts are exact against the margin)")
+    p.add_argument("--max-evaluations", type=int, default=None, metavar="N",
+                   help="budget of kernel evaluations per point (default 4,000,000, about 10-25 s of one core): a "
+                        "point that spends it before every obligation is proved or refuted is 'undecided', never "
+                        "'safe'")
     p.add_argument("--boundary-tol", type=float, metavar="TOL",
                    help="1-D sweeps: bisection tolerance of the boundary in the parameter's unit "
                         "(default 1e-5 m, 1e-4 rad, 1e-4 for gamma/alpha, 0.01 mm)")
@@ -65,6 +70,7 @@ def run(args) -> int:
     from ..model.design import TailDesign
     from ..proof.executor import make_executor
     from ..proof.sweep import parse_axis, run_sweep
+    from ..proof.sweep_point import POINT_EVALUATIONS
     from ..proof.sweep_map import FIGURE_FORMATS, sweep_figure
 
     design = TailDesign.modboat()
@@ -99,7 +105,8 @@ def run(args) -> int:
                   file=sys.stderr, flush=True)
         res = run_sweep(design, axes, margin=m / 1000.0, obligations=args.obligations, tol=t / 1000.0,
                         transition=args.transition, boundary_tol=args.boundary_tol, out=out, executor=ex,
-                        progress=not args.quiet and "points", fresh=args.fresh)
+                        progress=not args.quiet and "points", fresh=args.fresh,
+                        max_evaluations=POINT_EVALUATIONS if args.max_evaluations is None else args.max_evaluations)
     (out / "results.json").write_text(res.to_json(), encoding="utf-8")
     written = sweep_figure(res, out / ("map" if len(axes) == 2 else "profile"), formats=formats, dpi=args.dpi)
     if args.json:

@@ -303,9 +303,10 @@ def allocate_many(lattice: Lattice, wrenches: ArrayLike) -> np.ndarray:
         raise ValueError(f"wrenches[{bad}]={w[bad].tolist()!r} must be finite")
     n, sx, sxx, det = _moments(lattice)
     f, tau = w[:, 0], w[:, 1]
-    a = (sxx * f - sx * tau) / det
-    c = (n * tau - sx * f) / det
-    out = a[:, None] + c[:, None] * np.asarray(lattice.x, dtype=float)[None, :]
+    with np.errstate(over="ignore", invalid="ignore"):  # an overflow is refused below, as allocate() refuses it
+        a = (sxx * f - sx * tau) / det
+        c = (n * tau - sx * f) / det
+        out = a[:, None] + c[:, None] * np.asarray(lattice.x, dtype=float)[None, :]
     if not np.all(np.isfinite(out)):
         bad = int(np.nonzero(~np.all(np.isfinite(out), axis=1))[0][0])
         raise ValueError(f"wrench={w[bad].tolist()!r} is too large: the module forces overflow float64")

@@ -122,34 +122,66 @@ def _unique_rows(key: np.ndarray):
 
 
 class _HashIndex:
-    """64-bit hash -> slot, looked up a batch at a time: sorted runs, merged as they grow (a binary counter).
+    """64-bit hash -> slot, a batch at a time: an open-addressing table in numpy arrays (linear probing).
 
-    Each hash is added at most once.  A lookup is a ``searchsorted`` per run
-    (about ``log2`` of the entries), so a batch costs no Python per row.
+    Each hash is added at most once.  The table is kept at most half full, so
+    a lookup or an insertion takes a probe or two per hash, with no Python
+    per row.
     """
 
-    def __init__(self):
-        self.runs: list[tuple[np.ndarray, np.ndarray]] = []
+    def __init__(self, capacity: int = 1 << 12):
+        self.keys = np.zeros(capacity, dtype=np.uint64)
+        self.slots = np.full(capacity, -1, dtype=np.int64)  # -1: empty
+        self.mask = np.uint64(capacity - 1)
+        self.n = 0
+
+    def _start(self, h: np.ndarray) -> np.ndarray:
+        return (h & self.mask).astype(np.int64)
 
     def get(self, h: np.ndarray) -> np.ndarray:
         """The slot of each hash, -1 where it was never added."""
         out = np.full(len(h), -1, dtype=np.int64)
-        for keys, slots in self.runs:
-            pos = np.minimum(np.searchsorted(keys, h), len(keys) - 1)
-            found = keys[pos] == h
-            out[found] = slots[pos[found]]
+        todo = np.arange(len(h))
+        pos = self._start(h)
+        last = int(self.mask)
+        while len(todo):
+            s = self.slots[pos]
+            found = (s >= 0) & (self.keys[pos] == h[todo])
+            out[todo[found]] = s[found]
+            more = (s >= 0) & ~found
+            todo, pos = todo[more], (pos[more] + 1) & last
         return out
 
     def add(self, h: np.ndarray, slots: np.ndarray) -> None:
         """Add hashes not added before (distinct among themselves) with their slots."""
-        o = np.argsort(h, kind="stable")
-        self.runs.append((h[o], slots[o]))
-        while len(self.runs) >= 2 and len(self.runs[-2][0]) <= 2 * len(self.runs[-1][0]):
-            (k1, s1), (k2, s2) = self.runs.pop(), self.runs.pop()
-            k = np.concatenate([k2, k1])
-            v = np.concatenate([s2, s1])
-            o = np.argsort(k, kind="stable")
-            self.runs.append((k[o], v[o]))
+        if 2 * (self.n + len(h)) > len(self.keys):
+            cap = len(self.keys)
+            while 2 * (self.n + len(h)) > cap:
+                cap *= 2
+            used = self.slots >= 0
+            old_h, old_s = self.keys[used], self.slots[used]
+            self.keys = np.zeros(cap, dtype=np.uint64)
+            self.slots = np.full(cap, -1, dtype=np.int64)
+            self.mask = np.uint64(cap - 1)
+            self.n = 0
+            self._insert(old_h, old_s)
+        self._insert(h, slots)
+
+    def _insert(self, h: np.ndarray, slots: np.ndarray) -> None:
+        todo = np.arange(len(h))
+        pos = self._start(h)
+        last = int(self.mask)
+        while len(todo):
+            free = self.slots[pos] < 0
+            fp, fi = pos[free], todo[free]
+            # several hashes may probe the same free cell: the first of each takes it, the others move on
+            _, first = np.unique(fp, return_index=True)
+            self.keys[fp[first]] = h[fi[first]]
+            self.slots[fp[first]] = slots[fi[first]]
+            placed = np.zeros(len(todo), dtype=bool)
+            placed[np.nonzero(free)[0][first]] = True
+            todo, pos = todo[~placed], (pos[~placed] + 1) & last
+        self.n += len(h)
 
 
 class _MotionMemo:

@@ -14,9 +14,11 @@ Each value tried is one design checked as a sweep point checks it
 witness, within a budget of :data:`HINT_EVALUATIONS` kernel evaluations per
 value (a value the budget does not decide is neither side of a bracket).
 The search as a whole may have a time budget (``seconds``): the values
-nearest the design are tried first, a search cut short says so, and a
-bracket found but not bisected to its tolerance is reported at the width
-reached, both ends checked.
+nearest the design are tried first, no value is started once it is spent (a
+value already started is finished, at most :data:`HINT_EVALUATIONS`
+evaluations), a search cut short says so, and a bracket found but not
+bisected to its tolerance is reported at the width reached, both ends
+checked.
 """
 
 from __future__ import annotations
@@ -35,7 +37,7 @@ __all__ = ["design_hints", "HINT_OBLIGATIONS", "HINT_EVALUATIONS", "format_hint"
 HINT_OBLIGATIONS = ("H", "V", "D", "X", "B")
 #: kernel evaluations per value tried (a design whose clearance sits at the margin over a whole region,
 #: such as the round tail r_p = 0 at margin 0, is undecided after it rather than searched for ever)
-HINT_EVALUATIONS = 1_000_000
+HINT_EVALUATIONS = 500_000
 _SCAN = (1 / 16, 1 / 4, 1.0)  # scan distances as fractions of the way to the admissible bound
 
 
@@ -185,8 +187,10 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
         for oid in oids:
             h0 = bool(results[oid].holds)
             scan = [(v, _holds(cache[(p, v)], oid)) for v in cands[p] if (p, v) in cache]
+            b_open = [v for v in cands[p] if (p, v) in cache and cache[(p, v)]["verdict"] != "invalid"
+                      and _holds(cache[(p, v)], oid) is None]
             b = {"obligation": oid, "parameter": p, "value": v0, "holds": h0, "scan": scan, "found": False,
-                 "cut_short": len(scan) < len(cands[p])}
+                 "cut_short": len(scan) < len(cands[p]), "undecided": b_open}
             brackets.append(b)
             flips = [(abs(v - v0), v) for v, h in scan if h is not None and h != h0]
             if not flips:
@@ -231,9 +235,9 @@ def _motor_hint(res, transition: str) -> list[dict]:
     least = min(models[m]["lower_bound_m"] for m in ok)
     names = " and ".join(f"'{m}'" for m in ok)
     msg = (f"X holds under the {names} motor model{'s' if len(ok) > 1 else ''} (least clearance "
-           f"{least * 1000:.3f} mm, certified above): if the boats' motors slew so, declare it in the design file "
-           f"([motors] model = \"{ok[0]}\"); otherwise the guard in repair mode stages the cycle changes that "
-           f"'{transition}' motors cannot make safely")
+           f"{least * 1000:.3f} mm, certified above): declare {'it' if len(ok) == 1 else 'one'} in the design file "
+           f"([motors] model) if the boats' motors slew so; otherwise the guard in repair mode stages the cycle changes '{transition}' motors "
+           "cannot make safely")
     return [{"obligation": "X", "parameter": "motors", "unit": "-", "value": transition, "holds": False,
              "holds_with": ok, "message": msg}]
 
@@ -261,10 +265,12 @@ def _hint_row(design: TailDesign, b: dict, seconds: float | None = None) -> dict
         if cut and n == 0:
             row["message"] = (f"{b['obligation']}: {p} not searched: {budget} ran out first")
             return row
-        undecided = sum(1 for _v, h in b.get("scan", ()) if h is None)
+        open_ = b.get("undecided", [])
+        where = f"the {n} values checked" if not open_ else f"the {n - len(open_)} values decided of {n} checked"
         row["message"] = (f"{b['obligation']}: changing {p} alone (from {b['value']:.6g}{unit}, within "
-                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at the {n} values checked"
-                          + (f" ({undecided} of them not decided within the evaluation budget)" if undecided else "")
+                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at {where}"
+                          + (f" ({', '.join(f'{v:.6g}' for v in open_)}{unit}: not decided within "
+                             f"{HINT_EVALUATIONS:,} kernel evaluations)" if open_ else "")
                           + (f"; {budget} ran out before the others" if cut else ""))
         return row
     holds_at, fails_at = (b["same"], b["other"]) if b["holds"] else (b["other"], b["same"])

@@ -25,7 +25,8 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
     A 2-D sweep is a map over the two parameters: the least margin left
     (certified lower bound of the clearance minus the margin, mm) as a colour
     scale with its colour bar, grey for parameter values that make no
-    admissible design, a mark per point (``o`` safe, ``x`` unsafe), and the
+    admissible design, a mark per point (``o`` safe, ``x`` unsafe, ``+``
+    undecided within the evaluation budget), and the
     safe region's boundary as a black contour.  A 1-D sweep plots the least
     margin against the parameter, with the bisected boundaries.
 
@@ -76,14 +77,16 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
             ax.contour(xs, ys, safe, levels=[0.5], colors="k", linewidths=1.6)
         gx, gy = np.meshgrid(xs, ys)
         vs = np.array(verdict).reshape(ny, nx)
-        for v, mk in (("safe", "o"), ("unsafe", "x")):
+        for v, mk in (("safe", "o"), ("unsafe", "x"), ("undecided", "+")):
             sel = vs == v
             if sel.any():
+                label = "undecided (evaluation budget)" if v == "undecided" else v
                 if mk == "o":
                     ax.scatter(gx[sel], gy[sel], marker=mk, s=14, facecolors="none", edgecolors="k",
-                               linewidths=0.8, label=v)
+                               linewidths=0.8, label=label)
                 else:
-                    ax.scatter(gx[sel], gy[sel], marker=mk, s=14, c="k", linewidths=0.8, label=v)
+                    ax.scatter(gx[sel], gy[sel], marker=mk, s=22 if v == "undecided" else 14, c="k",
+                               linewidths=0.8, label=label)
         if (vs == "invalid").any():
             ax.scatter([], [], marker="s", c="#bbbbbb", label="no admissible design")
         ax.plot([], [], "k-", label="safe-region boundary")
@@ -94,10 +97,11 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
         xs = np.asarray(axes[0].values)
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.plot(xs, margin_mm, "-", color="0.3", lw=1)
-        for v, mk, col in (("safe", "o", "tab:blue"), ("unsafe", "x", "tab:red")):
+        for v, mk, col in (("safe", "o", "tab:blue"), ("unsafe", "x", "tab:red"), ("undecided", "+", "0.3")):
             sel = np.array([q == v for q in verdict])
             if sel.any():
-                ax.scatter(xs[sel], margin_mm[sel], marker=mk, c=col, label=v, zorder=3)
+                ax.scatter(xs[sel], np.where(np.isnan(margin_mm[sel]), 0.0, margin_mm[sel]), marker=mk, c=col,
+                           label="undecided (evaluation budget)" if v == "undecided" else v, zorder=3)
         inval = np.array([q == "invalid" for q in verdict])
         if inval.any():
             for x in xs[inval]:

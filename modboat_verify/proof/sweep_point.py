@@ -60,7 +60,7 @@ POINT_EVALUATIONS = 4_000_000
 #: at most this many per region (as in certify)
 REGION_EVALUATIONS = 400_000
 #: each region is searched with this cap first, and with REGION_EVALUATIONS only if that did not decide it
-FIRST_EVALUATIONS = int(os.environ.get("MBV_FIRST", "40000"))
+FIRST_EVALUATIONS = 40_000
 
 
 def _row(design: TailDesign, holds: bool, lb: float, worst, results, margin: float) -> dict:
