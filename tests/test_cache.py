@@ -96,3 +96,23 @@ def test_numba_files_are_found_beside_the_kernels(monkeypatch):
     files = cache.numba_files()
     assert files, "the session warm-up compiled the kernels with cache=True"
     assert all(p.suffix in (".nbi", ".nbc") for p in files)
+
+
+def test_designs_with_one_outline_share_their_fields(cache_tmp):
+    """Wake tables, waveform and margin do not change a pair's clearance: one field file, the same samples; a
+    different outline gets its own."""
+    from modboat_verify.kernel.checker import _grid_samples, _SAMPLES
+
+    base = TailDesign.modboat().replace(tail={"r_p": 0.0153})
+    other_wake = base.replace(wake={"gamma": [1.0, 2.0, 1.07]}, waveform={"amplitude_max_rad": 2.0})
+    _SAMPLES.clear()
+    a = _grid_samples(base, "horizontal", 32)
+    b = _grid_samples(other_wake, "horizontal", 32)
+    assert b is a and len(cache.field_files()) == 1
+    _SAMPLES.clear()
+    c = _grid_samples(other_wake, "horizontal", 32)  # read back from the file
+    assert c.tobytes() == a.tobytes()
+    d = _grid_samples(base.replace(tail={"r_p": 0.0154}), "horizontal", 32)
+    assert len(cache.field_files()) == 2 and d.tobytes() != a.tobytes()
+    with pytest.raises(ValueError):
+        a[0, 0] = 1.0  # shared: read-only

@@ -3,8 +3,9 @@
 Two caches:
 
 ``fields``
-    The clearance-field samples (``field-*.npy``, about 8 MB per design and
-    pair kind at the default 1024 x 1024 grid) in
+    The clearance-field samples (``field-*.npy``, about 8 MB per outline and
+    pair kind at the default 1024 x 1024 grid; designs that differ only in
+    wake tables, waveform, motors or margin share them) in
     ``$MODBOAT_VERIFY_CACHE``, default ``~/.cache/modboat-verify``; set
     ``MODBOAT_VERIFY_CACHE=`` (empty) to keep nothing on disk.  The directory
     is kept under ``$MODBOAT_VERIFY_CACHE_MAX_MB`` (default 256 MB): after

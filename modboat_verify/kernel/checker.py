@@ -138,16 +138,43 @@ def _cache_dir() -> Path | None:
     return _cache.cache_dir()
 
 
+def _geometry_key(design: TailDesign) -> str:
+    """Hash of what a pair's clearance depends on: the outline's knots and the lattice pitch.
+
+    Two designs that differ only in their wake tables, waveform, motors or
+    margin have the same clearance fields, so they share them (in memory and
+    on disk).
+    """
+    kd, kr = design.knot_arrays()
+    h = hashlib.sha256()
+    for a in (kd, kr):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    h.update(float(design.pitch).hex().encode())
+    return h.hexdigest()
+
+
+_SAMPLES: dict[tuple[str, str, int], np.ndarray] = {}  # recently built grids, read-only, oldest first
+_SAMPLES_MAX = 8
+
+
 def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
-    key = hashlib.sha256(f"{design.content_hash()}|{kind}|{n}|{_KERNEL_VERSION}".encode()).hexdigest()[:24]
+    geo = _geometry_key(design)
+    key = hashlib.sha256(f"{geo}|{kind}|{n}|{_KERNEL_VERSION}".encode()).hexdigest()[:24]
     cache = _cache_dir()
     path = cache / f"field-{key}.npy" if cache else None
+    mem = (geo, kind, n)
+    arr = _SAMPLES.pop(mem, None)
+    if arr is not None:
+        _SAMPLES[mem] = arr  # now the most recent
+        if path is not None and path.exists():
+            _cache.touch(path)
+        return arr
     if path is not None and path.exists():
         try:
             arr = np.load(path, allow_pickle=False)
             if arr.shape == (n, n) and arr.dtype == np.float64:
                 _cache.touch(path)  # recently used: the last to be pruned
-                return arr
+                return _remember(mem, arr)
         except (OSError, ValueError):
             pass  # a torn or foreign file: recompute
     t = outline_table(design)
@@ -164,7 +191,15 @@ def _grid_samples(design: TailDesign, kind: str, n: int) -> np.ndarray:
             _cache.prune(cache, keep=path)  # keep the directory within MODBOAT_VERIFY_CACHE_MAX_MB
         except (OSError, ValueError):
             pass
-    return out
+    return _remember(mem, out)
+
+
+def _remember(mem: tuple, arr: np.ndarray) -> np.ndarray:
+    arr.setflags(write=False)  # shared by every design with this outline
+    _SAMPLES[mem] = arr
+    while len(_SAMPLES) > _SAMPLES_MAX:
+        del _SAMPLES[next(iter(_SAMPLES))]
+    return arr
 
 
 @functools.lru_cache(maxsize=16)
@@ -186,8 +221,9 @@ def clearance_field(design=None, kind: str = "vertical", n: int = 1024) -> Clear
         One of the four pair names.
     n : int
         Grid nodes per axis; a power of two >= 16 (the pyramid halves it).
-        1024 costs about a million kernel evaluations once per design
-        (the samples are cached under ``$MODBOAT_VERIFY_CACHE``, default
+        1024 costs about a million kernel evaluations once per outline
+        (designs that differ only in wake tables, waveform, motors or margin
+        share them; the samples are cached in memory and under ``$MODBOAT_VERIFY_CACHE``, default
         ``~/.cache/modboat-verify``, at most ``$MODBOAT_VERIFY_CACHE_MAX_MB``,
         default 256 MB; set it empty to disable; see :mod:`.cache`).
     """
