@@ -36,7 +36,7 @@ ANNOTATED = [
 
 #: Public functions whose annotations are still to come (their module is being reworked); listed by
 #: qualified name, each one skipped by the sweep over ``__all__`` below and by nothing else.
-PENDING = {"run_sweep"}
+PENDING: set[str] = set()
 
 
 def _unannotated(fn) -> list[str]:

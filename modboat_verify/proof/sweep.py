@@ -27,9 +27,11 @@ import dataclasses
 import json
 import math
 import os
+from collections.abc import Sequence
 from pathlib import Path
 
 from ..errors import DesignError
+from ..model.design import TailDesign
 from .executor import Executor, SerialExecutor
 from .parameters import Parameter, check_parameter, parameter_value
 from .sweep_point import POINT_EVALUATIONS, SWEEP_FIELD_N, evaluate_point
@@ -248,8 +250,10 @@ def _unsafe_text(p: dict) -> str:
     return "fails " + " ".join(p["failed"])
 
 
-def run_sweep(design=None, axes=(), *, margin: float = 0.0, obligations=None, tol: float = 1e-4,
-              transition: str = "synchronized", boundary_tol: float | None = None, out=None,
+def run_sweep(design: TailDesign | None = None, axes: Sequence[Axis | str] = (), *, margin: float = 0.0,
+              obligations: Sequence[str] | None = None, tol: float = 1e-4,
+              transition: str = "synchronized", boundary_tol: float | None = None,
+              out: str | os.PathLike[str] | None = None,
               executor: Executor | None = None, progress: bool | str = False, fresh: bool = False,
               max_evaluations: int = POINT_EVALUATIONS) -> SweepResult:
     """Run a design-space sweep over one or two axes.
