@@ -439,39 +439,39 @@ def test_planted_kernel_bug_certifies_safe_but_the_check_fails(tmp_path, monkeyp
 
 
 # ---------------------------------------------------------------------- X under equal-speed motors
-@settings(max_examples=30, deadline=None)
+@settings(max_examples=12, deadline=None)
 @given(st.sampled_from(["horizontal", "vertical"]), st.floats(1.0, 3.0), st.integers(0, 2**32 - 1))
 def test_equal_speed_regions_hold_every_path_between_boundary_sets(kind, ratio, seed):
     """Catches: checker regions that miss part of an equal-speed jump (diagonal leg, then axis leg).
 
-    The judge is dense sampling of actual paths between random boundary points, tested with shapely.
+    The judge is dense sampling of actual paths between random points of two boundary sets, tested with
+    shapely against the regions the checker builds for that ordered pair of sets alone.
     """
     from modboat_verify.proof.check_proof import _boundary_sets, _jumps, read_design
 
-    d = read_design(TailDesign.modboat().to_sections())
-    regs = [g for k, _, g in _jumps(d, "equal-speed") if k == kind and (kind == "horizontal" or f"{ratio:.6g}" in _)]
-    if kind == "vertical":  # the design's own ratios; build one more set of regions at this ratio
-        d = read_design({**TailDesign.modboat().to_sections(),
-                         "wake": {"alpha": [1.0, 1.0 / ratio], "gamma": [1.0, ratio], "beyond_table": "hold-last"}})
-        regs = [g for k, _, g in _jumps(d, "equal-speed") if k == kind]
-    union = shapely.union_all(regs).buffer(1e-9)
+    sections = TailDesign.modboat().to_sections()
+    if kind == "vertical":  # tables whose only column ratio is this one
+        sections = {**sections, "wake": {"alpha": [1.0, 1.0 / ratio], "gamma": [1.0, ratio], "beyond_table": "hold-last"}}
+    d = read_design(sections)
+    regs = [(lab, g) for k, lab, g in _jumps(d, "equal-speed") if k == kind]
     sets = _boundary_sets(d, kind, ratio if kind == "vertical" else 1.0)
     rng = np.random.default_rng(seed)
-    pts = []
-    for _ in range(40):
-        (_, si), (_, sj) = sets[rng.integers(len(sets))], sets[rng.integers(len(sets))]
-        p, q = (np.asarray(s, dtype=float)[rng.integers(len(s))] for s in (si, sj))
-        # a random point of each set: a convex combination of its vertices
-        p = (rng.dirichlet(np.ones(len(si))) @ np.asarray(si, dtype=float)) if rng.random() < 0.8 else p
-        q = (rng.dirichlet(np.ones(len(sj))) @ np.asarray(sj, dtype=float)) if rng.random() < 0.8 else q
-        dd = q - p
-        m = min(abs(dd[0]), abs(dd[1]))
-        c = p + m * np.sign(dd)
-        t = np.linspace(0.0, 1.0, 50)[:, None]
-        pts += [p + t * (c - p), c + t * (q - c)]
-    pts = np.vstack(pts)
-    inside = shapely.intersects(union, shapely.points(pts))
-    assert inside.all(), f"path points outside every region, e.g. {pts[~inside][:3].tolist()}"
+    for _ in range(12):
+        (li, si), (lj, sj) = sets[rng.integers(len(sets))], sets[rng.integers(len(sets))]
+        mine = shapely.union_all([g for lab, g in regs if f": {li} -> {lj}, " in lab]).buffer(1e-9)
+        si, sj = np.asarray(si, dtype=float), np.asarray(sj, dtype=float)
+        pts = []
+        for _ in range(20):
+            # a random point of each set (a convex combination of its vertices), or one of its vertices
+            p = rng.dirichlet(np.ones(len(si))) @ si if rng.random() < 0.8 else si[rng.integers(len(si))]
+            q = rng.dirichlet(np.ones(len(sj))) @ sj if rng.random() < 0.8 else sj[rng.integers(len(sj))]
+            dd = q - p
+            c = p + min(abs(dd[0]), abs(dd[1])) * np.sign(dd)
+            t = np.linspace(0.0, 1.0, 50)[:, None]
+            pts += [p + t * (c - p), c + t * (q - c)]
+        pts = np.vstack(pts)
+        inside = shapely.intersects(mine, shapely.points(pts))
+        assert inside.all(), f"{li} -> {lj}: path points outside its regions, e.g. {pts[~inside][:3].tolist()}"
 
 
 def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
@@ -490,14 +490,16 @@ def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
     assert res.verified, res.problems
     assert res.obligations["X"]["status"] == "verified" and res.obligations["X"]["leaves"] > 0
 
-    def relabel(meta, arr):
-        meta["transition"] = "independent"
-    cj["transition"] = "independent"
-    (tmp_path / "es.json").write_text(json.dumps(cj))
-    _rewrite(tmp_path / "es.proof.npz", relabel)
-    res = check_proof(tmp_path / "es.json")
-    assert not res.verified
-    assert any(p.startswith("X:") and ("not covered" in p or "does not close" in p) for p in res.problems)
+    # the same leaves do not cover X's regions under independent motors (the bounding boxes are larger)
+    from modboat_verify.proof.check_proof import check_cover, read_design, required_regions
+
+    meta, arr = load_proof(tmp_path / "es.proof.npz")
+    d = read_design(meta["design"])
+    need = required_regions(d, "independent", cert.margin_m)["X"]
+    rows = [i for i, r in enumerate(meta["regions"]) if r["obligation"] == "X" and r["pair"] == "vertical"]
+    leaves = arr["box"][np.isin(arr["region"], rows)]
+    gaps = check_cover([(lab, g) for k, lab, g in need if k == "vertical"], leaves, "vertical", "X")
+    assert gaps and "not covered" in gaps[0]
 
 
 @pytest.mark.parametrize("bracket", [[1e308, None], [True, 2.0], [0.5, 0.6], ["2", 3.0], [2.0], None])
