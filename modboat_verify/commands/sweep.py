@@ -39,7 +39,8 @@ def register(subparsers) -> None:
     p.add_argument("--obligations", default="H,V,D,X", metavar="IDS",
                    help="obligations checked at each point, from H V D X B (default H,V,D,X)")
     p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
-                   help="declared motor model at cycle changes (default synchronized)")
+                   help="motor model of claim X at cycle changes (default synchronized, whatever the design declares; "
+                        "certify's verdict uses the declared one)")
     p.add_argument("--tol-mm", type=float, default=0.1, metavar="T",
                    help="region-check tolerance, mm: how far a reported bound may sit below the least clearance "
                         "(default 0.1; verdicts are exact against the margin)")
