@@ -11,6 +11,7 @@ import math
 
 import numpy as np
 import pytest
+from _released import released_angles  # tests/_released.py
 from hypothesis import given, note, strategies as st
 
 from modboat_verify import CycleCommand, Lattice, TailDesign
@@ -41,14 +42,7 @@ def _seg(kind, p, q, k):
 
 def oracle_least(lattice, released, previous_boundary, transition, k=17):
     """Least reference clearance over every pair's sampled cycle and cycle change (m) and where."""
-    idx = {b: i for i, b in enumerate(lattice.ids)}
-    phi0 = np.zeros(lattice.n)
-    amp = np.zeros(lattice.n)
-    for b in released["boats"]:
-        phi0[idx[b["id"]]] = b["phi0"]
-        amp[idx[b["id"]]] = b["amplitude"]
-    s = np.cos(phi0)
-    lo, hi = phi0 - amp * s, phi0 + amp * s
+    idx, phi0, amp, lo, hi = released_angles(lattice, released)
     worst = (math.inf, None)
     for kind, a, b in lattice.pairs():
         if kind.startswith("diagonal"):

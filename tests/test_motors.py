@@ -15,6 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from _released import released_angles  # tests/_released.py
 from hypothesis import given, note, settings, strategies as st
 
 from modboat_verify import Lattice, TailDesign
@@ -63,14 +64,7 @@ def path_samples(p, q, model, k=17):
 
 def judge(lattice, released, prev_boundary, model, k=9):
     """Least reference clearance (m) over every non-diagonal pair's cycle and actual cycle-change path."""
-    idx = {b: i for i, b in enumerate(lattice.ids)}
-    phi0 = np.zeros(lattice.n)
-    amp = np.zeros(lattice.n)
-    for b in released["boats"]:
-        phi0[idx[b["id"]]] = b["phi0"]
-        amp[idx[b["id"]]] = b["amplitude"]
-    s = np.cos(phi0)
-    lo, hi = phi0 - amp * s, phi0 + amp * s
+    idx, phi0, amp, lo, hi = released_angles(lattice, released)
     worst = (math.inf, None)
     for kind, a, b in lattice.pairs():
         if kind.startswith("diagonal"):
