@@ -29,8 +29,8 @@ def main() -> int:
     args = ap.parse_args()
     from modboat_verify.kernel.clearance import kernel_error_bound, pair_offset, signed_clearance
     from modboat_verify.model.design import TailDesign
-    from modboat_verify.proof.check_outline import own_outline, polygon_distance
-    from modboat_verify.proof.check_proof import CHECKER_N, load_proof
+    from modboat_verify.independent.check_outline import own_outline, polygon_distance
+    from modboat_verify.independent.check_proof import CHECKER_N, load_proof
 
     ok = True
     size = CERT.with_name("modboat.proof.npz").stat().st_size
@@ -77,7 +77,7 @@ def main() -> int:
           f"({o.n_vertices}-vertex polygons)")
     ok &= inside
     # the finer polygons (for leaves next to a contact) against the kernel, and both against shapely's distance
-    from modboat_verify.proof.check_proof import CHECKER_REFINE
+    from modboat_verify.independent.check_proof import CHECKER_REFINE
     import shapely
 
     fine = own_outline(d.knots, n=CHECKER_N * CHECKER_REFINE[-1])

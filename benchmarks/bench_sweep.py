@@ -34,7 +34,7 @@ def _load() -> str:
 
 def _map(n: int, workers: int) -> None:
     from modboat_verify.proof.executor import make_executor
-    from modboat_verify.proof.sweep import run_sweep
+    from modboat_verify.design_tools.sweep import run_sweep
 
     load = _load()
     with tempfile.TemporaryDirectory() as tmp, make_executor(workers=workers) as ex:
@@ -51,7 +51,7 @@ def _map(n: int, workers: int) -> None:
 
 def _boundary(workers: int) -> None:
     from modboat_verify.proof.executor import make_executor
-    from modboat_verify.proof.sweep import run_sweep
+    from modboat_verify.design_tools.sweep import run_sweep
 
     load = _load()
     with make_executor(workers=workers) as ex:

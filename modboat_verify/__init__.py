@@ -2,79 +2,117 @@
 
 The package is layered; each layer may import only the layers before it:
 
-==============  =========================================================
-``model``       tail designs, lattices, allocation, controller, waveform,
-                one cycle's command
-``kernel``      tail outlines, the numba clearance kernels, the rigorous
-                region checker, the shapely reference
-``proof``       the paper's claims as obligations, ``certify``, certificates
-``runtime``     the guard, its audit log and the UDP proxy
-``testing``     fuzz campaigns, targets and Hypothesis strategies
-``sim``         the simulated tank, the contact monitor, the experiments
-``commands``    the command line
-==============  =========================================================
+=================  ======================================================
+``model``          tail designs, lattices, allocation, controller, waveform,
+                   one cycle's command
+``kernel``         tail outlines, the numba clearance kernels, the rigorous
+                   region checker, the shapely reference
+``proof``          the paper's claims as obligations, ``certify``, certificates
+``design_tools``   parameter sweeps, sweep maps, certify's hints
+``runtime``        the guard, its audit log and the UDP proxy
+``testing``        fuzz campaigns, targets and Hypothesis strategies
+``sim``            the simulated tank, the contact monitor, the experiments
+``identification`` fits of tank logs: drag, wake factors, calibration
+``commands``       the command line
+=================  ======================================================
 
-The public names are re-exported here; everything else is internal.
+Apart from the layers, :mod:`modboat_verify.independent` is the independent
+checker of certificates, proof files and audit logs: it imports only
+:mod:`modboat_verify.errors` of the package.
+
+The public names are re-exported here, each imported on first use (PEP 562):
+``import modboat_verify`` loads only the error types, so the independent
+checker (:mod:`modboat_verify.independent`) runs in a process that has loaded
+nothing it checks.  Everything else is internal.
 """
-
-import importlib as _importlib
-import importlib.abc as _abc
-import importlib.util as _util
-import sys as _sys
-import types as _types
 
 from ._version import __version__
 from .errors import CommandError, ControlError, DataError, DesignError, LatticeError, ModboatVerifyError, ProofError
-from .model.design import MOTOR_MODELS, TailDesign, check_motor_model, wrap_angle
-from .model.lattice import Lattice, config_names, fixed_polyominoes
-from .model.allocation import DragCoefficients, allocate, drag_coefficients, structural_matrix
-from .model.command import BoatCommand, CycleCommand, check_command, screen_input
-from .model.waveform import boundary_angles, motor_angles
-from .kernel.clearance import (
-    PAIRS,
-    CollisionMap,
-    collides,
-    collision_map,
-    kernel_error_bound,
-    lipschitz_constant,
-    pair_offset,
-    signed_clearance,
-)
-from .kernel.warmup import warmup
-from .kernel.checker import equal_speed_corner, transition_path
-from .model.controller import (
-    CollectiveController,
-    Observation,
-    Setpoint,
-    amplitudes_for_forces,
-    command_for_forces,
-    command_for_wrench,
-)
-from .proof.results import Finding, ObligationResult
-from .proof.gamma import gamma_max
-from .proof.certificate import Certificate, certificate_schema
-from .proof.certification import certify
-from .proof.executor import make_executor
-from .proof.sweep import SweepResult, run_sweep
-from .proof.evidence import write_proof
-from .proof.check_proof import ProofCheck, check_proof
-from .kernel.evidence import Cover, cover_region
-from .runtime.decision import Decision
-from .runtime.guard import Guard
-from .runtime.audit import AuditLog, read_audit, summarize
-from .runtime.proxy import GuardProxy
-from .testing.fuzz import replay, run_campaign
-from .testing.campaign import register_target
-from .sim.monitor import Contact, ContactMonitor
-from .sim.plant import PLANT_MOTORS, MotionCapture, Plant, Tank
-from .sim.motor_study import MOTOR_CASES, MotorCase, motor_study
-from .sim.simulator import SimResult, Simulator, setpoint_schedule, simulate
-from .sim.metrics import rise_time, rms_after
-from .sim.experiments import run_experiments, run_protocol
-from .sim.identify import fit_alpha, fit_drag, simulate_impulse
-from .sim.logs import read_mocap_csv, read_thrust_csv
-from .sim.calibrate import calibrated_plant
-from .sim.variation import TankVariation
+
+#: public name -> the module that defines it (imported on first use, PEP 562)
+_LAZY = {
+    "write_proof": ".proof.evidence",
+    "check_proof": ".independent.check_proof",
+    "ProofCheck": ".independent.check_proof",
+    "cover_region": ".kernel.evidence",
+    "Cover": ".kernel.evidence",
+    "TailDesign": ".model.design",
+    "MOTOR_MODELS": ".model.design",
+    "check_motor_model": ".model.design",
+    "wrap_angle": ".model.design",
+    "Lattice": ".model.lattice",
+    "config_names": ".model.lattice",
+    "fixed_polyominoes": ".model.lattice",
+    "DragCoefficients": ".model.allocation",
+    "allocate": ".model.allocation",
+    "drag_coefficients": ".model.allocation",
+    "structural_matrix": ".model.allocation",
+    "BoatCommand": ".model.command",
+    "CycleCommand": ".model.command",
+    "check_command": ".model.command",
+    "screen_input": ".model.command",
+    "boundary_angles": ".model.waveform",
+    "motor_angles": ".model.waveform",
+    "PAIRS": ".kernel.clearance",
+    "CollisionMap": ".kernel.clearance",
+    "collides": ".kernel.clearance",
+    "collision_map": ".kernel.clearance",
+    "kernel_error_bound": ".kernel.clearance",
+    "lipschitz_constant": ".kernel.clearance",
+    "pair_offset": ".kernel.clearance",
+    "signed_clearance": ".kernel.clearance",
+    "warmup": ".kernel.warmup",
+    "transition_path": ".kernel.checker",
+    "equal_speed_corner": ".kernel.checker",
+    "PLANT_MOTORS": ".sim.plant",
+    "MotorCase": ".sim.motor_study",
+    "MOTOR_CASES": ".sim.motor_study",
+    "motor_study": ".sim.motor_study",
+    "CollectiveController": ".model.controller",
+    "Observation": ".model.controller",
+    "Setpoint": ".model.controller",
+    "amplitudes_for_forces": ".model.controller",
+    "command_for_forces": ".model.controller",
+    "command_for_wrench": ".model.controller",
+    "run_campaign": ".testing.fuzz",
+    "register_target": ".testing.campaign",
+    "replay": ".testing.fuzz",
+    "Simulator": ".sim.simulator",
+    "SimResult": ".sim.simulator",
+    "Plant": ".sim.plant",
+    "MotionCapture": ".sim.plant",
+    "Tank": ".sim.plant",
+    "setpoint_schedule": ".sim.simulator",
+    "simulate": ".sim.simulator",
+    "ContactMonitor": ".sim.monitor",
+    "Contact": ".sim.monitor",
+    "run_protocol": ".sim.experiments",
+    "run_experiments": ".sim.experiments",
+    "rise_time": ".sim.metrics",
+    "rms_after": ".sim.metrics",
+    "fit_drag": ".identification.identify",
+    "fit_alpha": ".identification.identify",
+    "simulate_impulse": ".identification.identify",
+    "read_mocap_csv": ".identification.logs",
+    "read_thrust_csv": ".identification.logs",
+    "calibrated_plant": ".identification.calibrate",
+    "TankVariation": ".sim.variation",
+    "Guard": ".runtime.guard",
+    "Decision": ".runtime.decision",
+    "AuditLog": ".runtime.audit",
+    "read_audit": ".runtime.audit",
+    "summarize": ".runtime.audit",
+    "GuardProxy": ".runtime.proxy",
+    "Finding": ".proof.results",
+    "ObligationResult": ".proof.results",
+    "gamma_max": ".proof.gamma",
+    "Certificate": ".proof.certificate",
+    "certificate_schema": ".proof.certificate",
+    "certify": ".proof.certification",
+    "make_executor": ".proof.executor",
+    "run_sweep": ".design_tools.sweep",
+    "SweepResult": ".design_tools.sweep",
+}
 
 __all__ = [
     "__version__",
@@ -168,65 +206,18 @@ __all__ = [
     "SweepResult",
 ]
 
-# Module paths of the flat layout before the layers (``modboat_verify.checker`` and so on) keep
-# working for users' scripts: each resolves to its new module, or, where one module became
-# several, to a read-only module that holds the public and private names of all of them.
-_OLD_MODULES = {
-    "design": ('model.design',),
-    "lattice": ('model.lattice',),
-    "allocation": ('model.allocation',),
-    "controller": ('model.controller',),
-    "waveform": ('model.waveform',),
-    "command": ('model.command',),
-    "outline": ('kernel.outline',),
-    "_kernels": ('kernel._kernels',),
-    "_region": ('kernel._region',),
-    "clearance": ('kernel.clearance', 'kernel.warmup'),
-    "checker": ('kernel.checker',),
-    "reference": ('kernel.reference',),
-    "benchmark": ('kernel.benchmark',),
-    "obligations": ('proof.obligations', 'proof.gamma', 'proof.regions', 'proof.results'),
-    "certification": ('proof.certification', 'proof.certificate', 'proof.configurations'),
-    "report": ('proof.report',),
-    "guard": ('runtime.guard', 'runtime.decision'),
-    "_guard_kernels": ('runtime._guard_kernels',),
-    "audit": ('runtime.audit',),
-    "proxy": ('runtime.proxy',),
-    "strategies": ('testing.strategies',),
-    "fuzz": ('testing.fuzz', 'testing.campaign', 'testing.shrink'),
-    "_fuzz_targets": ('testing.targets.guard', 'testing.targets.allocation', 'testing.targets.controller', 'testing.targets.kernel'),
-    "monitor": ('sim.monitor',),
-    "experiments": ('sim.experiments', 'sim.metrics'),
-    "sim_fuzz": ('sim.target',),
-}
+
+def __getattr__(name: str):
+    try:
+        module = _LAZY[name]
+    except KeyError:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}") from None
+    import importlib
+
+    value = getattr(importlib.import_module(module, __name__), name)
+    globals()[name] = value  # later lookups skip __getattr__
+    return value
 
 
-class _OldPathFinder(_abc.MetaPathFinder, _abc.Loader):
-    _specs: dict = {}
-
-    def find_spec(self, fullname, path=None, target=None):
-        head, _, tail = fullname.partition(".")
-        if head != __name__ or tail not in _OLD_MODULES:
-            return None
-        return _util.spec_from_loader(fullname, self)
-
-    def create_module(self, spec):
-        parts = [_importlib.import_module(f"{__name__}.{m}") for m in _OLD_MODULES[spec.name.partition(".")[2]]]
-        if len(parts) == 1:
-            # the import system stamps the alias's spec on the module it gets; exec_module puts the real one back
-            self._specs[spec.name] = parts[0].__spec__
-            return parts[0]
-        merged = _types.ModuleType(spec.name, parts[0].__doc__)
-        for part in reversed(parts):
-            merged.__dict__.update({k: v for k, v in vars(part).items() if not k.startswith("__")})
-        merged.__all__ = [n for part in parts for n in getattr(part, "__all__", ())]
-        return merged
-
-    def exec_module(self, module):
-        real = self._specs.pop(module.__spec__.name, None)
-        if real is not None:
-            module.__spec__ = real
-
-
-if not any(isinstance(f, _OldPathFinder) for f in _sys.meta_path):
-    _sys.meta_path.append(_OldPathFinder())
+def __dir__() -> list[str]:
+    return sorted(set(globals()) | set(__all__))

@@ -10,7 +10,7 @@ import pytest
 
 from modboat_verify import Guard, Lattice
 from modboat_verify.cli import main
-from modboat_verify.proof.check_audit import check_audit, pairs_from_ascii
+from modboat_verify.independent.check_audit import check_audit, pairs_from_ascii
 
 
 @pytest.fixture(scope="module")

@@ -12,9 +12,9 @@ from modboat_verify.cli import main
 from modboat_verify.errors import DataError
 from modboat_verify.model.design import TailDesign
 from modboat_verify.model.lattice import Lattice
-from modboat_verify.sim.identify import (fit_alpha, fit_drag, gammas_from_alphas, simulate_impulse,
+from modboat_verify.identification.identify import (fit_alpha, fit_drag, gammas_from_alphas, simulate_impulse,
                                          synthetic_thrust_stand)
-from modboat_verify.sim.logs import read_mocap_csv, read_thrust_csv, write_mocap_csv, write_thrust_csv
+from modboat_verify.identification.logs import read_mocap_csv, read_thrust_csv, write_mocap_csv, write_thrust_csv
 from modboat_verify.sim.plant import MotionCapture, Plant
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -155,7 +155,7 @@ def test_noise_free_fit_is_exact_and_window_is_after_the_push():
 def test_drag_fit_rejects_a_log_without_motion():
     lat = Lattice.from_file("parallel-2")
     t = np.arange(50) / 120.0
-    from modboat_verify.sim.logs import MocapLog
+    from modboat_verify.identification.logs import MocapLog
 
     with pytest.raises(DataError, match="no impulse"):
         fit_drag(MocapLog(t, np.zeros(50), np.zeros(50), np.zeros(50)), lat, motion="surge")
@@ -266,7 +266,7 @@ _PUSH_FIT = fit_drag(_PUSH, Lattice.from_file("parallel-3"))
 @given(st.floats(-math.pi, math.pi), st.floats(-5.0, 5.0), st.floats(-5.0, 5.0))
 def test_drag_fit_does_not_depend_on_where_the_world_frame_is(rot, dx, dy):
     # The same push seen from a rotated, shifted world frame is the same push: C_L must not move.
-    from modboat_verify.sim.logs import MocapLog
+    from modboat_verify.identification.logs import MocapLog
 
     c, s = math.cos(rot), math.sin(rot)
     log = MocapLog(_PUSH.t, c * _PUSH.x - s * _PUSH.y + dx, s * _PUSH.x + c * _PUSH.y + dy, _PUSH.yaw + rot)

@@ -7,6 +7,7 @@ import inside a function cannot hide a cycle.
 from __future__ import annotations
 
 import ast
+import functools
 from pathlib import Path
 
 import pytest
@@ -14,10 +15,14 @@ import pytest
 PKG_DIR = Path(__file__).resolve().parents[1] / "modboat_verify"
 
 #: each layer may import the layers listed before it (and the shared base modules)
-LAYERS = ("model", "kernel", "proof", "runtime", "testing", "sim", "commands")
+LAYERS = ("model", "kernel", "proof", "design_tools", "runtime", "testing", "sim", "identification", "commands")
 BASE = {"errors", "_version"}
-#: proof and runtime sit side by side: neither may import the other
-SIBLINGS = {("proof", "runtime"), ("runtime", "proof")}
+#: proof and runtime sit side by side, and so do the design tools and runtime: neither may import the other
+SIBLINGS = {("proof", "runtime"), ("runtime", "proof"), ("design_tools", "runtime"), ("runtime", "design_tools")}
+#: the independent checker stands apart: of the package it may import only the base modules
+CHECKER = "independent"
+#: the one declared call upward: certify asks the design tools for its hints (lazily, only when asked)
+UPWARD_EXCEPTIONS = {("modboat_verify.proof.certification", "modboat_verify.design_tools.hints")}
 
 
 def _module_name(path: Path) -> str:
@@ -44,7 +49,12 @@ def _resolve(mod: str, is_pkg: bool, node: ast.ImportFrom) -> list[str]:
 
 
 def import_graph() -> dict[str, set[str]]:
-    files = {p: _module_name(p) for p in PKG_DIR.rglob("*.py")}
+    return {m: set(d) for m, d in _import_graph(PKG_DIR).items()}
+
+
+@functools.cache
+def _import_graph(pkg_dir: Path) -> dict[str, frozenset[str]]:
+    files = {p: _module_name(p) for p in pkg_dir.rglob("*.py")}
     known = set(files.values())
     graph: dict[str, set[str]] = {}
     for path, mod in files.items():
@@ -56,7 +66,7 @@ def import_graph() -> dict[str, set[str]]:
             elif isinstance(node, ast.Import):
                 deps.update(a.name for a in node.names if a.name in known)
         deps.discard(mod)
-        graph[mod] = deps
+        graph[mod] = frozenset(deps)
     return graph
 
 
@@ -111,11 +121,29 @@ def test_layer_imports_only_lower_layers(layer):
             continue
         for d in deps:
             dl = _layer(d)
-            if dl is None or dl in BASE:
+            if dl is None or dl in BASE or (mod, d) in UPWARD_EXCEPTIONS:
                 continue
+            if dl == CHECKER:
+                continue  # may be used by anything above the model (commands run it); checked below
             if dl == "cli" or dl not in allowed or (layer, dl) in SIBLINGS:
                 bad.append(f"{mod} -> {d}")
     assert bad == [], f"layer {layer!r} imports upward: {bad}"
+
+
+def test_the_checker_imports_nothing_it_checks():
+    """The independent checker's modules import, of the package, only the base modules and each other."""
+    g = import_graph()
+    mods = [m for m in g if _layer(m) == CHECKER]
+    assert len(mods) >= 4, mods  # the package and its three checkers
+    bad = [f"{m} -> {d}" for m in mods for d in g[m] if _layer(d) not in (CHECKER, *BASE)]
+    assert bad == []
+
+
+def test_only_declared_exceptions_import_upward():
+    """The exception list is not a blanket: each entry is a real import, and nothing else uses one."""
+    g = import_graph()
+    for mod, dep in UPWARD_EXCEPTIONS:
+        assert dep in g[mod], f"{mod} no longer imports {dep}: drop the exception"
 
 
 def test_base_modules_import_no_layer():
@@ -126,7 +154,7 @@ def test_base_modules_import_no_layer():
 
 
 def test_every_subpackage_says_what_it_may_import():
-    for layer in LAYERS:
+    for layer in (*LAYERS, CHECKER):
         doc = ast.get_docstring(ast.parse((PKG_DIR / layer / "__init__.py").read_text()))
         assert doc and "May import" in doc, layer
 
@@ -144,21 +172,14 @@ def test_planted_cycle_is_found(tmp_path, monkeypatch):
         test_no_import_cycles()
 
 
-@pytest.mark.parametrize("old, new, name", [
-    ("modboat_verify.checker", "modboat_verify.kernel.checker", "region_min"),
-    ("modboat_verify.guard", "modboat_verify.runtime.guard", "Guard"),
-    ("modboat_verify.obligations", "modboat_verify.proof.gamma", "gamma_max"),
-    ("modboat_verify.fuzz", "modboat_verify.testing.campaign", "register_target"),
-    ("modboat_verify.clearance", "modboat_verify.kernel.warmup", "warmup"),
-])
-def test_flat_module_paths_still_import(old, new, name):
-    """Users' scripts written against the flat layout keep working: the old path gives the same objects."""
+@pytest.mark.parametrize("old", ["modboat_verify.checker", "modboat_verify.guard", "modboat_verify.obligations",
+                                 "modboat_verify.proof.check_proof", "modboat_verify.sim.identify"])
+def test_old_module_paths_are_gone(old):
+    """The flat layout's paths and the moved modules' old homes no longer import: one path per module."""
     import importlib
 
-    old_mod = importlib.import_module(old)
-    new_mod = importlib.import_module(new)
-    assert getattr(old_mod, name) is getattr(new_mod, name)
-    assert new_mod.__spec__.name == new  # the alias does not relabel the real module
+    with pytest.raises(ModuleNotFoundError):
+        importlib.import_module(old)
 
 
 def test_unknown_old_path_still_fails():

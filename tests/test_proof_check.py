@@ -26,8 +26,8 @@ from modboat_verify.kernel.clearance import kernel_error_bound, pair_offset, sig
 from modboat_verify.kernel.evidence import cover_region
 from modboat_verify.model.design import TailDesign
 from modboat_verify.proof.certification import certify
-from modboat_verify.proof.check_outline import own_outline, polygon_distance
-from modboat_verify.proof.check_proof import check_proof, load_proof
+from modboat_verify.independent.check_outline import own_outline, polygon_distance
+from modboat_verify.independent.check_proof import check_proof, load_proof
 from modboat_verify.proof.configurations import SweepSettings
 from modboat_verify.proof.evidence import write_proof
 from modboat_verify.proof.report import write_report
@@ -45,14 +45,14 @@ ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time
 def test_checker_imports_nothing_of_the_kernels_regions_obligations_or_numba():
     """Catches: the checker quietly reusing the code it is meant to check (any import, lazy ones included)."""
     for name in CHECKER_MODULES:
-        path = ROOT / "modboat_verify" / "proof" / name
+        path = ROOT / "modboat_verify" / "independent" / name
         tree = ast.parse(path.read_text(), filename=str(path))
         for node in ast.walk(tree):
             if isinstance(node, ast.Import):
                 mods = [a.name for a in node.names]
             elif isinstance(node, ast.ImportFrom):
                 if node.level:
-                    base = "modboat_verify.proof" if node.level == 1 else "modboat_verify"
+                    base = "modboat_verify.independent" if node.level == 1 else "modboat_verify"
                     mods = [f"{base}.{node.module}" if node.module else base]
                 else:
                     mods = [node.module]
@@ -60,7 +60,7 @@ def test_checker_imports_nothing_of_the_kernels_regions_obligations_or_numba():
                 continue
             for m in mods:
                 ok = m in ALLOWED_IMPORTS or m.split(".")[0] in ALLOWED_IMPORTS or m in (
-                    "modboat_verify.proof.check_outline", "modboat_verify.proof.check_proof")
+                    "modboat_verify.independent.check_outline", "modboat_verify.independent.check_proof")
                 assert ok, f"{name} imports {m}"
                 assert "numba" not in m and ".kernel" not in m and "regions" not in m and "obligations" not in m
 
@@ -447,7 +447,7 @@ def test_equal_speed_regions_hold_every_path_between_boundary_sets(kind, ratio, 
     The judge is dense sampling of actual paths between random points of two boundary sets, tested with
     shapely against the regions the checker builds for that ordered pair of sets alone.
     """
-    from modboat_verify.proof.check_proof import _boundary_sets, _jumps, read_design
+    from modboat_verify.independent.check_proof import _boundary_sets, _jumps, read_design
 
     sections = TailDesign.modboat().to_sections()
     if kind == "vertical":  # tables whose only column ratio is this one
@@ -491,7 +491,7 @@ def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
     assert res.obligations["X"]["status"] == "verified" and res.obligations["X"]["leaves"] > 0
 
     # the same leaves do not cover X's regions under independent motors (the bounding boxes are larger)
-    from modboat_verify.proof.check_proof import check_cover, read_design, required_regions
+    from modboat_verify.independent.check_proof import check_cover, read_design, required_regions
 
     meta, arr = load_proof(tmp_path / "es.proof.npz")
     d = read_design(meta["design"])

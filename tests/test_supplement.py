@@ -10,7 +10,7 @@ import pytest
 from modboat_verify.model.controller import amplitudes_for_forces, inverse_thrust
 from modboat_verify.model.design import TailDesign
 from modboat_verify.model.lattice import Lattice, config_names
-from modboat_verify.sim.calibrate import CALIBRATED, calibrated_plant, evaluate_rows
+from modboat_verify.identification.calibrate import CALIBRATED, calibrated_plant, evaluate_rows
 from modboat_verify.sim.experiments import run_protocol
 from modboat_verify.sim.plant import Plant
 from modboat_verify.sim.significance import PAPER_MARKS, format_significance, significance
@@ -112,7 +112,7 @@ def test_calibration_rows_compare_with_the_paper_midpoints():
 
 @pytest.mark.slow
 def test_calibrate_reports_held_out_rows_for_both_plants():
-    from modboat_verify.sim.calibrate import calibrate, format_calibration
+    from modboat_verify.identification.calibrate import calibrate, format_calibration
 
     out = calibrate(train=("parallel-2",), held_out=("L",), max_evals=5, held_out_repeats=1)
     assert set(out["held_out"]["calibrated"]) == {"L"} and math.isfinite(out["held_out"]["uncalibrated_error"])

@@ -13,8 +13,8 @@ from modboat_verify.errors import DesignError
 from modboat_verify.kernel.reference import reference_clearance
 from modboat_verify.model.design import TailDesign
 from modboat_verify.proof.executor import ProcessExecutor, SerialExecutor, check_scheduler, make_executor
-from modboat_verify.proof.parameters import admissible_range, apply_parameters, check_parameter, parameter_value
-from modboat_verify.proof.sweep import evaluate_point, parse_axis, run_sweep
+from modboat_verify.design_tools.parameters import admissible_range, apply_parameters, check_parameter, parameter_value
+from modboat_verify.design_tools.sweep import evaluate_point, parse_axis, run_sweep
 
 PAPER = TailDesign.modboat()
 # a small sweep with a safe point, an unsafe one and inadmissible ones; H only keeps it quick
@@ -215,7 +215,7 @@ def test_cli_bad_input_exits_2(tmp_path, argv, capsys):
 def test_hint_for_gamma_brackets_a_real_contact():
     """gamma(2) = 3.2 breaks V; the hint's failing end has a witness the shapely reference confirms, and its
     holding end is a value where V holds when checked again from scratch."""
-    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.design_tools.hints import design_hints
     from modboat_verify.proof.obligations import obligation_v
 
     d = PAPER.replace(wake={"gamma": [1.0, 3.2, 1.07]})
@@ -233,7 +233,7 @@ def test_hint_for_gamma_brackets_a_real_contact():
 
 
 def test_no_hints_for_a_comfortable_design():
-    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.design_tools.hints import design_hints
     from modboat_verify.proof.obligations import obligation_d
 
     assert design_hints(PAPER, {"D": obligation_d(PAPER)}) == []
@@ -343,7 +343,7 @@ def test_hints_within_a_time_budget_are_checked_from_scratch():
     """gamma(2) = 3.2 breaks V. Whatever a time budget lets the search finish, each bracket it reports holds at
     one end and fails at the other when certify's own V checks them again; with no time at all nothing is
     claimed."""
-    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.design_tools.hints import design_hints
     from modboat_verify.proof.obligations import obligation_v
 
     d = PAPER.replace(wake={"gamma": [1.0, 3.2, 1.07]})
@@ -367,7 +367,7 @@ def test_hints_within_a_time_budget_are_checked_from_scratch():
 def test_motor_model_hint_and_values_the_budget_does_not_decide():
     """The paper's design fails X under independent motors only: the hint names the models it holds under, as
     certify's X computed them; r_p ~ 0 (round tails touching along a curve) is neither side of a bracket."""
-    from modboat_verify.proof.hints import design_hints
+    from modboat_verify.design_tools.hints import design_hints
     from modboat_verify.proof.obligations import obligation_x
 
     x = obligation_x(PAPER, tol=1e-3)

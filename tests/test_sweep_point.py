@@ -20,9 +20,9 @@ from modboat_verify.kernel.checker import kernel_error_bound
 from modboat_verify.kernel.reference import reference_clearance
 from modboat_verify.model.design import TailDesign
 from modboat_verify.proof.obligations import _x_cases, obligation_d, obligation_h, obligation_v
-from modboat_verify.proof.parameters import apply_parameters
+from modboat_verify.design_tools.parameters import apply_parameters
 from modboat_verify.proof.regions import EvaluationBudget, _check_regions, horizontal_regions
-from modboat_verify.proof.sweep_point import check_obligation, evaluate_point
+from modboat_verify.design_tools.sweep_point import check_obligation, evaluate_point
 
 PAPER = TailDesign.modboat()
 EPS = kernel_error_bound(PAPER)

@@ -82,8 +82,8 @@ def _progress(quiet: bool, bar=None):
 
 def _tables_from_thrust(args):
     """``(gammas, alphas)`` fitted to ``--alpha-from`` (the paper's findAlpha), printed to stderr."""
-    from ..sim.identify import fit_alpha
-    from ..sim.logs import read_thrust_csv
+    from ..identification.identify import fit_alpha
+    from ..identification.logs import read_thrust_csv
     from .identify import alpha_table_lines
 
     if args.gamma is not None or args.alpha is not None:

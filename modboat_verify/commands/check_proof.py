@@ -31,7 +31,7 @@ def register(subparsers) -> None:
 
 
 def run(args) -> int:
-    from ..proof.check_proof import check_proof
+    from ..independent.check_proof import check_proof
 
     res = check_proof(args.certificate, proof=args.proof, design_file=args.design)
     if args.json:

@@ -213,7 +213,7 @@ def run_audit(args) -> int:
     from ..runtime.audit import AuditError, format_summary, read_audit, summarize
 
     if args.check:
-        from ..proof.check_audit import check_audit
+        from ..independent.check_audit import check_audit
 
         res = check_audit(args.file)
         if args.json:

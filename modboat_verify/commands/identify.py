@@ -122,8 +122,8 @@ def run_drag(args) -> int:
     from ..model.allocation import drag_coefficients
     from ..model.design import TailDesign
     from ..model.lattice import Lattice
-    from ..sim.identify import fit_drag
-    from ..sim.logs import read_mocap_csv
+    from ..identification.identify import fit_drag
+    from ..identification.logs import read_mocap_csv
 
     design = TailDesign.from_toml(args.design) if args.design else TailDesign.modboat()
     lat = Lattice.from_file(args.config, design=design)
@@ -168,8 +168,8 @@ def alpha_table_lines(fit) -> list[str]:
 
 
 def run_alpha(args) -> int:
-    from ..sim.identify import fit_alpha
-    from ..sim.logs import read_thrust_csv
+    from ..identification.identify import fit_alpha
+    from ..identification.logs import read_thrust_csv
 
     table = read_thrust_csv(args.table)
     fit = fit_alpha(table, amplitude_range=args.amplitude_range, confidence=args.confidence,
@@ -190,8 +190,8 @@ def run_alpha(args) -> int:
 def run_impulse(args) -> int:
     from ..model.design import TailDesign
     from ..model.lattice import Lattice
-    from ..sim.identify import simulate_impulse
-    from ..sim.logs import write_mocap_csv
+    from ..identification.identify import simulate_impulse
+    from ..identification.logs import write_mocap_csv
     from ..sim.plant import MotionCapture, Plant
 
     design = TailDesign.from_toml(args.design) if args.design else TailDesign.modboat()
@@ -210,7 +210,7 @@ def run_impulse(args) -> int:
 
 
 def run_calibrate(args) -> int:
-    from ..sim.calibrate import calibrate, format_calibration
+    from ..identification.calibrate import calibrate, format_calibration
 
     progress = None if (args.quiet or args.json) else (lambda s: print(s, file=sys.stderr, flush=True))
     kw = {}

@@ -196,7 +196,7 @@ def run_sim(args) -> int:
     if args.ideal:
         plant = Plant.ideal()
     elif args.plant == "calibrated":
-        from ..sim.calibrate import calibrated_plant
+        from ..identification.calibrate import calibrated_plant
 
         plant = calibrated_plant()
     else:
@@ -283,7 +283,7 @@ def run_experiments_cmd(args) -> int:
 
     plant = None
     if args.plant == "calibrated":
-        from ..sim.calibrate import calibrated_plant
+        from ..identification.calibrate import calibrated_plant
 
         plant = calibrated_plant()
     try:

@@ -70,9 +70,9 @@ def run(args) -> int:
     from ..errors import DesignError
     from ..model.design import TailDesign
     from ..proof.executor import make_executor
-    from ..proof.sweep import parse_axis, run_sweep
-    from ..proof.sweep_point import POINT_EVALUATIONS
-    from ..proof.sweep_map import FIGURE_FORMATS, sweep_figure
+    from ..design_tools.sweep import parse_axis, run_sweep
+    from ..design_tools.sweep_point import POINT_EVALUATIONS
+    from ..design_tools.sweep_map import FIGURE_FORMATS, sweep_figure
 
     design = TailDesign.modboat()
     if args.design is not None:

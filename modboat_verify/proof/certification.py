@@ -155,7 +155,7 @@ def certify(
     hints : bool
         For each obligation that fails or holds with less than
         ``hint_margin`` (m) left, find the nearest safe change along each
-        parameter that matters (:func:`~modboat_verify.proof.hints.design_hints`).
+        parameter that matters (:func:`~modboat_verify.design_tools.hints.design_hints`).
         Off by default here, so that a certificate depends on its inputs only;
         ``modboat-verify certify`` turns it on with a time budget.
     hint_margin : float, m
@@ -452,7 +452,7 @@ def _worst(sweeps: list[dict], design: TailDesign, margin: float) -> dict:
 
 def _hints(design, results, margin, transition, hint_margin, hint_seconds, executor, say) -> list[dict]:
     """What to change, for the obligations that fail or hold with little margin (see :mod:`.hints`)."""
-    from .hints import design_hints
+    from ..design_tools.hints import design_hints
 
     if isinstance(hint_margin, bool) or not isinstance(hint_margin, (int, float)) or not hint_margin >= 0:
         raise ValueError(f"hint_margin={hint_margin!r} must be a length >= 0 (m)")

@@ -7,7 +7,7 @@ stores them, with every input the regions were built from (the design, its
 hash, the wake tables, the amplitude cap, the margin and the motor model), in
 the versioned format of ``proofs/schema.md``.  ``modboat-verify check-proof``
 re-checks the file with code that shares nothing with the kernels, the
-region code or the checker (:mod:`modboat_verify.proof.check_proof`).
+region code or the checker (:mod:`modboat_verify.independent.check_proof`).
 
 B's leaves back the safe end of each ``gamma_max`` bracket the certificate
 states: the capped fans, and the paper's uncapped wedges about ``(0, 0)`` and

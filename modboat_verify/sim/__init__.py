@@ -3,9 +3,8 @@
 The plant, motion capture and tank (:mod:`.plant`), the closed-loop
 simulator (:mod:`.simulator`), the independent contact monitor
 (:mod:`.monitor`), step-response metrics (:mod:`.metrics`), the paper's
-experiments (:mod:`.experiments`), the motor-model study (:mod:`.motor_study`), measurement files (:mod:`.logs`), the paper's
-identification procedures (:mod:`.identify`) and the ``closed-loop`` fuzz target
-(:mod:`.target`).
+experiments (:mod:`.experiments`), the motor-model study (:mod:`.motor_study`) and the ``closed-loop`` fuzz target
+(:mod:`.target`).  Fits of tank logs live in :mod:`modboat_verify.identification`.
 
 May import: every layer below it (model, kernel, proof, runtime, testing).
 """

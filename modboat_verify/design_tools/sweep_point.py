@@ -39,7 +39,7 @@ from ..kernel.checker import diagonal_bound
 from ..kernel.clearance import signed_clearance
 from ..model.design import TailDesign
 from .parameters import apply_parameters
-from .regions import (
+from ..proof.regions import (
     EvaluationBudget,
     _check_regions,
     _hull,
@@ -48,7 +48,7 @@ from .regions import (
     horizontal_regions,
     transition_regions,
 )
-from .results import _PI
+from ..proof.results import _PI
 
 __all__ = ["evaluate_point", "SWEEP_FIELD_N", "POINT_EVALUATIONS", "REGION_EVALUATIONS", "POINT_OBLIGATIONS"]
 
@@ -149,7 +149,7 @@ def check_obligation(oid: str, design: TailDesign, *, margin: float, tol: float,
 
 
 def _b_row(design: TailDesign, margin: float) -> dict:
-    from .gamma import obligation_b
+    from ..proof.gamma import obligation_b
 
     res = obligation_b(design, margin=margin, precision=1e-4)
     row = {"holds": bool(res.holds)}

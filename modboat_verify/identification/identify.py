@@ -46,7 +46,7 @@ from ..errors import DataError
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from .logs import MocapLog, ThrustTable
-from .plant import MotionCapture, Plant, _num
+from ..sim.plant import MotionCapture, Plant, _num
 
 __all__ = ["MOTIONS", "DragFit", "AlphaFit", "fit_drag", "fit_alpha", "classify_motion", "simulate_impulse",
            "synthetic_thrust_stand", "gammas_from_alphas"]
@@ -282,7 +282,7 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     >>> round(float(log.t[-1]), 3)
     6.0
     """
-    from .plant import _rk4_segment
+    from ..sim.plant import _rk4_segment
 
     d = design if design is not None else TailDesign.modboat()
     pl = plant if plant is not None else Plant.ideal()

@@ -27,7 +27,7 @@ import math
 import time
 
 from ..model.design import TailDesign
-from .executor import Executor, SerialExecutor
+from ..proof.executor import Executor, SerialExecutor
 from .parameters import admissible_range, check_parameter, parameter_value
 from .sweep import DEFAULT_BOUNDARY_TOL
 from .sweep_point import evaluate_point

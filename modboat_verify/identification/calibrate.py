@@ -34,7 +34,7 @@ import time
 
 import numpy as np
 
-from .plant import Plant
+from ..sim.plant import Plant
 
 __all__ = ["CALIBRATED", "CALIBRATION_COLUMNS", "TRAIN", "HELD_OUT", "calibrated_plant", "calibrate",
            "evaluate_rows", "format_calibration"]
@@ -84,9 +84,9 @@ def _x_to_params(x) -> dict:
 
 def evaluate_rows(plant: Plant, configs, *, repeats: int = 1, seed: int = 0, design=None, vary: bool = True) -> dict:
     """Per configuration and column: the simulator's median, the paper's IQR midpoint and ``ln(sim / paper)``."""
-    from .experiments import DEFAULT_SECONDS, DEFAULT_STEPS, PAPER_CONFIGS, PAPER_TABLES, PROTOCOLS, ROW_LABEL, \
+    from ..sim.experiments import DEFAULT_SECONDS, DEFAULT_STEPS, PAPER_CONFIGS, PAPER_TABLES, PROTOCOLS, ROW_LABEL, \
         _seed, run_protocol
-    from .variation import TankVariation
+    from ..sim.variation import TankVariation
 
     variation = TankVariation() if vary else None
     rows = {}
@@ -138,7 +138,7 @@ def calibrate(*, train=TRAIN, held_out=HELD_OUT, repeats: int = 1, held_out_repe
     """
     from scipy import optimize
 
-    from .experiments import PAPER_CONFIGS
+    from ..sim.experiments import PAPER_CONFIGS
 
     for group, name in ((train, "train"), (held_out, "held_out")):
         bad = [c for c in group if c not in PAPER_CONFIGS]
@@ -215,7 +215,7 @@ def calibrate(*, train=TRAIN, held_out=HELD_OUT, repeats: int = 1, held_out_repe
 
 def format_calibration(out: dict) -> str:
     """The fitted unknowns, then the held-out rows: paper | calibrated | uncalibrated, cell by cell."""
-    from .experiments import ROW_LABEL
+    from ..sim.experiments import ROW_LABEL
 
     p = out["params"]
     lines = ["Calibrated unknowns (fit to the rows " + ", ".join(ROW_LABEL[c] for c in out["train_configs"]) + "):",

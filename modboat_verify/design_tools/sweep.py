@@ -32,7 +32,7 @@ from pathlib import Path
 
 from ..errors import DesignError
 from ..model.design import TailDesign
-from .executor import Executor, SerialExecutor
+from ..proof.executor import Executor, SerialExecutor
 from .parameters import Parameter, check_parameter, parameter_value
 from .sweep_point import POINT_EVALUATIONS, SWEEP_FIELD_N, evaluate_point
 

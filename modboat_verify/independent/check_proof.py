@@ -18,7 +18,7 @@ What it checks, for ``DIR/STEM.json`` and ``DIR/STEM.proof.npz``:
 3. *Cover.*  For each obligation the certificate claims holds, the union of
    its leaf boxes of each pair kind covers each rebuilt region (shapely).
 4. *Leaves.*  At every leaf point the independent evaluator's lower bound
-   (:func:`~modboat_verify.proof.check_outline.clearance_lower_bound`) minus
+   (:func:`~modboat_verify.independent.check_outline.clearance_lower_bound`) minus
    ``r_max * L1radius`` (the largest L1 distance from the point to its box)
    exceeds the margin; and the value the certificate's kernel claimed lies
    within the two stated error bounds of the recomputed one.
