@@ -10,6 +10,11 @@ chosen by ``--hypothesis-profile=NAME``, else by
 ``MODBOAT_HYPOTHESIS_PROFILE=dev|ci|nightly``, else ``modboat-ci`` when
 ``CI`` is set and ``modboat-dev`` otherwise.  Slow tests run with
 ``-m slow`` or under the nightly profile.
+
+Nothing here depends on the machine: unless ``MODBOAT_VERIFY_CACHE`` names a
+cache, the run gets an empty field cache of its own (shared by the xdist
+workers of that run), so no cache left in the user's home by an earlier run or
+another version is ever read.
 """
 
 from __future__ import annotations
@@ -40,6 +45,16 @@ def _profile() -> str:
 
 def pytest_configure(config):
     from hypothesis import settings
+
+    if "MODBOAT_VERIFY_CACHE" not in os.environ and not hasattr(config, "workerinput"):
+        # the controller (or a run without xdist) makes the run's cache; xdist workers inherit the variable
+        import atexit
+        import shutil
+        import tempfile
+
+        run_cache = tempfile.mkdtemp(prefix="modboat-verify-test-cache-")
+        os.environ["MODBOAT_VERIFY_CACHE"] = run_cache
+        atexit.register(shutil.rmtree, run_cache, True)
 
     if config.getoption("hypothesis_profile", None) is None:  # the command line wins
         settings.load_profile(_profile())

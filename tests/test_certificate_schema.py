@@ -32,6 +32,7 @@ def test_the_committed_certificate_validates(validator):
     assert not errors, "\n".join(f"{list(e.path)}: {e.message}" for e in errors[:10])
 
 
+@pytest.mark.slow
 def test_a_fresh_certificate_validates(validator):
     cert = certify(configurations=["L"])
     d = json.loads(cert.to_json())  # through the JSON text, as a reader gets it
@@ -39,6 +40,7 @@ def test_a_fresh_certificate_validates(validator):
     assert not errors, "\n".join(f"{list(e.path)}: {e.message}" for e in errors[:10])
 
 
+@pytest.mark.slow
 def test_a_certificate_with_hints_validates(validator):
     """A failing design (gamma(2) = 3.2 breaks V) with its hints: the margin hint and a short search."""
     cert = certify(configurations=["square"], gammas=[1.0, 3.2, 1.07], transition="synchronized", hints=True,

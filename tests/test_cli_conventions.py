@@ -199,6 +199,7 @@ def test_audit_of_an_unrelated_jsonl_file_fails(tmp_path, capsys):
     assert _run(capsys, ["audit", str(tmp_path / "text.jsonl"), "--json"])[0] == 2
 
 
+@pytest.mark.slow
 def test_certify_reports_every_step_to_its_bar():
     """Catches a bar whose total is wrong (it would stop short of 100 % or overflow)."""
     from modboat_verify import certify

@@ -48,6 +48,7 @@ def _texts(fig):
     return ax.get_title(), [t.get_text() for t in leg.get_texts()] if leg else []
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("kind", ["vertical", "horizontal", "diagonal-right", "diagonal-left"])
 def test_certificate_figures(cert, kind, captured, tmp_path):
     """Catches a figure without legend or colour bar, unlabelled checked regions, a title without units."""

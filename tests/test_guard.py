@@ -366,6 +366,7 @@ def sessions(draw, max_boats=5, max_cycles=3):
     return lat, seq
 
 
+@pytest.mark.slow
 @given(sessions(), st.sampled_from(["synchronized", "independent"]), st.sampled_from(["reject", "repair"]))
 def test_guard_never_releases_what_the_reference_finds_colliding(session, transition, mode):
     # Catches: a checker or cell table that certifies a colliding region, a transition or stop that is

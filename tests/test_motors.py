@@ -259,6 +259,7 @@ def sequences(draw):
     return lat, seq
 
 
+@pytest.mark.slow
 @settings(deadline=None)
 @given(sequences(), st.sampled_from(["equal-speed", "independent"]))
 def test_staged_or_not_every_release_is_safe_on_the_actual_motor_paths(session, model):

@@ -79,6 +79,7 @@ knot_sets = st.lists(st.floats(0.03, 0.1), min_size=2, max_size=7).flatmap(
     .map(lambda ds: tuple(zip(sorted(ds), rs))))
 
 
+@pytest.mark.slow
 @given(knot_sets, st.sampled_from([64, 256, 1024, 4096]))
 def test_polygon_is_inside_the_outline_and_the_outline_within_the_stated_error(knots, n):
     """Catches: a wrong chord-error formula, chords outside the region, vertices off the outline."""
@@ -201,6 +202,7 @@ def test_fresh_proof_verifies_and_counts_its_leaves(small):
     assert 4.9e-3 < res.obligations["H"]["least_clearance_m"] < 8e-3  # the least clearance over H is 4.92 mm
 
 
+@pytest.mark.slow
 def test_fresh_proof_backs_b_and_r_with_leaves(small):
     """B's brackets and R's regions are re-checked, not taken on trust."""
     res = check_proof(small)
@@ -212,6 +214,7 @@ def test_fresh_proof_backs_b_and_r_with_leaves(small):
     assert cases["capped"]["safe_end"] == cert["gamma_max"]["capped_bracket"][0]
 
 
+@pytest.mark.slow
 def test_committed_certificate_verifies_through_the_cli(capsys):
     """The committed proof of the paper's design (what CI re-checks) verifies: exit 0, B and R included."""
     assert main(["check-proof", str(COMMITTED), "--design", str(ROOT / "geometry" / "modboat.toml")]) == 0
@@ -304,6 +307,7 @@ def test_b_claimed_to_hold_below_a_ratio_in_use_is_found(capped_only):
     assert any("largest amplitude ratio in use (1.49" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_dropping_r_leaves_is_found(small, tmp_path):
     cj = json.loads(small.read_text())
     for o in cj["obligations"]:
@@ -338,6 +342,7 @@ def test_dropping_a_leaf_leaves_a_gap(h_only):
     assert any("not covered" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_shifting_a_box_is_found(h_only):
     def shift(meta, arr):
         i = _lone_leaf(meta, arr)
@@ -359,6 +364,7 @@ def test_lowering_a_value_is_found(h_only):
     assert any("outside the stated error bounds" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_swapping_the_design_is_found(h_only):
     other = TailDesign.modboat().replace(tail={"r_p": 0.018})
 
@@ -373,6 +379,7 @@ def test_swapping_the_design_is_found(h_only):
     assert any("does not close" in p or "outside the stated" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_shrinking_r_max_is_found(h_only):
     def shrink(meta, arr):
         meta["r_max_m"] *= 0.5
@@ -383,6 +390,7 @@ def test_shrinking_r_max_is_found(h_only):
     assert any("r_max" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_a_claim_without_leaves_fails(h_only):
     def empty(meta, arr):
         keep = ~np.isin(np.arange(len(arr["value"])), _h_leaves(meta, arr))
@@ -406,6 +414,7 @@ def test_unreadable_inputs_exit_2(small, tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- a planted kernel bug
+@pytest.mark.slow
 def test_planted_kernel_bug_certifies_safe_but_the_check_fails(tmp_path, monkeypatch):
     """The kernel is handed a tail with half the protrusion (a planted bug in the outline tables).
 
@@ -439,6 +448,7 @@ def test_planted_kernel_bug_certifies_safe_but_the_check_fails(tmp_path, monkeyp
 
 
 # ---------------------------------------------------------------------- X under equal-speed motors
+@pytest.mark.slow
 @settings(max_examples=12, deadline=None)
 @given(st.sampled_from(["horizontal", "vertical"]), st.floats(1.0, 3.0), st.integers(0, 2**32 - 1))
 def test_equal_speed_regions_hold_every_path_between_boundary_sets(kind, ratio, seed):
@@ -474,6 +484,7 @@ def test_equal_speed_regions_hold_every_path_between_boundary_sets(kind, ratio, 
         assert inside.all(), f"{li} -> {lj}: path points outside its regions, e.g. {pts[~inside][:3].tolist()}"
 
 
+@pytest.mark.slow
 def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
     """X under the equal-speed model is re-checked; the same leaves claimed for independent motors are not enough."""
     cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-5, precision=1e-3, transition="equal-speed")
@@ -514,6 +525,7 @@ def test_malformed_b_brackets_are_input_errors(small, tmp_path, capsys, bracket)
     assert "details.capped.bracket" in capsys.readouterr().err
 
 
+@pytest.mark.slow
 def test_planted_search_bug_certifies_safe_but_the_check_fails(tmp_path):
     """The branch and bound is planted with the old seeding failure: a region it cannot seed is "safe, bound inf".
 

@@ -257,6 +257,7 @@ def _spawn(tmp_path, boats, *extra):
     return p, port, log, lines
 
 
+@pytest.mark.slow
 def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
     p, port, log, _ = _spawn(tmp_path, boats)
     try:

@@ -398,6 +398,7 @@ def _spawn(tmp_path, boats, *extra, lattice_text="##\n##\n", wait_listen=True, l
     return p, port, log, lines
 
 
+@pytest.mark.slow
 def test_killed_proxy_restarted_sends_the_stop_first(boats, controller, tmp_path):
     # What a supervisor (systemd Restart=always) does: the process dies, a new one starts on the same log.
     p, port, log, _ = _spawn(tmp_path, boats)

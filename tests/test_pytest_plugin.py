@@ -1,10 +1,14 @@
 """The pytest plugin, in a fresh project that installs modboat-verify from its path.
 
-A virtual environment (with the system's site-packages, for numpy, numba and
-the rest) gets ``pip install --no-deps -e <this checkout>``; a pytester
-project then runs pytest with that environment's Python, without PYTHONPATH,
-so the plugin can only come in through the ``pytest11`` entry point of the
-installed metadata.  Catches a missing or misspelt entry point, fixtures that
+A new virtual environment, made from the base interpreter without its
+site-packages, gets ``pip install -e "<this checkout>[test]"`` from the
+package index, as an outside project would install it; a check then asserts
+that every third-party package it imports lives inside that environment, so
+the tests pass only where the project's own metadata brings what it needs.  A
+pytester project then runs pytest with that environment's Python, without
+PYTHONPATH, so the plugin can only come in through the ``pytest11`` entry
+point of the installed metadata.  These tests install from the index and sit
+in the slow tier (``-m slow``).  Catches a missing or misspelt entry point, fixtures that
 do not build, profiles that are not registered with Hypothesis, a ``slow``
 marker that ``-m slow`` cannot select, and type strategies that draw invalid
 values.
@@ -40,8 +44,10 @@ USER_TESTS = textwrap.dedent(
 
 
     def test_profile_from_the_command_line():
+        from modboat_verify.testing.pytest_plugin import PROFILES
+
         assert settings.get_current_profile_name() == "modboat-ci"
-        assert settings.default.max_examples == 150
+        assert settings.default.max_examples == PROFILES["modboat-ci"]["max_examples"]
 
 
     @settings(max_examples=25, deadline=None)
@@ -59,35 +65,70 @@ USER_TESTS = textwrap.dedent(
 )
 
 
+#: what the inner environment must import from its own site-packages, never from outside
+THIRD_PARTY = ("numpy", "numba", "scipy", "shapely", "matplotlib", "tqdm", "hypothesis", "pytest")
+
+ISOLATION_CHECK = textwrap.dedent(
+    """
+    import importlib, json, sys
+    outside = {}
+    for name in sys.argv[1:]:
+        mod = importlib.import_module(name)
+        if not mod.__file__.startswith(sys.prefix):
+            outside[name] = mod.__file__
+    print(json.dumps({"prefix": sys.prefix, "base_prefix": sys.base_prefix, "outside": outside}))
+    """
+)
+
+
+def _clean_env() -> dict[str, str]:
+    """The caller's environment less what would let the inner one see outside packages."""
+    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "PYTHONHOME", "VIRTUAL_ENV")}
+    env["PYTHONNOUSERSITE"] = "1"
+    return env
+
+
 def _pip_install(python: Path) -> None:
-    base = [str(python), "-m", "pip", "install", "-q", "--no-deps", "--disable-pip-version-check"]
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    last = None
-    # Without build isolation first (no download); a setuptools without ``wheel`` needs the isolated build.
-    for extra in (["--no-build-isolation"], []):
-        last = subprocess.run(base + extra + ["-e", str(ROOT)], capture_output=True, text=True, env=env,
-                              timeout=600)
-        if last.returncode == 0:
-            return
-    pytest.fail(f"pip install -e {ROOT} into a fresh venv failed:\n{last.stdout}\n{last.stderr}")
+    cmd = [str(python), "-m", "pip", "install", "-q", "--disable-pip-version-check", "-e", f"{ROOT}[test]"]
+    last = subprocess.run(cmd, capture_output=True, text=True, env=_clean_env(), timeout=1200)
+    if last.returncode != 0:
+        pytest.fail(f"pip install -e {ROOT}[test] into a fresh venv failed:\n{last.stdout}\n{last.stderr}")
 
 
 @pytest.fixture(scope="module")
 def venv_python(tmp_path_factory) -> Path:
     venv = tmp_path_factory.mktemp("venv")
-    subprocess.run([sys.executable, "-m", "venv", "--system-site-packages", str(venv)], check=True, timeout=300)
+    # sys._base_executable is the interpreter a venv was made from (sys.executable inside a venv is the venv's)
+    base = getattr(sys, "_base_executable", None) or sys.executable
+    subprocess.run([base, "-m", "venv", str(venv)], check=True, timeout=300, env=_clean_env())
     python = venv / "bin" / "python"
     _pip_install(python)
     return python
 
 
+@pytest.mark.slow
+def test_the_inner_environment_imports_nothing_from_outside(venv_python):
+    """Catches a venv that borrows the base interpreter's packages: a green run that a new machine turns red."""
+    import json
+
+    proc = subprocess.run([str(venv_python), "-c", ISOLATION_CHECK, *THIRD_PARTY, "modboat_verify"],
+                          capture_output=True, text=True, env=_clean_env(), timeout=300)
+    assert proc.returncode == 0, proc.stderr
+    info = json.loads(proc.stdout)
+    outside = {k: v for k, v in info["outside"].items() if k != "modboat_verify"}
+    assert outside == {}, f"imported from outside {info['prefix']}: {outside}"
+    # the editable install points at this checkout, and nowhere else
+    assert info["outside"].get("modboat_verify", "").startswith(str(ROOT)), info
+
+
 def _run(pytester, python, *args):
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "MODBOAT_HYPOTHESIS_PROFILE", "CI")}
+    env = {k: v for k, v in _clean_env().items() if k not in ("MODBOAT_HYPOTHESIS_PROFILE", "CI")}
     proc = subprocess.run([str(python), "-m", "pytest", "-p", "no:cacheprovider", "-rs", *args],
                           cwd=pytester.path, capture_output=True, text=True, env=env, timeout=900)
     return proc
 
 
+@pytest.mark.slow
 def test_the_plugin_comes_through_the_entry_point(pytester, venv_python):
     pytester.makepyfile(test_user=USER_TESTS)
     proc = _run(pytester, venv_python, "--hypothesis-profile=modboat-ci")
@@ -106,12 +147,14 @@ def test_the_plugin_comes_through_the_entry_point(pytester, venv_python):
     assert proc.returncode != 0 and "fixture 'modboat_design' not found" in proc.stdout, proc.stdout
 
 
+@pytest.mark.slow
 def test_the_nightly_profile_runs_slow_tests(pytester, venv_python):
     pytester.makepyfile(test_user=USER_TESTS)
     proc = _run(pytester, venv_python, "--hypothesis-profile=modboat-nightly", "-k", "marked_slow")
     assert proc.returncode == 0 and "1 passed" in proc.stdout, proc.stdout
 
 
+@pytest.mark.slow
 def test_ini_options_choose_the_fixtures_values(pytester, venv_python):
     pytester.makeini("[pytest]\nmodboat_lattice = parallel-3\nmodboat_skip_slow = false\n")
     pytester.makepyfile(test_ini=textwrap.dedent(
@@ -157,6 +200,7 @@ FUZZ_PLUGIN = textwrap.dedent(
 )
 
 
+@pytest.mark.slow
 def test_a_fuzz_target_declared_by_an_installed_package_is_selectable(tmp_path, venv_python):
     """Catches ``fuzz --target NAME`` rejecting a target that another package declares as an entry point."""
     pkg = tmp_path / "oddfuzz"
@@ -176,12 +220,9 @@ def test_a_fuzz_target_declared_by_an_installed_package_is_selectable(tmp_path, 
         odd-numbers = "oddfuzz:Odd"
         '''
     ), encoding="utf-8")
-    env = {k: v for k, v in os.environ.items() if k != "PYTHONPATH"}
-    base = [str(venv_python), "-m", "pip", "install", "-q", "--no-deps", "--disable-pip-version-check"]
-    for extra in (["--no-build-isolation"], []):
-        r = subprocess.run(base + extra + [str(pkg)], capture_output=True, text=True, env=env, timeout=600)
-        if r.returncode == 0:
-            break
+    env = _clean_env()
+    r = subprocess.run([str(venv_python), "-m", "pip", "install", "-q", "--disable-pip-version-check", str(pkg)],
+                       capture_output=True, text=True, env=env, timeout=600)
     assert r.returncode == 0, r.stderr
     proc = subprocess.run([str(venv_python), "-m", "modboat_verify", "fuzz", "--target", "odd-numbers",
                            "--seconds", "0.5", "--seed", "3", "--quiet"],

@@ -150,6 +150,7 @@ def test_process_pool_gives_the_same_bits(serial_result, tmp_path):
     assert res.executor == "processes:2"
 
 
+@pytest.mark.slow
 def test_local_dask_cluster_gives_the_same_bits(serial_result, tmp_path):
     pytest.importorskip("distributed", reason="Dask distributed is not installed (pip install -e '.[cluster]')")
     with make_executor("local:2") as ex:
@@ -176,6 +177,7 @@ def test_a_different_sweep_in_the_same_directory_is_refused(tmp_path):
 
 
 # ---------------------------------------------------------------------- boundary
+@pytest.mark.slow
 def test_one_d_boundary_brackets_the_change_of_verdict():
     """theta_w at the paper's r_p: the bracket is within the tolerance, safe on one side, not on the other,
     and both ends are re-checked here from scratch."""
@@ -289,6 +291,7 @@ def test_r_failure_shows_the_failing_case():
     assert reference_clearance(d, w["pair"], w["phi_a_rad"], w["phi_b_rad"]) <= 1e-4
 
 
+@pytest.mark.slow
 def test_every_motor_model_is_swept_and_ordered():
     """X's least clearance can only shrink as the motor model allows more paths: synchronized ⊂ equal-speed ⊂ independent."""
     x = {}
@@ -364,6 +367,7 @@ def test_hints_within_a_time_budget_are_checked_from_scratch():
         assert abs(h["fails_at"] - h["holds_at"]) <= h["tolerance"] * (1 + 1e-9)
 
 
+@pytest.mark.slow
 def test_motor_model_hint_and_values_the_budget_does_not_decide():
     """The paper's design fails X under independent motors only: the hint names the models it holds under, as
     certify's X computed them; r_p ~ 0 (round tails touching along a curve) is neither side of a bracket."""
@@ -379,6 +383,7 @@ def test_motor_model_hint_and_values_the_budget_does_not_decide():
     assert "holds_at" not in rp and "not decided" in rp["message"]
 
 
+@pytest.mark.slow
 def test_certify_searches_hints_by_default_within_its_budget(capsys):
     from modboat_verify.cli import main
 

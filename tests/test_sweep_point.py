@@ -59,6 +59,7 @@ def _certify_rows(values, transition):
     }
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("values, transition", CASES, ids=[f"{v}-{t}" for v, t in CASES])
 def test_a_sweep_point_agrees_with_certify(values, transition):
     """Same verdict per obligation, and the two brackets of the least clearance overlap (each lower bound at most
@@ -96,6 +97,7 @@ def test_a_safe_point_bound_is_below_a_dense_reference_sample_of_the_jumps():
     assert p["verdict"] == "safe" and lb <= worst + 1e-4
 
 
+@pytest.mark.slow
 @settings(max_examples=25, deadline=None)
 @given(budget=st.integers(0, 60_000), rp=st.sampled_from([0.010, 0.0125, 0.015, 0.0175]),
        tw=st.sampled_from([0.62, 0.7, 0.78, 0.9]))

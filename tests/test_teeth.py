@@ -100,6 +100,7 @@ def _campaign(target, hooks, seed, *, want: str | None = None, **kw):
                          f"{hooks}: found only {sorted(props)}, wanted {want or 'any'}")
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_campaign_finds_pinv_allocation(seed):
     res = _campaign("allocation", {"allocate": pinv_allocate}, seed, want="column-sign-sharing")
@@ -113,6 +114,7 @@ def test_campaign_finds_pinv_allocation(seed):
     assert not replay(cx.to_dict()).reproduced  # the package's allocate has no such bug
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("seed", [0, 1])
 def test_campaign_finds_flipped_tail_direction(seed):
     res = _campaign("kernel", {"clearance": flipped_clearance}, seed)
@@ -122,6 +124,7 @@ def test_campaign_finds_flipped_tail_direction(seed):
     assert not replay(cx.to_dict()).reproduced
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("transition", ["synchronized", "independent"])
 def test_campaign_finds_guard_that_checks_only_amplitude_ratios(transition):
     res = _campaign("guard", {"guard_factory": RatioOnlyGuard}, 0, transition=transition)
@@ -132,6 +135,7 @@ def test_campaign_finds_guard_that_checks_only_amplitude_ratios(transition):
     assert not replay(cx.to_dict()).reproduced  # the real guard refuses it
 
 
+@pytest.mark.slow
 @pytest.mark.parametrize("transition", ["synchronized", "independent"])
 def test_campaign_finds_guard_that_ignores_cycle_transitions(transition):
     res = _campaign("guard", {"guard_factory": NoTransitionGuard}, 0, transition=transition)

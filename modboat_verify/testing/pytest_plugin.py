@@ -37,12 +37,14 @@ __all__ = [
 ]
 
 #: The profiles' settings: quick at a desk, more examples with a deadline in CI, many at night.
+#: The default test tier runs under ``modboat-dev`` (or ``modboat-ci`` where ``CI`` is set) and must stay within
+#: minutes on 2 cores; the nightly profile is the one that searches hard.
 #: The CI deadline (ms) is loose on purpose: CI machines are shared, and one example of a guard session
 #: with its shapely judge takes about 1 s on an idle 2-core machine and 4-5 s on a loaded one; the
 #: deadline is there to catch an example that compiles a kernel or hangs, not to time the code.
 PROFILES: dict[str, dict] = {
-    "modboat-dev": {"max_examples": 60, "deadline": None},
-    "modboat-ci": {"max_examples": 150, "deadline": 10_000},
+    "modboat-dev": {"max_examples": 30, "deadline": None},
+    "modboat-ci": {"max_examples": 60, "deadline": 10_000},
     "modboat-nightly": {"max_examples": 2000, "deadline": None},
 }
 
