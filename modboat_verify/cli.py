@@ -80,9 +80,18 @@ def _stdout_gone() -> int:
 
 
 def main(argv=None) -> int:
+    args_in = sys.argv[1:] if argv is None else list(argv)
+    from .independent.cli import wants_checker
+
+    if wants_checker(args_in):
+        # check-proof and audit --check run with the checker alone: no command module (and so nothing the
+        # checker checks: kernels, regions, obligations, the guard, numba) is imported in this process
+        from .independent.cli import main as checker_main
+
+        return checker_main(args_in)
     parser = build_parser()
     try:
-        args = parser.parse_args(argv)
+        args = parser.parse_args(args_in)
     except BrokenPipeError:  # --help into a closed pipe
         return _stdout_gone()
     if not getattr(args, "func", None):

@@ -45,7 +45,9 @@ import numpy as np
 import shapely
 
 from ..errors import ProofError
+from .check_design import compare_sections, motor_model_source, normalise_sections, sections_from_file, sections_hash
 from .check_outline import OwnOutline, own_outline, polygon_distance
+from .check_statements import check_statements
 
 __all__ = ["ProofError", "ProofCheck", "DesignReading", "read_design", "required_regions", "check_leaves",
            "check_proof", "load_proof", "CHECKER_N", "PROOF_FORMATS"]
@@ -502,7 +504,9 @@ def check_leaves(d: DesignReading, outline: OwnOutline, kind: str, box, point, v
             f"({pts[j, 0]:.6f}, {pts[j, 1]:.6f}) rad, the checker finds {dist[j] * 1e3:.6f} mm: they differ by "
             f"{gap[j] * 1e3:+.6f} mm, outside the stated error bounds (kernel {kernel_error * 1e3:.6f} mm, "
             f"checker {err * 1e3:.6f} mm) ({int(off.sum())} leaves disagree)")
+    low = np.argsort(clear)[:64]  # the least clearances at leaf points, for the statements (inside a region?)
     return problems, {"leaves": int(n), "refined": refined,
+                      "lowest": [(float(pts[j, 0]), float(pts[j, 1]), float(clear[j])) for j in low],
                       "least_bound_m": float(lower.min()) if len(lower) else None,
                       "least_clearance_m": float(clear.min()) if len(dist) else None,
                       "largest_disagreement_m": float(np.abs(gap).max()) if len(gap) else 0.0}
@@ -579,6 +583,9 @@ class ProofCheck:
     seconds: float
     leaves: int
     checker: dict
+    #: every statement of the certificate a reader relies on: ``statement``, ``status`` (``re-derived``,
+    #: ``bounded``, ``not checked``, ``failed``) and ``detail`` (:mod:`.check_statements`)
+    statements: list = dataclasses.field(default_factory=list)
 
     def summary(self) -> str:
         head = "VERIFIED" if self.verified else "FAILED"
@@ -602,6 +609,12 @@ class ProofCheck:
                     tail = f" ({row['contact']}: clearance there at most {row['witness_bound_m'] * 1e3:.6f} mm)"
                 lo = "none" if row["safe_end"] is None else f"{row['safe_end']:.6g}"
                 lines.append(f"    gamma_max {case.replace('_', ' ')}: safe up to {lo}, contact at {hi}{tail}")
+        for status in ("re-derived", "bounded", "not checked", "failed"):
+            sel = [r for r in self.statements if r["status"] == status]
+            if sel:
+                lines.append(f"  statements {status}:")
+                lines += [f"    {r['statement']}: {r['detail']}" if r["detail"] else f"    {r['statement']}"
+                          for r in sel]
         for p in self.problems:
             lines.append(f"  problem: {p}")
         return "\n".join(lines)
@@ -651,15 +664,22 @@ def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.Pat
     meta, arr = load_proof(ppath)
     problems: list[str] = []
 
-    d = read_design(meta.get("design"))
-    if d.sha256 != meta.get("design_sha256"):
-        problems.append(f"the proof's design sections hash to {d.sha256[:12]}, not to the stated "
-                        f"{str(meta.get('design_sha256'))[:12]}")
-    cert_hash = cert["design"].get("sha256")
-    if d.sha256 != cert_hash:
-        problems.append(f"the proof is about design {d.sha256[:12]}, the certificate about {str(cert_hash)[:12]}")
+    # the design: the certificate's sections, hashed here (the stated hashes are compared, never trusted)
+    raw = {k: v for k, v in cert["design"].items() if k not in ("name", "sha256")}
+    own_hash = sections_hash(raw)
+    d = read_design(raw)
+    if own_hash != cert["design"].get("sha256"):
+        problems.append(f"the certificate's design sections hash to {own_hash[:12]}, not to the "
+                        f"{str(cert['design'].get('sha256'))[:12]} it states")
+    if own_hash != meta.get("design_sha256"):
+        problems.append(f"the proof is about design {str(meta.get('design_sha256'))[:12]}, the certificate's "
+                        f"sections hash to {own_hash[:12]}")
+    if not isinstance(meta.get("design"), dict) or sections_hash(meta["design"]) != own_hash:
+        problems.append("the proof's copy of the design sections is not the certificate's")
+    sections = normalise_sections(raw, fill=False)
     if design_file is not None:
-        problems += _compare_design_file(d, design_file)
+        problems += compare_sections(sections_from_file(design_file), sections,
+                                     f"the certificate's design differs from {Path(design_file).name}")
     margin = meta.get("margin_m")
     if not isinstance(margin, (int, float)) or isinstance(margin, bool) or not math.isfinite(margin) or margin < 0:
         raise ProofError(f"proof margin_m={margin!r} must be a finite length >= 0")
@@ -669,6 +689,11 @@ def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.Pat
     if transition != cert.get("transition"):
         problems.append(f"the proof's motor model {transition!r} differs from the certificate's "
                         f"{cert.get('transition')!r}")
+    source = motor_model_source(sections, str(transition))
+    if cert.get("transition_source") != source:
+        problems.append(f"the certificate says its motor model {transition!r} was {cert.get('transition_source')!r}, "
+                        f"but its design {'declares ' + repr(sections['motors']['model']) if 'motors' in sections else 'declares none'}"
+                        f": the model is {source!r}")
     r_claim = meta.get("r_max_m")
     if r_claim != d.r_max:
         problems.append(f"the proof used r_max = {r_claim!r} m but the design's largest radius is {d.r_max!r} m")
@@ -740,6 +765,7 @@ def _check_obligations(cert, d, arr, meta, problems, margin, transition, kerr, l
         mine = leaf_obl == oid
         found: list[str] = []
         refined = 0
+        lowest: list = []
         least = math.inf
         least_c = math.inf
         for kind in sorted({k for k, _, _ in need[oid]}):
@@ -751,6 +777,7 @@ def _check_obligations(cert, d, arr, meta, problems, margin, transition, kerr, l
                                   kernel_error=kerr, labels=labels, finer=finer, pool=pool)
             found += [f"{oid}: {x}" for x in p]
             refined += fig.get("refined", 0)
+            lowest += [(kind, *x) for x in fig.get("lowest", ())]
             if fig["least_bound_m"] is not None:
                 least = min(least, fig["least_bound_m"])
                 least_c = min(least_c, fig["least_clearance_m"])
@@ -762,11 +789,15 @@ def _check_obligations(cert, d, arr, meta, problems, margin, transition, kerr, l
         summary[oid] = {"status": "failed" if found else "verified", "leaves": int(mine.sum()),
                         "refined": refined,
                         "least_bound_m": None if least == math.inf else least,
-                        "least_clearance_m": None if least_c == math.inf else least_c, **extra}
+                        "least_clearance_m": None if least_c == math.inf else least_c,
+                        "lowest": sorted(lowest, key=lambda t: t[3])[:64], **extra}
     unknown = sorted({o for o in own if o not in CHECKED}, key=str)
     if unknown:
         problems.append(f"the proof has regions of unknown obligations {unknown}")
-    return ProofCheck(verified=not problems, problems=problems, obligations=summary,
+    found, statements = check_statements(cert, d, summary, need, margin, str(transition), kerr, outline,
+                                         meta.get("r_max_m"))
+    problems += found
+    return ProofCheck(verified=not problems, problems=problems, obligations=summary, statements=statements,
                       seconds=time.perf_counter() - t0, leaves=int(len(arr["value"])),
                       checker={"n_vertices": outline.n_vertices, "error_m": 2.0 * outline.chord_error + 1e-12,
                                "finer": [{"n_vertices": f.n_vertices, "error_m": 2.0 * f.chord_error + 1e-12}
@@ -821,22 +852,3 @@ def check_gamma_max(d: DesignReading, outline: OwnOutline, brackets: dict, margi
                             f"{hi!r}: the checker's clearance there is at most {dist * 1e3:.6f} mm, above the margin "
                             f"{margin * 1e3:g} mm plus its error {err * 1e3:.6f} mm")
     return problems, figs
-
-
-def _compare_design_file(d: DesignReading, path) -> list[str]:
-    import tomllib
-
-    p = Path(path)
-    try:
-        data = tomllib.loads(p.read_text(encoding="utf-8"))
-    except (OSError, UnicodeDecodeError, tomllib.TOMLDecodeError) as exc:
-        raise ProofError(f"design file {str(p)!r} cannot be read: {exc}") from None
-    base = {"waveform": {"amplitude_max_rad": 2.5}, "wake": {"alpha": [1.0, 0.72, 0.67], "gamma": [1.0, 1.49, 1.07]}}
-    sections = {s: {**base.get(s, {}), **(data.get(s) or {})} for s in ("tail", "waveform", "wake")}
-    f = read_design(sections)
-    out = []
-    for field in ("knots", "r_t", "a_max", "alpha", "gamma"):
-        a, b = getattr(f, field), getattr(d, field)
-        if a != b:
-            out.append(f"the proof's design differs from {p.name} in {field}: {b!r} in the proof, {a!r} in the file")
-    return out

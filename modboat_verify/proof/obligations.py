@@ -579,7 +579,9 @@ def obligation_r(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
     if g_rev is not None:
         msg += f" With that ordering a reverse column first touches at ratio {g_rev:.4f}."
     witness, lb, least = v.witness, v.min_clearance_m, v.least_found_m
-    if v.holds and not xh:  # the failing case is a jump: show it, not V's (positive) least clearance
+    # R's least clearance is over all its regions, the jumps included: when the jumps come closer than the
+    # fans (or fail while the fans hold) the witness is the jump's
+    if xworst is not None and ((v.holds and not xh) or (v.holds == xh and xlb < lb)):
         kind, reg, res, _case = xworst
         witness = _witness(design, kind, res, reg["label"], {"transition": "synchronized"})
         lb, least = min(lb, xlb), min(least, res.least_found)
