@@ -35,9 +35,11 @@ from modboat_verify.proof.report import write_report
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
-CHECKER_MODULES = ("check_proof.py", "check_outline.py", "check_audit.py")
+#: every module of the checker (docs/proofcheck.md states them as the trusted base)
+CHECKER_MODULES = tuple(sorted(p.name for p in (ROOT / "modboat_verify" / "independent").glob("*.py")))
 ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
                    "concurrent.futures", "concurrent.futures.process", "multiprocessing", "os", "itertools",
+                   "argparse", "sys", "copy",
                    "numpy", "shapely", "modboat_verify.errors"}
 
 
@@ -59,8 +61,8 @@ def test_checker_imports_nothing_of_the_kernels_regions_obligations_or_numba():
             else:
                 continue
             for m in mods:
-                ok = m in ALLOWED_IMPORTS or m.split(".")[0] in ALLOWED_IMPORTS or m in (
-                    "modboat_verify.independent.check_outline", "modboat_verify.independent.check_proof")
+                ok = m in ALLOWED_IMPORTS or m.split(".")[0] in ALLOWED_IMPORTS or (
+                    m.startswith("modboat_verify.independent.") and (ROOT / (m.replace(".", "/") + ".py")).is_file())
                 assert ok, f"{name} imports {m}"
                 assert "numba" not in m and ".kernel" not in m and "regions" not in m and "obligations" not in m
 

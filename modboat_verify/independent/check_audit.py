@@ -27,6 +27,7 @@ import numpy as np
 from ..errors import ProofError
 from .check_outline import own_outline
 from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, read_design
+from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii"]
 
@@ -44,14 +45,17 @@ class AuditCheck:
     unproven_stops: int
     leaves: int
     seconds: float
+    #: commands released without a valid proof that the checker proved safe with its own search
+    proven_by_checker: int = 0
 
     def summary(self) -> str:
         head = "VERIFIED" if self.verified else "FAILED"
-        lines = [f"audit --check: {head}: {self.proven} of {self.decisions} released commands re-proven "
-                 f"({self.leaves} leaves, {self.seconds:.1f} s)"]
+        lines = [f"audit --check: {head}: {self.proven + self.proven_by_checker} of {self.decisions} released "
+                 f"commands re-proven ({self.proven} by their logged leaves, {self.leaves} leaves; "
+                 f"{self.proven_by_checker} by the checker's own search; {self.seconds:.1f} s)"]
         if self.unproven_stops:
-            lines.append(f"  {self.unproven_stops} safe stop(s) released without a proof (the guard said so in "
-                         "their reasons)")
+            lines.append(f"  {self.unproven_stops} command(s) released without a valid proof (stops, rejections); "
+                         f"the checker proved {self.proven_by_checker} of them safe itself")
         lines += [f"  problem: {p}" for p in self.problems[:20]]
         if len(self.problems) > 20:
             lines.append(f"  ... and {len(self.problems) - 20} more")
@@ -123,7 +127,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
     if not opens:
         raise ProofError(f"audit log {str(path)!r} has no session written with proofs=True")
     problems: list[str] = []
-    decisions = proven = stops = leaves = 0
+    decisions = proven = stops = leaves = by_checker = 0
     session = None
     prev = None
     for rec in recs:
@@ -172,10 +176,20 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
         elif wanted:
             problems += found
         else:
+            # released without a (valid) proof: a safe stop, a rejection, or a record edited after the fact.
+            # Nobody's word is taken for it: the checker proves the released command safe from the previous
+            # released state with its own search, or the log fails.
             stops += 1
+            own = _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, cyc)
+            if own:
+                problems += [f"cycle {cyc}: the {rec.get('verdict')!r} command was released without a proof "
+                             f"({found[0]}), and the checker cannot prove it safe: {own[0]}"] + own[1:]
+            else:
+                by_checker += 1
         prev = _boundary(phi0, amp)
     return AuditCheck(verified=not problems, problems=problems, decisions=decisions, proven=proven,
-                      unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0)
+                      unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0,
+                      proven_by_checker=by_checker)
 
 
 def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, proof, cyc) -> list:
@@ -186,6 +200,39 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         if isinstance(e, dict):
             entries[(e.get("pair"), e.get("motion"))] = e
     out = []
+    for p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
+        e = entries.get((p, motion))
+        label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
+        if e is None:
+            out.append(f"{label}: no leaves logged")
+            continue
+        rows = np.asarray(e.get("leaves", []), dtype=float).reshape(-1, 7)
+        found = check_cover([(label, _poly(verts))], rows[:, :4], kind, label)
+        probs, _ = check_leaves(d, outline, kind, rows[:, :4], rows[:, 4:6], rows[:, 6], margin,
+                                kernel_error=1e-6, labels=[f"{label} leaf {i}" for i in range(len(rows))])
+        out += found + probs
+        if out:
+            return out
+    return out
+
+
+def _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, cyc) -> list:
+    """The checker's own proof that a released command is safe from the previous released state (problems)."""
+    for _p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
+        status, fig = prove_region(d, outline, kind, _poly(verts), margin)
+        if status == "proven":
+            continue
+        label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
+        if status == "contact":
+            w = fig["witness"]
+            return [f"{label}: at ({w[0]:.6f}, {w[1]:.6f}) rad the checker's clearance is at most "
+                    f"{fig['clearance_m'] * 1e3:.4f} mm, not above the margin {margin * 1e3:g} mm"]
+        return [f"{label}: not proven within {fig['evaluations']} evaluations"]
+    return []
+
+
+def _motions(pairs, transition, diag_ok, phi0, amp, prev):
+    """Per pair, its cycle segment and its jump from the previous boundary: ``(p, kind, a, b, motion, vertices)``."""
     for p, (kind, a, b) in enumerate(pairs):
         if kind.startswith("diagonal") and diag_ok:
             continue
@@ -201,16 +248,4 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         else:
             jump = [start, end]
         for motion, verts in (("cycle", cycle), ("jump", jump)):
-            e = entries.get((p, motion))
-            label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
-            if e is None:
-                out.append(f"{label}: no leaves logged")
-                continue
-            rows = np.asarray(e.get("leaves", []), dtype=float).reshape(-1, 7)
-            found = check_cover([(label, _poly(verts))], rows[:, :4], kind, label)
-            probs, _ = check_leaves(d, outline, kind, rows[:, :4], rows[:, 4:6], rows[:, 6], margin,
-                                    kernel_error=1e-6, labels=[f"{label} leaf {i}" for i in range(len(rows))])
-            out += found + probs
-            if out:
-                return out
-    return out
+            yield p, kind, a, b, motion, verts
