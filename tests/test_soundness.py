@@ -330,3 +330,104 @@ def test_a_stop_without_its_proof_is_proven_by_the_checker(audit_session, tmp_pa
     res = check_audit(bad)
     assert res.verified, res.problems
     assert res.proven_by_checker == len(stops)
+
+
+# ---------------------------------------------------------------------- every pair within reach
+def _spike_design(base=0.06, spike=0.175, width=0.01):
+    """A piecewise-linear tail with one thin spike at atan2(1, 2) + pi/2: it points along a knight's move."""
+    d0 = math.atan2(1, 2) + math.pi / 2
+    knots = [[-math.pi, base], [d0 - width, base], [d0, spike], [d0 + width, base], [math.pi, base]]
+    return TailDesign.from_dict({"tail": {"profile": "piecewise-linear", "r_t": 0.0762, "knots": knots}})
+
+
+def _dense_outline(design, phi, centre, n=20000):
+    """The true outline, densely sampled (shapely polygon): r(delta) linear between knots, tip at phi - pi/2."""
+    d = np.array([k[0] for k in design.knots] + [design.knots[0][0] + 2 * math.pi])
+    r = np.array([k[1] for k in design.knots] + [design.knots[0][1]])
+    delta = np.linspace(-math.pi, math.pi, n, endpoint=False)
+    # every knot exactly, so the spike's tip is not cut
+    delta = np.unique(np.r_[delta, [k[0] for k in design.knots if k[0] < math.pi]])
+    rr = np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
+    th = delta + phi - math.pi / 2
+    import shapely
+
+    return shapely.Polygon(np.c_[centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)])
+
+
+def test_a_knight_move_spike_that_overlaps_is_not_passed():
+    """The issue's row 1: lattice ..#/###, boat 1 phi0 = pi, the rest 0, amplitudes 0: boats 1 and 2 overlap.
+
+    Judged by shapely on the dense outlines; the guard checked only the four neighbour kinds and passed.
+    """
+    design = _spike_design()
+    lat = Lattice.from_ascii("..#\n###", design=design)
+    centres = {b: (float(lat.x[lat.index_of(b)]), float(lat.y[lat.index_of(b)])) for b in lat.ids}
+    phi0 = {b: math.pi if b == 1 else 0.0 for b in lat.ids}
+    polys = {b: _dense_outline(design, phi0[b], centres[b]) for b in lat.ids}
+    assert polys[1].intersection(polys[2]).area > 1e-7  # m^2: they overlap
+    touching = {(a, b) for a in lat.ids for b in lat.ids if a < b and polys[a].intersects(polys[b])}
+    assert touching == {(1, 2)}  # and nothing else touches: only the knight's-move pair can catch it
+    g = Guard(lat, design, cell_rad=None, field_n=None)
+    assert ("offset(-2,-1)", 1, 2) in g.pairs
+    d = g.check({"period_s": 1.5, "boats": [{"id": b, "phi0": phi0[b], "amplitude": 0.0} for b in lat.ids]})
+    assert d.verdict != "pass"
+    assert any("offset(-2,-1) pair (1, 2)" in r for r in d.reasons), d.reasons
+
+
+@pytest.mark.parametrize("cells,reach", [("..#\n###", 0.35), ("###\n###\n###", 0.47), ("#..#\n####", 0.3),
+                                          ("##\n##", 0.2), ("#\n#\n#\n#", 0.31)])
+def test_pairs_within_are_every_pair_closer_than_the_reach(cells, reach):
+    """Catches: a pair within reach left out, or a kind named with the wrong offset (judged by brute force)."""
+    lat = Lattice.from_ascii(cells)
+    assert set(lat.pairs()) <= set(lat.pairs_within(reach))
+    xy = {b: np.array([lat.x[lat.index_of(b)], lat.y[lat.index_of(b)]]) for b in lat.ids}
+    # every pair within reach, and the neighbours (touching cells, diagonals included) always
+    want = {frozenset((a, b)) for a in lat.ids for b in lat.ids
+            if a != b and (float(np.hypot(*(xy[a] - xy[b]))) < reach
+                           or float(np.abs(xy[a] - xy[b]).max()) < 1.5 * lat.pitch)}
+    got = lat.pairs_within(reach)
+    assert {frozenset((a, b)) for _, a, b in got} == want
+    assert len(got) == len(want)
+    from modboat_verify.kernel.clearance import pair_offset
+
+    for kind, a, b in got:  # the kind's offset is where the second boat is
+        np.testing.assert_allclose(pair_offset(None, kind), xy[b] - xy[a], atol=1e-12)
+
+
+def test_the_checker_and_the_certifier_agree_on_the_far_kinds():
+    """The checker's own enumeration of kinds its disc bound does not settle is the certifier's (several tails)."""
+    from modboat_verify.kernel.checker import reach_kinds
+
+    for spike in (0.09, 0.15, 0.1524, 0.175, 0.3):
+        design = _spike_design(spike=spike)
+        d = read_design(design.to_sections())
+        for margin in (0.0, 0.004):
+            mine = {k for k, b in reach_kinds(design, margin=margin).items() if not b > margin}
+            assert set(d.far_kinds(margin)) == mine, (spike, margin)
+            regions = required_regions(d, "independent", margin)["D"]
+            diag = set() if 2 * math.sqrt(2) * design.r_t - 2 * design.r_max > margin else {"diagonal-right",
+                                                                                            "diagonal-left"}
+            assert {k for k, _, _ in regions} == mine | diag
+            assert bool(mine) == (spike >= 0.1524)  # a spike of half the pitch reaches two cells: bound 0
+
+
+def test_the_audit_rebuilds_the_far_pairs_the_guard_checks():
+    from modboat_verify.independent.check_audit import pairs_from_ascii
+
+    design = _spike_design()
+    lat = Lattice.from_ascii("#..#\n####\n#..#", design=design)
+    g = Guard(lat, design, cell_rad=None, field_n=None)
+    assert pairs_from_ascii(lat.to_ascii(), read_design(design.to_sections())) == set(g.pairs)
+
+
+@pytest.mark.slow
+def test_certify_fails_d_through_a_far_pair_alone():
+    """A tail whose spike clears the diagonal neighbours at every angle but reaches two cells away: D fails there."""
+    from modboat_verify.proof.obligations import obligation_d
+
+    design = _spike_design(base=0.02)
+    r = obligation_d(design, tol=1e-4)
+    assert not r.holds
+    status = {k["pair"]: k["status"] for k in r.details["kinds"]}
+    assert status["diagonal-right"] == status["diagonal-left"] == "safe"
+    assert status["offset(-2,-1)"] == "unsafe" and status["offset(+2,+0)"] == "unsafe"

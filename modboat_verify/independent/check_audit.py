@@ -26,7 +26,7 @@ import numpy as np
 
 from ..errors import ProofError
 from .check_outline import own_outline
-from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, read_design
+from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, kind_cells, read_design
 from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii"]
@@ -62,8 +62,12 @@ class AuditCheck:
         return "\n".join(lines)
 
 
-def pairs_from_ascii(ascii_art: str) -> set:
-    """Neighbour pairs ``(kind, id_a, id_b)`` of a picture, boats numbered row-major from the front-left."""
+def pairs_from_ascii(ascii_art: str, design=None, margin: float = 0.0) -> set:
+    """Neighbour pairs ``(kind, id_a, id_b)`` of a picture, boats numbered row-major from the front-left.
+
+    With ``design`` (a :class:`~.check_proof.DesignReading`), also every farther pair whose centres are
+    not farther than ``2 r_max + margin`` (widened by 1e-9 as the guard's reach is): the pairs the guard checks.
+    """
     rows = [r for r in ascii_art.splitlines() if r.strip()]
     ids, k = {}, 0
     for y, row in enumerate(rows):
@@ -78,7 +82,28 @@ def pairs_from_ascii(ascii_art: str) -> set:
             j = ids.get((x + dx, y + dy))
             if j is not None:
                 out.add((kind, i, j))
+    if design is not None:
+        reach = (2.0 * design.r_max + margin) * (1.0 + 1e-9) / design.pitch
+        m = int(math.floor(reach))
+        for dr in range(0, -m - 1, -1):
+            for dc in range(-m, m + 1):
+                if not (dr < 0 or (dr == 0 and dc > 0)) or abs(dc) + abs(dr) <= 1 or (abs(dc), dr) == (1, -1):
+                    continue
+                if not math.hypot(dc, dr) < reach:
+                    continue
+                for (x, y), i in ids.items():  # the picture's y grows rearward: a cell offset dr is -dr rows
+                    j = ids.get((x + dc, y - dr))
+                    if j is not None:
+                        out.add((f"offset({dc:+d},{dr:+d})", i, j))
     return out
+
+
+def _settled(d, kind: str, margin: float) -> bool:
+    """Whether a pair kind's disc bound (centre distance less 2 r_max) exceeds the margin (no leaves needed)."""
+    if kind in ("diagonal-right", "diagonal-left"):
+        return 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max > margin
+    kind_cells(kind)  # a kind unknown to the checker is an input error
+    return kind.startswith("offset(") and math.hypot(*d.offset(kind)) - 2.0 * d.r_max > margin
 
 
 def _read_lines(path: Path) -> list:
@@ -146,7 +171,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
             pairs = [tuple(p) for p in pr.get("pairs", [])]
             ids = list(rec.get("ids", []))
             if ids == list(range(1, len(ids) + 1)) and isinstance(rec.get("ascii"), str):
-                own = pairs_from_ascii(rec["ascii"])
+                own = pairs_from_ascii(rec["ascii"], d, float(rec.get("margin_m", 0.0)))
                 if own != set(pairs):
                     problems.append(f"the guard's pairs differ from the configuration's picture: "
                                     f"{sorted(own ^ set(pairs))[:4]}")
@@ -155,7 +180,8 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
             if transition not in ("synchronized", "independent", "equal-speed"):
                 raise ProofError(f"transition={transition!r}: the checker knows 'synchronized', 'independent' "
                                  "and 'equal-speed'")
-            diag_ok = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max > margin
+            # kinds the disc bound settles carry no leaves; every other kind of pair the guard logged must
+            diag_ok = {k for k in {p[0] for p in pairs} if _settled(d, k, margin)}
             session = (d, own_outline(d.knots, n=n), pairs, ids, margin, transition, diag_ok)
             init = rec.get("initial")
             prev = {i: 0.0 for i in ids} if init == "rest" else _boundary(*_command(init, ids))
@@ -234,7 +260,7 @@ def _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
 def _motions(pairs, transition, diag_ok, phi0, amp, prev):
     """Per pair, its cycle segment and its jump from the previous boundary: ``(p, kind, a, b, motion, vertices)``."""
     for p, (kind, a, b) in enumerate(pairs):
-        if kind.startswith("diagonal") and diag_ok:
+        if kind in diag_ok:  # settled by its disc bound
             continue
         sa, sb = math.cos(phi0[a]), math.cos(phi0[b])
         cycle = [(phi0[a] - sa * amp[a], phi0[b] - sb * amp[b]), (phi0[a] + sa * amp[a], phi0[b] + sb * amp[b])]

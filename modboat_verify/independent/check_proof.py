@@ -69,6 +69,22 @@ _KINDS = {"vertical": (0.0, -1.0), "horizontal": (1.0, 0.0), "diagonal-right": (
           "diagonal-left": (-1.0, -1.0)}
 
 
+def kind_cells(kind: str) -> tuple[float, float]:
+    """Cell offset of a pair kind: the four neighbour kinds, or ``offset(+DC,-DR)`` (the checker's own reading)."""
+    if kind in _KINDS:
+        return _KINDS[kind]
+    if isinstance(kind, str) and kind.startswith("offset(") and kind.endswith(")"):
+        parts = kind[7:-1].split(",")
+        try:
+            dc, dr = (int(p) for p in parts)
+        except ValueError:
+            dc = dr = None
+        if dc is not None and len(parts) == 2 and kind == f"offset({dc:+d},{dr:+d})" and (
+                dr < 0 or (dr == 0 and dc > 0)) and (float(dc), float(dr)) not in _KINDS.values():
+            return float(dc), float(dr)
+    raise ProofError(f"pair kind {kind!r} is unknown to the checker")
+
+
 # ---------------------------------------------------------------------- the design, read here
 @dataclasses.dataclass(frozen=True)
 class DesignReading:
@@ -87,8 +103,26 @@ class DesignReading:
         return 2.0 * self.r_t
 
     def offset(self, kind: str) -> tuple[float, float]:
-        ux, uy = _KINDS[kind]
+        ux, uy = kind_cells(kind)
         return (ux * self.pitch + 0.0, uy * self.pitch + 0.0)
+
+    def far_kinds(self, margin: float) -> dict:
+        """Pair kinds beyond the four neighbours whose disc bound ``|offset| - 2 r_max`` is not above the margin.
+
+        Enumerated here over every cell offset that could come so close (the
+        second boat behind the first, or to its right), with the bound of each.
+        """
+        m = int(math.ceil((2.0 * self.r_max + margin) / self.pitch)) + 1
+        out = {}
+        for dr in range(0, -m - 1, -1):
+            for dc in range(-m, m + 1):
+                if not (dr < 0 or (dr == 0 and dc > 0)) or (float(dc), float(dr)) in _KINDS.values():
+                    continue
+                kind = f"offset({dc:+d},{dr:+d})"
+                b = math.hypot(*self.offset(kind)) - 2.0 * self.r_max
+                if not b > margin:
+                    out[kind] = b
+        return out
 
     def ratios(self) -> list[float]:
         """Amplitude ratios a column pair can have: table gamma(k) and alpha(k-1)/alpha(k), k >= 2, distinct."""
@@ -383,7 +417,10 @@ def required_regions(d: DesignReading, transition: str, margin: float, brackets:
       spanned rectangle, hence the bounding box; ``equal-speed`` a diagonal
       then an axis-parallel leg (:func:`_equal_speed`).
     - D: settled by ``2 sqrt(2) r_t - 2 r_max > margin`` when that holds
-      (each outline lies in its disc), else the torus for both diagonal kinds.
+      (each outline lies in its disc), else the torus for both diagonal kinds;
+      and the torus of every farther kind whose disc bound does not settle
+      it (:meth:`DesignReading.far_kinds`: long tails reach past the
+      neighbours).
     - B (from the certificate's ``brackets``, :func:`b_brackets`): at the
       safe end ``g`` of each bracket, the capped fans to ratio ``g`` about
       both centrelines, or the paper's uncapped lines through ``(0, 0)``
@@ -412,9 +449,9 @@ def required_regions(d: DesignReading, transition: str, margin: float, brackets:
         out["V"] += _columns(d, r, reverse=False)
     out["X"] = _jumps(d, transition)  # None: a motor model the checker has no regions for
     bound = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max
-    if not bound > margin:
-        sq = _poly([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])
-        out["D"] = [(k, "all angles [-pi, pi]^2", sq) for k in ("diagonal-right", "diagonal-left")]
+    open_kinds = ([] if bound > margin else ["diagonal-right", "diagonal-left"]) + list(d.far_kinds(margin))
+    sq = _poly([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])
+    out["D"] = [(k, "all angles [-pi, pi]^2", sq) for k in open_kinds]
     return out
 
 

@@ -50,9 +50,10 @@ from .clearance import (
     kernel_error_bound,
     pair_offset,
 )
+from ..model.lattice import kinds_within
 from .outline import outline_table
 
-__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'transition_path', 'equal_speed_corner', 'TRANSITIONS', 'diagonal_bound', 'PairChecker', 'BatchResult', 'KIND_CODES', 'ANGLE_LIMIT']
+__all__ = ['SAFE', 'UNSAFE', 'UNDECIDED', 'RegionResult', 'ClearanceField', 'clearance_field', 'region_min', 'cycle_region', 'transition_region', 'transition_path', 'equal_speed_corner', 'TRANSITIONS', 'diagonal_bound', 'reach_kinds', 'REACH_SLACK', 'PairChecker', 'BatchResult', 'KIND_CODES', 'ANGLE_LIMIT']
 
 SAFE = "safe"
 UNSAFE = "unsafe"
@@ -317,7 +318,7 @@ def region_min(
         raise ValueError(f"tol={tol!r} must be a positive length in m (inf allowed)")
     rx, ry = _region_arrays(region)
     if field is True:
-        field = clearance_field(design, pair) if isinstance(pair, str) else None
+        field = clearance_field(design, pair) if isinstance(pair, str) and pair in PAIRS else None
     elif field is False:
         field = None
     elif field is not None and not isinstance(field, ClearanceField):
@@ -487,6 +488,34 @@ def diagonal_bound(design=None, *, margin: float = 0.0) -> dict:
     return {"bound_m": b, "holds": b > margin, "margin_left_m": b - margin}
 
 
+#: relative widening of the reach, so that a pair exactly at ``2 r_max + margin`` (bound = margin) is checked
+REACH_SLACK = 1e-9
+
+
+def reach_kinds(design=None, *, margin: float = 0.0) -> dict:
+    """Pair kinds beyond the four neighbour kinds whose boats' outlines can come within the margin.
+
+    A kind's centres are ``|offset|`` apart; each outline lies in its disc of
+    radius ``r_max``, so the kind is settled by its disc bound
+    ``|offset| - 2 r_max`` when that exceeds the margin.  Returned: every
+    kind (named by :func:`~modboat_verify.model.lattice.offset_kind`) not
+    farther than ``2 r_max + margin`` (widened by :data:`REACH_SLACK`), with
+    its disc bound in m; those whose bound does not exceed the margin need a
+    check over all angles.
+
+    Examples
+    --------
+    >>> reach_kinds()  # the paper's tail reaches no farther than the diagonal neighbours
+    {}
+    """
+    design = _check_design(design)
+    margin = _check_margin(margin)
+    out = {}
+    for k in kinds_within((2.0 * design.r_max + margin) * (1.0 + REACH_SLACK) / design.pitch):
+        out[k] = math.hypot(*pair_offset(design, k)) - 2.0 * design.r_max
+    return out
+
+
 #: integer codes of the pair kinds in batched checks
 KIND_CODES = {"vertical": 0, "horizontal": 1, "diagonal-right": 2, "diagonal-left": 3}
 _KINDS = tuple(KIND_CODES)
@@ -559,19 +588,37 @@ class PairChecker:
         queries, no start-up cost).
     """
 
-    def __init__(self, design=None, *, margin: float = 0.0, field_n: int | None = 1024):
+    def __init__(self, design=None, *, margin: float = 0.0, field_n: int | None = 1024, kinds=()):
         self.design = _check_design(design)
         self.margin = _check_margin(margin)
         d = self.design
         self.eps = kernel_error_bound(d)
         self.table = outline_table(d)
         self.diagonal = diagonal_bound(d, margin=self.margin)
-        self.offsets = np.array([pair_offset(d, k) for k in _KINDS], dtype=float)
+        extra = []
+        for k in kinds:
+            if k not in KIND_CODES and k not in extra:
+                pair_offset(d, k)  # a name it does not know is a ValueError
+                extra.append(k)
+        #: every pair kind this checker answers for: the four neighbour kinds (codes 0-3, :data:`KIND_CODES`),
+        #: then the ``kinds`` beyond them (pairs within reach of long tails, :func:`~modboat_verify.model.lattice.offset_kind`)
+        self.kinds = _KINDS + tuple(extra)
+        self.codes = {k: i for i, k in enumerate(self.kinds)}
+        self.offsets = np.array([pair_offset(d, k) for k in self.kinds], dtype=float)
+        # the disc bound per kind: |offset| - 2 r_max (never used for the side-by-side and column kinds)
+        disc = [math.hypot(*o) - 2.0 * d.r_max for o in self.offsets]
+        self.disc_bound = np.array([-math.inf, -math.inf, self.diagonal["bound_m"], self.diagonal["bound_m"],
+                                    *disc[4:]], dtype=float)
+        self.settled = self.disc_bound > self.margin
         need = tuple(k for k in _KINDS if not (k.startswith("diagonal") and self.diagonal["holds"]))
         if field_n is None:
             need = ()
         self.fields = {k: clearance_field(d, k, field_n) for k in need}
         self._pyr, self._pyr_offs, self._pyr_ns = _joined_pyramids(d, need, field_n)
+        if extra:  # kinds beyond the four have no field: the search runs on the kernel alone
+            self._pyr_offs = np.vstack([self._pyr_offs, np.zeros((len(extra), self._pyr_offs.shape[1]),
+                                                                  dtype=np.int64)])
+            self._pyr_ns = np.concatenate([self._pyr_ns, np.zeros(len(extra), dtype=np.int64)])
 
 
     def check(self, kinds, regions, nverts=None, *, tol: float = math.inf, stop_at_witness: bool = False,
@@ -593,7 +640,13 @@ class PairChecker:
             (with a field, the bound is still brought within ``report_tol`` of
             the field's best at no kernel cost).
         """
-        codes = np.array([KIND_CODES[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
+        try:
+            codes = np.array([self.codes[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
+        except KeyError as exc:
+            raise ValueError(f"pair kind {exc.args[0]!r} is not one this checker was built for "
+                             f"({list(self.kinds)}; pass kinds=... to PairChecker)") from None
+        if len(codes) and (codes.min() < 0 or codes.max() >= len(self.kinds)):
+            raise ValueError(f"pair kind codes must lie in [0, {len(self.kinds)})")
         reg = np.asarray(regions, dtype=float)
         if reg.ndim != 3 or reg.shape[2] != 2 or reg.shape[1] > 8 or reg.shape[0] != len(codes):
             raise ValueError(f"regions of shape {reg.shape} must be (m, k<=8, 2) with m={len(codes)}")
@@ -608,7 +661,7 @@ class PairChecker:
         rxs = np.ascontiguousarray(reg[:, :, 0])
         rys = np.ascontiguousarray(reg[:, :, 1])
         out = np.empty((m, 7))
-        diag = (codes >= 2) & self.diagonal["holds"]
+        diag = self.settled[codes]  # diagonal and farther pairs the disc bound settles
         work = ~diag
         if work.any():
             idx = np.nonzero(work)[0]
@@ -621,7 +674,8 @@ class PairChecker:
             )
             out[idx] = sub
         if diag.any():
-            out[diag] = (_region.SAFE, self.diagonal["bound_m"], np.nan, np.nan, np.nan, 0, 0)
+            out[diag] = (_region.SAFE, 0.0, np.nan, np.nan, np.nan, 0, 0)
+            out[diag, 1] = self.disc_bound[codes[diag]]
         names = np.array([SAFE, UNSAFE, UNDECIDED], dtype=object)
         return BatchResult(
             status=names[out[:, 0].astype(int)],

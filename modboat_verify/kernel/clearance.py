@@ -35,6 +35,7 @@ from numpy.typing import ArrayLike
 
 from ..kernel import _kernels
 from ..model.design import TailDesign
+from ..model.lattice import kind_offset
 from .outline import outline_table
 
 __all__ = ['PAIRS', 'pair_offset', 'signed_clearance', 'collides', 'collision_map', 'CollisionMap', 'kernel_error_bound', 'lipschitz_constant']
@@ -78,9 +79,14 @@ def pair_offset(design: TailDesign | None, pair: str | tuple[float, float]) -> t
     """
     design = _check_design(design)
     if isinstance(pair, str):
-        if pair not in PAIRS:
-            raise ValueError(f"pair={pair!r} is unknown; use one of {sorted(PAIRS)} or an offset (dx, dy) in m")
-        ux, uy = PAIRS[pair]
+        if pair in PAIRS:
+            ux, uy = PAIRS[pair]
+        else:  # a pair kind beyond the four neighbours, named by its cell offset ("offset(+2,-1)")
+            try:
+                ux, uy = (float(v) for v in kind_offset(pair))
+            except ValueError:
+                raise ValueError(f"pair={pair!r} is unknown; use one of {sorted(PAIRS)}, a kind 'offset(+DC,-DR)' "
+                                 "or an offset (dx, dy) in m") from None
         return (ux * design.pitch + 0.0, uy * design.pitch + 0.0)
     try:
         dx, dy = pair

@@ -32,7 +32,7 @@ from ..errors import ControlError, LatticeError
 if TYPE_CHECKING:  # annotations only: the model's design module
     from .design import TailDesign
 
-__all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'PAPER_CONFIGS', 'FIGURE_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
+__all__ = ['Lattice', 'NEIGHBOUR_KINDS', 'offset_kind', 'kind_offset', 'kinds_within', 'PAPER_CONFIGS', 'FIGURE_CONFIGS', 'config_names', 'fixed_polyominoes', 'POLYOMINO_COUNTS']
 
 # The paper's values (docs/conventions.md §4, Table "Mass and inertia" N = 1; Table "Tail parameters").
 _PAPER_R_T = 0.0762  # m
@@ -46,6 +46,84 @@ NEIGHBOUR_KINDS: dict[str, tuple[int, int]] = {
     "diagonal-right": (1, -1),  # (front-left, rear-right)
     "diagonal-left": (-1, -1),  # (front-right, rear-left)
 }
+
+
+
+def offset_kind(dc: int, dr: int) -> str:
+    """The name of the pair kind whose second boat sits ``(dc, dr)`` cells from the first: ``"offset(+2,-1)"``.
+
+    The four neighbour kinds keep their names (``offset_kind(0, -1) == "vertical"``).
+    Any other pair of boats whose outlines can reach each other (centres
+    closer than ``2 r_max`` plus the margin) is a kind of its own, named by
+    its cell offset, oriented like the named kinds: the second boat is behind
+    the first (``dr < 0``), or beside it to the right (``dr == 0``, ``dc > 0``).
+
+    Raises
+    ------
+    ValueError
+        Offsets that are not integers, ``(0, 0)``, or not in that orientation.
+    """
+    for name, v in (("dc", dc), ("dr", dr)):
+        if isinstance(v, bool) or not isinstance(v, (int, np.integer)):
+            raise ValueError(f"{name}={v!r} must be an integer number of cells")
+    dc, dr = int(dc), int(dr)
+    if not (dr < 0 or (dr == 0 and dc > 0)):
+        raise ValueError(f"offset ({dc}, {dr}) must point behind (dr < 0) or to the right (dr = 0, dc > 0)")
+    for kind, off in NEIGHBOUR_KINDS.items():
+        if off == (dc, dr):
+            return kind
+    return f"offset({dc:+d},{dr:+d})"
+
+
+def kind_offset(kind: str) -> tuple[int, int]:
+    """The cell offset ``(dc, dr)`` of a pair kind's name (the inverse of :func:`offset_kind`).
+
+    Raises
+    ------
+    ValueError
+        A name that is neither a neighbour kind nor ``offset(+DC,-DR)`` in canonical form.
+    """
+    if kind in NEIGHBOUR_KINDS:
+        return NEIGHBOUR_KINDS[kind]
+    if isinstance(kind, str) and kind.startswith("offset(") and kind.endswith(")"):
+        parts = kind[7:-1].split(",")
+        if len(parts) == 2:
+            try:
+                dc, dr = int(parts[0]), int(parts[1])
+            except ValueError:
+                dc = dr = None
+            if dc is not None and _offset_kind_or_none(dc, dr) == kind:
+                return dc, dr
+    raise ValueError(f"pair kind {kind!r} is unknown; use one of {sorted(NEIGHBOUR_KINDS)} or 'offset(+DC,-DR)' "
+                     "with integer cell offsets")
+
+
+def _offset_kind_or_none(dc: int, dr: int) -> str | None:
+    try:
+        return offset_kind(dc, dr)
+    except ValueError:
+        return None
+
+
+def kinds_within(reach_cells: float) -> tuple[str, ...]:
+    """Every pair kind whose centres are closer than ``reach_cells`` pitches, beyond the four neighbour kinds.
+
+    Parameters
+    ----------
+    reach_cells : float
+        The reach in pitches (``(2 r_max + margin) / (2 r_t)`` for outlines of largest radius ``r_max``).
+    """
+    if isinstance(reach_cells, bool) or not isinstance(reach_cells, (int, float)) or not math.isfinite(reach_cells):
+        raise ValueError(f"reach_cells={reach_cells!r} must be a finite number of pitches")
+    m = int(math.floor(reach_cells))
+    out = []
+    for dr in range(0, -m - 1, -1):
+        for dc in range(-m, m + 1):
+            k = _offset_kind_or_none(dc, dr)
+            if k is not None and k not in NEIGHBOUR_KINDS and math.hypot(dc, dr) < reach_cells:
+                out.append(k)
+    return tuple(out)
+
 
 #: The configurations of the paper's tables and drag figure (certify's default sweep), embedded as
 #: ``modboat_verify/data/configs/<name>.txt``.
@@ -443,6 +521,35 @@ class Lattice:
             ("diagonal-left", self.diagonal_left),
         ):
             out.extend((kind, a, b) for a, b in attr)
+        return tuple(out)
+
+    def pairs_within(self, reach: float) -> tuple[tuple[str, int, int], ...]:
+        """Every pair of boats whose centres are closer than ``reach`` (m), as ``(kind, id_a, id_b)``.
+
+        The neighbour pairs of :meth:`pairs` first, in their order, then every
+        other pair within reach, its kind named by :func:`offset_kind` (the
+        second boat behind the first, or to its right).  Boats whose outlines
+        can touch are exactly those closer than ``2 r_max`` (plus the margin):
+        a guard or a certificate that checks fewer pairs misses contacts of
+        long tails.
+
+        Raises
+        ------
+        ValueError
+            ``reach`` not a finite length >= 0.
+        """
+        if isinstance(reach, bool) or not isinstance(reach, (int, float)) or not math.isfinite(reach) or reach < 0:
+            raise ValueError(f"reach={reach!r} must be a finite length >= 0 in m")
+        out = list(self.pairs())
+        kinds = kinds_within(reach / self.pitch)
+        if kinds:
+            at = {(int(c), int(r)): self._ids[i] for i, (c, r) in enumerate(self._cells)}
+            for kind in kinds:
+                dc, dr = kind_offset(kind)
+                for (c, r), a in at.items():
+                    b = at.get((c + dc, r + dr))
+                    if b is not None:
+                        out.append((kind, a, b))
         return tuple(out)
 
     @property

@@ -32,7 +32,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 
 from .._version import __version__
-from ..kernel.checker import diagonal_bound
+from ..kernel.checker import diagonal_bound, reach_kinds
 from ..kernel.clearance import PAIRS, kernel_error_bound
 from ..kernel.evidence import DEFAULT_ALLOWANCE, cover_region
 from ..model.design import TailDesign
@@ -130,10 +130,10 @@ def _hv_x_regions(design: TailDesign, transition: str) -> list[dict]:
     return out
 
 
-def _diagonal_regions(design: TailDesign) -> list[dict]:
+def _diagonal_regions(design: TailDesign, kinds=("diagonal-right", "diagonal-left")) -> list[dict]:
+    """D's regions: the whole torus of each kind its disc bound does not settle (diagonal or farther)."""
     sq = _hull([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])
-    return [{"obligation": "D", "pair": k, "label": "all angles [-pi, pi]^2", "vertices": sq}
-            for k in ("diagonal-right", "diagonal-left")]
+    return [{"obligation": "D", "pair": k, "label": "all angles [-pi, pi]^2", "vertices": sq} for k in kinds]
 
 
 def build_proof(cert: Certificate, *, allowance: float = DEFAULT_ALLOWANCE,
@@ -167,12 +167,14 @@ def build_proof(cert: Certificate, *, allowance: float = DEFAULT_ALLOWANCE,
     claimed["B"] = b_details is not None
     regions = [r for r in proof_regions(design, cert.transition, b_details)]
     db = diagonal_bound(design, margin=margin)
-    if not db["holds"]:
-        regions += _diagonal_regions(design)
+    far_open = tuple(k for k, bnd in reach_kinds(design, margin=margin).items() if not bnd > margin)
+    open_kinds = (() if db["holds"] else ("diagonal-right", "diagonal-left")) + far_open
+    if open_kinds:
+        regions += _diagonal_regions(design, open_kinds)
     obligations = {}
     for oid in PROVED_OBLIGATIONS:
         obligations[oid] = {"claimed": claimed.get(oid, False), "status": "not claimed", "leaves": 0, "regions": 0}
-    if claimed.get("D") and db["holds"]:
+    if claimed.get("D") and not open_kinds:
         obligations["D"]["status"] = "bound"
         obligations["D"]["bound_m"] = float(db["bound_m"])
     boxes, points, values, lips, owner = [], [], [], [], []

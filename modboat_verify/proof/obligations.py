@@ -50,7 +50,7 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..kernel.checker import TRANSITIONS, diagonal_bound, region_min
+from ..kernel.checker import TRANSITIONS, diagonal_bound, reach_kinds, region_min
 from ..kernel.clearance import _check_design, _check_margin, signed_clearance
 from ..model.allocation import allocate
 from ..model.controller import amplitudes_for_forces
@@ -235,19 +235,26 @@ def obligation_d(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
     margin = _check_margin(margin)
     tol = _check_tol(tol)
     db = diagonal_bound(design, margin=margin)
+    # boats farther apart than the four neighbour kinds whose tails still reach (centres closer than
+    # 2 r_max + margin): each offset a kind of its own, settled by its disc bound or checked over all angles
+    far = reach_kinds(design, margin=margin)
+    far_open = [k for k, b in far.items() if not b > margin]
     claim = "Diagonal neighbours cannot touch at any pair of motor angles."
-    if db["holds"]:
+    if far:
+        claim = ("Diagonal neighbours, and every farther pair of boats within reach of the tails "
+                 f"({', '.join(far)}), cannot touch at any pair of motor angles.")
+    if db["holds"] and not far_open:
         return ObligationResult(
             id="D", claim=claim, holds=True, safety=True, proven=True,
             min_clearance_m=db["bound_m"], least_found_m=None, witness=None,
             method="bound: 2 sqrt(2) r_t - 2 r_max (each outline lies in its disc of radius r_max)",
             bound={**_bound(design, margin, math.inf, db["bound_m"]), "statement": "exact: discs of radius r_max apart"},
-            details={"diagonal_bound_m": db["bound_m"]},
+            details={"diagonal_bound_m": db["bound_m"], **({"farther_kinds": far} if far else {})},
             seconds=time.perf_counter() - t0,
         )
     square = {"label": "all angles [-pi, pi]^2", "vertices": _hull([(-_PI, -_PI), (_PI, -_PI), (_PI, _PI), (-_PI, _PI)])}
     results = []
-    for kind in ("diagonal-right", "diagonal-left"):
+    for kind in (() if db["holds"] else ("diagonal-right", "diagonal-left")) + tuple(far_open):
         res = region_min(design, kind, square["vertices"], margin=margin, tol=tol, max_evaluations=1_000_000)
         results.append((kind, res))
     kind, res = min(results, key=lambda t: t[1].least_found)
@@ -257,9 +264,10 @@ def obligation_d(design=None, *, margin: float = 0.0, tol: float = 1e-6) -> Obli
         id="D", claim=claim, holds=holds, safety=True, proven=True,
         min_clearance_m=lb, least_found_m=res.least_found,
         witness=_witness(design, kind, res, square["label"]),
-        method="region_min over the whole torus for both diagonal kinds (the disc bound did not settle it)",
+        method=("region_min over the whole torus for "
+                + ", ".join(k for k, _ in results) + " (their disc bounds did not settle them)"),
         bound=_bound(design, margin, tol, lb),
-        details={"diagonal_bound_m": db["bound_m"],
+        details={"diagonal_bound_m": db["bound_m"], **({"farther_kinds": far} if far else {}),
                  "kinds": [{"pair": k, "status": r.status, "lower_bound_m": _num(r.lower_bound),
                             "least_found_m": _num(r.least_found), "witness_rad": list(r.witness)} for k, r in results]},
         seconds=time.perf_counter() - t0,

@@ -83,7 +83,7 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
     Per pair ``j`` (lattice pair order) ``cyc[j]`` and ``tr[j]`` receive
     ``(status, clearance, witness_a, witness_b)``: the certified lower bound
     when safe, the clearance at the witness when unsafe.  ``settled[j]``
-    pairs (diagonals under the diagonal bound) get ``settled_value``.
+    pairs (diagonal and farther pairs under their disc bound) get ``settled_value[j]``.
     ``table[kind, c, q_a, q_b]`` holds certified lower bounds of cells
     (``-inf`` when not certified); ``q == 0`` disables it.
     """
@@ -92,7 +92,7 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         if settled[j]:
             for o in (cyc, tr):
                 o[j, 0] = SAFE
-                o[j, 1] = settled_value
+                o[j, 1] = settled_value[j]
                 o[j, 2] = np.nan
                 o[j, 3] = np.nan
             continue

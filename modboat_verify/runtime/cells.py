@@ -38,7 +38,7 @@ def _build_cell_table(checker: PairChecker, kinds, cell_rad: float, ptol: float,
     """Certified lower bounds of every amplitude cell's cycle polygons (see :func:`_guard_kernels.cell_regions`)."""
     a_max = checker.design.amplitude_max
     q = int(math.ceil(a_max / cell_rad))
-    table = np.full((4, 4, q, q), -math.inf)
+    table = np.full((len(checker.kinds), 4, q, q), -math.inf)  # one row per kind the guard's kernel may name
     kinds = np.array(sorted(kinds), dtype=np.int64)
     if len(kinds) == 0:
         return table, q
@@ -63,7 +63,8 @@ _TABLES: dict = {}
 
 
 def _cell_table(checker, kinds, cell_rad, ptol, max_evaluations):
-    key = (checker.design.content_hash(), checker.margin, tuple(sorted(kinds)), cell_rad, ptol, max_evaluations,
+    key = (checker.design.content_hash(), checker.margin, checker.kinds, tuple(sorted(kinds)), cell_rad, ptol,
+           max_evaluations,
            tuple(f.n for f in checker.fields.values()))
     hit = _TABLES.get(key)
     if hit is None:

@@ -89,7 +89,8 @@ from typing import Any
 import numpy as np
 
 from ..errors import CommandError
-from ..kernel.checker import KIND_CODES, TRANSITIONS, PairChecker
+from ..kernel.checker import KIND_CODES, REACH_SLACK, TRANSITIONS, PairChecker
+from ..kernel.clearance import _check_margin
 from ..kernel.clearance import _table_args
 from ..model.command import CycleCommand
 from ..model.design import TailDesign
@@ -238,20 +239,23 @@ class Guard(Remedies):
         self.repair_steps = int(repair_steps)
         self.repair_rounds = int(repair_rounds)
         self.max_stages = int(max_stages)
-        self.checker = PairChecker(design, margin=margin, field_n=field_n)
+        # every pair whose outlines can reach each other: centres closer than 2 r_max plus the margin (long
+        # tails reach past the four neighbour kinds: each farther offset is a kind of its own)
+        self.pairs = lattice.pairs_within((2.0 * design.r_max + _check_margin(margin)) * (1.0 + REACH_SLACK))
+        extra = tuple(dict.fromkeys(k for k, _, _ in self.pairs if k not in KIND_CODES))
+        self.checker = PairChecker(design, margin=margin, field_n=field_n, kinds=extra)
         self.margin = self.checker.margin
-        self.pairs = lattice.pairs()
         self._ids = lattice.ids
         self._index = {b: i for i, b in enumerate(self._ids)}
         n = len(self._ids)
 
         p = len(self.pairs)
-        self._codes = np.array([KIND_CODES[k] for k, _, _ in self.pairs], dtype=np.int64)
+        self._codes = np.array([self.checker.codes[k] for k, _, _ in self.pairs], dtype=np.int64)
         self._ia = np.array([self._index[a] for _, a, _ in self.pairs], dtype=np.int64)
         self._ib = np.array([self._index[b] for _, _, b in self.pairs], dtype=np.int64)
-        self._settled = (self._codes >= 2) & bool(self.checker.diagonal["holds"])
+        self._settled = self.checker.settled[self._codes]  # pairs the disc bound settles (no kernel work)
         self._pair_boats = [(self._index[a], self._index[b]) for _, a, b in self.pairs]
-        self._diag_value = float(self.checker.diagonal["bound_m"])
+        self._diag_value = np.ascontiguousarray(self.checker.disc_bound[self._codes])
         # Leading arguments of the batched kernel, as PairChecker.check passes them (the outline
         # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
         self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
@@ -259,7 +263,7 @@ class Guard(Remedies):
         if cell_rad is None:
             self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
         else:
-            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s}
+            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
             self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
             self._inv_h = 1.0 / cell_rad
         self._kbuf = np.zeros(3 * p, dtype=np.int64)
