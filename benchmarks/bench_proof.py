@@ -1,6 +1,7 @@
 """Benchmark: the independent proof checker on the paper's committed certificate, and its evaluator.
 
-Targets (issue 11): ``check-proof`` of the paper's design <= 60 s on the project machine (2 cores);
+Targets: ``check-proof`` of the paper's design <= 30 s on the idle project machine (2 cores), run as
+``python -m modboat_verify.independent`` (the checker alone in its process);
 the proof <= 20 MB; the checker's own evaluator against the numba kernel on 10^5 random pairs, the
 largest difference inside the two stated error bounds (kernel: it never under-reports and
 over-reports by at most ``kernel_error_bound``; checker: its inscribed polygons over-report by at
@@ -38,13 +39,17 @@ def main() -> int:
     counts = ", ".join(f"{k} {v['leaves']}" for k, v in meta["obligations"].items())
     print(f"proof of the paper's design: {size / 1e6:.3f} MB, {meta['n_leaves']} leaves ({counts}) (goal <= 20 MB)")
     ok &= size <= 20e6
+    design_file = ROOT / "modboat_verify" / "data" / "modboat.toml"
     t = time.perf_counter()
-    rc = subprocess.run([sys.executable, "-m", "modboat_verify", "check-proof", str(CERT)], check=False,
-                        stdout=subprocess.DEVNULL).returncode
+    run = subprocess.run([sys.executable, "-m", "modboat_verify.independent", "check-proof", str(CERT), "--design",
+                          str(design_file)], check=False, capture_output=True, text=True)
     dt = time.perf_counter() - t
-    print(f"modboat-verify check-proof proofs/certificates/modboat.json: exit {rc}, {dt:.1f} s wall, fresh "
-          "process (goal <= 60 s)")
-    ok &= rc == 0 and dt <= 60
+    rows = run.stdout.split("\n  statements ")
+    counts = {r.split(":", 1)[0]: r.count("\n    ") for r in rows[1:]}
+    print(f"python -m modboat_verify.independent check-proof proofs/certificates/modboat.json --design ...: exit "
+          f"{run.returncode}, {dt:.1f} s wall, fresh process (goal <= 30 s idle); statements "
+          + ", ".join(f"{k} {v}" for k, v in counts.items()))
+    ok &= run.returncode == 0 and dt <= 30
 
     d = TailDesign.modboat()
     o = own_outline(d.knots, n=CHECKER_N)

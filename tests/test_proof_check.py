@@ -313,6 +313,7 @@ def test_dropping_r_leaves_is_found(small, tmp_path):
             o["holds"] = False
     b = next(o for o in cj["obligations"] if o["id"] == "B")
     b["details"] = {}
+    cj["gamma_max"] = {}  # B states no bracket now: no figure of it either
     dst = tmp_path / "r.json"
     dst.write_text(json.dumps(cj))
     shutil.copy(small.with_name("small.proof.npz"), tmp_path / "r.proof.npz")

@@ -9,9 +9,10 @@ a segment for ``synchronized`` motors, the spanned rectangle for
 ``independent``, and for ``equal-speed`` the triangle of the start, the point
 where the nearer motor arrives, and the end), and checks cover and leaves exactly as ``check-proof``
 does (:mod:`.check_proof`, :mod:`.check_outline`; nothing of the kernels,
-the region code or the guard).  The neighbour pairs are rebuilt from the
-logged picture of the configuration when its boats are numbered row-major
-(the default) and compared with the pairs the guard logged.
+the region code or the guard).  The pairs are rebuilt from the
+logged picture of the configuration (ids row-major from the front-left, as a
+configuration assigns them), every pair within reach of the tails included,
+and compared with the pairs the guard logged.
 """
 
 from __future__ import annotations
@@ -62,19 +63,22 @@ class AuditCheck:
         return "\n".join(lines)
 
 
-def pairs_from_ascii(ascii_art: str, design=None, margin: float = 0.0) -> set:
+def pairs_from_ascii(ascii_art: str, design=None, margin: float = 0.0, ids=None) -> set:
     """Neighbour pairs ``(kind, id_a, id_b)`` of a picture, boats numbered row-major from the front-left.
+
+    ``ids``: the boats' ids in that order (default 1, 2, ...), as a configuration assigns them.
 
     With ``design`` (a :class:`~.check_proof.DesignReading`), also every farther pair whose centres are
     not farther than ``2 r_max + margin`` (widened by 1e-9 as the guard's reach is): the pairs the guard checks.
     """
     rows = [r for r in ascii_art.splitlines() if r.strip()]
+    names = None if ids is None else list(ids)
     ids, k = {}, 0
     for y, row in enumerate(rows):
         for x, ch in enumerate(row):
             if ch == "#":
                 k += 1
-                ids[(x, y)] = k
+                ids[(x, y)] = k if names is None else (names[k - 1] if k <= len(names) else None)
     out = set()
     for (x, y), i in ids.items():  # y grows rearward in the picture
         for kind, (dx, dy) in (("vertical", (0, 1)), ("horizontal", (1, 0)), ("diagonal-right", (1, 1)),
@@ -170,11 +174,16 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
                                 f"{str(rec.get('design_hash'))[:12]}")
             pairs = [tuple(p) for p in pr.get("pairs", [])]
             ids = list(rec.get("ids", []))
-            if ids == list(range(1, len(ids) + 1)) and isinstance(rec.get("ascii"), str):
-                own = pairs_from_ascii(rec["ascii"], d, float(rec.get("margin_m", 0.0)))
+            # the pairs are rebuilt from the picture (ids are given row-major from the front-left), never taken
+            # from the guard's list: a guard that left a pair out would have nothing to prove for it
+            if isinstance(rec.get("ascii"), str) and rec["ascii"].count("#") == len(ids):
+                own = pairs_from_ascii(rec["ascii"], d, float(rec.get("margin_m", 0.0)), ids=ids)
                 if own != set(pairs):
                     problems.append(f"the guard's pairs differ from the configuration's picture: "
                                     f"{sorted(own ^ set(pairs))[:4]}")
+            else:
+                problems.append(f"the session's picture {rec.get('ascii')!r} does not show its {len(ids)} boats: "
+                                "its pairs cannot be rebuilt")
             margin = float(rec.get("margin_m", 0.0))
             transition = rec.get("transition")
             if transition not in ("synchronized", "independent", "equal-speed"):

@@ -142,8 +142,11 @@ class ContactMonitor:
         self.refine_levels = refine_levels
         self.r_max = self.design.r_max
         self._groups = []  # (kind, ia, ib, pair_ids)
-        for kind in _KINDS:
-            pairs = [(a, b) for k, a, b in lattice.pairs() if k == kind]
+        # every pair whose outlines can reach each other: the neighbours, and farther pairs of long tails
+        within = lattice.pairs_within((2.0 * self.r_max + self.margin) * (1.0 + 1e-9))
+        self._pairs = within
+        for kind in dict.fromkeys((*_KINDS, *(k for k, _, _ in within))):
+            pairs = [(a, b) for k, a, b in within if k == kind]
             if pairs:
                 ia = np.array([lattice.index_of(a) for a, _ in pairs], dtype=np.int64)
                 ib = np.array([lattice.index_of(b) for _, b in pairs], dtype=np.int64)
@@ -153,7 +156,7 @@ class ContactMonitor:
     def reset(self) -> None:
         """Forget everything observed."""
         self.contacts: list[Contact] = []
-        self.min_clearance = {(k, a, b): math.inf for k, a, b in self.lattice.pairs()}
+        self.min_clearance = {(k, a, b): math.inf for k, a, b in self._pairs}
         self.samples = 0
         self.evaluations = 0
         self.unresolved = 0

@@ -312,10 +312,16 @@ class GuardTarget(Target):
         from ...model.waveform import boundary_angles
 
         idx = {b: k for k, b in enumerate(lat.ids)}
-        pairs = [(kind, idx[a], idx[b]) for kind, a, b in lat.pairs()]
-        diag_ok = 2.0 * math.sqrt(2.0) * self.ctx.design.r_t - 2.0 * self.ctx.design.r_max > self.ctx.margin
-        if diag_ok:
-            pairs = [p for p in pairs if not p[0].startswith("diagonal")]
+        from ...kernel.clearance import pair_offset
+
+        design, margin = self.ctx.design, self.ctx.margin
+        # every pair within reach of the tails (the guard's own rule), less those a disc bound settles
+        within = lat.pairs_within((2.0 * design.r_max + margin) * (1.0 + 1e-9))
+        pairs = [(kind, idx[a], idx[b]) for kind, a, b in within]
+        diag_ok = 2.0 * math.sqrt(2.0) * design.r_t - 2.0 * design.r_max > margin
+        pairs = [p for p in pairs if p[0] in ("vertical", "horizontal") or not (
+            diag_ok if p[0].startswith("diagonal") else math.hypot(*pair_offset(design, p[0])) - 2.0 * design.r_max
+            > margin)]
         s = np.linspace(0.0, 1.0, self.segment_samples)
         g = np.linspace(0.0, 1.0, self.rectangle_samples)
         gx, gy = (v.ravel() for v in np.meshgrid(g, g))
