@@ -9,9 +9,10 @@ a segment for ``synchronized`` motors, the spanned rectangle for
 ``independent``, and for ``equal-speed`` the triangle of the start, the point
 where the nearer motor arrives, and the end), and checks cover and leaves exactly as ``check-proof``
 does (:mod:`.check_proof`, :mod:`.check_outline`; nothing of the kernels,
-the region code or the guard).  The neighbour pairs are rebuilt from the
-logged picture of the configuration when its boats are numbered row-major
-(the default) and compared with the pairs the guard logged.
+the region code or the guard).  The pairs are rebuilt from the
+logged picture of the configuration (ids row-major from the front-left, as a
+configuration assigns them), every pair within reach of the tails included,
+and compared with the pairs the guard logged.
 """
 
 from __future__ import annotations
@@ -26,7 +27,8 @@ import numpy as np
 
 from ..errors import ProofError
 from .check_outline import own_outline
-from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, read_design
+from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, kind_cells, read_design
+from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii"]
 
@@ -44,29 +46,39 @@ class AuditCheck:
     unproven_stops: int
     leaves: int
     seconds: float
+    #: commands released without a valid proof that the checker proved safe with its own search
+    proven_by_checker: int = 0
 
     def summary(self) -> str:
         head = "VERIFIED" if self.verified else "FAILED"
-        lines = [f"audit --check: {head}: {self.proven} of {self.decisions} released commands re-proven "
-                 f"({self.leaves} leaves, {self.seconds:.1f} s)"]
+        lines = [f"audit --check: {head}: {self.proven + self.proven_by_checker} of {self.decisions} released "
+                 f"commands re-proven ({self.proven} by their logged leaves, {self.leaves} leaves; "
+                 f"{self.proven_by_checker} by the checker's own search; {self.seconds:.1f} s)"]
         if self.unproven_stops:
-            lines.append(f"  {self.unproven_stops} safe stop(s) released without a proof (the guard said so in "
-                         "their reasons)")
+            lines.append(f"  {self.unproven_stops} command(s) released without a valid proof (stops, rejections); "
+                         f"the checker proved {self.proven_by_checker} of them safe itself")
         lines += [f"  problem: {p}" for p in self.problems[:20]]
         if len(self.problems) > 20:
             lines.append(f"  ... and {len(self.problems) - 20} more")
         return "\n".join(lines)
 
 
-def pairs_from_ascii(ascii_art: str) -> set:
-    """Neighbour pairs ``(kind, id_a, id_b)`` of a picture, boats numbered row-major from the front-left."""
+def pairs_from_ascii(ascii_art: str, design=None, margin: float = 0.0, ids=None) -> set:
+    """Neighbour pairs ``(kind, id_a, id_b)`` of a picture, boats numbered row-major from the front-left.
+
+    ``ids``: the boats' ids in that order (default 1, 2, ...), as a configuration assigns them.
+
+    With ``design`` (a :class:`~.check_proof.DesignReading`), also every farther pair whose centres are
+    not farther than ``2 r_max + margin`` (widened by 1e-9 as the guard's reach is): the pairs the guard checks.
+    """
     rows = [r for r in ascii_art.splitlines() if r.strip()]
+    names = None if ids is None else list(ids)
     ids, k = {}, 0
     for y, row in enumerate(rows):
         for x, ch in enumerate(row):
             if ch == "#":
                 k += 1
-                ids[(x, y)] = k
+                ids[(x, y)] = k if names is None else (names[k - 1] if k <= len(names) else None)
     out = set()
     for (x, y), i in ids.items():  # y grows rearward in the picture
         for kind, (dx, dy) in (("vertical", (0, 1)), ("horizontal", (1, 0)), ("diagonal-right", (1, 1)),
@@ -74,7 +86,28 @@ def pairs_from_ascii(ascii_art: str) -> set:
             j = ids.get((x + dx, y + dy))
             if j is not None:
                 out.add((kind, i, j))
+    if design is not None:
+        reach = (2.0 * design.r_max + margin) * (1.0 + 1e-9) / design.pitch
+        m = int(math.floor(reach))
+        for dr in range(0, -m - 1, -1):
+            for dc in range(-m, m + 1):
+                if not (dr < 0 or (dr == 0 and dc > 0)) or abs(dc) + abs(dr) <= 1 or (abs(dc), dr) == (1, -1):
+                    continue
+                if not math.hypot(dc, dr) < reach:
+                    continue
+                for (x, y), i in ids.items():  # the picture's y grows rearward: a cell offset dr is -dr rows
+                    j = ids.get((x + dc, y - dr))
+                    if j is not None:
+                        out.add((f"offset({dc:+d},{dr:+d})", i, j))
     return out
+
+
+def _settled(d, kind: str, margin: float) -> bool:
+    """Whether a pair kind's disc bound (centre distance less 2 r_max) exceeds the margin (no leaves needed)."""
+    if kind in ("diagonal-right", "diagonal-left"):
+        return 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max > margin
+    kind_cells(kind)  # a kind unknown to the checker is an input error
+    return kind.startswith("offset(") and math.hypot(*d.offset(kind)) - 2.0 * d.r_max > margin
 
 
 def _read_lines(path: Path) -> list:
@@ -123,7 +156,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
     if not opens:
         raise ProofError(f"audit log {str(path)!r} has no session written with proofs=True")
     problems: list[str] = []
-    decisions = proven = stops = leaves = 0
+    decisions = proven = stops = leaves = by_checker = 0
     session = None
     prev = None
     for rec in recs:
@@ -141,17 +174,23 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
                                 f"{str(rec.get('design_hash'))[:12]}")
             pairs = [tuple(p) for p in pr.get("pairs", [])]
             ids = list(rec.get("ids", []))
-            if ids == list(range(1, len(ids) + 1)) and isinstance(rec.get("ascii"), str):
-                own = pairs_from_ascii(rec["ascii"])
+            # the pairs are rebuilt from the picture (ids are given row-major from the front-left), never taken
+            # from the guard's list: a guard that left a pair out would have nothing to prove for it
+            if isinstance(rec.get("ascii"), str) and rec["ascii"].count("#") == len(ids):
+                own = pairs_from_ascii(rec["ascii"], d, float(rec.get("margin_m", 0.0)), ids=ids)
                 if own != set(pairs):
                     problems.append(f"the guard's pairs differ from the configuration's picture: "
                                     f"{sorted(own ^ set(pairs))[:4]}")
+            else:
+                problems.append(f"the session's picture {rec.get('ascii')!r} does not show its {len(ids)} boats: "
+                                "its pairs cannot be rebuilt")
             margin = float(rec.get("margin_m", 0.0))
             transition = rec.get("transition")
             if transition not in ("synchronized", "independent", "equal-speed"):
                 raise ProofError(f"transition={transition!r}: the checker knows 'synchronized', 'independent' "
                                  "and 'equal-speed'")
-            diag_ok = 2.0 * math.sqrt(2.0) * d.r_t - 2.0 * d.r_max > margin
+            # kinds the disc bound settles carry no leaves; every other kind of pair the guard logged must
+            diag_ok = {k for k in {p[0] for p in pairs} if _settled(d, k, margin)}
             session = (d, own_outline(d.knots, n=n), pairs, ids, margin, transition, diag_ok)
             init = rec.get("initial")
             prev = {i: 0.0 for i in ids} if init == "rest" else _boundary(*_command(init, ids))
@@ -172,10 +211,20 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
         elif wanted:
             problems += found
         else:
+            # released without a (valid) proof: a safe stop, a rejection, or a record edited after the fact.
+            # Nobody's word is taken for it: the checker proves the released command safe from the previous
+            # released state with its own search, or the log fails.
             stops += 1
+            own = _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, cyc)
+            if own:
+                problems += [f"cycle {cyc}: the {rec.get('verdict')!r} command was released without a proof "
+                             f"({found[0]}), and the checker cannot prove it safe: {own[0]}"] + own[1:]
+            else:
+                by_checker += 1
         prev = _boundary(phi0, amp)
     return AuditCheck(verified=not problems, problems=problems, decisions=decisions, proven=proven,
-                      unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0)
+                      unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0,
+                      proven_by_checker=by_checker)
 
 
 def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, proof, cyc) -> list:
@@ -186,8 +235,41 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         if isinstance(e, dict):
             entries[(e.get("pair"), e.get("motion"))] = e
     out = []
+    for p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
+        e = entries.get((p, motion))
+        label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
+        if e is None:
+            out.append(f"{label}: no leaves logged")
+            continue
+        rows = np.asarray(e.get("leaves", []), dtype=float).reshape(-1, 7)
+        found = check_cover([(label, _poly(verts))], rows[:, :4], kind, label)
+        probs, _ = check_leaves(d, outline, kind, rows[:, :4], rows[:, 4:6], rows[:, 6], margin,
+                                kernel_error=1e-6, labels=[f"{label} leaf {i}" for i in range(len(rows))])
+        out += found + probs
+        if out:
+            return out
+    return out
+
+
+def _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, cyc) -> list:
+    """The checker's own proof that a released command is safe from the previous released state (problems)."""
+    for _p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
+        status, fig = prove_region(d, outline, kind, _poly(verts), margin)
+        if status == "proven":
+            continue
+        label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
+        if status == "contact":
+            w = fig["witness"]
+            return [f"{label}: at ({w[0]:.6f}, {w[1]:.6f}) rad the checker's clearance is at most "
+                    f"{fig['clearance_m'] * 1e3:.4f} mm, not above the margin {margin * 1e3:g} mm"]
+        return [f"{label}: not proven within {fig['evaluations']} evaluations"]
+    return []
+
+
+def _motions(pairs, transition, diag_ok, phi0, amp, prev):
+    """Per pair, its cycle segment and its jump from the previous boundary: ``(p, kind, a, b, motion, vertices)``."""
     for p, (kind, a, b) in enumerate(pairs):
-        if kind.startswith("diagonal") and diag_ok:
+        if kind in diag_ok:  # settled by its disc bound
             continue
         sa, sb = math.cos(phi0[a]), math.cos(phi0[b])
         cycle = [(phi0[a] - sa * amp[a], phi0[b] - sb * amp[b]), (phi0[a] + sa * amp[a], phi0[b] + sb * amp[b])]
@@ -201,16 +283,4 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         else:
             jump = [start, end]
         for motion, verts in (("cycle", cycle), ("jump", jump)):
-            e = entries.get((p, motion))
-            label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
-            if e is None:
-                out.append(f"{label}: no leaves logged")
-                continue
-            rows = np.asarray(e.get("leaves", []), dtype=float).reshape(-1, 7)
-            found = check_cover([(label, _poly(verts))], rows[:, :4], kind, label)
-            probs, _ = check_leaves(d, outline, kind, rows[:, :4], rows[:, 4:6], rows[:, 6], margin,
-                                    kernel_error=1e-6, labels=[f"{label} leaf {i}" for i in range(len(rows))])
-            out += found + probs
-            if out:
-                return out
-    return out
+            yield p, kind, a, b, motion, verts
