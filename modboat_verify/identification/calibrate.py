@@ -34,9 +34,10 @@ import time
 
 import numpy as np
 
+from ..errors import show_value
 from ..sim.plant import Plant
 
-__all__ = ["CALIBRATED", "CALIBRATION_COLUMNS", "TRAIN", "HELD_OUT", "calibrated_plant", "calibrate",
+__all__ = ["CALIBRATED", "CALIBRATION_COLUMNS", "TRAIN", "HELD_OUT", "calibrated_plant", "calibrate", "check_split",
            "evaluate_rows", "format_calibration"]
 
 TRAIN = ("parallel-2", "parallel-3", "parallel-4", "parallel-5")
@@ -124,6 +125,42 @@ def _rms_log(rows) -> float:
     return float(np.sqrt(np.mean(np.square(v)))) if v else math.nan
 
 
+def check_split(train, held_out) -> tuple[tuple[str, ...], tuple[str, ...]]:
+    """``(train, held_out)`` as tuples, checked: each a non-empty subset of the paper's rows, without repeats,
+    and no row in both (a held-out row that was also fitted would report a fit, not a prediction).
+
+    Raises
+    ------
+    ValueError
+        Names the rows at fault.
+
+    Examples
+    --------
+    >>> check_split(["parallel-2"], ["L"])
+    (('parallel-2',), ('L',))
+    """
+    from ..sim.experiments import PAPER_CONFIGS
+
+    out = []
+    for group, name in ((train, "train"), (held_out, "held_out")):
+        if isinstance(group, str):
+            raise ValueError(f"{name}={show_value(group)} must be a sequence of configuration names, not one string")
+        group = tuple(group)
+        bad = [c for c in group if c not in PAPER_CONFIGS]
+        if bad or not group:
+            raise ValueError(f"{name}={show_value(list(group))} must be a non-empty subset of {PAPER_CONFIGS}"
+                             + (f"; unknown: {', '.join(map(show_value, bad))}" if bad else ""))
+        twice = sorted({c for c in group if group.count(c) > 1})
+        if twice:
+            raise ValueError(f"{name} names {', '.join(twice)} more than once")
+        out.append(group)
+    both = [c for c in out[0] if c in out[1]]
+    if both:
+        raise ValueError(f"the training and held-out rows overlap ({', '.join(both)}): a held-out row must not be "
+                         f"fitted")
+    return out[0], out[1]
+
+
 def calibrate(*, train=TRAIN, held_out=HELD_OUT, repeats: int = 1, held_out_repeats: int = 3, max_evals: int = 40,
               seed: int = 0, design=None, progress=None) -> dict:
     """Fit the four unknowns on ``train``; report ``held_out`` with the calibrated and uncalibrated plants.
@@ -138,16 +175,11 @@ def calibrate(*, train=TRAIN, held_out=HELD_OUT, repeats: int = 1, held_out_repe
     """
     from scipy import optimize
 
-    from ..sim.experiments import PAPER_CONFIGS
-
-    for group, name in ((train, "train"), (held_out, "held_out")):
-        bad = [c for c in group if c not in PAPER_CONFIGS]
-        if bad or not group:
-            raise ValueError(f"{name}={group!r} must be a non-empty subset of {PAPER_CONFIGS}")
+    train, held_out = check_split(train, held_out)
     for v, name, lo, hi in ((repeats, "repeats", 1, 20), (held_out_repeats, "held_out_repeats", 1, 20),
                             (max_evals, "max_evals", 1, 1000)):
         if isinstance(v, bool) or not isinstance(v, int) or not lo <= v <= hi:
-            raise ValueError(f"{name}={v!r} must be an integer in [{lo}, {hi}]")
+            raise ValueError(f"{name}={show_value(v)} must be an integer in [{lo}, {hi}]")
     t0 = time.perf_counter()
     base = Plant.tank()
     count = [0]

@@ -42,14 +42,14 @@ from collections.abc import Iterable
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, show_value
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from .logs import MocapLog, ThrustTable
 from ..sim.plant import MotionCapture, Plant, _num
 
-__all__ = ["MOTIONS", "DragFit", "AlphaFit", "fit_drag", "fit_alpha", "classify_motion", "simulate_impulse",
-           "synthetic_thrust_stand", "gammas_from_alphas"]
+__all__ = ["MOTIONS", "NOISE_MODELS", "DragFit", "AlphaFit", "fit_drag", "fit_alpha", "classify_motion",
+           "simulate_impulse", "ar1_noise", "synthetic_thrust_stand", "gammas_from_alphas"]
 
 MOTIONS = ("surge", "yaw")
 _SMOOTH_S = 0.1  # s, moving-average window for locating the end of the push
@@ -65,7 +65,9 @@ class DragFit:
     value : float
         ``C_L`` (kg/m) for surge, ``C_R`` (kg m^2) for yaw.
     std : float
-        Standard error from the Jacobian covariance (same unit).
+        Standard error (same unit), honest under serially correlated tracker
+        noise: the AR(p) noise model fitted with the curve, then a
+        Newey-West covariance of the whitened residuals (``noise_model``).
     interval : (float, float)
         ``value -+ t * std`` at ``confidence``.
     confidence : float
@@ -74,11 +76,25 @@ class DragFit:
     residual_rms : float
         m (surge) or rad (yaw).
     windows : list of (float, float)
-        Fitted time span of each log (s).
+        Fitted time span of each log (s): the coast the fit found.
     initial_speeds : list of float
         Fitted ``v0`` (m/s) or ``Omega0`` (rad/s) of each log.
     inertia : float
         The mass (kg) or inertia (kg m^2) the fit assumed.
+    noise_model : dict
+        ``method`` (``"ar"`` or ``"white"``), ``ar`` (the fitted AR
+        coefficients, lag 1 first), ``bandwidth`` (Newey-West lags) and
+        ``white_std`` (what the white-noise covariance would have said).
+    per_log : list of dict
+        With two logs or more: each log fitted alone (``value``, ``std``,
+        ``interval``); empty for one log.
+    repeat_mean, repeat_std : float
+        Mean and standard deviation (ddof 1) of the per-log values: the
+        repeat-to-repeat spread (the paper's error bars); NaN for one log.
+    heterogeneity_p : float
+        Cochran's Q test that the per-log values differ only by their own
+        standard errors; small: the repeats differ more than the within-log
+        intervals explain (quote the spread). NaN for one log.
     """
 
     motion: str
@@ -92,6 +108,11 @@ class DragFit:
     windows: list
     initial_speeds: list
     inertia: float
+    noise_model: dict = dataclasses.field(default_factory=dict)
+    per_log: list = dataclasses.field(default_factory=list)
+    repeat_mean: float = math.nan
+    repeat_std: float = math.nan
+    heterogeneity_p: float = math.nan
 
     @property
     def unit(self) -> str:
@@ -108,6 +129,13 @@ class DragFit:
         return d
 
 
+NOISE_MODELS = ("ar", "white")
+_MAX_AR_ORDER = 5
+_MIN_WINDOW = 20  # samples of coast at least
+_SPEED_SMOOTH_S = 0.25  # s, moving-average window of the speed that checks the coast's decay
+_RISE_SMOOTH_S = 0.5  # s, ... and of the speed whose rise (by a quarter of the peak) ends the coast
+
+
 def classify_motion(log: MocapLog, lattice: Lattice) -> str:
     """``"surge"`` when the raft moved more than it turned (yaw times the radius of gyration), else ``"yaw"``."""
     d = math.hypot(log.x[-1] - log.x[0], log.y[-1] - log.y[0])
@@ -115,12 +143,15 @@ def classify_motion(log: MocapLog, lattice: Lattice) -> str:
     return "surge" if d >= abs(log.yaw[-1] - log.yaw[0]) * r else "yaw"
 
 
-def _smooth_rate(t, s):
+def _smooth_rate(t, s, width_s=_SMOOTH_S):
     v = np.gradient(s, t)
     dt = float(np.median(np.diff(t)))
-    w = max(1, int(round(_SMOOTH_S / dt)))
+    w = max(1, int(round(width_s / dt)))
     if w > 1 and v.size > w:
         v = np.convolve(v, np.ones(w) / w, mode="same")
+        h = w // 2  # the ends average fewer samples: use the nearest full average
+        v[:h] = v[h]
+        v[v.size - (w - 1 - h):] = v[v.size - (w - 1 - h) - 1]
     return v
 
 
@@ -132,23 +163,229 @@ def _coordinate(log: MocapLog, motion: str) -> np.ndarray:
     return (log.x - log.x[0]) * e[0] + (log.y - log.y[0]) * e[1]
 
 
-def _window(log, s, start_s, end_s):
+def _units(motion):
+    return ("m/s", "m") if motion == "surge" else ("rad/s", "rad")
+
+
+def _window(log, s, start_s, end_s, motion="surge", min_decay=0.2):
+    """The coast: from the end of the push (the largest speed) while the speed decays; refuses a log without one.
+
+    Returns ``(i0, i1)``.  The default window starts at the largest speed of
+    the log (a 0.1 s average of the differentiated track) and ends at the end
+    of the log, or earlier where the speed rises again (a second push, a
+    wall: a rise of a quarter of the peak speed above the lowest speed since
+    the push, on a 0.5 s average).  Refused, with what was found: a largest speed at the end of the
+    log (it ends during the push), fewer than 20 samples of coast, a speed
+    that has not fallen by ``min_decay`` of its peak by the window's end.
+    """
     t = log.t
+    src = log.source or "log"
+    vu, _ = _units(motion)
+    n = t.size
+    moved = float(np.max(np.abs(s - s[0])))
+    if not moved > (1e-4 if motion == "surge" else 1e-3):
+        raise DataError(f"{src}: the raft {'moved' if motion == 'surge' else 'turned'} at most {moved:.3g} "
+                        f"{_units(motion)[1]} in the whole log; no impulse to fit")
+    v = vs = _smooth_rate(t, s, _SPEED_SMOOTH_S)
+    dt = float(np.median(np.diff(t)))
     if start_s is None:
-        v = np.abs(_smooth_rate(t, s))
-        i0 = int(np.argmax(v[: max(2, int(0.8 * v.size))]))
+        # the average peaks within half its window of the end of the push (noise moves it): start a window later
+        i_peak = int(np.argmax(np.abs(vs)))
+        i0 = min(i_peak + int(math.ceil(_SPEED_SMOOTH_S / dt)), n - 1)
     else:
         i0 = int(np.searchsorted(t, start_s))
-    i1 = t.size if end_s is None else int(np.searchsorted(t, end_s, side="right"))
-    if i1 - i0 < 6:
-        raise DataError(f"{log.source or 'log'}: the fit window [{t[min(i0, t.size - 1)]:.3f}, "
-                        f"{t[max(i1 - 1, 0)]:.3f}] s holds {max(i1 - i0, 0)} samples; at least 6 are needed")
+        if i0 >= n:
+            raise DataError(f"{src}: --start-s {show_value(start_s)} s is after the log's end at "
+                            f"{show_value(float(t[-1]))} s")
+    i1 = n if end_s is None else int(np.searchsorted(t, end_s, side="right"))
+    sign = 1.0 if v[min(i0, n - 1)] >= 0 else -1.0
+    peak = abs(float(vs[min(i0, n - 1)]))
+    if start_s is None:
+        peak = abs(float(vs[i_peak]))
+    if start_s is None and end_s is None:
+        if i0 >= n - _MIN_WINDOW:
+            raise DataError(
+                f"{src}: no coast: the speed is largest at t = {t[i_peak]:.3f} s ({peak:.3g} {vu}), "
+                f"{n - 1 - i_peak} samples before the log ends at {t[-1]:.3f} s; the log ends during the push "
+                f"(an impulse test holds rest, the push, then at least {_MIN_WINDOW} samples of coast)")
+        # the coast ends where the speed rises again well above its lowest value since the push
+        j0 = min(i0 + int(math.ceil(0.5 * _RISE_SMOOTH_S / dt)), n - 1)  # the long average clear of the push
+        vh = sign * _smooth_rate(t, s, _RISE_SMOOTH_S)[j0:]
+        rise = vh - np.minimum.accumulate(vh)
+        tol = max(0.25 * peak, 1e-12)
+        again = np.nonzero(rise > tol)[0]
+        if again.size:
+            i1 = j0 + int(again[0])
+    if i1 - i0 < _MIN_WINDOW:
+        lo, hi = t[min(i0, n - 1)], t[max(min(i1, n) - 1, 0)]
+        raise DataError(f"{src}: the coast [{lo:.3f}, {hi:.3f}] s holds {max(i1 - i0, 0)} samples; at least "
+                        f"{_MIN_WINDOW} are needed")
+    if not (start_s is not None and end_s is not None):
+        tail = sign * vs[max(i0, i1 - max(3, (i1 - i0) // 10)):i1]
+        end_speed = float(np.mean(tail))
+        if not (peak > 0 and end_speed <= (1.0 - min_decay) * peak):
+            raise DataError(
+                f"{src}: no coast: the speed does not decay after its peak ({peak:.3g} {vu} at t = {t[i0]:.3f} s; "
+                f"{end_speed:.3g} {vu} at the window's end t = {t[i1 - 1]:.3f} s, needs a fall of "
+                f"{100 * min_decay:.0f} %): the log holds no coast, or one too short to show the drag")
     return i0, i1
+
+
+def _ar_coefficients(series, max_order=_MAX_AR_ORDER):
+    """AR(p) coefficients of the residuals (pooled over logs, least squares), p by BIC in 0..max_order."""
+    best = (math.inf, np.zeros(0))
+    for p in range(0, max_order + 1):
+        rows, ys = [], []
+        for r in series:
+            if r.size <= p + 2:
+                continue
+            ys.append(r[p:])
+            rows.append(np.column_stack([r[p - k: r.size - k] for k in range(1, p + 1)]) if p else
+                        np.zeros((r.size - p, 0)))
+        if not ys:
+            break
+        y = np.concatenate(ys)
+        x = np.concatenate(rows)
+        phi = np.linalg.lstsq(x, y, rcond=None)[0] if p else np.zeros(0)
+        e = y - x @ phi
+        s2 = float(e @ e) / y.size
+        if not s2 > 0:
+            return phi
+        bic = y.size * math.log(s2) + p * math.log(y.size)
+        if bic < best[0]:
+            best = (bic, phi)
+    phi = best[1]
+    # keep the filter stationary (all roots outside the unit circle): shrink towards white if it is not
+    for _ in range(50):
+        if phi.size == 0 or np.all(np.abs(np.roots(np.r_[1.0, -phi])) < 0.999):
+            break
+        phi = 0.9 * phi
+    return phi
+
+
+def _whiten(r, phi):
+    p = phi.size
+    if p == 0:
+        return r
+    out = r[p:].copy()
+    for k in range(1, p + 1):
+        out -= phi[k - 1] * r[p - k: r.size - k]
+    return out
+
+
+def _newey_west(scores, lags):
+    """``sum_l w_l (G_l + G_l^T)``, Bartlett weights, each log's scores (rows) summed within the log."""
+    k = scores[0].shape[1]
+    s = np.zeros((k, k))
+    for g in scores:
+        s += g.T @ g
+        for lag in range(1, lags + 1):
+            if lag >= g.shape[0]:
+                break
+            w = 1.0 - lag / (lags + 1.0)
+            gl = g[lag:].T @ g[:-lag]
+            s += w * (gl + gl.T)
+    return s
+
+
+def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
+    """The least-squares fit of one shared C and a (s0, v0) per log; returns a dict, or raises DataError."""
+    from scipy import optimize, stats
+
+    n_logs = len(taus)
+    c0 = float(np.median([gs[2] for gs in guesses]))
+    x0 = np.array([math.log(c0)] + [v for gs in guesses for v in (gs[0], math.log(gs[1]))])
+    sizes = [t.size for t in taus]
+
+    def curves(p):
+        with np.errstate(all="ignore"):
+            c = np.exp(np.clip(p[0], -700.0, 700.0))
+            out = []
+            for j in range(n_logs):
+                v0 = np.exp(np.clip(p[2 + 2 * j], -700.0, 700.0))
+                out.append(p[1 + 2 * j] + (mass / c) * np.log1p(c * v0 * taus[j] / mass))
+        return out
+
+    def raw(p):
+        r = [cj - y for cj, y in zip(curves(p), ys)]
+        return [np.where(np.isfinite(x), x, 1e6) for x in r]
+
+    def solve(phi, start):
+        def fun(p):
+            return np.concatenate([_whiten(r, phi) for r in raw(p)])
+        try:
+            with np.errstate(all="ignore"):
+                return optimize.least_squares(fun, start, method="lm", x_scale="jac")
+        except (ValueError, FloatingPointError, OverflowError, np.linalg.LinAlgError) as exc:
+            raise DataError(f"the drag fit failed: {exc}") from None
+
+    phi = np.zeros(0)
+    sol = solve(phi, x0)
+    if noise == "ar":
+        for _ in range(3):  # Cochrane-Orcutt: the noise model from the residuals, then the curve under it
+            new = _ar_coefficients(raw(sol.x))
+            sol = solve(new, sol.x)
+            if new.size == phi.size and np.allclose(new, phi, atol=1e-3):
+                phi = new
+                break
+            phi = new
+    if not sol.success or not np.all(np.isfinite(sol.x)) or not np.all(np.isfinite(sol.fun)):
+        raise DataError(f"the drag fit did not converge ({sol.message}); no estimate")
+    n = sum(sizes)
+    k = sol.x.size
+    m = sol.fun.size  # whitened residuals: p fewer per log
+    dof = m - k
+    if dof < 1:
+        raise DataError(f"{n} samples for {k} unknowns: nothing left to estimate the noise")
+    r_raw = np.concatenate(raw(sol.x))
+    jac = sol.jac
+    if not np.all(np.isfinite(jac)):
+        raise DataError("the drag fit's Jacobian is not finite; no estimate")
+    jtj = jac.T @ jac
+    if np.linalg.matrix_rank(jtj) < k:
+        raise DataError("the drag fit is degenerate (the data do not determine C and the initial speeds); "
+                        "no estimate")
+    bread = np.linalg.inv(jtj)
+    u = sol.fun
+    s2 = float(u @ u) / dof
+    white_cov = s2 * bread
+    lags = 0
+    if noise == "ar":
+        # Newey-West on the whitened scores mops up what the AR(p) model leaves (misspecified noise)
+        bounds = np.cumsum([0] + [sz - phi.size for sz in sizes])
+        scores = [jac[a:b] * u[a:b, None] for a, b in zip(bounds[:-1], bounds[1:])]
+        # the Newey-West (1994) rule, and at least the AR model's memory (a small error in a lag-one
+        # coefficient near 1 leaves correlation that decays as slowly as the noise itself)
+        memory = 0 if phi.size == 0 else int(math.ceil(2.0 / max(1.0 - min(float(np.sum(phi)), 0.99), 0.01)))
+        lags = max(int(math.floor(4.0 * (max(sizes) / 100.0) ** (2.0 / 9.0))), memory)
+        cov = bread @ _newey_west(scores, lags) @ bread * (m / dof)
+    else:
+        cov = white_cov
+    c = math.exp(sol.x[0])
+    var = float(cov[0, 0])
+    std = c * math.sqrt(var) if var > 0 else 0.0
+    white_std = c * math.sqrt(max(float(white_cov[0, 0]), 0.0))
+    q = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
+    interval = (c - q * std, c + q * std)
+    if not (math.isfinite(std) and std > 0 and all(math.isfinite(v) for v in interval)):
+        raise DataError(f"the drag fit's interval is degenerate (standard error {std:.3g}); no estimate")
+    if not interval[0] > 0:
+        raise DataError(f"the drag fit does not determine the coefficient: {c:.4g} with interval "
+                        f"[{interval[0]:.4g}, {interval[1]:.4g}] reaches 0 (a coast too short or too noisy)")
+    v0s = [math.exp(sol.x[2 + 2 * j]) for j in range(n_logs)]
+    for j, (g, v0) in enumerate(zip(guesses, v0s)):
+        if not 0.5 * g[3] <= v0 <= 2.0 * g[3]:
+            raise DataError(f"{labels[j]}: the fit's initial speed {v0:.4g} {vu} disagrees with the tracked "
+                            f"{g[3]:.4g} {vu} at the start of the coast; the log does not follow a drag coast")
+    return {"value": c, "std": std, "interval": interval, "dof": dof, "samples": n, "x": sol.x,
+            "residual_rms": math.sqrt(float(r_raw @ r_raw) / n), "initial_speeds": v0s,
+            "noise_model": {"method": noise, "ar": [float(v) for v in phi], "bandwidth": lags,
+                            "white_std": white_std}}
 
 
 def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: str = "auto",
              start_s: float | None = None, end_s: float | None = None, confidence: float = 0.95,
-             added_inertia: float = 0.0) -> DragFit:
+             added_inertia: float = 0.0, noise: str = "ar", min_decay: float = 0.2) -> DragFit:
     """Fit ``C_L`` or ``C_R`` to one or more impulse responses of one raft (the paper's procedure).
 
     Parameters
@@ -160,11 +397,22 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
     motion : {"auto", "surge", "yaw"}
         ``auto``: :func:`classify_motion` on the first log; all logs must agree.
     start_s, end_s : float, s, optional
-        Fit window (default: from the largest speed to the end).
+        Fit window (default: the coast, found in each log: from the largest
+        speed while the speed decays).
     confidence : float in (0, 1)
     added_inertia : float
         Fraction of ``m`` (or ``I``) to add as entrained water; 0 as in the
         paper (the fit then returns the drag the controller's model needs).
+    noise : {"ar", "white"}
+        ``ar`` (default): the tracker noise is serially correlated; an AR(p)
+        model (p <= 5 by BIC) is fitted with the curve (iterated generalised
+        least squares) and the covariance is Newey-West on the whitened
+        residuals.  ``white``: independent noise (the Jacobian covariance
+        ``s^2 (J^T J)^-1``); its intervals are too narrow when the noise is
+        correlated.
+    min_decay : float in (0, 1)
+        The speed must fall by this fraction of its peak within the coast
+        (default 0.2), or the log is refused.
 
     Returns
     -------
@@ -173,37 +421,58 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
     Raises
     ------
     DataError
-        Too few samples, no motion, a fit that does not converge.
+        No coast (a log that ends during the push, a coast too short or
+        without decay), no motion, a fit that does not converge or whose
+        interval is degenerate; the message says what was found.
     ValueError
         Bad arguments.
+
+    Examples
+    --------
+    >>> lat = Lattice.from_file("parallel-2")
+    >>> fit = fit_drag(simulate_impulse(lat, seconds=6.0, seed=1), lat)
+    >>> fit.interval[0] < 2.48 < fit.interval[1]
+    True
     """
-    from scipy import optimize, stats
+    from scipy import stats
 
     if isinstance(logs, MocapLog):
         logs = [logs]
     logs = list(logs)
     if not logs or not all(isinstance(g, MocapLog) for g in logs):
-        raise ValueError(f"logs={logs!r} must be MocapLog objects (read_mocap_csv)")
+        raise ValueError(f"logs={show_value(logs)} must be MocapLog objects (read_mocap_csv)")
     if not isinstance(lattice, Lattice):
-        raise ValueError(f"lattice={lattice!r} must be a Lattice")
+        raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
     confidence = _num("confidence", confidence, lo=0.0, lo_open=True)
     if confidence >= 1.0:
-        raise ValueError(f"confidence={confidence!r} must be in (0, 1)")
+        raise ValueError(f"confidence={show_value(confidence)} must be in (0, 1)")
     added_inertia = _num("added_inertia", added_inertia, lo=0.0, hi=10.0)
+    min_decay = _num("min_decay", min_decay, lo=0.0, lo_open=True)
+    if min_decay >= 1.0:
+        raise ValueError(f"min_decay={show_value(min_decay)} must be in (0, 1)")
+    if noise not in NOISE_MODELS:
+        raise ValueError(f"noise={show_value(noise)} is unknown; choose ar or white")
+    for name, v in (("start_s", start_s), ("end_s", end_s)):
+        if v is not None:
+            _num(name, v)
+    if start_s is not None and end_s is not None and not end_s > start_s:
+        raise ValueError(f"end_s={show_value(end_s)} must be after start_s={show_value(start_s)} (s)")
     if motion == "auto":
         kinds = {classify_motion(g, lattice) for g in logs}
         if len(kinds) > 1:
             raise DataError("the logs mix pushes and twists; fit them separately (motion='surge' or 'yaw')")
         motion = kinds.pop()
     if motion not in MOTIONS:
-        raise ValueError(f"motion={motion!r} is unknown; choose auto, surge or yaw")
+        raise ValueError(f"motion={show_value(motion)} is unknown; choose auto, surge or yaw")
     mass = (lattice.mass if motion == "surge" else lattice.inertia) * (1.0 + added_inertia)
+    vu, du = _units(motion)
 
-    taus, ys, windows, guesses = [], [], [], []
+    taus, ys, windows, guesses, labels = [], [], [], [], []
     for g in logs:
+        src = g.source or "log"
         s = _coordinate(g, motion)
         with np.errstate(all="ignore"):
-            i0, i1 = _window(g, s, start_s, end_s)
+            i0, i1 = _window(g, s, start_s, end_s, motion, min_decay)
         tau = g.t[i0:i1] - g.t[i0]
         y = s[i0:i1]
         if y[-1] < y[0]:
@@ -211,10 +480,11 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
         travel = float(y[-1] - y[0])
         scale = 1e-4 if motion == "surge" else 1e-3
         if not travel > scale:
-            raise DataError(f"{g.source or 'log'}: the raft {'moved' if motion == 'surge' else 'turned'} only "
-                            f"{travel:.3g} {'m' if motion == 'surge' else 'rad'} in the fit window; no impulse to fit")
+            raise DataError(f"{src}: the raft {'moved' if motion == 'surge' else 'turned'} only "
+                            f"{travel:.3g} {du} in the fit window; no impulse to fit")
         n_head = max(3, int(0.1 * tau.size))
-        v0 = max(float(np.polyfit(tau[:n_head], y[:n_head], 1)[0]), travel / tau[-1])
+        v_track = float(np.polyfit(tau[:n_head], y[:n_head], 1)[0])
+        v0 = max(v_track, travel / tau[-1])
         # travel = (m/C) ln(1 + C v0 T / m): a few fixed-point steps for the first guess of C
         c = mass / (v0 * tau[-1])
         for _ in range(50):
@@ -222,54 +492,66 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
         taus.append(tau)
         ys.append(y)
         windows.append((float(g.t[i0]), float(g.t[i1 - 1])))
-        guesses.append((float(y[0]), v0, c))
+        guesses.append((float(y[0]), v0, c, v0))
+        labels.append(src)
 
-    n_logs = len(logs)
-    c0 = float(np.median([gs[2] for gs in guesses]))
-    x0 = [math.log(c0)] + [v for gs in guesses for v in (gs[0], math.log(gs[1]))]
+    joint = _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu)
+    per_log, rep_mean, rep_std, het_p = [], math.nan, math.nan, math.nan
+    if len(logs) >= 2:
+        for j in range(len(logs)):
+            one = _fit_logs([taus[j]], [ys[j]], mass, [guesses[j]], confidence, noise, [labels[j]], vu)
+            per_log.append({"log": labels[j], "value": one["value"], "std": one["std"],
+                            "interval": list(one["interval"])})
+        vals = np.array([p["value"] for p in per_log])
+        ses = np.array([p["std"] for p in per_log])
+        rep_mean, rep_std = float(vals.mean()), float(vals.std(ddof=1))
+        w = 1.0 / ses ** 2
+        pooled = float((w * vals).sum() / w.sum())
+        q_stat = float((w * (vals - pooled) ** 2).sum())
+        het_p = float(stats.chi2.sf(q_stat, len(vals) - 1))
+    return DragFit(motion=motion, value=joint["value"], std=joint["std"], interval=joint["interval"],
+                   confidence=confidence, samples=joint["samples"], dof=joint["dof"],
+                   residual_rms=joint["residual_rms"], windows=windows, initial_speeds=joint["initial_speeds"],
+                   inertia=mass, noise_model=joint["noise_model"], per_log=per_log, repeat_mean=rep_mean,
+                   repeat_std=rep_std, heterogeneity_p=het_p)
 
-    def model(p, j):
-        c, s0, v0 = math.exp(p[0]), p[1 + 2 * j], math.exp(p[2 + 2 * j])
-        return s0 + (mass / c) * np.log1p(c * v0 * taus[j] / mass)
 
-    def resid(p):
-        return np.concatenate([model(p, j) - ys[j] for j in range(n_logs)])
+def ar1_noise(rng: np.random.Generator, n: int, rho: float) -> np.ndarray:
+    """``n`` samples of stationary AR(1) noise with unit standard deviation and lag-one correlation ``rho``.
 
-    try:
-        with np.errstate(all="ignore"):
-            sol = optimize.least_squares(resid, x0, method="lm", x_scale="jac")
-    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
-        raise DataError(f"the drag fit failed: {exc}") from None
-    if not sol.success or not np.all(np.isfinite(sol.x)):
-        raise DataError(f"the drag fit did not converge: {sol.message}")
-    n = sum(t.size for t in taus)
-    p = sol.x.size
-    dof = n - p
-    if dof < 1:
-        raise DataError(f"{n} samples for {p} unknowns: nothing left to estimate the noise")
-    r = sol.fun
-    s2 = float(r @ r) / dof
-    jac = sol.jac
-    cov = s2 * np.linalg.pinv(jac.T @ jac)
-    c = math.exp(sol.x[0])
-    std = c * math.sqrt(max(float(cov[0, 0]), 0.0))  # d exp(u) = exp(u) du
-    q = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
-    return DragFit(motion=motion, value=c, std=std, interval=(c - q * std, c + q * std), confidence=confidence,
-                   samples=n, dof=dof, residual_rms=math.sqrt(float(r @ r) / n), windows=windows,
-                   initial_speeds=[math.exp(sol.x[2 + 2 * j]) for j in range(n_logs)], inertia=mass)
+    ``e_0 ~ N(0, 1)``, ``e_i = rho e_(i-1) + sqrt(1 - rho^2) w_i`` (``rho = 0``: white).
+
+    Examples
+    --------
+    >>> e = ar1_noise(np.random.default_rng(0), 100000, 0.9)
+    >>> round(float(np.std(e)), 1), round(float(np.corrcoef(e[1:], e[:-1])[0, 1]), 2)
+    (1.0, 0.9)
+    """
+    from scipy import signal
+
+    w = rng.standard_normal(n)
+    if rho == 0.0 or n == 0:
+        return w
+    e0 = w[0]
+    w = w * math.sqrt(1.0 - rho * rho)
+    w[0] = e0
+    return signal.lfilter([1.0], [1.0, -rho], w)
 
 
 def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plant: Plant | None = None,
                      mocap: MotionCapture | None = None, motion: str = "surge", speed: float | None = None,
                      pulse_s: float = 0.3, seconds: float = 20.0, rest_s: float = 1.0, seed: int = 0,
-                     dt: float = 1.0 / 120.0) -> MocapLog:
+                     dt: float = 1.0 / 120.0, noise_rho: float = 0.0) -> MocapLog:
     """A simulated impulse test: the raft at rest, a short push (or twist), then the tracked coast.
 
     The push is a constant force along the raft's surge axis (or a torque)
     lasting ``pulse_s``, sized so that without drag it would reach ``speed``
     (m/s, default 0.1; rad/s for yaw, default 0.6).  The plant's true drag
     (:meth:`Plant.drag`), added mass and inertia act; no motor moves.  The
-    tracker (``mocap``) adds its position and yaw noise at its rate.
+    tracker (``mocap``) adds its position and yaw noise at its rate; with
+    ``noise_rho`` in [0, 1) that noise is AR(1) from frame to frame (lag-one
+    correlation ``noise_rho``, the same standard deviation), as a real
+    tracker's filtered poses are.
 
     Returns
     -------
@@ -294,8 +576,11 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
     rest_s = _num("rest_s", rest_s, lo=0.0, hi=60.0)
     dt = _num("dt", dt, lo=0.0, lo_open=True, hi=0.1)
+    noise_rho = _num("noise_rho", noise_rho, lo=0.0)
+    if noise_rho >= 1.0:
+        raise ValueError(f"noise_rho={show_value(noise_rho)} must be in [0, 1)")
     if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-        raise ValueError(f"seed={seed!r} must be a non-negative integer")
+        raise ValueError(f"seed={show_value(seed)} must be a non-negative integer")
     c_l, c_r, c_s = pl.drag(lattice, d)
     m = lattice.mass * (1.0 + pl.added_mass)
     inertia = lattice.inertia * (1.0 + pl.added_inertia)
@@ -318,9 +603,9 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     every = max(1, int(round(1.0 / (mc.rate_hz * dt))))
     sel = np.arange(0, t.size, every)
     st = states[sel]
-    x = st[:, 0] + mc.position_noise_m * rng.standard_normal(sel.size)
-    y = st[:, 1] + mc.position_noise_m * rng.standard_normal(sel.size)
-    yaw = st[:, 2] + mc.yaw_noise_rad * rng.standard_normal(sel.size)
+    x = st[:, 0] + mc.position_noise_m * ar1_noise(rng, sel.size, noise_rho)
+    y = st[:, 1] + mc.position_noise_m * ar1_noise(rng, sel.size, noise_rho)
+    yaw = st[:, 2] + mc.yaw_noise_rad * ar1_noise(rng, sel.size, noise_rho)
     return MocapLog(t[sel], x, y, yaw, source=f"simulated {motion} impulse, {lattice.name or 'raft'}, seed {seed}")
 
 

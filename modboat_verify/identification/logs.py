@@ -11,7 +11,8 @@ Motion-capture log (``t_s,x_m,y_m,yaw_rad``)
     position of the raft's reference point (m) and yaw (rad, +y of the raft
     along +y of the world at yaw 0, counter-clockwise positive; wrapped or
     unwrapped, both are read).  At least 10 rows, at most 1 MHz, at most
-    1e6 s long.
+    1e6 s long.  An optional column ``amplitude_rad`` holds the commanded
+    amplitude of a steady-swimming test (one value for the whole log).
 
 Thrust-stand table (``case,amplitude_rad,thrust_n``)
     ``case`` is ``baseline`` (one boat alone, not docked to the others) or
@@ -31,13 +32,15 @@ from pathlib import Path
 
 import numpy as np
 
-from ..errors import DataError
+from ..errors import DataError, show_value
 
-__all__ = ["MOCAP_COLUMNS", "THRUST_COLUMNS", "MocapLog", "ThrustTable", "read_mocap_csv", "write_mocap_csv",
+__all__ = ["MOCAP_COLUMNS", "THRUST_COLUMNS", "AMPLITUDE_COLUMN", "MocapLog", "ThrustTable", "read_mocap_csv", "write_mocap_csv",
            "read_thrust_csv", "write_thrust_csv"]
 
 MOCAP_COLUMNS = ("t_s", "x_m", "y_m", "yaw_rad")
 THRUST_COLUMNS = ("case", "amplitude_rad", "thrust_n")
+#: optional column of a motion-capture log: the commanded amplitude of a steady-swimming test (rad)
+AMPLITUDE_COLUMN = "amplitude_rad"
 _MIN_MOCAP_ROWS = 10
 _MAX_CELL = 100  # characters: a 5000-digit number is not a measurement
 _MIN_DT_S = 1e-6  # s: the fastest tracker we accept (1 MHz)
@@ -53,8 +56,17 @@ class MocapLog:
     y: np.ndarray
     yaw: np.ndarray
     source: str = ""
+    #: the commanded amplitude (rad) of a steady-swimming test (column ``amplitude_rad``), None for an impulse test
+    amplitude: float | None = None
 
     def __post_init__(self):
+        if self.amplitude is not None:
+            a = self.amplitude
+            if isinstance(a, (bool, np.bool_)) or not isinstance(a, (int, float, np.integer, np.floating)) \
+                    or not math.isfinite(float(a)) or float(a) < 0:
+                raise DataError(f"{self.source or 'log'}: amplitude_rad={show_value(a)} must be a finite amplitude "
+                                f">= 0 (rad)")
+            object.__setattr__(self, "amplitude", float(a))
         arrs = [np.asarray(getattr(self, f), dtype=float) for f in ("t", "x", "y", "yaw")]
         n = arrs[0].shape
         for f, a in zip(("t", "x", "y", "yaw"), arrs):
@@ -69,14 +81,14 @@ class MocapLog:
         if bad.size:
             i = int(bad[0])
             raise DataError(f"{self.source or 'log'}: t_s must increase strictly; sample {i + 2} "
-                            f"(t_s={arrs[0][i + 1]!r}) follows t_s={arrs[0][i]!r}")
+                            f"(t_s={show_value(arrs[0][i + 1])}) follows t_s={show_value(arrs[0][i])}")
         d = np.diff(arrs[0])
         if d.min() < _MIN_DT_S:
             i = int(np.argmin(d))
-            raise DataError(f"{self.source or 'log'}: samples {i + 1} and {i + 2} are {float(d[i])!r} s apart; a tracker "
+            raise DataError(f"{self.source or 'log'}: samples {i + 1} and {i + 2} are {show_value(float(d[i]))} s apart; a tracker "
                             f"samples at most every {_MIN_DT_S} s")
         if arrs[0][-1] - arrs[0][0] > _MAX_SPAN_S:
-            raise DataError(f"{self.source or 'log'}: the log spans {float(arrs[0][-1] - arrs[0][0])!r} s; at most "
+            raise DataError(f"{self.source or 'log'}: the log spans {show_value(float(arrs[0][-1] - arrs[0][0]))} s; at most "
                             f"{_MAX_SPAN_S:g} s (one test, not a season)")
         object.__setattr__(self, "yaw", np.unwrap(arrs[3]))
 
@@ -123,7 +135,7 @@ def _rows(path, columns):
             header = {}
             for j, name in enumerate(cells):
                 if name in header:
-                    raise DataError(f"{p}:{lineno}: column {name!r} appears twice in the header")
+                    raise DataError(f"{p}:{lineno}: column {show_value(name)} appears twice in the header")
                 header[name] = j
             _need(p, header, columns)
             continue
@@ -149,9 +161,9 @@ def _float(p, lineno, col, cell) -> float:
     try:
         v = float(cell)
     except ValueError:
-        raise DataError(f"{p}:{lineno}: column {col}: {cell!r} is not a number") from None
+        raise DataError(f"{p}:{lineno}: column {col}: {show_value(cell)} is not a number") from None
     if not math.isfinite(v):
-        raise DataError(f"{p}:{lineno}: column {col}: {cell!r} must be finite")
+        raise DataError(f"{p}:{lineno}: column {col}: {show_value(cell)} must be finite")
     return v
 
 
@@ -181,21 +193,39 @@ def read_mocap_csv(path: str | os.PathLike[str]) -> MocapLog:
             data[c][i] = _float(p, lineno, c, cells[header[c]])
         t = data["t_s"][i]
         if prev_t is not None and not t > prev_t:
-            raise DataError(f"{p}:{lineno}: column t_s: {t!r} s does not follow {prev_t!r} s (times must increase)")
+            raise DataError(f"{p}:{lineno}: column t_s: {show_value(t)} s does not follow {show_value(prev_t)} s (times must increase)")
         prev_t = t
     if len(rows) < _MIN_MOCAP_ROWS:
         raise DataError(f"{p}: {len(rows)} data rows; at least {_MIN_MOCAP_ROWS} are needed")
-    return MocapLog(data["t_s"], data["x_m"], data["y_m"], data["yaw_rad"], source=str(p))
+    amplitude = None
+    if AMPLITUDE_COLUMN in header:
+        for lineno, cells in rows:
+            a = _float(p, lineno, AMPLITUDE_COLUMN, cells[header[AMPLITUDE_COLUMN]])
+            if a < 0:
+                raise DataError(f"{p}:{lineno}: column {AMPLITUDE_COLUMN}: {show_value(a)} rad must be >= 0")
+            if amplitude is None:
+                amplitude = a
+            elif a != amplitude:
+                raise DataError(f"{p}:{lineno}: column {AMPLITUDE_COLUMN}: {show_value(a)} rad differs from the "
+                                f"first row's {show_value(amplitude)} rad; a steady-swimming log holds one amplitude")
+    return MocapLog(data["t_s"], data["x_m"], data["y_m"], data["yaw_rad"], source=str(p), amplitude=amplitude)
 
 
-def write_mocap_csv(path, t, x, y, yaw, *, comment: str = "") -> Path:
-    """Write a motion-capture log (``t_s,x_m,y_m,yaw_rad``); ``comment`` lines go first, prefixed ``#``."""
+def write_mocap_csv(path, t, x, y, yaw, *, comment: str = "", amplitude: float | None = None) -> Path:
+    """Write a motion-capture log (``t_s,x_m,y_m,yaw_rad``); ``comment`` lines go first, prefixed ``#``.
+
+    ``amplitude`` (rad): also write the column ``amplitude_rad`` (a steady-swimming test).
+    """
     p = Path(path)
     cols = [np.asarray(a, dtype=float) for a in (t, x, y, yaw)]
+    names = MOCAP_COLUMNS
+    if amplitude is not None:
+        cols.append(np.full(cols[0].shape, float(amplitude)))
+        names = MOCAP_COLUMNS + (AMPLITUDE_COLUMN,)
     with p.open("w", encoding="utf-8", newline="") as fh:
         for line in comment.splitlines():
             fh.write(f"# {line}\n")
-        fh.write(",".join(MOCAP_COLUMNS) + "\n")
+        fh.write(",".join(names) + "\n")
         for row in zip(*cols):
             fh.write(",".join(repr(float(v)) for v in row) + "\n")
     return p
@@ -221,7 +251,7 @@ def read_thrust_csv(path: str | os.PathLike[str]) -> ThrustTable:
             try:
                 k = int(c)
             except ValueError:
-                raise DataError(f"{p}:{lineno}: column case: {cells[header['case']]!r} must be 'baseline' or a "
+                raise DataError(f"{p}:{lineno}: column case: {show_value(cells[header['case']])} must be 'baseline' or a "
                                 f"number of actuated boats 1, 2, ...") from None
             if not 1 <= k <= 100:
                 raise DataError(f"{p}:{lineno}: column case: {k} boats; expected 1..100")

@@ -7,6 +7,7 @@ import math
 
 import numpy as np
 
+from ..errors import show_value
 from ..model.allocation import drag_at_width, drag_coefficients
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
@@ -21,14 +22,14 @@ PLANT_MOTORS = ("synchronized", "equal-speed", "random-timing")
 
 def _num(name: str, v, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, (int, float, np.integer, np.floating)):
-        raise ValueError(f"{name}={v!r} must be a number")
+        raise ValueError(f"{name}={show_value(v)} must be a number")
     v = float(v)
     if not math.isfinite(v):
-        raise ValueError(f"{name}={v!r} must be finite")
+        raise ValueError(f"{name}={show_value(v)} must be finite")
     if lo is not None and (v <= lo if lo_open else v < lo):
-        raise ValueError(f"{name}={v!r} must be {'>' if lo_open else '>='} {lo!r}")
+        raise ValueError(f"{name}={show_value(v)} must be {'>' if lo_open else '>='} {show_value(lo)}")
     if hi is not None and v > hi:
-        raise ValueError(f"{name}={v!r} must be <= {hi!r}")
+        raise ValueError(f"{name}={show_value(v)} must be <= {show_value(hi)}")
     return v
 
 
