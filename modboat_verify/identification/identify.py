@@ -49,7 +49,8 @@ from .logs import MocapLog, ThrustTable
 from ..sim.plant import MotionCapture, Plant, _num
 
 __all__ = ["MOTIONS", "NOISE_MODELS", "DragFit", "AlphaFit", "fit_drag", "fit_alpha", "classify_motion",
-           "simulate_impulse", "ar1_noise", "synthetic_thrust_stand", "gammas_from_alphas"]
+           "simulate_impulse", "ar1_noise", "synthetic_thrust_stand", "gammas_from_alphas", "ThrustFit", "fit_thrust",
+           "simulate_swim"]
 
 MOTIONS = ("surge", "yaw")
 _SMOOTH_S = 0.1  # s, moving-average window for locating the end of the push
@@ -365,7 +366,11 @@ def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
     var = float(cov[0, 0])
     std = c * math.sqrt(var) if var > 0 else 0.0
     white_std = c * math.sqrt(max(float(white_cov[0, 0]), 0.0))
-    q = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
+    # Student's t at the effective degrees of freedom: correlated samples carry less information about the
+    # noise level than their number says (n (1 - r) / (1 + r), r the AR model's total lag coefficient)
+    r_sum = min(max(float(np.sum(phi)), 0.0), 0.99)
+    dof_eff = max(1, min(dof, int(m * (1.0 - r_sum) / (1.0 + r_sum)) - k))
+    q = float(stats.t.ppf(0.5 + confidence / 2.0, dof_eff))
     interval = (c - q * std, c + q * std)
     if not (math.isfinite(std) and std > 0 and all(math.isfinite(v) for v in interval)):
         raise DataError(f"the drag fit's interval is degenerate (standard error {std:.3g}); no estimate")
@@ -380,7 +385,7 @@ def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
     return {"value": c, "std": std, "interval": interval, "dof": dof, "samples": n, "x": sol.x,
             "residual_rms": math.sqrt(float(r_raw @ r_raw) / n), "initial_speeds": v0s,
             "noise_model": {"method": noise, "ar": [float(v) for v in phi], "bandwidth": lags,
-                            "white_std": white_std}}
+                            "effective_dof": dof_eff, "white_std": white_std}}
 
 
 def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: str = "auto",
@@ -806,3 +811,333 @@ def synthetic_thrust_stand(alpha=(1.0, 0.72, 0.67), *, slope_n_per_rad: float = 
                 amp.append(float(A))
                 thr.append(slope_n_per_rad * (A - deadzone_rad) * gain + noise_n * rng.standard_normal())
     return ThrustTable(np.array(case), np.array(amp), np.array(thr), source="synthetic")
+
+
+# ---------------------------------------------------------------------- thrust map
+@dataclasses.dataclass(frozen=True)
+class ThrustFit:
+    """The thrust map ``f0(A) = k (A - A_dz)`` fitted to steady-state swimming logs.
+
+    Attributes
+    ----------
+    slope : float, N/rad
+        ``k``, the thrust of one boat alone per radian of amplitude above the dead zone.
+    deadzone : float, rad
+        ``A_dz``, the amplitude below which a boat gives no thrust.
+    slope_std, deadzone_std : float
+        Standard errors (N/rad, rad); the slope's includes the given
+        uncertainty of ``C_L`` (``k`` is proportional to it).
+    slope_interval, deadzone_interval : (float, float)
+        At ``confidence`` (Student's t, ``dof`` degrees of freedom).
+    confidence : float
+    dof : int
+        Logs minus 2.
+    c_l, c_l_std : float, kg/m
+        The drag coefficient the fit assumed, and its standard error.
+    wake_sum : float
+        ``sum_i alpha(k_i)``: the raft's thrust in units of one boat alone
+        (the number of boats for a parallel raft).
+    amplitudes, speeds, thrusts : list of float
+        Per log: the amplitude (rad), the steady surge speed (m/s) and the
+        thrust of one boat alone it implies, ``C_L v |v| / wake_sum`` (N).
+    windows : list of (float, float)
+        The steady part of each log (s).
+    residual_rms : float, N
+    config : str
+    """
+
+    slope: float
+    deadzone: float
+    slope_std: float
+    deadzone_std: float
+    slope_interval: tuple
+    deadzone_interval: tuple
+    confidence: float
+    dof: int
+    c_l: float
+    c_l_std: float
+    wake_sum: float
+    amplitudes: list
+    speeds: list
+    thrusts: list
+    windows: list
+    residual_rms: float
+    config: str = ""
+    logs: list = dataclasses.field(default_factory=list)
+
+    def design(self, base: TailDesign | None = None) -> TailDesign:
+        """``base`` (default the paper's design) with this thrust map: slope ``k``, dead zone ``A_dz``, not an estimate.
+
+        Raises
+        ------
+        DataError
+            A dead zone at or above the design's largest amplitude.
+        """
+        d = base if base is not None else TailDesign.modboat()
+        if not self.deadzone < d.amplitude_max:
+            raise DataError(f"the fitted dead zone {self.deadzone:.4g} rad is not below the design's largest "
+                            f"amplitude {d.amplitude_max:.4g} rad")
+        return d.replace(thrust={"slope_n_per_rad": float(self.slope), "slope_is_estimate": False},
+                         waveform={"amplitude_deadzone_rad": float(max(self.deadzone, 0.0))})
+
+    def to_dict(self) -> dict:
+        d = dataclasses.asdict(self)
+        for k in ("slope_interval", "deadzone_interval"):
+            d[k] = list(d[k])
+        d["windows"] = [list(w) for w in self.windows]
+        d["kind"] = "thrust-fit"
+        return d
+
+    @classmethod
+    def from_dict(cls, data: dict, *, source: str = "thrust fit") -> "ThrustFit":
+        """A fit read back from :meth:`to_dict` (JSON), checked: positive slope, finite non-degenerate intervals."""
+        if not isinstance(data, dict) or data.get("kind") != "thrust-fit":
+            raise DataError(f"{source}: not a thrust fit (written by 'identify thrust --out'); its 'kind' is "
+                            f"{show_value(data.get('kind') if isinstance(data, dict) else type(data).__name__)}")
+        fields = {f.name for f in dataclasses.fields(cls)}
+        missing = sorted(fields - set(data) - {"config", "logs"})
+        if missing:
+            raise DataError(f"{source}: lacks {', '.join(missing)}")
+        kw = {k: data[k] for k in fields if k in data}
+        try:
+            for k in ("slope", "deadzone", "slope_std", "deadzone_std", "confidence", "c_l", "c_l_std", "wake_sum",
+                      "residual_rms"):
+                v = kw[k]
+                if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v):
+                    raise DataError(f"{source}: {k}={show_value(v)} must be a finite number")
+                kw[k] = float(v)
+            for k in ("slope_interval", "deadzone_interval"):
+                lo, hi = (float(v) for v in kw[k])
+                if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
+                    raise DataError(f"{source}: {k}={show_value(kw[k])} must be finite with low < high")
+                kw[k] = (lo, hi)
+            kw["windows"] = [tuple(float(v) for v in w) for w in kw["windows"]]
+        except (TypeError, ValueError) as exc:
+            if isinstance(exc, DataError):
+                raise
+            raise DataError(f"{source}: malformed thrust fit ({exc})") from None
+        if not kw["slope"] > 0 or not kw["slope_std"] > 0 or not kw["deadzone"] >= 0:
+            raise DataError(f"{source}: slope={show_value(kw['slope'])} N/rad (std {show_value(kw['slope_std'])}) "
+                            f"and deadzone={show_value(kw['deadzone'])} rad must be positive, and the dead zone >= 0")
+        return cls(**kw)
+
+
+def _surge_track(log: MocapLog) -> np.ndarray:
+    """Distance swum along the raft's own heading (m): position increments projected on the heading, summed."""
+    dx, dy = np.diff(log.x), np.diff(log.y)
+    mid = 0.5 * (log.yaw[1:] + log.yaw[:-1])
+    ds = -np.sin(mid) * dx + np.cos(mid) * dy
+    return np.concatenate([[0.0], np.cumsum(ds)])
+
+
+def _steady_speed(log: MocapLog, settle_s, steady_tol, max_turn):
+    t = log.t
+    src = log.source or "log"
+    s = _surge_track(log)
+    t_from = t[0] + 0.5 * (t[-1] - t[0]) if settle_s is None else t[0] + settle_s
+    i0 = int(np.searchsorted(t, t_from))
+    if t.size - i0 < 20:
+        raise DataError(f"{src}: the steady part from t = {t_from:.3f} s holds {t.size - i0} samples; at least 20 "
+                        f"are needed")
+    tt, ss = t[i0:], s[i0:]
+    turned = float(np.ptp(log.yaw[i0:]))
+    if turned > max_turn:
+        raise DataError(f"{src}: not straight: the heading spans {turned:.3g} rad in the steady part "
+                        f"[{tt[0]:.2f}, {tt[-1]:.2f}] s (at most {max_turn:.3g} rad); a turning raft's thrust also "
+                        f"works against sway and yaw")
+    v = float(np.polyfit(tt, ss, 1)[0])
+    h = tt.size // 2
+    v1, v2 = float(np.polyfit(tt[:h], ss[:h], 1)[0]), float(np.polyfit(tt[h:], ss[h:], 1)[0])
+    if not v > 0:
+        raise DataError(f"{src}: the raft swims at {v:.3g} m/s along its heading in [{tt[0]:.2f}, {tt[-1]:.2f}] s; "
+                        f"a thrust test swims forward")
+    if abs(v2 - v1) > steady_tol * v:
+        raise DataError(f"{src}: not steady: the surge speed is {v1:.4g} m/s in [{tt[0]:.2f}, {tt[h - 1]:.2f}] s "
+                        f"and {v2:.4g} m/s in [{tt[h]:.2f}, {tt[-1]:.2f}] s (more than {100 * steady_tol:.0f} % "
+                        f"apart); log longer or give a later --settle-s")
+    return v, (float(tt[0]), float(tt[-1]))
+
+
+def fit_thrust(logs: Iterable[MocapLog], lattice: Lattice, *, c_l: float | None = None, c_l_std: float = 0.0,
+               amplitudes: Iterable[float] | None = None, design: TailDesign | None = None,
+               settle_s: float | None = None, confidence: float = 0.95, steady_tol: float = 0.1,
+               max_turn: float = 0.5) -> ThrustFit:
+    """Fit the thrust map ``f0(A) = k (A - A_dz)`` on ``[A_dz, A_max]`` to steady-state swimming logs.
+
+    Each log is the raft swimming straight with every boat at one amplitude
+    on ``phi0 = 0`` (no controller), long enough to reach its steady speed
+    ``v``.  There thrust balances drag, ``C_L v |v| = wake_sum f0(A)``, with
+    ``wake_sum = sum_i alpha(k_i)`` from the design's wake table (the number
+    of boats for a parallel raft, which has no wake).  The points
+    ``(A, C_L v |v| / wake_sum)`` are fitted with the hinge
+    ``k max(A - A_dz, 0)`` by nonlinear least squares
+    (``scipy.optimize.least_squares``); the covariance is
+    ``s^2 (J^T J)^-1`` from the scatter of the logs about the line (so it
+    holds the run-to-run variation, not only the tracker's noise), Student's
+    t with ``logs - 2`` degrees of freedom.
+
+    Parameters
+    ----------
+    logs : sequence of MocapLog
+        At least 3 logs at distinct amplitudes above the dead zone.
+    lattice : Lattice
+        The raft.
+    c_l : float, kg/m, optional
+        Its known surge drag (an impulse fit, ``identify drag``); default
+        the design's projection rule.
+    c_l_std : float, kg/m
+        Standard error of ``c_l``, added to the slope's (default 0).
+    amplitudes : sequence of float, rad, optional
+        One per log; default each log's ``amplitude_rad`` column.
+    design : TailDesign, optional
+        For the wake table and the projection rule.
+    settle_s : float, s, optional
+        The steady part starts this long after each log's start (default:
+        its second half).
+    confidence : float in (0, 1)
+    steady_tol : float
+        The speeds of the two halves of the steady part may differ by this
+        fraction (default 0.1: a raft still speeding up differs by more, the
+        tank's cycle-to-cycle thrust noise by less), or the log is refused.
+    max_turn : float, rad
+        The heading may span this much in the steady part (default 0.5), or
+        the log is refused as not straight.
+
+    Returns
+    -------
+    ThrustFit
+
+    Raises
+    ------
+    DataError
+        A log without its amplitude, not steady, swimming backwards; too few
+        logs above the dead zone; a fit that does not converge or whose
+        interval is degenerate.
+    """
+    from scipy import optimize, stats
+
+    from ..model.allocation import drag_coefficients
+
+    logs = list(logs)
+    if not logs or not all(isinstance(g, MocapLog) for g in logs):
+        raise ValueError(f"logs={show_value(logs)} must be MocapLog objects (read_mocap_csv)")
+    if not isinstance(lattice, Lattice):
+        raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
+    d = design if design is not None else TailDesign.modboat()
+    confidence = _num("confidence", confidence, lo=0.0, lo_open=True)
+    if confidence >= 1.0:
+        raise ValueError(f"confidence={show_value(confidence)} must be in (0, 1)")
+    steady_tol = _num("steady_tol", steady_tol, lo=0.0, lo_open=True, hi=1.0)
+    max_turn = _num("max_turn", max_turn, lo=0.0, lo_open=True)
+    c_l_std = _num("c_l_std", c_l_std, lo=0.0)
+    if settle_s is not None:
+        settle_s = _num("settle_s", settle_s, lo=0.0)
+    c_l = drag_coefficients(lattice, d).c_l if c_l is None else _num("c_l", c_l, lo=0.0, lo_open=True)
+    if amplitudes is not None:
+        amps = [_num(f"amplitudes[{i}]", a, lo=0.0) for i, a in enumerate(amplitudes)]
+        if len(amps) != len(logs):
+            raise ValueError(f"{len(amps)} amplitudes for {len(logs)} logs; give one per log")
+    else:
+        amps = []
+        for g in logs:
+            if g.amplitude is None:
+                raise DataError(f"{g.source or 'log'}: no amplitude_rad column; give the amplitude of each log "
+                                f"(--amplitudes)")
+            amps.append(g.amplitude)
+    for g, a in zip(logs, amps):
+        if a > d.amplitude_max + 1e-12:
+            raise DataError(f"{g.source or 'log'}: amplitude {a:.4g} rad is above the design's largest "
+                            f"{d.amplitude_max:.4g} rad, outside the thrust map's range")
+    wake_sum = float(sum(d.alpha_of(int(k)) for k in lattice.k))
+    speeds, windows = [], []
+    for g in logs:
+        v, w = _steady_speed(g, settle_s, steady_tol, max_turn)
+        speeds.append(v)
+        windows.append(w)
+    a = np.array(amps)
+    f = c_l * np.array(speeds) ** 2 / wake_sum
+    moving = f > 0.1 * f.max()
+    if np.unique(a[moving]).size < 3:
+        raise DataError(f"the logs hold {np.unique(a[moving]).size} distinct amplitude(s) with thrust "
+                        f"({', '.join(f'{v:.3g}' for v in sorted(set(a.tolist())))} rad); the slope and the dead "
+                        f"zone need at least 3 above the dead zone")
+    k0, b0 = np.polyfit(a[moving], f[moving], 1)
+    if not k0 > 0:
+        raise DataError(f"the thrust does not grow with the amplitude (slope {k0:.3g} N/rad); no fit")
+    x0 = np.array([k0, -b0 / k0])
+
+    def resid(p):
+        return p[0] * np.maximum(a - p[1], 0.0) - f
+
+    def jac(p):
+        on = a > p[1]
+        return np.column_stack([np.where(on, a - p[1], 0.0), np.where(on, -p[0], 0.0)])
+
+    try:
+        sol = optimize.least_squares(resid, x0, jac=jac, method="lm")
+    except (ValueError, FloatingPointError, np.linalg.LinAlgError) as exc:
+        raise DataError(f"the thrust fit failed: {exc}") from None
+    if not sol.success or not np.all(np.isfinite(sol.x)):
+        raise DataError(f"the thrust fit did not converge ({sol.message}); no estimate")
+    k, a_dz = (float(v) for v in sol.x)
+    used = int(np.sum(a > a_dz))
+    dof = a.size - 2
+    if used < 3 or dof < 1:
+        raise DataError(f"{used} log(s) above the fitted dead zone {a_dz:.3g} rad; at least 3 are needed")
+    r = sol.fun
+    s2 = float(r @ r) / dof
+    jj = jac(sol.x)
+    jtj = jj.T @ jj
+    if np.linalg.matrix_rank(jtj) < 2 or not s2 > 0:
+        raise DataError("the thrust fit is degenerate (the logs do not determine the slope and the dead zone)")
+    cov = s2 * np.linalg.inv(jtj)
+    k_std = math.sqrt(max(float(cov[0, 0]), 0.0) + (k * c_l_std / c_l) ** 2)
+    dz_std = math.sqrt(max(float(cov[1, 1]), 0.0))
+    if not (k > 0 and k_std > 0 and dz_std > 0 and math.isfinite(k_std) and math.isfinite(dz_std)):
+        raise DataError(f"the thrust fit's interval is degenerate (slope {k:.3g} N/rad, std {k_std:.3g}); "
+                        f"no estimate")
+    q = float(stats.t.ppf(0.5 + confidence / 2.0, dof))
+    return ThrustFit(slope=k, deadzone=a_dz, slope_std=k_std, deadzone_std=dz_std,
+                     slope_interval=(k - q * k_std, k + q * k_std), deadzone_interval=(a_dz - q * dz_std,
+                                                                                       a_dz + q * dz_std),
+                     confidence=confidence, dof=dof, c_l=c_l, c_l_std=c_l_std, wake_sum=wake_sum,
+                     amplitudes=[float(v) for v in a], speeds=speeds, thrusts=[float(v) for v in f],
+                     windows=windows, residual_rms=math.sqrt(float(r @ r) / a.size), config=lattice.name or "",
+                     logs=[g.source for g in logs])
+
+
+def simulate_swim(lattice: Lattice, amplitude: float, *, design: TailDesign | None = None,
+                  plant: Plant | None = None, mocap: MotionCapture | None = None, seconds: float = 60.0,
+                  seed: int = 0) -> MocapLog:
+    """A simulated steady-swimming test: every boat at ``amplitude`` on ``phi0 = 0``, from rest, tracked.
+
+    The closed-loop simulator with its controller replaced by a fixed
+    command (every cycle the same), through the runtime guard, in the
+    plant's water (its thrust map: the design's slope times
+    ``plant.thrust_scale``, the design's dead zone; thrust noise and stroke
+    modulation as the plant says).  The log carries the amplitude.
+
+    Examples
+    --------
+    >>> log = simulate_swim(Lattice.from_file("parallel-2"), 2.0, seconds=6.0)
+    >>> log.amplitude, len(log) > 700
+    (2.0, True)
+    """
+    from ..model.command import BoatCommand, CycleCommand
+    from ..model.controller import CollectiveController, Setpoint
+    from ..sim.simulator import Simulator
+
+    d = design if design is not None else TailDesign.modboat()
+    amplitude = _num("amplitude", amplitude, lo=0.0, hi=d.amplitude_max)
+    command = CycleCommand(d.period_s, tuple(BoatCommand(b, 0.0, amplitude) for b in lattice.ids))
+
+    class _Fixed(CollectiveController):
+        def step(self, observation, setpoint):  # the same command every cycle: an open-loop thrust test
+            return command
+
+    sim = Simulator(lattice, d, controller=_Fixed(lattice, d), plant=plant if plant is not None else Plant.tank(),
+                    mocap=mocap if mocap is not None else MotionCapture.optitrack(), seed=seed, monitor=False)
+    res = sim.run(Setpoint(None, None), seconds)
+    m = res.measured
+    return MocapLog(res.t_measured, m[:, 0], m[:, 1], np.unwrap(m[:, 2]), amplitude=amplitude,
+                    source=f"simulated swim at {amplitude:g} rad, {lattice.name or 'raft'}, seed {seed}")
