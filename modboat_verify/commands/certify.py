@@ -35,6 +35,8 @@ def register(subparsers) -> None:
     p.add_argument("--alpha", nargs="+", type=float, metavar="A", help="thrust proportions alpha(1), alpha(2), ...")
     p.add_argument("--alpha-from", metavar="THRUST.csv",
                    help="fit alpha(k) to thrust-stand data (as 'identify alpha') and certify the gamma(k) they imply")
+    p.add_argument("--thrust-from", metavar="FIT.json",
+                   help="the thrust map (slope, dead zone) fitted by 'identify thrust --out' replaces the design's")
     p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
     p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
                    help="configuration to sweep (repeatable); default the paper's configurations")
@@ -110,6 +112,10 @@ def run(args) -> int:
         if not path.is_file():
             raise DesignError(f"design file {args.design!r} does not exist")
         design = TailDesign.from_toml(path)
+    if args.thrust_from is not None:
+        from .identify import design_with_thrust
+
+        design = design_with_thrust(design, args.thrust_from)
     m = args.margin_mm
     if not (math.isfinite(m) and m >= 0):
         raise ValueError(f"--margin-mm={m!r} must be a finite length >= 0 (mm)")

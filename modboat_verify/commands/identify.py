@@ -4,6 +4,8 @@
     The paper's impulse-response fit of ``C_L`` (a push) or ``C_R`` (a twist).
 ``identify alpha THRUST.csv``
     The paper's findAlpha: ``alpha(k)`` and the ``gamma(k)`` they imply.
+``identify thrust LOG.csv... --config NAME``
+    The thrust map's slope and dead zone from steady swimming logs.
 ``identify impulse NAME --out LOG.csv``
     A simulated impulse test written in the motion-capture format.
 ``identify calibrate``
@@ -16,7 +18,8 @@ import json
 import math
 import sys
 
-__all__ = ["register", "run_drag", "run_alpha", "run_impulse", "run_calibrate", "alpha_table_lines"]
+__all__ = ["register", "run_drag", "run_alpha", "run_thrust", "run_impulse", "run_calibrate", "alpha_table_lines",
+           "design_with_thrust"]
 
 
 def register(subparsers) -> None:
@@ -46,8 +49,38 @@ def register(subparsers) -> None:
     d.add_argument("--start-s", type=float, metavar="T", help="fit from this time (s); default the largest speed")
     d.add_argument("--end-s", type=float, metavar="T", help="fit up to this time (s); default the end of the log")
     d.add_argument("--confidence", type=float, default=0.95, help="interval confidence (default 0.95)")
+    d.add_argument("--noise", choices=("ar", "white"), default="ar",
+                   help="tracker noise model of the interval: ar (default; serially correlated, AR(p) fitted with the "
+                        "curve, Newey-West covariance) or white (independent samples; too narrow on real tracking)")
+    d.add_argument("--min-decay", type=float, default=0.2,
+                   help="the speed must fall by this fraction of its peak in the coast (default 0.2)")
     d.add_argument("--json", action="store_true")
     d.set_defaults(func=run_drag)
+
+    th = sub.add_parser(
+        "thrust",
+        help="fit the thrust map f0(A) = k (A - A_dz): slope and dead zone from steady swimming logs and a known C_L",
+        description=(
+            "Read steady-state swimming logs (motion-capture CSV, every boat at one amplitude on phi0 = 0, the "
+            "amplitude in a column amplitude_rad or given with --amplitudes), take each log's steady surge speed v, "
+            "and fit C_L v|v| / sum(alpha) = k max(A - A_dz, 0) by nonlinear least squares; prints k (N/rad) and "
+            "A_dz (rad) with intervals from the scatter of the logs. --out writes the fit for certify and sim "
+            "--thrust-from."
+        ),
+    )
+    th.add_argument("logs", nargs="+", metavar="LOG.csv")
+    th.add_argument("--config", required=True, metavar="NAME", help="the raft's configuration (file or embedded name)")
+    th.add_argument("--design", metavar="D", help="design file (TOML): wake table, projection rule, A_max")
+    th.add_argument("--c-l", type=float, metavar="C", help="the raft's known C_L (kg/m), e.g. from 'identify drag'; "
+                                                          "default the design's projection rule")
+    th.add_argument("--c-l-std", type=float, default=0.0, metavar="S", help="standard error of --c-l (kg/m)")
+    th.add_argument("--amplitudes", nargs="+", type=float, metavar="A", help="one amplitude (rad) per log")
+    th.add_argument("--settle-s", type=float, metavar="T", help="the steady part starts T s into each log "
+                                                               "(default its second half)")
+    th.add_argument("--confidence", type=float, default=0.95)
+    th.add_argument("--out", metavar="FIT.json", help="write the fit (for certify/sim --thrust-from)")
+    th.add_argument("--json", action="store_true")
+    th.set_defaults(func=run_thrust)
 
     a = sub.add_parser(
         "alpha",
@@ -129,7 +162,7 @@ def run_drag(args) -> int:
     lat = Lattice.from_file(args.config, design=design)
     logs = [read_mocap_csv(p) for p in args.logs]
     fit = fit_drag(logs, lat, motion=args.motion, start_s=args.start_s, end_s=args.end_s,
-                   confidence=args.confidence)
+                   confidence=args.confidence, noise=args.noise, min_decay=args.min_decay)
     proj = drag_coefficients(lat, design)
     proj_v = proj.c_l if fit.motion == "surge" else proj.c_r
     width = proj.width_l if fit.motion == "surge" else proj.width_r
@@ -144,6 +177,22 @@ def run_drag(args) -> int:
           f"[{lo:.5g}, {hi:.5g}] {u} (std {fit.std:.3g} {u})")
     print(f"  {len(logs)} log(s), {fit.samples} samples, {fit.dof} degrees of freedom, residual RMS "
           f"{fit.residual_rms * (1000 if fit.motion == 'surge' else 1):.3g} {'mm' if fit.motion == 'surge' else 'rad'}")
+    nm = fit.noise_model
+    if nm.get("method") == "ar":
+        ar = ", ".join(f"{v:.3f}" for v in nm["ar"]) or "none (white)"
+        print(f"  noise: AR({len(nm['ar'])}) coefficients {ar}; Newey-West over {nm['bandwidth']} lags, "
+              f"{nm['effective_dof']} effective degrees of freedom; a white-noise interval would say std "
+              f"{nm['white_std']:.3g} {u} ({fit.std / nm['white_std']:.2f}x narrower)" if nm["white_std"] > 0 else "")
+    else:
+        print("  noise: white (independent samples); too narrow if the tracker's noise is correlated")
+    if fit.per_log:
+        print(f"  repeats: mean {fit.repeat_mean:.5g} {u}, standard deviation {fit.repeat_std:.3g} {u} over "
+              f"{len(fit.per_log)} logs (the paper's error bars); each log alone:")
+        for p in fit.per_log:
+            print(f"    {p['log']}: {p['value']:.5g} {u} [{p['interval'][0]:.5g}, {p['interval'][1]:.5g}]")
+        if fit.heterogeneity_p < 0.05:
+            print(f"  the repeats differ by more than their own intervals explain (Cochran's Q, p = "
+                  f"{fit.heterogeneity_p:.2g}): quote the spread, not the joint interval")
     for path, (t0, t1), v0 in zip(args.logs, fit.windows, fit.initial_speeds):
         print(f"  {path}: fitted {t0:.2f}-{t1:.2f} s, initial speed {v0:.4g} {'m/s' if fit.motion == 'surge' else 'rad/s'}")
     print(f"  assumed {'mass' if fit.motion == 'surge' else 'inertia'} {fit.inertia:.5g} "
@@ -151,6 +200,67 @@ def run_drag(args) -> int:
     print(f"  the controller's projection rule: {fit.name} = {proj_v:.5g} {u} (parallel table at width {width}); "
           f"fit / projection = {fit.value / proj_v:.3f}")
     return 0
+
+
+def run_thrust(args) -> int:
+    from ..model.design import TailDesign
+    from ..model.lattice import Lattice
+    from ..identification.identify import fit_thrust
+    from ..identification.logs import read_mocap_csv
+
+    design = TailDesign.from_toml(args.design) if args.design else TailDesign.modboat()
+    lat = Lattice.from_file(args.config, design=design)
+    logs = [read_mocap_csv(p) for p in args.logs]
+    fit = fit_thrust(logs, lat, c_l=args.c_l, c_l_std=args.c_l_std, amplitudes=args.amplitudes, design=design,
+                     settle_s=args.settle_s, confidence=args.confidence)
+    if args.out:
+        with open(args.out, "w", encoding="utf-8") as fh:
+            json.dump(_jsonable(fit.to_dict()), fh, indent=1)
+            fh.write("\n")
+    if args.json:
+        print(json.dumps(_jsonable(fit.to_dict()), indent=2))
+        return 0
+    pc = f"{100 * fit.confidence:.0f} %"
+    print(f"{lat.name}: thrust map f0(A) = k (A - A_dz), {len(logs)} logs, {fit.dof} degrees of freedom")
+    print(f"  k    = {fit.slope:.5g} N/rad, {pc} interval [{fit.slope_interval[0]:.5g}, {fit.slope_interval[1]:.5g}] "
+          f"N/rad (std {fit.slope_std:.3g}); the design's {design.thrust_slope:.5g} N/rad"
+          f"{' (an estimate)' if design.thrust_slope_is_estimate else ''}")
+    print(f"  A_dz = {fit.deadzone:.4f} rad, {pc} interval [{fit.deadzone_interval[0]:.4f}, "
+          f"{fit.deadzone_interval[1]:.4f}] rad (std {fit.deadzone_std:.3g}); the design's "
+          f"{design.amplitude_deadzone:.4f} rad")
+    print(f"  assumed C_L = {fit.c_l:.5g} kg/m (std {fit.c_l_std:.3g}), wake sum {fit.wake_sum:.4g} boats; "
+          f"residual RMS {1000 * fit.residual_rms:.3g} mN")
+    for path, a, v, f, (t0, t1) in zip(args.logs, fit.amplitudes, fit.speeds, fit.thrusts, fit.windows):
+        print(f"  {path}: A = {a:.3f} rad, steady {t0:.1f}-{t1:.1f} s at {100 * v:.3f} cm/s, f0 = {1000 * f:.3f} mN")
+    if args.out:
+        print(f"  wrote {args.out} (certify --thrust-from, sim --thrust-from)")
+    return 0
+
+
+def design_with_thrust(design, path, *, plant: str | None = None):
+    """``design`` (None: the paper's) with the thrust map of a fit written by ``identify thrust --out``.
+
+    ``plant="calibrated"`` is refused: the calibrated plant's thrust scale
+    was fitted relative to the design's estimated slope, not a measured one.
+    """
+    from pathlib import Path
+
+    from ..errors import DataError
+    from ..identification.identify import ThrustFit
+    from ..model.design import TailDesign
+
+    if plant == "calibrated":
+        raise ValueError("--thrust-from with --plant calibrated would scale a measured slope by a factor fitted to "
+                         "the design's estimate; use --plant tank")
+    p = Path(path)
+    if not p.is_file():
+        raise DataError(f"{p}: no such file (a thrust fit written by 'identify thrust --out')")
+    try:
+        data = json.loads(p.read_text(encoding="utf-8"))
+    except (UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise DataError(f"{p}: not a JSON thrust fit ({exc})") from None
+    fit = ThrustFit.from_dict(data, source=str(p))
+    return fit.design(design if design is not None else TailDesign.modboat())
 
 
 def alpha_table_lines(fit) -> list[str]:

@@ -60,6 +60,8 @@ def register(subparsers) -> None:
                                   "default pi/2; 'pi', 'pi/2' accepted)")
     p.add_argument("--seconds", type=float, help="simulated seconds (default 40; 90 for velocity-and-yaw)")
     p.add_argument("--seed", type=int, default=0)
+    p.add_argument("--thrust-from", metavar="FIT.json",
+                   help="the thrust map fitted by 'identify thrust --out' replaces the design's (controller and water)")
     p.add_argument("--ideal", action="store_true", help="noiseless plant and tracker (the controller's own model)")
     p.add_argument("--plant", choices=("tank", "calibrated"), default="tank",
                    help="the simulated water without --ideal: 'tank' (uncalibrated, default) or 'calibrated' "
@@ -99,6 +101,8 @@ def register(subparsers) -> None:
                    help="the simulated water: 'tank' (uncalibrated, default) or 'calibrated' (fitted to the paper's "
                         "parallel rows by 'identify calibrate')")
     e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
+    e.add_argument("--thrust-from", metavar="FIT.json",
+                   help="the thrust map fitted by 'identify thrust --out' replaces the design's (controller and water)")
     e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here")
     e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
     add_quiet(e)
@@ -187,6 +191,10 @@ def run_sim(args) -> int:
     from ..sim.simulator import Simulator
 
     design = _design(args.design)
+    if args.thrust_from is not None:
+        from .identify import design_with_thrust
+
+        design = design_with_thrust(design, args.thrust_from, plant=None if args.ideal else args.plant)
     lat = Lattice.from_file(args.config, design=design)
     if args.step is None:
         step = math.pi / 2 if args.protocol == "yaw-step" else 0.04
@@ -269,6 +277,10 @@ def run_experiments_cmd(args) -> int:
     from ..sim.experiments import PAPER_CONFIGS, format_tables, run_experiments
 
     design = _design(args.design)
+    if args.thrust_from is not None:
+        from .identify import design_with_thrust
+
+        design = design_with_thrust(design, args.thrust_from, plant=args.plant)
     configs = tuple(args.configs) if args.configs else PAPER_CONFIGS
     bar = progress_bar(desc="experiments", unit="run", quiet=args.quiet)
 
