@@ -143,3 +143,5 @@ def test_cli_experiments_prints_side_by_side_tables(capsys):
     rc = main(["experiments", "--repeats", "1", "--configs", "parallel-2", "--no-variants"])
     out = capsys.readouterr().out
     assert rc == 0 and "sim" in out and "paper" in out and "[3.8, 12.6]" in out
+    # one configuration: no mark can be tested, and the run must say so rather than "reproduces 0 of 4"
+    assert "reproduces 0" not in out and "none of the paper's 4 marks could be tested" in out

@@ -273,3 +273,192 @@ def test_drag_fit_does_not_depend_on_where_the_world_frame_is(rot, dx, dy):
     f = fit_drag(log, Lattice.from_file("parallel-3"))
     assert f.value == pytest.approx(_PUSH_FIT.value, rel=1e-6)
     assert f.std == pytest.approx(_PUSH_FIT.std, rel=1e-3)
+
+
+# ---------------------------------------------------------------------- correlated noise, coasts, thrust
+from modboat_verify.identification.identify import ar1_noise, fit_thrust, simulate_swim, ThrustFit  # noqa: E402
+from modboat_verify.identification.logs import MocapLog as _Log  # noqa: E402
+
+
+def _coverage(motion, rho, draws, noise="ar", seed=0):
+    """Fraction of 95 % intervals holding the simulator's true drag, AR(1) tracker noise of lag-one correlation rho."""
+    lat = Lattice.from_file("parallel-2")
+    truth = _truth(lat, Plant())[motion]
+    clean = simulate_impulse(lat, motion=motion, mocap=MotionCapture.ideal(), seconds=6.0)
+    rng = np.random.default_rng(seed)
+    n, hits = clean.t.size, 0
+    for _ in range(draws):
+        log = _Log(clean.t, clean.x + 5e-4 * ar1_noise(rng, n, rho), clean.y + 5e-4 * ar1_noise(rng, n, rho),
+                   clean.yaw + 5e-3 * ar1_noise(rng, n, rho))
+        f = fit_drag(log, lat, motion=motion, noise=noise)
+        hits += f.interval[0] <= truth <= f.interval[1]
+    return hits / draws
+
+
+def test_intervals_stay_honest_under_strongly_correlated_noise():
+    # rho = 0.9 at 120 Hz: a white-noise interval covers about a third of the time (the planted bug), ours >= 90 %.
+    assert _coverage("surge", 0.9, 40, noise="white", seed=5) < 0.6
+    assert _coverage("surge", 0.9, 40, seed=5) >= 0.8
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("motion", ["surge", "yaw"])
+@pytest.mark.parametrize("rho", [0.0, 0.5, 0.9])
+def test_interval_coverage_over_ar1_noise(motion, rho):
+    assert _coverage(motion, rho, 200, seed=100 + int(10 * rho)) >= 0.90
+
+
+def test_ar1_noise_has_the_asked_correlation_and_spread():
+    e = ar1_noise(np.random.default_rng(3), 200000, 0.5)
+    assert np.std(e) == pytest.approx(1.0, abs=0.01)
+    assert np.corrcoef(e[1:], e[:-1])[0, 1] == pytest.approx(0.5, abs=0.01)
+
+
+def test_several_logs_report_the_repeat_spread():
+    lat = Lattice.from_file("parallel-2")
+    logs = [simulate_impulse(lat, motion="surge", seed=s, seconds=5.0) for s in (1, 2, 3)]
+    f = fit_drag(logs, lat)
+    vals = [p["value"] for p in f.per_log]
+    assert len(vals) == 3 and f.repeat_std == pytest.approx(np.std(vals, ddof=1))
+    assert f.repeat_mean == pytest.approx(np.mean(vals)) and 0.0 <= f.heterogeneity_p <= 1.0
+    assert fit_drag(logs[0], lat).per_log == [] and math.isnan(fit_drag(logs[0], lat).repeat_std)
+
+
+_REST_PUSH = simulate_impulse(Lattice.from_file("4LT"), motion="surge", seed=0, seconds=1.0, rest_s=1.0)
+
+
+@pytest.mark.parametrize("rows", [12, 20, 28, 80, 40, 150])
+def test_a_log_of_rest_and_part_of_a_push_exits_2_with_what_it_found(tmp_path, capsys, rows):
+    # Rest, then a push cut short: there is no coast; no traceback, no absurd estimate.
+    end = 120 + min(30, max(2, rows // 3))  # the push starts at row 120
+    sl = slice(end - rows, end)
+    p = write_mocap_csv(tmp_path / f"rest{rows}.csv", _REST_PUSH.t[sl], _REST_PUSH.x[sl], _REST_PUSH.y[sl],
+                        _REST_PUSH.yaw[sl])
+    assert main(["identify", "drag", str(p), "--config", "4LT"]) == 2
+    captured = capsys.readouterr()
+    assert "Traceback" not in captured.err and "C_L =" not in captured.out
+    assert any(w in captured.err for w in ("no coast", "no impulse", "too short", "holds"))
+    assert "np.float64" not in captured.err
+
+
+def test_a_short_or_flat_coast_is_refused_and_a_second_push_ends_the_window():
+    lat = Lattice.from_file("parallel-2")
+    log = simulate_impulse(lat, motion="surge", seed=1, seconds=0.5)
+    with pytest.raises(DataError, match="too short"):
+        fit_drag(log, lat, motion="surge")
+    log = simulate_impulse(lat, motion="surge", seed=1, seconds=0.9)
+    with pytest.raises(DataError, match="does not decay"):
+        fit_drag(log, lat, motion="surge", min_decay=0.5)
+    one = simulate_impulse(lat, motion="surge", seed=2, seconds=4.0)
+    # a second push 3 s into the coast: the coast ends before it, and the fit still finds the drag
+    extra = np.where(one.t > 4.3, 0.035 * (one.t - 4.3), 0.0)
+    two = _Log(one.t, one.x, one.y + extra, one.yaw)
+    f = fit_drag(two, lat, motion="surge")
+    assert f.windows[0][1] < 4.6 and f.interval[0] <= _truth(lat, Plant())["surge"] <= f.interval[1]
+
+
+def test_messages_show_plain_numbers():
+    from modboat_verify.errors import show_value
+
+    assert show_value(np.float64(1.6583333333333334)) == "1.6583333333333334"
+    t = np.arange(12) / 120.0
+    t[5] = t[4]
+    with pytest.raises(DataError) as e:
+        _Log(t, np.zeros(12), np.zeros(12), np.zeros(12))
+    assert "np." not in str(e.value) and "0.03333333333333333" in str(e.value)
+    with pytest.raises(ValueError) as e:
+        fit_drag(simulate_impulse(Lattice.from_file("parallel-2"), seconds=2.0), Lattice.from_file("parallel-2"),
+                 confidence=np.float64(1.5))
+    assert "np." not in str(e.value) and "1.5" in str(e.value)
+
+
+def test_calibration_refuses_overlapping_rows():
+    from modboat_verify.identification.calibrate import calibrate, check_split
+
+    with pytest.raises(ValueError, match="overlap.*parallel-2"):
+        calibrate(train=("parallel-2", "parallel-3"), held_out=("parallel-2", "L"))
+    with pytest.raises(ValueError, match="more than once"):
+        check_split(("L", "L"), ("U",))
+    assert check_split(["parallel-2"], ["L"]) == (("parallel-2",), ("L",))
+
+
+def _straight_swim(amplitude, k, a_dz, c_l, n_boats, rng, seconds=40.0):
+    """A raft already at its steady speed, straight along +y, tracked with 0.5 mm noise (an independent model)."""
+    v = math.sqrt(n_boats * k * max(amplitude - a_dz, 0.0) / c_l) * (1.0 + 0.01 * rng.standard_normal())
+    t = np.arange(0.0, seconds, 1.0 / 120.0)
+    return _Log(t, 5e-4 * rng.standard_normal(t.size), v * t + 5e-4 * rng.standard_normal(t.size),
+                np.zeros(t.size), amplitude=amplitude)
+
+
+def test_thrust_fit_recovers_slope_and_dead_zone_of_straight_swims():
+    lat = Lattice.from_file("parallel-3")
+    rng = np.random.default_rng(4)
+    amps = (0.5, 1.0, 1.3, 1.6, 1.9, 2.2, 2.5)  # the first is inside the dead zone: no thrust, it must not bend the line
+    logs = [_straight_swim(a, 0.015, 0.8, 7.0, 3, rng) for a in amps]
+    f = fit_thrust(logs, lat, c_l=7.0)
+    assert f.slope_interval[0] <= 0.015 <= f.slope_interval[1] and f.deadzone_interval[0] <= 0.8 <= f.deadzone_interval[1]
+    assert f.wake_sum == 3.0 and f.speeds[0] == pytest.approx(0.0, abs=1e-3)
+    # planted bug: a C_L twice the truth doubles the slope, far outside the interval; the dead zone does not move
+    g = fit_thrust(logs, lat, c_l=14.0)
+    assert not g.slope_interval[0] <= 0.015 <= g.slope_interval[1]
+    assert g.deadzone == pytest.approx(f.deadzone)
+    d = f.design()
+    assert d.thrust_slope == pytest.approx(f.slope) and d.amplitude_deadzone == pytest.approx(f.deadzone)
+    assert not d.thrust_slope_is_estimate
+    assert ThrustFit.from_dict(f.to_dict()).slope == f.slope
+
+
+def test_thrust_fit_refuses_what_it_cannot_fit():
+    lat = Lattice.from_file("parallel-3")
+    rng = np.random.default_rng(5)
+    logs = [_straight_swim(a, 0.015, 0.8, 7.0, 3, rng) for a in (1.5, 2.0)]
+    with pytest.raises(DataError, match="at least 3"):
+        fit_thrust(logs, lat)
+    no_amp = _Log(logs[0].t, logs[0].x, logs[0].y, logs[0].yaw)
+    with pytest.raises(DataError, match="amplitude"):
+        fit_thrust([no_amp] * 3, lat)
+    t = logs[0].t  # still speeding up: the halves of the steady part differ
+    rising = _Log(t, 0 * t, 0.002 * t ** 2, 0 * t, amplitude=2.0)
+    with pytest.raises(DataError, match="not steady"):
+        fit_thrust([rising, *logs, logs[0]], lat)
+    turning = _Log(t, 0 * t, 0.05 * t, 0.05 * t, amplitude=2.0)
+    with pytest.raises(DataError, match="not straight"):
+        fit_thrust([turning, *logs, logs[0]], lat)
+
+
+def test_cli_thrust_and_thrust_from(tmp_path, capsys):
+    lat = Lattice.from_file("parallel-3")
+    rng = np.random.default_rng(6)
+    paths = []
+    for i, a in enumerate((1.2, 1.6, 2.0, 2.4)):
+        g = _straight_swim(a, 0.015, 0.8, 7.0, 3, rng, seconds=20.0)
+        paths.append(str(write_mocap_csv(tmp_path / f"s{i}.csv", g.t, g.x, g.y, g.yaw, amplitude=a)))
+    out = tmp_path / "fit.json"
+    assert main(["identify", "thrust", *paths, "--config", "parallel-3", "--c-l", "7.0", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    assert "k    = 0.01" in text and "A_dz = 0." in text and "95 % interval" in text and "np." not in text
+    assert main(["sim", "parallel-2", "--protocol", "velocity-step", "--seconds", "3", "--thrust-from", str(out),
+                 "--json"]) == 0
+    import json
+
+    info = json.loads(capsys.readouterr().out)["info"]
+    assert info["thrust_slope_n_per_rad"] == pytest.approx(json.loads(out.read_text())["slope"])
+    assert info["thrust_slope_is_estimate"] is False
+    bad = tmp_path / "bad.json"
+    bad.write_text('{"kind": "thrust-fit", "slope": 1}')
+    assert main(["certify", "--thrust-from", str(bad), "--quiet"]) == 2
+    assert "lacks" in capsys.readouterr().err
+
+
+@pytest.mark.slow
+def test_thrust_fit_recovers_a_known_map_from_simulated_swims():
+    # The closed-loop simulator (fixed command through the guard, the plant's thrust map and stroke modulation,
+    # per-cycle thrust noise, tracker noise) with a slope and dead zone that are not the design's defaults.
+    d = TailDesign.modboat().replace(thrust={"slope_n_per_rad": 0.03}, waveform={"amplitude_deadzone_rad": 0.9})
+    lat = Lattice.from_file("parallel-3", design=d)
+    plant = Plant(thrust_scale=0.6, thrust_noise=0.02, thrust_oscillation=1.0)
+    logs = [simulate_swim(lat, a, design=d, plant=plant, seconds=50.0, seed=10 + i)
+            for i, a in enumerate((1.2, 1.5, 1.8, 2.1, 2.4))]
+    f = fit_thrust(logs, lat, design=d)
+    assert f.slope_interval[0] <= 0.03 * 0.6 <= f.slope_interval[1]
+    assert f.deadzone_interval[0] <= 0.9 <= f.deadzone_interval[1]

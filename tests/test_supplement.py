@@ -55,30 +55,74 @@ def test_variation_is_seeded_bounded_and_reaches_the_run():
         run_protocol("parallel-2", "velocity-step", 0.04, seconds=3.0, initial_offset=(0.0, math.nan))
 
 
-def _fake_runs(np_shift, rng, n=12):
+def _fake_runs(np_shift, rng, n=12, configs=None):
+    """Runs whose configuration medians are set: NP rise times shifted by np_shift s; RMS equal in both groups."""
+    par = ("parallel-2", "parallel-3", "parallel-4", "parallel-5")
+    nonpar = ("square", "T", "P", "U", "L")
     runs = []
-    for cfg, shift in (("parallel-2", 0.0), ("parallel-4", 0.0), ("L", np_shift), ("U", np_shift)):
+    for ci, cfg in enumerate(configs or par + nonpar):
+        shift = np_shift if cfg in nonpar else 0.0
+        base = 4.0 + 0.1 * (ci % 3)  # configurations differ a little among themselves
         for proto, step in (("yaw-step", math.pi / 2), ("yaw-step", math.pi), ("velocity-step", 0.04),
                             ("velocity-step", 0.06), ("velocity-and-yaw", 0.04)):
-            for i in range(n):  # RMS columns: the same values in both pools, so never significant
-                m = {"rise_s": 4.0 + shift + 0.3 * rng.standard_normal(), "v_rms_cm_s": 0.5 + 0.01 * (i % 5),
+            for i in range(n):
+                m = {"rise_s": base + shift + 0.3 * rng.standard_normal(), "v_rms_cm_s": 0.5 + 0.01 * (i % 5),
                      "yaw_rms_rad": 0.2 + 0.01 * (i % 4)}
                 runs.append({"config": cfg, "protocol": proto, "step": step, "metrics": m})
     return runs
 
 
-def test_significance_reproduces_a_planted_difference_and_not_a_null_one():
+def test_significance_compares_configurations_and_names_direction_and_size():
     rng = np.random.default_rng(0)
     faster = significance(_fake_runs(-1.5, rng))  # NP rises 1.5 s faster in every rise column
     by = {(r["table"], r["column"]): r for r in faster}
-    assert by[("yaw_rise", "pi/2 step")]["agrees"] and by[("yaw_rise", "pi/2 step")]["p"] < 1e-4
-    assert not by[("vel_rise", "6 cm/s step")]["agrees"]  # the paper says NP is slower there: direction matters
-    assert by[("rms", "v RMS vel only")]["agrees"]  # same distribution: not significant, as the paper's unmarked cell
+    pi2 = by[("yaw_rise", "pi/2 step")]
+    assert pi2["n_par"] == 4 and pi2["n_np"] == 5  # configurations, not runs, are the units
+    assert pi2["outcome"] in ("direction and size", "direction only") and pi2["ratio_interval"][1] < 1
+    assert by[("vel_rise", "6 cm/s step")]["outcome"] == "opposite"  # the paper says NP is slower there
+    assert by[("rms", "v RMS vel only")]["outcome"] is None  # an unmarked cell claims nothing
     null = significance(_fake_runs(0.0, rng))
-    assert sum(r["sim_marked"] for r in null) <= 2
-    text = "\n".join(format_significance(faster))
-    assert "reproduces 2 of the paper's 4 marks" in text
+    assert all(r["outcome"] in ("inconclusive", None) for r in null)  # no effect: never "reproduced"
+    text = "\n".join(format_significance(null))
+    assert "inconclusive (interval contains 1; not agreement)" in text and "0 direction" not in text
     assert sum(m[5] for m in PAPER_MARKS) == 4
+
+
+def test_significance_does_not_follow_the_number_of_repeats():
+    # Pseudo-replication would shrink p and the interval as the repeats grow; configuration medians do not.
+    one = significance(_fake_runs(-0.5, np.random.default_rng(1), n=1))
+    many = [dict(r) for r in _fake_runs(-0.5, np.random.default_rng(1), n=1) for _ in range(6)]
+    six = significance(many)
+    for a, b in zip(one, six):
+        assert (a["p"] == b["p"] or (math.isnan(a["p"]) and math.isnan(b["p"])))
+        assert a["ratio_interval"] == b["ratio_interval"] or math.isnan(a["ratio"])
+
+
+def test_significance_effect_matches_an_independent_welch_interval():
+    from scipy import stats
+
+    runs = _fake_runs(-1.0, np.random.default_rng(2), n=3)
+    row = next(r for r in significance(runs) if r["column"] == "pi/2 step")
+    med = row["medians"]
+    la = np.log([med[c] for c in ("parallel-2", "parallel-3", "parallel-4", "parallel-5")])
+    lb = np.log([med[c] for c in ("square", "T", "P", "U", "L")])
+    ci = stats.ttest_ind(lb, la, equal_var=False).confidence_interval(0.95)
+    assert row["ratio_interval"] == pytest.approx((math.exp(ci.low), math.exp(ci.high)), rel=1e-9)
+    # the permutation p by brute force over the 126 labellings, independently
+    import itertools
+
+    both = np.concatenate([la, lb])
+    obs = abs(lb.mean() - la.mean())
+    ps = [abs(both[list(c)].mean() - np.delete(both, list(c)).mean()) >= obs - 1e-12
+          for c in itertools.combinations(range(9), 5)]
+    assert row["p"] == pytest.approx(np.mean(ps))
+
+
+def test_a_reduced_run_says_no_mark_could_be_tested():
+    rows = significance(_fake_runs(-1.0, np.random.default_rng(3), configs=("parallel-2", "L")))
+    assert all(r["outcome"] == "not tested" for r in rows if r["paper_marked"])
+    text = "\n".join(format_significance(rows))
+    assert "reproduces 0" not in text and "none of the paper's 4 marks could be tested" in text
 
 
 def test_no_wake_experiment_is_paired_and_printed():

@@ -204,6 +204,11 @@ def _window(log, s, start_s, end_s, motion="surge", min_decay=0.2):
     if start_s is None:
         peak = abs(float(vs[i_peak]))
     if start_s is None and end_s is None:
+        if n - 1 - i_peak > int(math.ceil(_SPEED_SMOOTH_S / dt)) and i0 >= n - _MIN_WINDOW:
+            raise DataError(
+                f"{src}: the coast is too short: the speed peaks at t = {t[i_peak]:.3f} s ({peak:.3g} {vu}) and "
+                f"the log ends {t[-1] - t[i_peak]:.3f} s later, at {t[-1]:.3f} s; the fit needs at least "
+                f"{_MIN_WINDOW} samples of coast from {_SPEED_SMOOTH_S:g} s after the peak")
         if i0 >= n - _MIN_WINDOW:
             raise DataError(
                 f"{src}: no coast: the speed is largest at t = {t[i_peak]:.3f} s ({peak:.3g} {vu}), "
@@ -922,6 +927,9 @@ class ThrustFit:
         return cls(**kw)
 
 
+_STILL_M_S = 0.002  # m/s: below this a raft in the dead zone is at rest (tracker drift), not swimming backwards
+
+
 def _surge_track(log: MocapLog) -> np.ndarray:
     """Distance swum along the raft's own heading (m): position increments projected on the heading, summed."""
     dx, dy = np.diff(log.x), np.diff(log.y)
@@ -948,14 +956,14 @@ def _steady_speed(log: MocapLog, settle_s, steady_tol, max_turn):
     v = float(np.polyfit(tt, ss, 1)[0])
     h = tt.size // 2
     v1, v2 = float(np.polyfit(tt[:h], ss[:h], 1)[0]), float(np.polyfit(tt[h:], ss[h:], 1)[0])
-    if not v > 0:
+    if v < -_STILL_M_S:
         raise DataError(f"{src}: the raft swims at {v:.3g} m/s along its heading in [{tt[0]:.2f}, {tt[-1]:.2f}] s; "
                         f"a thrust test swims forward")
-    if abs(v2 - v1) > steady_tol * v:
+    if abs(v2 - v1) > steady_tol * max(v, _STILL_M_S):
         raise DataError(f"{src}: not steady: the surge speed is {v1:.4g} m/s in [{tt[0]:.2f}, {tt[h - 1]:.2f}] s "
                         f"and {v2:.4g} m/s in [{tt[h]:.2f}, {tt[-1]:.2f}] s (more than {100 * steady_tol:.0f} % "
                         f"apart); log longer or give a later --settle-s")
-    return v, (float(tt[0]), float(tt[-1]))
+    return max(v, 0.0), (float(tt[0]), float(tt[-1]))
 
 
 def fit_thrust(logs: Iterable[MocapLog], lattice: Lattice, *, c_l: float | None = None, c_l_std: float = 0.0,
