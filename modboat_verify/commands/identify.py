@@ -146,9 +146,16 @@ def register(subparsers) -> None:
 
 
 def _jsonable(v):
-    from .sim import _jsonable as j
-
-    return j(v)
+    """JSON-ready: non-finite floats as null, numpy values as Python ones."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if hasattr(v, "item") and callable(v.item):
+        return _jsonable(v.item())
+    return v
 
 
 def run_drag(args) -> int:
