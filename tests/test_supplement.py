@@ -11,7 +11,7 @@ from modboat_verify.model.controller import amplitudes_for_forces, inverse_thrus
 from modboat_verify.model.design import TailDesign
 from modboat_verify.model.lattice import Lattice, config_names
 from modboat_verify.identification.calibrate import CALIBRATED, calibrated_plant, evaluate_rows
-from modboat_verify.sim.experiments import run_protocol
+from modboat_verify.sim.experiments import PAPER_TABLES, run_protocol
 from modboat_verify.sim.plant import Plant
 from modboat_verify.sim.significance import PAPER_MARKS, format_significance, significance
 from modboat_verify.sim.supplement import format_supplement, no_wake_experiment
@@ -74,14 +74,14 @@ def _fake_runs(np_shift, rng, n=12, configs=None):
 
 def test_significance_compares_configurations_and_names_direction_and_size():
     rng = np.random.default_rng(0)
-    faster = significance(_fake_runs(-1.5, rng))  # NP rises 1.5 s faster in every rise column
+    faster = significance(_fake_runs(-1.5, rng), PAPER_TABLES)  # NP rises 1.5 s faster in every rise column
     by = {(r["table"], r["column"]): r for r in faster}
     pi2 = by[("yaw_rise", "pi/2 step")]
     assert pi2["n_par"] == 4 and pi2["n_np"] == 5  # configurations, not runs, are the units
     assert pi2["outcome"] in ("direction and size", "direction only") and pi2["ratio_interval"][1] < 1
     assert by[("vel_rise", "6 cm/s step")]["outcome"] == "opposite"  # the paper says NP is slower there
     assert by[("rms", "v RMS vel only")]["outcome"] is None  # an unmarked cell claims nothing
-    null = significance(_fake_runs(0.0, rng))
+    null = significance(_fake_runs(0.0, rng), PAPER_TABLES)
     assert all(r["outcome"] in ("inconclusive", None) for r in null)  # no effect: never "reproduced"
     text = "\n".join(format_significance(null))
     assert "inconclusive (interval contains 1; not agreement)" in text and "0 direction" not in text
@@ -90,9 +90,9 @@ def test_significance_compares_configurations_and_names_direction_and_size():
 
 def test_significance_does_not_follow_the_number_of_repeats():
     # Pseudo-replication would shrink p and the interval as the repeats grow; configuration medians do not.
-    one = significance(_fake_runs(-0.5, np.random.default_rng(1), n=1))
+    one = significance(_fake_runs(-0.5, np.random.default_rng(1), n=1), PAPER_TABLES)
     many = [dict(r) for r in _fake_runs(-0.5, np.random.default_rng(1), n=1) for _ in range(6)]
-    six = significance(many)
+    six = significance(many, PAPER_TABLES)
     for a, b in zip(one, six):
         assert (a["p"] == b["p"] or (math.isnan(a["p"]) and math.isnan(b["p"])))
         assert a["ratio_interval"] == b["ratio_interval"] or math.isnan(a["ratio"])
@@ -102,7 +102,7 @@ def test_significance_effect_matches_an_independent_welch_interval():
     from scipy import stats
 
     runs = _fake_runs(-1.0, np.random.default_rng(2), n=3)
-    row = next(r for r in significance(runs) if r["column"] == "pi/2 step")
+    row = next(r for r in significance(runs, PAPER_TABLES) if r["column"] == "pi/2 step")
     med = row["medians"]
     la = np.log([med[c] for c in ("parallel-2", "parallel-3", "parallel-4", "parallel-5")])
     lb = np.log([med[c] for c in ("square", "T", "P", "U", "L")])
@@ -119,7 +119,7 @@ def test_significance_effect_matches_an_independent_welch_interval():
 
 
 def test_a_reduced_run_says_no_mark_could_be_tested():
-    rows = significance(_fake_runs(-1.0, np.random.default_rng(3), configs=("parallel-2", "L")))
+    rows = significance(_fake_runs(-1.0, np.random.default_rng(3), configs=("parallel-2", "L")), PAPER_TABLES)
     assert all(r["outcome"] == "not tested" for r in rows if r["paper_marked"])
     text = "\n".join(format_significance(rows))
     assert "reproduces 0" not in text and "none of the paper's 4 marks could be tested" in text

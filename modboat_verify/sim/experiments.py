@@ -402,7 +402,7 @@ def run_experiments(
     out["findings"] = _findings(runs)
     from .significance import significance
 
-    out["significance"] = significance(runs)
+    out["significance"] = significance(runs, PAPER_TABLES)
     out["elapsed_s"] = time.perf_counter() - t0
     return out
 

@@ -71,10 +71,8 @@ def _config_medians(runs, configs, protocol, steps, key):
     return {c: float(np.median(v)) for c, v in vals.items()}
 
 
-def _paper_ratio(table, col):
-    from .experiments import PAPER_TABLES
-
-    rows = PAPER_TABLES[table]["rows"]
+def _paper_ratio(paper_tables, table, col):
+    rows = paper_tables[table]["rows"]
     par, np_ = (0.5 * sum(rows["Par."][col]), 0.5 * sum(rows["NP"][col]))
     return np_ / par
 
@@ -92,12 +90,14 @@ def _permutation_p(a, b):
     return hits / total
 
 
-def significance(runs, *, level: float = SIGNIFICANCE_LEVEL) -> list[dict]:
+def significance(runs, paper_tables, *, level: float = SIGNIFICANCE_LEVEL) -> list[dict]:
     """Par. against NP for every marked (and unmarked) column of the paper's tables, configurations as units.
 
     Parameters
     ----------
     runs : sequence of ExperimentRun or their dicts
+    paper_tables : dict
+        The paper's tables (:data:`.experiments.PAPER_TABLES`), for its effects.
     level : float
         ``1 - level`` is the confidence of the effect's interval and
         ``level`` the permutation test's threshold (default 0.05).
@@ -123,7 +123,7 @@ def significance(runs, *, level: float = SIGNIFICANCE_LEVEL) -> list[dict]:
         a = _config_medians(runs, _PARALLEL, proto, steps, key)
         b = _config_medians(runs, _NON_PARALLEL, proto, steps, key)
         row = {"table": table, "column": column, "metric": key, "paper_marked": marked,
-               "paper_direction": direction, "paper_ratio": _paper_ratio(table, col), "n_par": len(a),
+               "paper_direction": direction, "paper_ratio": _paper_ratio(paper_tables, table, col), "n_par": len(a),
                "n_np": len(b), "medians": {**a, **b}, "ratio": math.nan, "ratio_interval": (math.nan, math.nan),
                "p": math.nan, "sim_direction": None, "outcome": "not tested" if marked else None,
                "size_consistent": None}
