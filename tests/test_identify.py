@@ -280,11 +280,14 @@ from modboat_verify.identification.identify import ar1_noise, fit_thrust, simula
 from modboat_verify.identification.logs import MocapLog as _Log  # noqa: E402
 
 
-def _coverage(motion, rho, draws, noise="ar", seed=0):
-    """Fraction of 95 % intervals holding the simulator's true drag, AR(1) tracker noise of lag-one correlation rho."""
+def _coverage(motion, rho, draws, noise="ar", seed=0, seconds=6.0):
+    """Fraction of 95 % intervals holding the simulator's true drag, AR(1) tracker noise of lag-one correlation rho.
+
+    The noise-free coast is simulated once; each draw adds OptiTrack-sized AR(1) noise (0.5 mm, 0.005 rad).
+    """
     lat = Lattice.from_file("parallel-2")
     truth = _truth(lat, Plant())[motion]
-    clean = simulate_impulse(lat, motion=motion, mocap=MotionCapture.ideal(), seconds=6.0)
+    clean = simulate_impulse(lat, motion=motion, mocap=MotionCapture.ideal(), seconds=seconds)
     rng = np.random.default_rng(seed)
     n, hits = clean.t.size, 0
     for _ in range(draws):
@@ -305,7 +308,8 @@ def test_intervals_stay_honest_under_strongly_correlated_noise():
 @pytest.mark.parametrize("motion", ["surge", "yaw"])
 @pytest.mark.parametrize("rho", [0.0, 0.5, 0.9])
 def test_interval_coverage_over_ar1_noise(motion, rho):
-    assert _coverage(motion, rho, 200, seed=100 + int(10 * rho)) >= 0.90
+    # 200 draws: an honest 95 % interval falls below 90 % with probability below 1e-3 (binomial)
+    assert _coverage(motion, rho, 200, seed=100 + int(10 * rho), seconds=10.0) >= 0.90
 
 
 def test_ar1_noise_has_the_asked_correlation_and_spread():

@@ -51,7 +51,7 @@ def register(subparsers) -> None:
     d.add_argument("--confidence", type=float, default=0.95, help="interval confidence (default 0.95)")
     d.add_argument("--noise", choices=("ar", "white"), default="ar",
                    help="tracker noise model of the interval: ar (default; serially correlated, AR(p) fitted with the "
-                        "curve, Newey-West covariance) or white (independent samples; too narrow on real tracking)")
+                        "curve by generalised least squares) or white (independent samples; too narrow on real tracking)")
     d.add_argument("--min-decay", type=float, default=0.2,
                    help="the speed must fall by this fraction of its peak in the coast (default 0.2)")
     d.add_argument("--json", action="store_true")
@@ -187,9 +187,11 @@ def run_drag(args) -> int:
     nm = fit.noise_model
     if nm.get("method") == "ar":
         ar = ", ".join(f"{v:.3f}" for v in nm["ar"]) or "none (white)"
-        print(f"  noise: AR({len(nm['ar'])}) coefficients {ar}; Newey-West over {nm['bandwidth']} lags, "
-              f"{nm['effective_dof']} effective degrees of freedom; a white-noise interval would say std "
-              f"{nm['white_std']:.3g} {u} ({fit.std / nm['white_std']:.2f}x narrower)" if nm["white_std"] > 0 else "")
+        line = (f"  noise: AR({len(nm['ar'])}) coefficients {ar}, fitted with the curve; t at "
+                f"{nm['effective_dof']} effective degrees of freedom")
+        if math.isfinite(nm["white_std"]) and nm["white_std"] > 0:
+            line += f"; a white-noise fit would say std {nm['white_std']:.3g} {u} ({fit.std / nm['white_std']:.2f}x)"
+        print(line)
     else:
         print("  noise: white (independent samples); too narrow if the tracker's noise is correlated")
     if fit.per_log:

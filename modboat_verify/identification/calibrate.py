@@ -74,7 +74,7 @@ def calibrated_plant(params: dict | None = None) -> Plant:
     p = dict(CALIBRATED if params is None else params)
     missing = [k for k in _NAMES if k not in p]
     if missing:
-        raise ValueError(f"params={params!r} lacks {', '.join(missing)}")
+        raise ValueError(f"params={show_value(params)} lacks {', '.join(missing)}")
     return _plant_of(p)
 
 

@@ -67,8 +67,9 @@ class DragFit:
         ``C_L`` (kg/m) for surge, ``C_R`` (kg m^2) for yaw.
     std : float
         Standard error (same unit), honest under serially correlated tracker
-        noise: the AR(p) noise model fitted with the curve, then a
-        Newey-West covariance of the whitened residuals (``noise_model``).
+        noise: the AR(p) noise model fitted with the curve (generalised
+        least squares), the covariance of the whitened problem
+        (``noise_model``).
     interval : (float, float)
         ``value -+ t * std`` at ``confidence``.
     confidence : float
@@ -84,7 +85,7 @@ class DragFit:
         The mass (kg) or inertia (kg m^2) the fit assumed.
     noise_model : dict
         ``method`` (``"ar"`` or ``"white"``), ``ar`` (the fitted AR
-        coefficients, lag 1 first), ``bandwidth`` (Newey-West lags) and
+        coefficients, lag 1 first), ``effective_dof`` (of the t quantile) and
         ``white_std`` (what the white-noise covariance would have said).
     per_log : list of dict
         With two logs or more: each log fitted alone (``value``, ``std``,
@@ -240,6 +241,7 @@ def _window(log, s, start_s, end_s, motion="surge", min_decay=0.2):
 def _ar_coefficients(series, max_order=_MAX_AR_ORDER):
     """AR(p) coefficients of the residuals (pooled over logs, least squares), p by BIC in 0..max_order."""
     best = (math.inf, np.zeros(0))
+    best_n = [0]
     for p in range(0, max_order + 1):
         rows, ys = [], []
         for r in series:
@@ -260,7 +262,12 @@ def _ar_coefficients(series, max_order=_MAX_AR_ORDER):
         bic = y.size * math.log(s2) + p * math.log(y.size)
         if bic < best[0]:
             best = (bic, phi)
+            best_n[0] = y.size
     phi = best[1]
+    if phi.size == 1 and best_n[0]:
+        # Kendall's first-order bias of the least-squares lag-one coefficient, -(1 + 3 rho) / n: near 1 a small
+        # underestimate of rho is a large underestimate of the long-run variance, 1 / (1 - rho)^2
+        phi = phi + (1.0 + 3.0 * phi) / best_n[0]
     # keep the filter stationary (all roots outside the unit circle): shrink towards white if it is not
     for _ in range(50):
         if phi.size == 0 or np.all(np.abs(np.roots(np.r_[1.0, -phi])) < 0.999):
@@ -277,21 +284,6 @@ def _whiten(r, phi):
     for k in range(1, p + 1):
         out -= phi[k - 1] * r[p - k: r.size - k]
     return out
-
-
-def _newey_west(scores, lags):
-    """``sum_l w_l (G_l + G_l^T)``, Bartlett weights, each log's scores (rows) summed within the log."""
-    k = scores[0].shape[1]
-    s = np.zeros((k, k))
-    for g in scores:
-        s += g.T @ g
-        for lag in range(1, lags + 1):
-            if lag >= g.shape[0]:
-                break
-            w = 1.0 - lag / (lags + 1.0)
-            gl = g[lag:].T @ g[:-lag]
-            s += w * (gl + gl.T)
-    return s
 
 
 def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
@@ -327,6 +319,12 @@ def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
 
     phi = np.zeros(0)
     sol = solve(phi, x0)
+    white_std = math.nan  # what the white-noise covariance of the first (unweighted) fit says, for comparison
+    if sol.success and np.all(np.isfinite(sol.jac)) and sol.fun.size > sol.x.size:
+        jw = sol.jac.T @ sol.jac
+        if np.linalg.matrix_rank(jw) == sol.x.size:
+            v = float(sol.fun @ sol.fun) / (sol.fun.size - sol.x.size) * float(np.linalg.inv(jw)[0, 0])
+            white_std = math.exp(sol.x[0]) * math.sqrt(max(v, 0.0))
     if noise == "ar":
         for _ in range(3):  # Cochrane-Orcutt: the noise model from the residuals, then the curve under it
             new = _ar_coefficients(raw(sol.x))
@@ -351,30 +349,21 @@ def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
     if np.linalg.matrix_rank(jtj) < k:
         raise DataError("the drag fit is degenerate (the data do not determine C and the initial speeds); "
                         "no estimate")
-    bread = np.linalg.inv(jtj)
     u = sol.fun
     s2 = float(u @ u) / dof
-    white_cov = s2 * bread
-    lags = 0
-    if noise == "ar":
-        # Newey-West on the whitened scores mops up what the AR(p) model leaves (misspecified noise)
-        bounds = np.cumsum([0] + [sz - phi.size for sz in sizes])
-        scores = [jac[a:b] * u[a:b, None] for a, b in zip(bounds[:-1], bounds[1:])]
-        # the Newey-West (1994) rule, and at least the AR model's memory (a small error in a lag-one
-        # coefficient near 1 leaves correlation that decays as slowly as the noise itself)
-        memory = 0 if phi.size == 0 else int(math.ceil(2.0 / max(1.0 - min(float(np.sum(phi)), 0.99), 0.01)))
-        lags = max(int(math.floor(4.0 * (max(sizes) / 100.0) ** (2.0 / 9.0))), memory)
-        cov = bread @ _newey_west(scores, lags) @ bread * (m / dof)
-    else:
-        cov = white_cov
+    # GLS: with the AR(p) model fitted with the curve the whitened residuals are white, so the covariance is
+    # s^2 (J~^T J~)^-1 of the whitened problem.  (A Newey-West covariance of the whitened scores was tried
+    # and dropped: the fitted scores sum to zero, and with the curve's smooth Jacobian that biases it low by
+    # about its bandwidth over the sample count, while its noise gives the t statistic heavy tails.)
+    cov = s2 * np.linalg.inv(jtj)
     c = math.exp(sol.x[0])
     var = float(cov[0, 0])
     std = c * math.sqrt(var) if var > 0 else 0.0
-    white_std = c * math.sqrt(max(float(white_cov[0, 0]), 0.0))
-    # Student's t at the effective degrees of freedom: correlated samples carry less information about the
-    # noise level than their number says (n (1 - r) / (1 + r), r the AR model's total lag coefficient)
+    # Student's t at the effective degrees of freedom of the variance estimate: with AR noise the long-run
+    # variance scales as 1 / (1 - r)^2, r the AR model's total lag coefficient, and r is estimated with a
+    # variance of about (1 - r^2) / n, so var(ln std) ~ (1 + r) / ((1 - r) n) = 1 / (2 nu)
     r_sum = min(max(float(np.sum(phi)), 0.0), 0.99)
-    dof_eff = max(1, min(dof, int(m * (1.0 - r_sum) / (1.0 + r_sum)) - k))
+    dof_eff = dof if phi.size == 0 else max(1, min(dof, int(m * (1.0 - r_sum) / (2.0 * (1.0 + r_sum)))))
     q = float(stats.t.ppf(0.5 + confidence / 2.0, dof_eff))
     interval = (c - q * std, c + q * std)
     if not (math.isfinite(std) and std > 0 and all(math.isfinite(v) for v in interval)):
@@ -389,8 +378,8 @@ def _fit_logs(taus, ys, mass, guesses, confidence, noise, labels, vu):
                             f"{g[3]:.4g} {vu} at the start of the coast; the log does not follow a drag coast")
     return {"value": c, "std": std, "interval": interval, "dof": dof, "samples": n, "x": sol.x,
             "residual_rms": math.sqrt(float(r_raw @ r_raw) / n), "initial_speeds": v0s,
-            "noise_model": {"method": noise, "ar": [float(v) for v in phi], "bandwidth": lags,
-                            "effective_dof": dof_eff, "white_std": white_std}}
+            "noise_model": {"method": noise, "ar": [float(v) for v in phi], "effective_dof": dof_eff,
+                            "white_std": white_std}}
 
 
 def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: str = "auto",
@@ -416,8 +405,9 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
     noise : {"ar", "white"}
         ``ar`` (default): the tracker noise is serially correlated; an AR(p)
         model (p <= 5 by BIC) is fitted with the curve (iterated generalised
-        least squares) and the covariance is Newey-West on the whitened
-        residuals.  ``white``: independent noise (the Jacobian covariance
+        least squares), the covariance is that of the whitened problem and
+        the quantile Student's t at the effective degrees of freedom
+        ``n (1 - r) / (2 (1 + r))``, ``r`` the sum of the AR coefficients.  ``white``: independent noise (the Jacobian covariance
         ``s^2 (J^T J)^-1``); its intervals are too narrow when the noise is
         correlated.
     min_decay : float in (0, 1)
@@ -580,7 +570,7 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     pl = plant if plant is not None else Plant.ideal()
     mc = mocap if mocap is not None else MotionCapture.optitrack()
     if motion not in MOTIONS:
-        raise ValueError(f"motion={motion!r} is unknown; choose surge or yaw")
+        raise ValueError(f"motion={show_value(motion)} is unknown; choose surge or yaw")
     speed = (0.1 if motion == "surge" else 0.6) if speed is None else _num("speed", speed, lo=0.0, lo_open=True)
     pulse_s = _num("pulse_s", pulse_s, lo=0.0, lo_open=True, hi=10.0)
     seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
@@ -690,7 +680,7 @@ def gammas_from_alphas(alphas) -> tuple[float, ...]:
     """
     a = [float(v) for v in alphas]
     if not a or any(not math.isfinite(v) or v <= 0 for v in a):
-        raise ValueError(f"alphas={alphas!r} must be positive and finite")
+        raise ValueError(f"alphas={show_value(alphas)} must be positive and finite")
     return tuple([1.0] + [a[k - 1] / a[k] for k in range(1, len(a))])
 
 
@@ -741,20 +731,20 @@ def fit_alpha(table: ThrustTable, *, amplitude_range: Iterable[float] | None = N
     [1.0, 0.72, 0.67]
     """
     if not isinstance(table, ThrustTable):
-        raise ValueError(f"table={table!r} must be a ThrustTable (read_thrust_csv)")
+        raise ValueError(f"table={show_value(table)} must be a ThrustTable (read_thrust_csv)")
     confidence = _num("confidence", confidence, lo=0.0, lo_open=True)
     if confidence >= 1.0:
-        raise ValueError(f"confidence={confidence!r} must be in (0, 1)")
+        raise ValueError(f"confidence={show_value(confidence)} must be in (0, 1)")
     if isinstance(resamples, bool) or not isinstance(resamples, (int, np.integer)) or not 100 <= resamples <= 100000:
-        raise ValueError(f"resamples={resamples!r} must be an integer in [100, 100000]")
+        raise ValueError(f"resamples={show_value(resamples)} must be an integer in [100, 100000]")
     case, amp, thr = table.case, table.amplitude, table.thrust
     if amplitude_range is not None:
         try:
             lo, hi = (float(v) for v in amplitude_range)
         except (TypeError, ValueError):
-            raise ValueError(f"amplitude_range={amplitude_range!r} must be (low, high) in rad") from None
+            raise ValueError(f"amplitude_range={show_value(amplitude_range)} must be (low, high) in rad") from None
         if not (math.isfinite(lo) and math.isfinite(hi) and lo < hi):
-            raise ValueError(f"amplitude_range={amplitude_range!r} must be finite with low < high (rad)")
+            raise ValueError(f"amplitude_range={show_value(amplitude_range)} must be finite with low < high (rad)")
         keep = (amp >= lo) & (amp <= hi)
         case, amp, thr = case[keep], amp[keep], thr[keep]
     ks = sorted(int(k) for k in np.unique(case) if k > 0)
@@ -804,7 +794,7 @@ def synthetic_thrust_stand(alpha=(1.0, 0.72, 0.67), *, slope_n_per_rad: float = 
     """
     a = [float(v) for v in alpha]
     if not a or any(not math.isfinite(v) or v <= 0 for v in a):
-        raise ValueError(f"alpha={alpha!r} must be positive and finite")
+        raise ValueError(f"alpha={show_value(alpha)} must be positive and finite")
     amps = np.arange(1.0, 2.76, 0.25) if amplitudes is None else np.asarray(amplitudes, dtype=float)
     rng = np.random.default_rng(seed)
     case, amp, thr = [], [], []

@@ -42,6 +42,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import show_value
 from ..model.allocation import DragCoefficients, drag_coefficients
 from ..model.controller import CollectiveController, Setpoint
 from ..model.design import TailDesign, wrap_angle
@@ -123,7 +124,7 @@ ROW_ORDER = ("2", "3", "4", "5", "Par.", "NP", "Square", "Tetr.", "P", "U", "L")
 # ---------------------------------------------------------------------- runs
 def _check_protocol(protocol):
     if protocol not in PROTOCOLS:
-        raise ValueError(f"protocol={protocol!r} is unknown; choose one of {', '.join(PROTOCOLS)}")
+        raise ValueError(f"protocol={show_value(protocol)} is unknown; choose one of {', '.join(PROTOCOLS)}")
     return protocol
 
 
@@ -141,7 +142,7 @@ def protocol_setpoints(protocol: str, step: float, *, turn_at_s: float = TURN_AT
     """
     _check_protocol(protocol)
     if isinstance(step, bool) or not isinstance(step, (int, float)) or not math.isfinite(step) or step == 0:
-        raise ValueError(f"step={step!r} must be a finite non-zero number (m/s or rad)")
+        raise ValueError(f"step={show_value(step)} must be a finite non-zero number (m/s or rad)")
     step = float(step)
     if protocol == "velocity-step":
         return setpoint_schedule([(0.0, Setpoint(step, None))])
@@ -359,13 +360,13 @@ def run_experiments(
     (0.12, 1.29)
     """
     if isinstance(repeats, bool) or not isinstance(repeats, int) or not 1 <= repeats <= 100:
-        raise ValueError(f"repeats={repeats!r} must be an integer in [1, 100]")
+        raise ValueError(f"repeats={show_value(repeats)} must be an integer in [1, 100]")
     if isinstance(seed, bool) or not isinstance(seed, int) or seed < 0:
-        raise ValueError(f"seed={seed!r} must be a non-negative integer")
+        raise ValueError(f"seed={show_value(seed)} must be a non-negative integer")
     configs = tuple(configs)
     for c in configs:
         if c not in PAPER_CONFIGS:
-            raise ValueError(f"config {c!r} is not one of the paper's experiment configurations {PAPER_CONFIGS}")
+            raise ValueError(f"config {show_value(c)} is not one of the paper's experiment configurations {PAPER_CONFIGS}")
     from .variation import TankVariation
 
     base_plant = plant if plant is not None else Plant.tank()

@@ -7,6 +7,8 @@ import math
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import show_value
+
 __all__ = ['rise_time', 'settle_time', 'rms_after', 'iqr']
 
 
@@ -68,10 +70,10 @@ def rise_time(t: ArrayLike, y: ArrayLike, y_start: float, y_final: float, *, lo:
     """
     t, y = _series(t, y)
     if not (0.0 <= lo < hi <= 1.0):
-        raise ValueError(f"lo={lo!r}, hi={hi!r} must satisfy 0 <= lo < hi <= 1")
+        raise ValueError(f"lo={show_value(lo)}, hi={show_value(hi)} must satisfy 0 <= lo < hi <= 1")
     step = float(y_final) - float(y_start)
     if step == 0.0 or not math.isfinite(step):
-        raise ValueError(f"y_start={y_start!r} and y_final={y_final!r} must differ by a finite step")
+        raise ValueError(f"y_start={show_value(y_start)} and y_final={show_value(y_final)} must differ by a finite step")
     keep = t >= t_from
     t, y = t[keep], y[keep]
     rising = step > 0
@@ -93,10 +95,10 @@ def settle_time(t, y, y_start: float, y_final: float, *, fraction: float = 0.9, 
     """
     t, y = _series(t, y)
     if not 0.0 < fraction <= 1.0:
-        raise ValueError(f"fraction={fraction!r} must be in (0, 1]")
+        raise ValueError(f"fraction={show_value(fraction)} must be in (0, 1]")
     step = float(y_final) - float(y_start)
     if step == 0.0:
-        raise ValueError(f"y_start={y_start!r} and y_final={y_final!r} must differ")
+        raise ValueError(f"y_start={show_value(y_start)} and y_final={show_value(y_final)} must differ")
     keep = t >= t_from
     return _first_crossing(t[keep], y[keep], y_start + fraction * step, step > 0)
 

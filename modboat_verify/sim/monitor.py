@@ -36,6 +36,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import show_value
 from ..kernel.clearance import _check_design, _check_margin, signed_clearance
 from ..model.lattice import Lattice
 
@@ -133,9 +134,9 @@ class ContactMonitor:
     def __init__(self, lattice: Lattice, design: TailDesign | None = None, *, margin: float = 0.0,
                  refine_levels: int = 6) -> None:
         if not isinstance(lattice, Lattice):
-            raise ValueError(f"lattice={lattice!r} must be a Lattice")
+            raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
         if isinstance(refine_levels, bool) or not isinstance(refine_levels, int) or not 0 <= refine_levels <= 30:
-            raise ValueError(f"refine_levels={refine_levels!r} must be an integer in [0, 30]")
+            raise ValueError(f"refine_levels={show_value(refine_levels)} must be an integer in [0, 30]")
         self.lattice = lattice
         self.design = _check_design(design)
         self.margin = _check_margin(margin)
@@ -191,7 +192,7 @@ class ContactMonitor:
         if t.size > 1 and not np.all(np.diff(t) > 0):
             raise ValueError("sample times t must increase strictly")
         if t.size and t[0] < self._last_t:
-            raise ValueError(f"t[0]={t[0]!r} s is before the last observed sample {self._last_t!r} s")
+            raise ValueError(f"t[0]={show_value(t[0])} s is before the last observed sample {show_value(self._last_t)} s")
         return t, phi
 
     def observe(self, t: ArrayLike, phi: ArrayLike, *, rates: ArrayLike | None = None,

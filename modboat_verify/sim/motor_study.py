@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 
+from ..errors import show_value
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 from .experiments import DEFAULT_SECONDS, PROTOCOLS, run_protocol
@@ -46,7 +47,7 @@ class MotorCase:
 
     def __post_init__(self):
         if self.plant_motors not in PLANT_MOTORS:
-            raise ValueError(f"plant_motors={self.plant_motors!r} is unknown; choose one of {list(PLANT_MOTORS)}")
+            raise ValueError(f"plant_motors={show_value(self.plant_motors)} is unknown; choose one of {list(PLANT_MOTORS)}")
 
 
 #: The cases docs/sim.md reports: the baseline (motors that slew together, as the guard assumes), motors

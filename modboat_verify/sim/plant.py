@@ -125,11 +125,11 @@ class Plant:
         object.__setattr__(self, "yaw_drag_scale",
                            _num("yaw_drag_scale", self.yaw_drag_scale, lo=0.0, lo_open=True, hi=1000.0))
         if not isinstance(self.name, str) or len(self.name) > 200:
-            raise ValueError(f"name={self.name!r} must be a string of at most 200 characters")
+            raise ValueError(f"name={show_value(self.name)} must be a string of at most 200 characters")
         if self.motors is not None and self.motors not in PLANT_MOTORS:
-            raise ValueError(f"motors={self.motors!r} is unknown; choose one of {', '.join(PLANT_MOTORS)} or None")
+            raise ValueError(f"motors={show_value(self.motors)} is unknown; choose one of {', '.join(PLANT_MOTORS)} or None")
         if self.wake not in WAKE_MODELS:
-            raise ValueError(f"wake={self.wake!r} is unknown; choose one of {', '.join(WAKE_MODELS)}")
+            raise ValueError(f"wake={show_value(self.wake)} is unknown; choose one of {', '.join(WAKE_MODELS)}")
 
     @classmethod
     def ideal(cls) -> "Plant":
@@ -151,7 +151,7 @@ class Plant:
     def drag(self, lattice: Lattice, design: TailDesign) -> tuple[float, float, float]:
         """True ``(C_L kg/m, C_R kg m^2, C_S kg/m)`` of a configuration."""
         if not isinstance(design, TailDesign):
-            raise ValueError(f"design={design!r} must be a TailDesign")
+            raise ValueError(f"design={show_value(design)} must be a TailDesign")
         proj = drag_coefficients(lattice, design)
         c_l = self.c_l if self.c_l is not None else proj.c_l
         c_r = self.c_r if self.c_r is not None else proj.c_r
@@ -227,10 +227,10 @@ class Tank:
         try:
             sx, sy = self.start_m
         except (TypeError, ValueError):
-            raise ValueError(f"start_m={self.start_m!r} must be (x, y) in m") from None
+            raise ValueError(f"start_m={show_value(self.start_m)} must be (x, y) in m") from None
         sx, sy = _num("start_m[0]", sx), _num("start_m[1]", sy)
         if not (0 < sx < self.width_m and 0 < sy < self.length_m):
-            raise ValueError(f"start_m={(sx, sy)!r} must lie inside the tank [0, {self.width_m}] x [0, {self.length_m}] m")
+            raise ValueError(f"start_m={show_value((sx, sy))} must lie inside the tank [0, {self.width_m}] x [0, {self.length_m}] m")
         object.__setattr__(self, "start_m", (sx, sy))
         object.__setattr__(self, "start_yaw_rad", _num("start_yaw_rad", self.start_yaw_rad))
 

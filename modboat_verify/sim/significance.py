@@ -37,6 +37,8 @@ import math
 
 import numpy as np
 
+from ..errors import show_value
+
 __all__ = ["PAPER_MARKS", "SIGNIFICANCE_LEVEL", "OUTCOMES", "significance", "format_significance"]
 
 SIGNIFICANCE_LEVEL = 0.05
@@ -117,7 +119,7 @@ def significance(runs, paper_tables, *, level: float = SIGNIFICANCE_LEVEL) -> li
     from scipy import stats
 
     if not 0.0 < level < 1.0:
-        raise ValueError(f"level={level!r} must be in (0, 1)")
+        raise ValueError(f"level={show_value(level)} must be in (0, 1)")
     out = []
     for table, column, proto, steps, key, marked, direction, col in PAPER_MARKS:
         a = _config_medians(runs, _PARALLEL, proto, steps, key)

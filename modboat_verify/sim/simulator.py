@@ -88,6 +88,7 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import ArrayLike
 
+from ..errors import show_value
 from ..model.command import CycleCommand
 from ..model.controller import CollectiveController, Observation, Setpoint
 from ..model.design import TailDesign, wrap_angle
@@ -154,10 +155,10 @@ def setpoint_schedule(steps: Sequence) -> Callable[[float], Setpoint]:
     times = []
     for i, it in enumerate(items):
         if not (isinstance(it, (tuple, list)) and len(it) == 2 and isinstance(it[1], Setpoint)):
-            raise ValueError(f"steps[{i}]={it!r} must be (t_start_s, Setpoint)")
+            raise ValueError(f"steps[{i}]={show_value(it)} must be (t_start_s, Setpoint)")
         times.append(_num(f"steps[{i}].t_start_s", it[0]))
     if any(b < a for a, b in zip(times, times[1:])):
-        raise ValueError(f"step times {times!r} s must be non-decreasing")
+        raise ValueError(f"step times {show_value(times)} s must be non-decreasing")
     sps = [it[1] for it in items]
 
     def at(t: float) -> Setpoint:
@@ -248,48 +249,48 @@ class Simulator:
         monitor: bool = True,
     ) -> None:
         if not isinstance(lattice, Lattice):
-            raise ValueError(f"lattice={lattice!r} must be a Lattice")
+            raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
         self.lattice = lattice.check_controllable()
         if design is not None and not isinstance(design, TailDesign):
-            raise ValueError(f"design={design!r} must be a TailDesign")
+            raise ValueError(f"design={show_value(design)} must be a TailDesign")
         self.design = design if design is not None else TailDesign.modboat()
         if controller is not None and not isinstance(controller, CollectiveController):
-            raise ValueError(f"controller={controller!r} must be a CollectiveController")
+            raise ValueError(f"controller={show_value(controller)} must be a CollectiveController")
         self.controller = controller if controller is not None else CollectiveController(lattice, self.design)
         if transition not in _TRANSITIONS:
-            raise ValueError(f"transition={transition!r} is unknown; choose one of {', '.join(_TRANSITIONS)}")
+            raise ValueError(f"transition={show_value(transition)} is unknown; choose one of {', '.join(_TRANSITIONS)}")
         self.margin = _num("margin", margin, lo=0.0)
         if guard_mode not in ("reject", "repair"):
-            raise ValueError(f"guard_mode={guard_mode!r} is unknown; choose 'reject' or 'repair'")
+            raise ValueError(f"guard_mode={show_value(guard_mode)} is unknown; choose 'reject' or 'repair'")
         self.guard = guard if guard is not None else _default_guard(lattice, self.design, self.margin, transition,
                                                                     guard_mode)
         if not callable(getattr(self.guard, "check", None)):
-            raise ValueError(f"guard={self.guard!r} must have a check(command) method")
+            raise ValueError(f"guard={show_value(self.guard)} must have a check(command) method")
         self.transition = getattr(self.guard, "transition", transition)
         if self.transition not in _TRANSITIONS:
-            raise ValueError(f"the guard's transition={self.transition!r} is not a known motor model")
+            raise ValueError(f"the guard's transition={show_value(self.transition)} is not a known motor model")
         self.plant = plant if plant is not None else Plant.ideal()
         self.motors = (self.plant.motors if isinstance(self.plant, Plant) and self.plant.motors is not None
                        else _PLANT_OF_GUARD[self.transition])
         self.mocap = mocap if mocap is not None else MotionCapture.ideal()
         if not isinstance(self.plant, Plant):
-            raise ValueError(f"plant={plant!r} must be a Plant")
+            raise ValueError(f"plant={show_value(plant)} must be a Plant")
         if not isinstance(self.mocap, MotionCapture):
-            raise ValueError(f"mocap={mocap!r} must be a MotionCapture")
+            raise ValueError(f"mocap={show_value(mocap)} must be a MotionCapture")
         if tank is not None and not isinstance(tank, Tank):
-            raise ValueError(f"tank={tank!r} must be a Tank")
+            raise ValueError(f"tank={show_value(tank)} must be a Tank")
         self.tank = tank
         self.dt = _num("dt", dt, lo=0.0, lo_open=True)
         if self.dt > 0.1:
-            raise ValueError(f"dt={self.dt!r} s is too coarse; use <= 0.1 s")
+            raise ValueError(f"dt={show_value(self.dt)} s is too coarse; use <= 0.1 s")
         ratio = 1.0 / (self.mocap.rate_hz * self.dt)
         if ratio < 1.0 - 1e-9 or abs(ratio - round(ratio)) > 1e-6:
             raise ValueError(
-                f"mocap rate_hz={self.mocap.rate_hz!r} and dt={self.dt!r} s: the tracker period must be a whole number of steps"
+                f"mocap rate_hz={show_value(self.mocap.rate_hz)} and dt={show_value(self.dt)} s: the tracker period must be a whole number of steps"
             )
         self._mocap_every = int(round(ratio))
         if isinstance(seed, bool) or not isinstance(seed, (int, np.integer)) or seed < 0:
-            raise ValueError(f"seed={seed!r} must be a non-negative integer")
+            raise ValueError(f"seed={show_value(seed)} must be a non-negative integer")
         self.seed = int(seed)
         self.use_monitor = bool(monitor)
         c_l, c_r, c_s = self.plant.drag(lattice, self.design)
@@ -376,7 +377,7 @@ class Simulator:
         elif callable(setpoints):
             schedule = setpoints
         else:
-            raise ValueError(f"setpoints={setpoints!r} must be a Setpoint or a function of time returning one")
+            raise ValueError(f"setpoints={show_value(setpoints)} must be a Setpoint or a function of time returning one")
 
         rng = np.random.default_rng(self.seed)
         lat, d, dt = self.lattice, self.design, self.dt
@@ -396,7 +397,7 @@ class Simulator:
         if initial_offset is not None:
             off = np.asarray(initial_offset, dtype=float)
             if off.shape != (6,) or not np.all(np.isfinite(off)):
-                raise ValueError(f"initial_offset={initial_offset!r} must be 6 finite numbers (x, y, yaw, vx, vy, omega)")
+                raise ValueError(f"initial_offset={show_value(initial_offset)} must be 6 finite numbers (x, y, yaw, vx, vy, omega)")
             s = s + off
         t = 0.0
         n_total = int(math.floor(seconds / dt + 1e-9))
@@ -424,7 +425,7 @@ class Simulator:
         while step < n_total:
             sp = schedule(t)
             if not isinstance(sp, Setpoint):
-                raise ValueError(f"setpoints({t!r}) returned {sp!r}; expected a Setpoint")
+                raise ValueError(f"setpoints({show_value(t)}) returned {show_value(sp)}; expected a Setpoint")
             obs = Observation(float(last_obs[3]), float(last_obs[2]), float(last_obs[5]), t)
             proposed = self.controller.step(obs, sp)
             dec = self.guard.check(proposed)

@@ -25,6 +25,7 @@ from __future__ import annotations
 
 import math
 
+from ..errors import show_value
 from ..testing.campaign import (
     Invalid,
     Target,
@@ -75,7 +76,7 @@ class ClosedLoopTarget(Target):
 
     def _design(self, i):
         if not isinstance(i, int) or not 0 <= i < len(DESIGN_POOL):
-            raise Invalid(f"design index {i!r} is not in the pool")
+            raise Invalid(f"design index {show_value(i)} is not in the pool")
         d = self._designs.get(i)
         if d is None:
             d = self.ctx.design.replace(**DESIGN_POOL[i][1]) if DESIGN_POOL[i][1] else self.ctx.design
@@ -116,7 +117,7 @@ class ClosedLoopTarget(Target):
             steps.sort(key=lambda s: s[0])
             seconds = float(example["seconds"])
             if not 0.0 < seconds <= 60.0:
-                raise Invalid(f"seconds={seconds!r} out of range")
+                raise Invalid(f"seconds={show_value(seconds)} out of range")
             seed = int(example["seed"])
             if seed < 0:
                 raise Invalid("negative seed")
@@ -140,7 +141,7 @@ class ClosedLoopTarget(Target):
             first = res.interventions[0]
             return Violation(
                 "guard-intervention",
-                f"the guard answered {first.verdict!r} to our controller's command at t = {first.time_s:.2f} s "
+                f"the guard answered {show_value(first.verdict)} to our controller's command at t = {first.time_s:.2f} s "
                 f"({len(res.interventions)} of {len(res.decisions)} cycles): {first.reason}",
                 float(len(res.interventions)), "cycles",
                 {"first": first.to_dict(), "design": DESIGN_POOL[example["design"]][0]},

@@ -14,6 +14,7 @@ import dataclasses
 
 import numpy as np
 
+from ..errors import show_value
 from .plant import Plant, _num
 
 __all__ = ["TankVariation"]
@@ -59,7 +60,7 @@ class TankVariation:
     def draw(self, plant: Plant, seed: int) -> tuple[Plant, tuple[float, ...]]:
         """This run's plant and start-state offset ``(x, y, yaw, vx, vy, omega)``, from ``seed``."""
         if not isinstance(plant, Plant):
-            raise ValueError(f"plant={plant!r} must be a Plant")
+            raise ValueError(f"plant={show_value(plant)} must be a Plant")
         rng = np.random.default_rng([int(seed), 0x7A4B])  # independent of the run's own noise stream
         off = (0.0, 0.0, self.yaw_rad * rng.standard_normal(), self.speed_m_s * rng.standard_normal(),
                self.speed_m_s * rng.standard_normal(), self.yaw_rate_rad_s * rng.standard_normal())
