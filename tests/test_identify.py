@@ -358,7 +358,7 @@ def test_a_short_or_flat_coast_is_refused_and_a_second_push_ends_the_window():
     extra = np.where(one.t > 4.3, 0.035 * (one.t - 4.3), 0.0)
     two = _Log(one.t, one.x, one.y + extra, one.yaw)
     f = fit_drag(two, lat, motion="surge")
-    assert f.windows[0][1] < 4.6 and f.interval[0] <= _truth(lat, Plant())["surge"] <= f.interval[1]
+    assert f.windows[0][1] < 4.3 and f.interval[0] <= _truth(lat, Plant())["surge"] <= f.interval[1]
 
 
 def test_messages_show_plain_numbers():

@@ -221,8 +221,8 @@ def _window(log, s, start_s, end_s, motion="surge", min_decay=0.2):
         rise = vh - np.minimum.accumulate(vh)
         tol = max(0.25 * peak, 1e-12)
         again = np.nonzero(rise > tol)[0]
-        if again.size:
-            i1 = j0 + int(again[0])
+        if again.size:  # the centred average rose: the new push began up to half its window earlier
+            i1 = max(i0 + 1, j0 + int(again[0]) - int(math.ceil(0.5 * _RISE_SMOOTH_S / dt)))
     if i1 - i0 < _MIN_WINDOW:
         lo, hi = t[min(i0, n - 1)], t[max(min(i1, n) - 1, 0)]
         raise DataError(f"{src}: the coast [{lo:.3f}, {hi:.3f}] s holds {max(i1 - i0, 0)} samples; at least "
@@ -431,7 +431,7 @@ def fit_drag(logs: MocapLog | Iterable[MocapLog], lattice: Lattice, *, motion: s
     --------
     >>> lat = Lattice.from_file("parallel-2")
     >>> fit = fit_drag(simulate_impulse(lat, seconds=6.0, seed=1), lat)
-    >>> fit.interval[0] < 2.48 < fit.interval[1]
+    >>> fit.interval[0] < 4.67 < fit.interval[1]  # the simulator's C_L of two boats abreast, kg/m
     True
     """
     from scipy import stats
@@ -561,8 +561,8 @@ def simulate_impulse(lattice: Lattice, *, design: TailDesign | None = None, plan
     Examples
     --------
     >>> log = simulate_impulse(Lattice.from_file("parallel-2"), seconds=5.0)
-    >>> round(float(log.t[-1]), 3)
-    6.0
+    >>> round(float(log.t[-1]), 3)  # 1 s at rest, a 0.3 s push, 5 s of coast
+    6.3
     """
     from ..sim.plant import _rk4_segment
 
