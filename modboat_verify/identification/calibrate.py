@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import math
 import time
+from collections.abc import Iterable
 
 import numpy as np
 
@@ -125,7 +126,7 @@ def _rms_log(rows) -> float:
     return float(np.sqrt(np.mean(np.square(v)))) if v else math.nan
 
 
-def check_split(train, held_out) -> tuple[tuple[str, ...], tuple[str, ...]]:
+def check_split(train: Iterable[str], held_out: Iterable[str]) -> tuple[tuple[str, ...], tuple[str, ...]]:
     """``(train, held_out)`` as tuples, checked: each a non-empty subset of the paper's rows, without repeats,
     and no row in both (a held-out row that was also fitted would report a fit, not a prediction).
 
