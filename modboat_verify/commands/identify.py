@@ -118,6 +118,8 @@ def register(subparsers) -> None:
                                                 "yaw, default 0.6)")
     i.add_argument("--seed", type=int, default=0)
     i.add_argument("--ideal", action="store_true", help="no tracker noise")
+    i.add_argument("--noise-rho", type=float, default=0.0, metavar="R",
+                   help="tracker noise AR(1) from frame to frame with lag-one correlation R in [0, 1) (default 0)")
     i.add_argument("--design", metavar="D")
     i.set_defaults(func=run_impulse)
 
@@ -186,9 +188,12 @@ def run_drag(args) -> int:
           f"{fit.residual_rms * (1000 if fit.motion == 'surge' else 1):.3g} {'mm' if fit.motion == 'surge' else 'rad'}")
     nm = fit.noise_model
     if nm.get("method") == "ar":
-        ar = ", ".join(f"{v:.3f}" for v in nm["ar"]) or "none (white)"
-        line = (f"  noise: AR({len(nm['ar'])}) coefficients {ar}, fitted with the curve; t at "
-                f"{nm['effective_dof']} effective degrees of freedom")
+        if nm["ar"]:
+            ar = ", ".join(f"{v:.3f}" for v in nm["ar"])
+            line = (f"  noise: AR({len(nm['ar'])}), coefficients {ar}, fitted with the curve; t at "
+                    f"{nm['effective_dof']} effective degrees of freedom")
+        else:
+            line = "  noise: no serial correlation found in the residuals (AR order 0 by BIC)"
         if math.isfinite(nm["white_std"]) and nm["white_std"] > 0:
             line += f"; a white-noise fit would say std {nm['white_std']:.3g} {u} ({fit.std / nm['white_std']:.2f}x)"
         print(line)
@@ -318,7 +323,7 @@ def run_impulse(args) -> int:
     plant = Plant.tank()
     mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
     log = simulate_impulse(lat, design=design, plant=plant, mocap=mocap, motion=args.motion, speed=args.speed,
-                           seconds=args.seconds, seed=args.seed)
+                           seconds=args.seconds, seed=args.seed, noise_rho=args.noise_rho)
     c_l, c_r, _ = plant.drag(lat, design)
     truth = f"C_L = {c_l:.6g} kg/m" if args.motion == "surge" else f"C_R = {c_r:.6g} kg m^2"
     write_mocap_csv(args.out, log.t, log.x, log.y, log.yaw,
