@@ -238,6 +238,8 @@ def capped_only(tmp_path):
     b = next(o for o in cj["obligations"] if o["id"] == "B")
     for case in ("uncapped", "uncapped_reverse"):
         b["details"].pop(case)
+    # the summary states no figure the trimmed B no longer backs (the checker re-derives each one)
+    cj["gamma_max"] = {k: v for k, v in cj["gamma_max"].items() if not k.startswith("uncapped")}
     for o in cj["obligations"]:
         if o["id"] not in ("B",):
             o["holds"] = False
