@@ -74,7 +74,8 @@ def register(subparsers) -> None:
     p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
                    help="motor model of the cycle-boundary jump (default synchronized)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
-                   help="import MODULE first (it may call modboat_verify.testing.fuzz.register_target); repeatable")
+                   help="import MODULE first (it may call modboat_verify.register_target, defined in "
+                        "modboat_verify.testing.campaign); repeatable")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     add_quiet(p)
     p.set_defaults(func=run_fuzz)
@@ -88,12 +89,19 @@ def register(subparsers) -> None:
         ),
     )
     r.add_argument("file", metavar="FILE")
-    r.add_argument("--plugin", action="append", default=[], metavar="MODULE", help="import MODULE first; repeatable")
+    r.add_argument("--plugin", action="append", default=[], metavar="MODULE",
+                   help="import MODULE first, the one that registers the counterexample's target (fuzz prints "
+                        "the replay command with it); repeatable")
     r.add_argument("--json", action="store_true", help="print the result as JSON on stdout")
     r.set_defaults(func=run_replay)
 
 
 def _import_plugins(mods) -> None:
+    """Import each ``--plugin`` module; the current directory is searched too, as ``python -m`` does."""
+    import os
+
+    if mods and os.getcwd() not in sys.path and "" not in sys.path:
+        sys.path.append(os.getcwd())  # after the installed packages: a local file never shadows one
     for m in mods:
         try:
             importlib.import_module(m)
@@ -134,7 +142,8 @@ def _format_cx(c: dict) -> str:
         f"  input: {json.dumps(c['input'], separators=(',', ':'))}",
     ]
     if c.get("file"):
-        lines.append(f"  replay: modboat-verify replay {c['file']}")
+        plugin = f"--plugin {c['plugin']} " if c.get("plugin") else ""
+        lines.append(f"  replay: modboat-verify replay {plugin}{c['file']}")
     return "\n".join(lines)
 
 

@@ -607,6 +607,21 @@ class ProofCheck:
         return "\n".join(lines)
 
 
+def _refuse_proof_as_certificate(cpath: Path) -> None:
+    """ProofError naming the certificate when ``cpath`` is a proof file (a zip, ``STEM.proof.npz``)."""
+    try:
+        with cpath.open("rb") as fh:
+            head = fh.read(4)
+    except OSError:
+        return  # the read below reports it
+    if head[:2] != b"PK" and not cpath.name.endswith(".npz"):
+        return
+    name = cpath.name
+    stem = name[:-len(".proof.npz")] if name.endswith(".proof.npz") else name.rsplit(".", 1)[0]
+    raise ProofError(f"{str(cpath)!r} is a proof file (.npz), not a certificate: pass the certificate "
+                     f"{str(cpath.with_name(stem + '.json'))!r}; its proof is found beside it (or give --proof)")
+
+
 def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.PathLike[str] | None = None,
                 design_file: str | os.PathLike[str] | None = None, n: int = CHECKER_N,
                 workers: int | None = None) -> ProofCheck:
@@ -640,6 +655,7 @@ def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.Pat
     cpath = Path(certificate_json)
     if not cpath.is_file():
         raise ProofError(f"certificate {str(cpath)!r} does not exist")
+    _refuse_proof_as_certificate(cpath)
     try:
         cert = json.loads(cpath.read_text(encoding="utf-8"))
     except (OSError, UnicodeDecodeError, ValueError, RecursionError) as exc:

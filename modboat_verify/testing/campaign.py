@@ -10,7 +10,7 @@ import numpy as np
 
 from ..model.design import TailDesign
 
-__all__ = ['COUNTEREXAMPLE_FORMAT', 'Violation', 'Invalid', 'Context', 'Target', 'register_target', 'target_names', 'PLUGIN_MODULES', 'ENTRY_POINT_GROUP']
+__all__ = ['COUNTEREXAMPLE_FORMAT', 'Violation', 'Invalid', 'Context', 'Target', 'register_target', 'target_names', 'target_module', 'PLUGIN_MODULES', 'ENTRY_POINT_GROUP']
 
 COUNTEREXAMPLE_FORMAT = "modboat-verify/counterexample-1"
 
@@ -185,6 +185,22 @@ def register_target(name: str, factory: Callable[[Context], Target], *, descript
     if not callable(factory):
         raise ValueError(f"factory={factory!r} must be callable: factory(ctx) -> Target")
     _REGISTRY[name] = (factory, description)
+
+
+def target_module(name: str) -> str | None:
+    """The importable module that defines target ``name``'s factory, when it lies outside this package.
+
+    ``None`` for the built-in targets, for factories defined in ``__main__``
+    and for unknown names.  A counterexample of such a target records it, so
+    that its replay command can import it (``--plugin MODULE``).
+    """
+    entry = _REGISTRY.get(name)
+    if entry is None:
+        return None
+    mod = getattr(entry[0], "__module__", None)
+    if not isinstance(mod, str) or not mod or mod == "__main__" or mod.split(".")[0] == "modboat_verify":
+        return None
+    return mod
 
 
 def _load_plugins() -> None:

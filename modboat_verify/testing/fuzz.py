@@ -71,12 +71,16 @@ from .campaign import (
     Target,
     Violation,
     _target_rng,
+    register_target,
+    target_module,
     target_names,
 )
 from .shrink import _canonical, decode_json, encode_json, shrink
 
 from . import targets as _targets  # noqa: F401  (registers the built-in targets)
 
+# register_target, Target, Violation, Context and Invalid are defined in .campaign; they are importable
+# from here too, the module that runs the campaigns (``modboat_verify.testing.fuzz.register_target``).
 __all__ = ['Counterexample', 'CampaignResult', 'ReplayResult', 'run_campaign', 'replay', 'load_counterexample']
 
 
@@ -113,6 +117,8 @@ class Counterexample:
                 "original_input": self.original,
                 "shrink_checks": self.shrink_checks,
                 "found_by": self.found_by,
+                # the module to import (--plugin) before replaying a target from outside the package
+                "plugin": target_module(self.target),
                 "context": self.context.to_dict(),
                 "file": self.path,
             }
@@ -527,7 +533,14 @@ def replay(path_or_record: str | Path | dict, *, hooks: dict | None = None) -> R
     name = rec["target"]
     names = target_names()
     if name not in names:
-        raise ModboatVerifyError(f"counterexample target={name!r} is not registered (known: {', '.join(names)})")
+        plugin = rec.get("plugin")
+        file = rec.get("file") if isinstance(path_or_record, dict) else str(path_or_record)
+        file = file if isinstance(file, str) and file else "FILE"
+        where = (f"; the module {plugin!r} defines it: import it first "
+                 f"(modboat-verify replay --plugin {plugin} {file})" if isinstance(plugin, str) and plugin else
+                 f"; import the module that registers it first (modboat-verify replay --plugin MODULE {file})")
+        raise ModboatVerifyError(f"counterexample target={name!r} is not registered (known: {', '.join(names)})"
+                                 + where)
     c = rec["context"]
     design = TailDesign.from_dict(c["design"], name=c.get("design_name", "replay"))
     ctx = Context(design=design, seed=int(rec.get("seed", c.get("seed", 0))), max_boats=int(c.get("max_boats", 6)),
