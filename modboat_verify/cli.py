@@ -79,10 +79,38 @@ def _stdout_gone() -> int:
     return EXIT_BROKEN_PIPE
 
 
+def _command_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.ArgumentParser:
+    """The (sub-)command parser that ``argv`` reaches: ``guard serve ...`` -> the parser of ``guard serve``."""
+    p = parser
+    for tok in argv:
+        subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        if subs and tok in subs[0].choices:
+            p = subs[0].choices[tok]
+    return p
+
+
+def _unknown_options(parser: argparse.ArgumentParser, argv: list[str], extras: list[str]) -> str:
+    """One line for arguments no parser took: the closest valid options, then all of the command's."""
+    import difflib
+
+    p = _command_parser(parser, argv)
+    opts = sorted({o for a in p._actions for o in a.option_strings if a.help is not argparse.SUPPRESS})
+    close: list[str] = []
+    for e in extras:
+        if e.startswith("-"):
+            close += [c for c in difflib.get_close_matches(e.split("=", 1)[0], opts, n=2, cutoff=0.6)
+                      if c not in close]
+    hint = f"; did you mean {' or '.join(close)}?" if close else ""
+    return f"{p.prog}: error: unrecognized arguments: {' '.join(extras)}{hint} (valid options: {', '.join(opts)})\n"
+
+
 def main(argv=None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
     try:
-        args = parser.parse_args(argv)
+        args, extras = parser.parse_known_args(argv)
+        if extras:
+            parser.exit(2, _unknown_options(parser, argv, extras))
     except BrokenPipeError:  # --help into a closed pipe
         return _stdout_gone()
     if not getattr(args, "func", None):

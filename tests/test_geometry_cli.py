@@ -115,8 +115,8 @@ def test_map_reads_a_design_file(tmp_path, capsys):
         (["--pair", "up"], "--pair='up'"),
         (["--n", "1"], "--n=1"),
         (["--n", "9000"], "--n=9000"),
-        (["--margin-mm", "-1"], "--margin-mm=-1.0"),
-        (["--margin-mm", "nan"], "--margin-mm=nan"),
+        (["--margin-mm", "-1"], "--margin-mm '-1'"),
+        (["--margin-mm", "nan"], "--margin-mm 'nan'"),
         (["--n", "ten"], "invalid int value"),
     ],
 )

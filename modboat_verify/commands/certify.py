@@ -10,7 +10,7 @@ import sys
 import time
 from pathlib import Path
 
-from ._options import add_figure_options, add_quiet, progress_bar
+from ._options import add_figure_options, add_margin_mm, add_quiet, add_wake_tables, check_wake_tables, progress_bar
 
 __all__ = ["register", "run", "DEFAULT_HINT_SECONDS"]
 
@@ -31,11 +31,10 @@ def register(subparsers) -> None:
         ),
     )
     p.add_argument("design", nargs="?", metavar="DESIGN", help="design file (TOML); default the paper's Modboat")
-    p.add_argument("--gamma", nargs="+", type=float, metavar="G", help="wake compensation factors gamma(1), gamma(2), ...")
-    p.add_argument("--alpha", nargs="+", type=float, metavar="A", help="thrust proportions alpha(1), alpha(2), ...")
+    add_wake_tables(p)
     p.add_argument("--alpha-from", metavar="THRUST.csv",
                    help="fit alpha(k) to thrust-stand data (as 'identify alpha') and certify the gamma(k) they imply")
-    p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
+    add_margin_mm(p)
     p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
                    help="configuration to sweep (repeatable); default the paper's configurations")
     p.add_argument("--max-boats", type=int, metavar="N", help="also sweep every fixed polyomino of up to N boats")
@@ -117,7 +116,7 @@ def run(args) -> int:
     if not hs >= 0:  # inf allowed: no budget
         raise ValueError(f"--hints-seconds={hs!r} must be a time budget >= 0 (s), or inf for none")
     hint_seconds = None if args.hints or math.isinf(hs) else float(hs)
-    gammas, alphas = args.gamma, args.alpha
+    gammas, alphas = check_wake_tables(args.gamma, args.alpha)
     if args.alpha_from is not None:
         gammas, alphas = _tables_from_thrust(args)
     bar = progress_bar(desc="certify", unit="step", quiet=args.quiet)

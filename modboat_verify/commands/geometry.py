@@ -19,7 +19,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ._options import add_figure_options
+from ._options import add_figure_options, add_margin_mm, check_angles
 
 __all__ = ["register", "run_map", "run_clearance", "run_bench", "load_design", "contact_arc", "plot_map"]
 
@@ -55,10 +55,7 @@ def register(subparsers) -> None:
     p.add_argument("--pair", default="vertical", metavar="P", help=_PAIR_HELP)
     p.add_argument("--n", type=int, default=512, metavar="N", help="grid points per axis, 2..8192 (default 512)")
     p.add_argument("--out", required=True, metavar="DIR", help="directory for the PNG and NPZ (created if missing)")
-    p.add_argument(
-        "--margin-mm", type=float, default=0.0, metavar="M",
-        help="contact means clearance <= M millimetres (default 0)",
-    )
+    add_margin_mm(p, what="contact means clearance <= this")
     p.add_argument("--deg", action="store_true", help="label the axes and print angles in degrees (default rad)")
     add_figure_options(p)
     p.add_argument("--no-overlay", action="store_true", help="do not outline the admissible operating set")
@@ -324,11 +321,7 @@ def run_clearance(args) -> int:
 
     design = load_design(args.design)
     pair = _check_pair(args.pair)
-    unit = "deg" if args.deg else "rad"
-    for name, v in zip(("A", "B"), args.phi):
-        if not math.isfinite(v):
-            raise ValueError(f"--phi {name}={v!r} must be a finite angle in {unit}")
-    pa, pb = (math.radians(v) for v in args.phi) if args.deg else args.phi
+    pa, pb = check_angles(args.phi, option="--phi", deg=args.deg, names=("A", "B"))
     c = signed_clearance(design, pair, pa, pb)
     if args.json:
         print(json.dumps({

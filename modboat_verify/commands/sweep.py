@@ -11,7 +11,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._options import add_dpi
+from ._options import add_dpi, add_margin_mm, add_wake_tables, check_wake_tables
 
 __all__ = ["register", "run"]
 
@@ -33,9 +33,8 @@ def register(subparsers) -> None:
     p.add_argument("design", nargs="?", metavar="DESIGN", help="design file (TOML); default the paper's Modboat")
     p.add_argument("--vary", action="append", required=True, metavar="NAME=lo:hi:n",
                    help="a parameter and its grid (SI units; margin_mm in mm); once or twice")
-    p.add_argument("--gamma", nargs="+", type=float, metavar="G", help="base wake compensation factors gamma(1), ...")
-    p.add_argument("--alpha", nargs="+", type=float, metavar="A", help="base thrust proportions alpha(1), ...")
-    p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
+    add_wake_tables(p, base=True)
+    add_margin_mm(p)
     p.add_argument("--obligations", default="H,V,D,X", metavar="IDS",
                    help="obligations checked at each point, from H V D X B (default H,V,D,X)")
     p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
@@ -81,7 +80,8 @@ def run(args) -> int:
             raise DesignError(f"design file {args.design!r} does not exist")
         design = TailDesign.from_toml(path)
     wake = {}
-    for key, vals in (("gamma", args.gamma), ("alpha", args.alpha)):
+    gammas, alphas = check_wake_tables(args.gamma, args.alpha)
+    for key, vals in (("gamma", gammas), ("alpha", alphas)):
         if vals is not None:
             wake[key] = list(vals)
     if wake:
@@ -109,6 +109,11 @@ def run(args) -> int:
                         progress=not args.quiet and "points", fresh=args.fresh,
                         max_evaluations=POINT_EVALUATIONS if args.max_evaluations is None else args.max_evaluations)
     (out / "results.json").write_text(res.to_json(), encoding="utf-8")
+    if res.points and all(p["verdict"] == "invalid" for p in res.points):
+        # nothing to draw: every value makes an inadmissible design, which is an input error, not a map
+        print(res.summary(), file=sys.stderr)
+        raise DesignError("no point of the sweep is an admissible design (the reason is above): choose values "
+                          "within the admissible range (docs/tail.md)")
     written = sweep_figure(res, out / ("map" if len(axes) == 2 else "profile"), formats=formats, dpi=args.dpi)
     if args.json:
         print(res.to_json())

@@ -144,11 +144,15 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
     for oid, res in todo:
         if res.min_clearance_m is not None and math.isfinite(res.min_clearance_m):
             if res.holds:
-                msg = (f"{oid}: largest margin achievable: {res.min_clearance_m * 1000:.3f} mm (the certified least "
-                       "clearance; --margin-mm below it keeps the proof)")
+                spare = res.min_clearance_m * 1000
+                msg = (f"{oid} holds with {spare:.3f} mm to spare (its certified least clearance): a required "
+                       f"margin (--margin-mm) up to {spare:.3f} mm keeps the proof, a larger one does not")
             else:
-                msg = (f"{oid}: no margin makes it hold as designed (clearance {res.least_found_m * 1000:.3f} mm "
-                       "found); the design must change")
+                found = res.least_found_m * 1000
+                gap = (f"the tails overlap by {-found:.3f} mm" if found < 0 else
+                       f"the tails come within {found:.3f} mm, inside the {margin * 1000:g} mm margin")
+                msg = (f"{oid} fails as designed ({gap} at the witness), so no margin makes it hold: the "
+                       "design must change (the hints below say which change would)")
             hints.append({"obligation": oid, "parameter": "margin", "unit": "m", "holds": bool(res.holds),
                           "largest_margin_m": float(res.min_clearance_m) if res.holds else None, "message": msg})
         if oid == "X" and not res.holds:
@@ -221,9 +225,50 @@ def design_hints(design: TailDesign, results: dict, *, margin: float = 0.0, tran
                 b["same"] = m
             else:
                 b["other"] = m
-    for b in brackets:
-        hints.append(_hint_row(design, b, seconds if out_of_time[0] else None))
+    rows = [_hint_row(design, b, seconds if out_of_time[0] else None) for b in brackets]
+    _others_at_repairs(design, results, margin, transition, tol, ex, brackets, rows, cache, by_param, deadline)
+    hints.extend(rows)
     return hints
+
+
+def _others_at_repairs(design, results, margin, transition, tol, ex, brackets, rows, cache, by_param,
+                       deadline) -> None:
+    """For each hint that makes a failing claim hold: do the other failing claims hold at that value too?
+
+    A change of one parameter that repairs one claim can leave another failing
+    (a search over two parameters where one is not enough); the hint says so
+    in the same sentence, from a check of those claims at the hint's value.
+    """
+    failing = [oid for oid, r in results.items() if oid in HINT_OBLIGATIONS and not r.holds]
+    for b, row in zip(brackets, rows):
+        if not b.get("found") or b["holds"]:
+            continue
+        p, value = b["parameter"], row["holds_at"]
+        others = [o for o in failing if o != b["obligation"]]
+        if not others:
+            continue
+        point = cache.get((p, value))
+        have = {o: _holds(point, o) for o in others if point is not None and o in point.get("obligations", {})}
+        missing = [o for o in others if o not in have]
+        if missing and (deadline is None or time.monotonic() < deadline):
+            (extra,) = ex.map(evaluate_point, [_task(design, margin, missing, transition, tol, {p: value})])
+            have.update({o: _holds(extra, o) for o in missing})
+        row["others_at_value"] = {o: ("holds" if h else "fails" if h is False else "not checked")
+                                  for o in others for h in [have.get(o)]}
+        still = [o for o, v in row["others_at_value"].items() if v == "fails"]
+        fixed = [o for o, v in row["others_at_value"].items() if v == "holds"]
+        unknown = [o for o, v in row["others_at_value"].items() if v == "not checked"]
+        unit = "" if row["unit"] == "-" else f" {row['unit']}"
+        parts = []
+        if still:
+            parts.append(f"{' and '.join(still)} still fail{'s' if len(still) == 1 else ''}, so this change alone "
+                         "is not enough: another parameter (or, for X, the motors) must change too")
+        if fixed:
+            parts.append(f"{' and '.join(fixed)} hold{'s' if len(fixed) == 1 else ''} too")
+        if unknown:
+            parts.append(f"{' and '.join(unknown)} {'was' if len(unknown) == 1 else 'were'} not checked (the time "
+                         "budget ran out)")
+        row["message"] += f". At {p} = {value:.6g}{unit}, " + "; ".join(parts)
 
 
 def _motor_hint(res, transition: str) -> list[dict]:
@@ -263,14 +308,18 @@ def _hint_row(design: TailDesign, b: dict, seconds: float | None = None) -> dict
         lo, hi, _ = admissible_range(design, p)
         n = row["checked_values"]
         if cut and n == 0:
-            row["message"] = (f"{b['obligation']}: {p} not searched: {budget} ran out first")
+            row["message"] = (f"{b['obligation']}: {p} was not searched: {budget} ran out first")
             return row
         open_ = b.get("undecided", [])
-        where = f"the {n} values checked" if not open_ else f"the {n - len(open_)} values decided of {n} checked"
-        row["message"] = (f"{b['obligation']}: changing {p} alone (from {b['value']:.6g}{unit}, within "
-                          f"{lo:.6g} .. {hi:.6g}) does not change the verdict at {where}"
-                          + (f" ({', '.join(f'{v:.6g}' for v in open_)}{unit}: not decided within "
-                             f"{HINT_EVALUATIONS:,} kernel evaluations)" if open_ else "")
+        decided = n - len(open_)
+        still = "still holds" if b["holds"] else "still fails"
+        verdict = "hold" if b["holds"] else "fail"
+        where = (f"all {n} values tried" if not open_ else f"the {decided} values decided of the {n} tried")
+        row["message"] = (f"{b['obligation']} {still} whatever {p} alone is: {where} in its admissible range "
+                          f"{lo:.6g} .. {hi:.6g}{unit} ({b['value']:.6g}{unit} as designed{at.replace(' at ', ', with ')}) "
+                          f"{verdict}"
+                          + (f"; {', '.join(f'{v:.6g}' for v in open_)}{unit} was not decided within "
+                             f"{HINT_EVALUATIONS:,} kernel evaluations" if open_ else "")
                           + (f"; {budget} ran out before the others" if cut else ""))
         return row
     holds_at, fails_at = (b["same"], b["other"]) if b["holds"] else (b["other"], b["same"])
@@ -279,14 +328,15 @@ def _hint_row(design: TailDesign, b: dict, seconds: float | None = None) -> dict
     row.update(holds_at=holds_at, fails_at=fails_at, tolerance=max(b["tol"], width), direction=direction)
     verb = "holds" if b["holds"] else "would hold"
     if cut:
-        how = f"bisection stopped at {width:.2g}{unit} when {budget} ran out"
+        how = f"bisection stopped at a bracket {width:.2g}{unit} wide when {budget} ran out"
     elif b.get("stuck") is not None:
-        how = (f"bisection stopped at {width:.2g}{unit}: {b['stuck']:.6g} was not decided within the evaluation "
-               "budget")
+        how = (f"bisection stopped at a bracket {width:.2g}{unit} wide: {b['stuck']:.6g}{unit} was not decided "
+               "within the evaluation budget")
     else:
-        how = f"bisection to {b['tol']:.2g}{unit}"
-    row["message"] = (f"{b['obligation']} {verb} for {p} {direction} {holds_at:.6g}{unit}{at} (checked: holds at "
-                      f"{holds_at:.6g}, fails at {fails_at:.6g}; {how}; as designed {b['value']:.6g})")
+        how = f"bisected to {b['tol']:.2g}{unit}"
+    row["message"] = (f"{b['obligation']} {verb} for {p} {direction} {holds_at:.6g}{unit}{at} (checked: it holds at "
+                      f"{holds_at:.6g}{unit} and fails at {fails_at:.6g}{unit}, {how}; {b['value']:.6g}{unit} as "
+                      "designed)")
     return row
 
 

@@ -105,7 +105,21 @@ def parse_axis(text) -> Axis:
         raise DesignError(f"--vary {text!r}: n={n} must be from 1 to 1000")
     if n > 1 and not lo < hi:
         raise DesignError(f"--vary {text!r}: lo={lo!r} must be below hi={hi!r}")
+    _check_axis_unit(text, p, lo, hi, parts[2].strip())
     return Axis(p, lo, hi, n)
+
+
+def _check_axis_unit(text: str, p, lo: float, hi: float, n: str) -> None:
+    """Refuse a range that is surely in the wrong unit (mm typed as m, degrees as rad), with the likely fix."""
+    big = max(abs(lo), abs(hi))
+    if p.unit == "m" and big > 1.0:
+        raise DesignError(f"--vary {text!r}: {p} is in m, and {lo:g} .. {hi:g} m is beyond a metre (did you mean "
+                          f"{p}={lo / 1000:g}:{hi / 1000:g}:{n}, from mm?)")
+    if p.unit == "mm" and big > 1000.0:
+        raise DesignError(f"--vary {text!r}: {p} is in mm, and {lo:g} .. {hi:g} mm is beyond a metre")
+    if p.unit == "rad" and big > 2.0 * math.pi:
+        raise DesignError(f"--vary {text!r}: {p} is in rad, and {lo:g} .. {hi:g} rad is beyond 2 pi (did you mean "
+                          f"{p}={math.radians(lo):.6g}:{math.radians(hi):.6g}:{n}, from degrees?)")
 
 
 # ---------------------------------------------------------------------- one point
@@ -222,6 +236,13 @@ class SweepResult:
                  f"margin {self.spec['margin_m'] * 1000:g} mm",
                  f"  safe {c['safe']}, unsafe {c['unsafe']}, undecided {c['undecided']} (budget "
                  f"{self.spec['max_evaluations']:,} kernel evaluations per point), invalid design {c['invalid']}"]
+        invalid = [p for p in self.points if p["verdict"] == "invalid"]
+        if invalid:
+            # the first point's reason in full, so that a sweep of invalid designs says why (results.json has all)
+            first = invalid[0]
+            where = ", ".join(f"{k} = {v:.6g}" for k, v in first["values"].items())
+            more = f" (and {len(invalid) - 1} more point{'s' if len(invalid) > 2 else ''})" if len(invalid) > 1 else ""
+            lines.append(f"  not a design at {where}{more}: {first.get('reason') or 'no reason recorded'}")
         safe = [p for p in self.points if p["verdict"] == "safe"]
         if safe:
             best = max(safe, key=lambda p: p["least_margin_m"] if p["least_margin_m"] is not None else -math.inf)

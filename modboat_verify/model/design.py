@@ -176,6 +176,19 @@ def _number(section: str, key: str, value: Any, *, positive: bool = False, nonne
     return v
 
 
+#: Lengths in a design file beyond this (m) are refused as unit slips (mm typed as m): a Modboat is 0.15 m across.
+_MAX_LENGTH_M = 1.0
+
+
+def _length(section: str, key: str, value: Any, **kw: bool) -> float:
+    """A length in m, as :func:`_number`, refused beyond :data:`_MAX_LENGTH_M` with the likely fix."""
+    v = _number(section, key, value, **kw)
+    if abs(v) > _MAX_LENGTH_M:
+        raise DesignError(f"[{section}] {key}={v!r} m is beyond {_MAX_LENGTH_M:g} m: lengths in a design are in "
+                          f"metres (did you mean {key} = {v / 1000:g}, i.e. {v:g} mm?)")
+    return v
+
+
 def _numbers(section: str, key: str, value: Any, *, positive: bool = True, min_len: int = 1) -> tuple[float, ...]:
     if not isinstance(value, (list, tuple)) or len(value) < min_len:
         raise DesignError(f"[{section}] {key}={value!r} must be a list of at least {min_len} numbers")
@@ -190,13 +203,14 @@ def _check_knots(value: Any) -> tuple[tuple[float, float], ...]:
         if not isinstance(k, (list, tuple)) or len(k) != 2:
             raise DesignError(f"[tail] knots[{i}]={k!r} must be a pair [delta_rad, r_m]")
         d = _number("tail", f"knots[{i}].delta", k[0])
-        r = _number("tail", f"knots[{i}].r", k[1])
+        r = _length("tail", f"knots[{i}].r", k[1])
         if abs(d - _PI) < _ANGLE_SNAP:
             d = _PI
         elif abs(d + _PI) < _ANGLE_SNAP:
             d = -_PI
         if not -_PI <= d <= _PI:
-            raise DesignError(f"[tail] knots[{i}].delta={d!r} must be in [-pi, pi] rad")
+            raise DesignError(f"[tail] knots[{i}].delta={d!r} must be in [-pi, pi] rad"
+                              + (f" (degrees? {d:g} deg is {math.radians(d):.6g} rad)" if abs(d) <= 180 else ""))
         if not r > 0:
             raise DesignError(f"[tail] knots[{i}].r={r!r} must be > 0 m (the outline radius must be positive everywhere)")
         out.append((d, r))
@@ -343,7 +357,8 @@ class TailDesign:
                     raise DesignError(f"[tail] profile={profile!r} is unknown; known: {sorted(_TAIL_KEYS)}")
                 bad = set(given) - _TAIL_KEYS[profile]
                 if bad:
-                    raise DesignError(f"[tail] unknown key(s) {sorted(bad)} for profile={profile!r}")
+                    raise DesignError(f"[tail] unknown key(s) {sorted(bad)} for profile={profile!r}; known: "
+                                      f"{sorted(_TAIL_KEYS[profile])}")
                 merged = {"profile": profile}
                 if profile == "tent":
                     merged.update({k: defaults[k] for k in ("r_t", "r_p", "theta_w")})
@@ -358,12 +373,14 @@ class TailDesign:
             sec[s] = {**defaults, **given}
 
         t = sec["tail"]
-        r_t = _number("tail", "r_t", t["r_t"], positive=True)
+        r_t = _length("tail", "r_t", t["r_t"], positive=True)
         if t["profile"] == "tent":
-            r_p = _number("tail", "r_p", t["r_p"], nonneg=True)
+            r_p = _length("tail", "r_p", t["r_p"], nonneg=True)
             theta_w = _number("tail", "theta_w", t["theta_w"])
             if not 0 < theta_w <= _PI:
-                raise DesignError(f"[tail] theta_w={theta_w!r} must be in (0, pi] rad")
+                raise DesignError(f"[tail] theta_w={theta_w!r} must be in (0, pi] rad"
+                                  + (f" (degrees? {theta_w:g} deg is {math.radians(theta_w):.6g} rad)"
+                                     if 0 < theta_w <= 180 else ""))
             r_back = r_t + r_p * (1.0 - _PI / theta_w)
             if not r_back > 0:
                 # the tent keeps falling past theta_w: r(pi) = r_t + r_p (1 - pi / theta_w) must stay > 0
@@ -404,6 +421,11 @@ class TailDesign:
         wk = sec["wake"]
         alpha = _numbers("wake", "alpha", wk["alpha"])
         gamma = _numbers("wake", "gamma", wk["gamma"])
+        if gamma[0] != 1.0:
+            raise DesignError(
+                f"[wake] gamma={list(gamma)!r}: the table starts at gamma(1), which is 1 (the front boat of a column "
+                f"swims in no wake), not {gamma[0]:g}; did you forget it? (did you mean gamma = "
+                f"{[1.0, *gamma]!r}?)")
         if any(a > 1.0 for a in alpha):
             raise DesignError(f"[wake] alpha={list(alpha)!r}: every thrust proportion must be in (0, 1]")
         if wk["beyond_table"] not in _WAKE_RULES:

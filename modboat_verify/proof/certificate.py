@@ -194,8 +194,10 @@ def format_summary(cert: Certificate) -> str:
                 extra += f" at ({o.witness['phi_a_rad']:.3f}, {o.witness['phi_b_rad']:.3f}) rad"
         if o.id == "B":
             g = cert.gamma_max
-            cap = "none" if g["capped"] is None else f"{g['capped']:.4f}"
-            unc = "none" if g["uncapped"] is None else f"{g['uncapped']:.4f}"
+            from .gamma import gamma_max_text
+
+            cap = gamma_max_text(g["capped"], g.get("capped_bracket"))
+            unc = gamma_max_text(g["uncapped"], g.get("uncapped_bracket"))
             extra = (f"  gamma_max uncapped {unc}, capped {cap} (+-{g['precision']:g}); largest ratio in use "
                      f"{o.details['largest_ratio_in_use']:.4f}; paper ~1.9")
         if o.id == "A":

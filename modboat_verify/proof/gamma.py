@@ -14,7 +14,7 @@ from .results import _PI, PAPER_GAMMA_MAX, Finding, ObligationResult, _bound, _r
 if TYPE_CHECKING:  # annotations only
     from ..model.design import TailDesign
 
-__all__ = ['gamma_max', 'obligation_b']
+__all__ = ['gamma_max', 'obligation_b', 'gamma_max_text']
 
 
 # Per-step kernel budget of the bisection: a step that cannot decide within it counts as a contact,
@@ -76,6 +76,32 @@ def _first_contact(piece_safe, start: float, upper: float, precision: float):
         else:
             hi, w = mid, r
     return lo, [lo, hi], w, False
+
+
+def gamma_max_text(value: float | None, bracket=None) -> str:
+    """``gamma_max`` as words: the ratio, or what a missing one means (never "none").
+
+    Parameters
+    ----------
+    value : float or None
+        The certified-safe end of the bracket; None when there is none.
+    bracket : [lo, hi], optional
+        ``[upper, None]``: no ratio up to ``upper`` touches; ``[None, start]``:
+        the pair touches already at ``start``.
+
+    Examples
+    --------
+    >>> gamma_max_text(2.19612), gamma_max_text(None, [64.0, None]), gamma_max_text(None, [None, 1.0])
+    ('2.1961', 'no contact at any ratio up to 64', 'touching already at ratio 1')
+    """
+    if value is not None:
+        return f"{value:.4f}"
+    lo, hi = (list(bracket) + [None, None])[:2] if bracket is not None else (None, None)
+    if lo is not None and hi is None:
+        return f"no contact at any ratio up to {lo:g}"
+    if lo is None and hi is not None:
+        return f"touching already at ratio {hi:g}"
+    return "no contact within the ratios searched"
 
 
 def gamma_max(design: TailDesign | None = None, *, margin: float = 0.0, capped: bool = True, precision: float = 1e-4,
@@ -187,8 +213,9 @@ def obligation_b(design=None, *, margin: float = 0.0, precision: float = 1e-4) -
             Finding(
                 "B",
                 f"gamma_max for the paper's construction is {gu:.4f} (margin {margin * 1000:g} mm), not about "
-                f"{PAPER_GAMMA_MAX}: {verdict}. With the amplitude cap the first contact moves to gamma = "
-                f"{'none' if g_cap is None else f'{g_cap:.4f}'}.",
+                f"{PAPER_GAMMA_MAX}: {verdict}. " + (f"With the amplitude cap the first contact moves to gamma = {g_cap:.4f}."
+                                                   if g_cap is not None else "With the amplitude cap: "
+                                                   f"{gamma_max_text(None, cap['bracket'])}."),
                 {"gamma_max_uncapped": gu, "gamma_max_capped": g_cap, "paper_gamma_max": PAPER_GAMMA_MAX,
                  "clearance_at_paper_gamma_m": reg_min, "witness_uncapped_rad": unc["witness_rad"]},
             )

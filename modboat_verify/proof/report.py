@@ -64,7 +64,8 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         f"- rigour: Lipschitz constant r_max = {d.r_max * 1000:.1f} mm/rad per angle, kernel error bound "
         f"{cert.rigour['kernel_error_m'] * 1e6:.3f} um, region tolerance {cert.rigour['region_tol_m'] * 1e6:g} um. "
         "Region checks are proofs over the continuum; the configuration sweep and claim A are sampled.",
-        f"- gamma_max: uncapped (paper's construction) {_g(g['uncapped'])}, capped at A_max {_g(g['capped'])} "
+        f"- gamma_max: uncapped (paper's construction) {_g(g['uncapped'], g.get('uncapped_bracket'))}, capped at A_max "
+        f"{_g(g['capped'], g.get('capped_bracket'))} "
         f"(bisection bracket width {g['precision']:g}); the paper gives about {g['paper']}.",
         "",
         "## Obligations",
@@ -144,8 +145,10 @@ def _hint_section(cert) -> list[str]:
         [f"- {h['message']}" for h in hints]
 
 
-def _g(v) -> str:
-    return "none (no contact)" if v is None else f"{v:.4f}"
+def _g(v, bracket=None) -> str:
+    from .gamma import gamma_max_text
+
+    return gamma_max_text(v, bracket)
 
 
 def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = None, dpi: int = 150) -> Path:
