@@ -5,8 +5,13 @@ What it gives a test suite:
 - fixtures ``modboat_design`` (the paper's :class:`~modboat_verify.TailDesign`,
   or the design file named by the ini option ``modboat_design``),
   ``modboat_lattice`` (the paper's L, or the configuration named by
-  ``modboat_lattice``), ``modboat_guard`` (a fresh
-  :class:`~modboat_verify.Guard` for them) and ``modboat_warmup`` (compiles or
+  ``modboat_lattice``), both session-scoped (a design and a lattice never
+  change, so ``@given`` tests may take them), ``modboat_guard`` (a fresh
+  :class:`~modboat_verify.Guard` for them, function-scoped: a guard remembers
+  the previous cycle; under ``@given`` make one per example instead,
+  ``with Guard(modboat_lattice, modboat_design) as guard:``, since Hypothesis
+  refuses a function-scoped fixture that its examples would share) and
+  ``modboat_warmup`` (compiles or
   loads every numba kernel once per session, so that no Hypothesis deadline
   pays for compilation; the other fixtures request it, and the ini option
   ``modboat_warmup = true`` makes every test request it);
@@ -166,7 +171,16 @@ def modboat_lattice(request, modboat_design):
 
 @pytest.fixture
 def modboat_guard(modboat_lattice, modboat_design):
-    """A fresh runtime guard (no margin, synchronized motors, at rest) for the lattice and design fixtures."""
+    """A fresh runtime guard (no margin, the design's motor model, at rest) for the lattice and design fixtures.
+
+    Function-scoped, because a guard keeps state (the previous cycle's
+    command).  Under Hypothesis's ``@given`` do not request it (every example
+    would share one guard, and the ``function_scoped_fixture`` health check
+    fails the test): take the session-scoped ``modboat_design`` and
+    ``modboat_lattice`` and make a guard per example in the test body,
+    ``with Guard(modboat_lattice, modboat_design) as guard: ...``
+    (examples/pytest_project).
+    """
     from ..runtime.guard import Guard
 
     g = Guard(modboat_lattice, modboat_design)
