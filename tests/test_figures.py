@@ -174,3 +174,96 @@ def test_every_figure_command_takes_dpi(argv):
     from modboat_verify.cli import build_parser
 
     assert build_parser().parse_args(argv + ["--dpi", "200"]).dpi == 200
+
+
+# ---------------------------------------------------------------------- what a newcomer reads off a figure
+@pytest.mark.parametrize("kind, claims", [("vertical", ["V holds", "B holds", "R holds"]),
+                                          ("horizontal", ["H holds"]), ("diagonal-left", ["D holds"])])
+def test_every_certificate_figure_states_the_verdict(cert, kind, claims, captured, tmp_path):
+    report.collision_figure(cert, kind, tmp_path / f"{kind}.png", n=128)
+    title, _ = _texts(captured[0])
+    assert f"certificate: {cert.verdict.upper()} with {cert.transition} motors" in title
+    for c in claims:
+        assert c in title, title
+
+
+def _bands_in_picture(fig):
+    """The colour bar's bands and, for each, whether any pixel of the map lies in it."""
+    im = fig.axes[0].images[0]
+    data = np.ma.getdata(im.get_array())
+    edges = im.norm.boundaries
+    labels = [t.get_text() for t in fig.axes[1].get_yticklabels()]
+    seen = [bool(np.any((data >= lo) & (data < hi))) for lo, hi in zip(edges[:-1], edges[1:])]
+    return labels, seen
+
+
+@pytest.mark.parametrize("margin_mm", [0.0, 2.0])
+def test_every_colour_bar_band_appears_in_the_map(cert, margin_mm, captured, tmp_path):
+    """Catches a band of the colour bar that no pixel can take (the old '0 (touching)' band at margin 0)."""
+    import dataclasses
+
+    c = dataclasses.replace(cert, margin_m=margin_mm / 1e3)
+    report.collision_figure(c, "vertical", tmp_path / "v.png", n=256)
+    labels, seen = _bands_in_picture(captured[0])
+    assert len(labels) == (4 if margin_mm else 3) and all(seen), (labels, seen)
+    assert not any("touching" in t for t in labels)
+
+
+@pytest.mark.parametrize("kind", ["diagonal-right", "diagonal-left"])
+def test_diagonal_figures_name_claim_d(cert, kind, captured, tmp_path):
+    report.collision_figure(cert, kind, tmp_path / f"{kind}.png", n=64)
+    _, legend = _texts(captured[0])
+    (adm,) = [t for t in legend if t.startswith("admissible")]
+    assert adm.endswith("(D)"), adm
+
+
+def test_the_x_witness_is_drawn_inside_the_jump_that_reaches_it(cert, captured, tmp_path):
+    from matplotlib.patches import Polygon
+
+    x = cert.obligation("X")
+    kind = x.witness["pair"]
+    report.collision_figure(cert, kind, tmp_path / "x.png", n=64)
+    ax = captured[0].axes[0]
+    jumps = [p for p in ax.patches if isinstance(p, Polygon) and p.get_label().startswith("jump reaching the X")]
+    assert len(jumps) == 1
+    assert x.witness["region"] in jumps[0].get_label()
+    pt = (x.witness["phi_a_rad"], x.witness["phi_b_rad"])
+    xy = jumps[0].get_xy()
+    from matplotlib.path import Path as MplPath
+
+    assert MplPath(xy).contains_point(pt) or _on_boundary(xy, pt), (xy, pt)
+
+
+def _on_boundary(xy, pt, tol=1e-6):
+    """Whether ``pt`` lies on an edge of the closed polygon ``xy`` (an independent-motor box has its witness there)."""
+    p = np.array(pt)
+    for a, b in zip(xy[:-1], xy[1:]):
+        d = b - a
+        t = np.clip(np.dot(p - a, d) / max(np.dot(d, d), 1e-300), 0.0, 1.0)
+        if np.linalg.norm(a + t * d - p) < tol:
+            return True
+    return False
+
+
+def test_the_sweep_legend_covers_no_grid_point(tmp_path, monkeypatch):
+    from types import SimpleNamespace
+
+    from modboat_verify.design_tools.sweep import parse_axis
+    from modboat_verify.design_tools.sweep_map import sweep_figure
+
+    axes = [parse_axis("r_p=0.010:0.0185:4"), parse_axis("theta_w=0.4:1.2:5")]
+    pts = [{"verdict": ("safe", "unsafe", "undecided", "invalid")[(i * 5 + j) % 4],
+            "least_margin_m": None if (i * 5 + j) % 4 == 3 else 1e-3 * (j - 2)} for i in range(4) for j in range(5)]
+    res = SimpleNamespace(axes=axes, points=pts, boundaries=[],
+                          spec={"design_name": "modboat", "obligations": ["H"], "margin_m": 0.0,
+                                "transition": "synchronized"})
+    monkeypatch.setattr(plt, "close", lambda *a, **k: None)
+    sweep_figure(res, tmp_path / "map", dpi=60)
+    fig = plt.figure(plt.get_fignums()[-1])
+    fig.canvas.draw()
+    ax = fig.axes[0]
+    box = ax.get_legend().get_window_extent()
+    xs, ys = np.meshgrid(axes[1].values, axes[0].values)
+    disp = ax.transData.transform(np.column_stack([xs.ravel(), ys.ravel()]))
+    assert not any(box.contains(x, y) for x, y in disp)
+    plt.close("all")

@@ -92,7 +92,7 @@ def test_map_contact_region_across_pi_is_reported_as_one_arc(tmp_path, capsys):
 def test_map_of_a_diagonal_pair_has_no_contact(tmp_path, capsys):
     code, out, _ = run(capsys, "map", "--pair", "diagonal-left", "--n", "64", "--out", str(tmp_path))
     assert code == 0
-    assert "0.00 % of the grid" in out and "phi_a none" in out
+    assert "0.00 % of the grid" in out and "phi_a no contact" in out
     assert red_fraction(tmp_path / "map-modboat-diagonal-left.png") < 0.002  # the legend's swatch only
 
 

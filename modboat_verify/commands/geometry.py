@@ -166,7 +166,7 @@ def _fmt_angle(v: float, deg: bool) -> str:
 
 def _fmt_arc(arc, deg: bool) -> str:
     if arc is None:
-        return "none"
+        return "no contact"
     s, e = arc
     wrap = " (across +-180 deg)" if e > math.pi + 1e-12 and deg else (" (across +-pi)" if e > math.pi + 1e-12 else "")
     return f"[{_fmt_angle(s, deg)}, {_fmt_angle(e, deg)}]{wrap}"

@@ -240,20 +240,29 @@ class SweepResult:
         if invalid:
             # the first point's reason in full, so that a sweep of invalid designs says why (results.json has all)
             first = invalid[0]
-            where = ", ".join(f"{k} = {v:.6g}" for k, v in first["values"].items())
+            where = _where(first["values"])
             more = f" (and {len(invalid) - 1} more point{'s' if len(invalid) > 2 else ''})" if len(invalid) > 1 else ""
             lines.append(f"  not a design at {where}{more}: {first.get('reason') or 'no reason recorded'}")
         safe = [p for p in self.points if p["verdict"] == "safe"]
         if safe:
             best = max(safe, key=lambda p: p["least_margin_m"] if p["least_margin_m"] is not None else -math.inf)
             if best["least_margin_m"] is not None:
-                where = ", ".join(f"{k} = {v:.6g}" for k, v in best["values"].items())
+                where = _where(best["values"])
                 lines.append(f"  largest margin left {best['least_margin_m'] * 1000:.3f} mm at {where}")
         for b in self.boundaries:
             word = "largest" if b["direction"] == "max" else "least"
             lines.append(f"  {word} safe {b['parameter']} = {b['safe_value']:.8g} {b['unit']} +- {b['tolerance']:g} "
                          f"(safe there; past it, at {b['unsafe_value']:.8g}: {b['unsafe']})")
         return "\n".join(lines)
+
+
+def _where(values: dict) -> str:
+    """``"r_p = 0.015 m, gamma(2) = 1.49"``: parameter values with their units."""
+    out = []
+    for k, v in values.items():
+        unit = check_parameter(k).unit
+        out.append(f"{k} = {v:.6g}" + ("" if unit == "-" else f" {unit}"))
+    return ", ".join(out)
 
 
 def _spec(design, margin, axes, obligations, tol, transition, boundary_tol, max_evaluations) -> dict:

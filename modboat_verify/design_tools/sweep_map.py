@@ -58,7 +58,7 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
     verdict = [p["verdict"] for p in pts]
     title = (f"{result.spec['design_name']}: obligations {' '.join(result.spec['obligations'])}, margin "
              f"{result.spec['margin_m'] * 1000:g} mm, motors '{result.spec['transition']}'")
-    fig, ax = plt.subplots(figsize=(7.2, 5.6) if len(axes) == 2 else (7.2, 4.2), dpi=dpi)
+    fig, ax = plt.subplots(figsize=(7.2, 6.0) if len(axes) == 2 else (7.2, 4.6), dpi=dpi)
     if len(axes) == 2:
         ny, nx = axes[0].n, axes[1].n  # first axis on y, second on x
         z = margin_mm.reshape(ny, nx)
@@ -90,7 +90,8 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
         if (vs == "invalid").any():
             ax.scatter([], [], marker="s", c="#bbbbbb", label="no admissible design")
         ax.plot([], [], "k-", label="safe-region boundary")
-        ax.legend(loc="upper right", fontsize=7, framealpha=0.85)
+        # below the axes, never over a grid point
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.13), ncol=5, fontsize=7, frameon=False)
         ax.set_xlabel(axes[1].parameter.label)
         ax.set_ylabel(axes[0].parameter.label)
     else:
@@ -114,7 +115,7 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
                         xytext=(3, 6), textcoords="offset points")
         ax.set_xlabel(axes[0].parameter.label)
         ax.set_ylabel("least margin left, mm")
-        ax.legend(fontsize=7)
+        ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.2), ncol=5, fontsize=7, frameon=False)
     ax.set_title(title, fontsize=8)
     fig.tight_layout()
     out = []

@@ -108,7 +108,8 @@ def draw_admissible(ax, design, kind: str, *, scale: float = 1.0, ratio: float |
         r = largest_column_ratio(design) if ratio is None else float(ratio)
         label = f"admissible: column pair, one centreline, amplitude ratio 1..{r:.3g} (V)"
     else:
-        label = f"admissible: each boat on 0 or pi, amplitude 0..{design.amplitude_max:g} rad (H)"
+        claim = "D" if kind.startswith("diagonal") else "H"  # the claim that covers this pair's set
+        label = f"admissible: each boat on 0 or pi, amplitude 0..{design.amplitude_max:g} rad ({claim})"
     for i, reg in enumerate(regions):
         v = np.vstack([reg["vertices"], reg["vertices"][:1]]) * scale
         ax.plot(v[:, 0], v[:, 1], color=colour, lw=1.0, label=label if i == 0 else None)

@@ -151,6 +151,46 @@ def _g(v, bracket=None) -> str:
     return gamma_max_text(v, bracket)
 
 
+#: the claims whose regions lie in each pair kind's plane (X: where its witness is)
+_PAIR_CLAIMS = {"vertical": ("V", "B", "R"), "horizontal": ("H",), "diagonal-right": ("D",), "diagonal-left": ("D",)}
+
+
+def _pair_claims(cert, kind: str) -> str:
+    """``"V holds, B holds, R holds, X FAILS"``: the verdict of each claim this pair's figure shows."""
+    out = []
+    for o in cert.obligations:
+        if o.id in _PAIR_CLAIMS[kind] or (o.id == "X" and (o.witness or {}).get("pair") == kind):
+            out.append(f"{o.id} {'holds' if o.holds else 'FAILS' if o.safety else 'fails'}")
+    return ", ".join(out)
+
+
+def _draw_x_jump(ax, cert, kind: str) -> None:
+    """Outline the cycle-change region that reaches X's witness (the jump X found unsafe, or its closest)."""
+    from matplotlib.path import Path as MplPath
+
+    from .figures import largest_column_ratio
+    from .regions import transition_regions
+
+    x = next((o for o in cert.obligations if o.id == "X"), None)
+    w = (x.witness or {}) if x is not None else {}
+    if w.get("pair") != kind or "phi_a_rad" not in w or not w.get("region"):
+        return
+    pt = (float(w["phi_a_rad"]), float(w["phi_b_rad"]))
+    model = w.get("transition") or cert.transition
+    ratios = [1.0]
+    if kind == "vertical":
+        ratios = sorted({1.0, *(float(g) for g in cert.design.gamma), largest_column_ratio(cert.design)})
+    for r in ratios:
+        for reg in transition_regions(cert.design, kind=kind, transition=model, ratio=r):
+            v = np.asarray(reg["vertices"], dtype=float)
+            if reg["label"] != w["region"] or len(v) < 3 or not MplPath(v).contains_point(pt, radius=1e-9):
+                continue
+            v = np.vstack([v, v[:1]])
+            ax.fill(v[:, 0], v[:, 1], facecolor="none", edgecolor="k", hatch="//", lw=1.0, ls="--",
+                    label=f"jump reaching the X witness: {reg['label']} ({model} motors)")
+            return
+
+
 def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = None, dpi: int = 150) -> Path:
     """Draw one pair kind's clearance over ``[-pi, 2 pi)^2`` with the certificate's overlays and save it.
 
@@ -190,16 +230,22 @@ def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = N
     extent = (grid[0] - h / 2, grid[-1] + h / 2, grid[0] - h / 2, grid[-1] + h / 2)
     fig, ax = plt.subplots(figsize=(8.2, 7.0))
     near_mm = 5.0
-    levels_mm = [-1000.0, 0.0, max(1e3 * margin, 1e-9), near_mm + 1e3 * margin, 1000.0]
-    cmap = ListedColormap(["#d62728", "#ff9f1c", "#c7e9c0", "#74c476"])
+    m_mm = 1e3 * margin
+    # one band per colour that a pixel can take: with no margin there is no "inside the margin" band (it would
+    # be empty yet take its share of the colour bar)
+    bands = [(-1000.0, "#d62728", "contact (clearance < 0)")]
+    if margin > 0:
+        bands.append((0.0, "#ff9f1c", f"0 to {m_mm:g} mm: inside the margin"))
+    bands += [(m_mm, "#c7e9c0", f"{m_mm:g} to {m_mm + near_mm:g} mm"),
+              (m_mm + near_mm, "#74c476", f"> {m_mm + near_mm:g} mm")]
+    levels_mm = [b[0] for b in bands] + [1000.0]
+    cmap = ListedColormap([b[1] for b in bands])
     norm = BoundaryNorm(levels_mm, cmap.N)
     # imshow wants rows = y: transpose so phi_a runs along x and phi_b along y
     im = ax.imshow(1e3 * tiled.T, origin="lower", extent=extent, cmap=cmap, norm=norm, interpolation="nearest")
     bar = fig.colorbar(im, ax=ax, shrink=0.8, spacing="uniform")
-    bar.set_ticks([0.5 * (levels_mm[k] + levels_mm[k + 1]) for k in range(4)])
-    bar.set_ticklabels(["contact (< 0)",
-                        f"0 to {1e3 * margin:g} (margin)" if margin > 0 else "0 (touching)",
-                        f"margin to +{near_mm:g} mm", f"> {near_mm:g} mm above margin"])
+    bar.set_ticks([0.5 * (levels_mm[k] + levels_mm[k + 1]) for k in range(len(bands))])
+    bar.set_ticklabels([b[2] for b in bands])
     bar.set_label("clearance [mm]")
     least = float(np.min(s))
     if least <= 0.0:
@@ -212,10 +258,11 @@ def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = N
         draw_admissible(ax, design, kind, ratio=ratio)
         g = cert.gamma_max
         t = np.linspace(-_PI, _PI, 2)
-        for slope, style, label in ((g["uncapped"], "-", "gamma_max uncapped"), (g["paper"], ":", "paper's 1.9")):
+        for slope, style, label in ((g["uncapped"], "-", f"gamma_max uncapped = {g['uncapped'] or 0:.3f} (B)"),
+                                    (g["paper"], ":", f"the paper's gamma_max ~ {g['paper']:g} (B)")):
             if slope is not None:
                 x = np.clip(t, -_PI / slope, _PI / slope)
-                ax.plot(x, slope * x, "k" + style, lw=1.2, label=f"{label} = {slope:.3f} (B)")
+                ax.plot(x, slope * x, "k" + style, lw=1.2, label=label)
         if g["capped"] is not None:
             gc = g["capped"]
             for p0, sgn in ((0.0, 1.0), (_PI, -1.0)):
@@ -224,6 +271,7 @@ def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = N
                             lw=1.2, label=f"gamma_max capped = {gc:.3f} (B)" if (p0, half) == (0.0, 1) else None)
     else:
         draw_admissible(ax, design, kind)
+    _draw_x_jump(ax, cert, kind)
     label_points(ax, [(o.id, o.witness["phi_a_rad"], o.witness["phi_b_rad"]) for o in cert.obligations
                       if o.witness and o.witness.get("pair") == kind and "phi_a_rad" in o.witness])
     ax.set_xlim(extent[0], extent[1])
@@ -233,8 +281,9 @@ def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = N
     ax.set_xlabel(f"phi_a, {roles[0]} boat's motor angle [rad]")
     ax.set_ylabel(f"phi_b, {roles[1]} boat's motor angle [rad]")
     why = empty_reason(design, kind, least, margin)
-    ax.set_title(f"{design.name}, {kind} pair: clearance [mm] over motor angles [rad]\nmargin {1e3 * margin:g} mm"
-                 + (f"; {why}" if why else ""), fontsize=9)
+    ax.set_title(f"{design.name}, {kind} pair: clearance [mm] over motor angles [rad]\n"
+                 f"certificate: {cert.verdict.upper()} with {cert.transition} motors; claims here: {_pair_claims(cert, kind)}; "
+                 f"margin {1e3 * margin:g} mm" + (f"\n{why}" if why else ""), fontsize=9)
     ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
     fig.tight_layout()
     out = save_figure(fig, path, fmt=fmt, dpi=dpi)
