@@ -282,8 +282,8 @@ def collision_figure(cert, kind: str, path, *, n: int = 512, fmt: str | None = N
     ax.set_ylabel(f"phi_b, {roles[1]} boat's motor angle [rad]")
     why = empty_reason(design, kind, least, margin)
     ax.set_title(f"{design.name}, {kind} pair: clearance [mm] over motor angles [rad]\n"
-                 f"certificate: {cert.verdict.upper()} with {cert.transition} motors; claims here: {_pair_claims(cert, kind)}; "
-                 f"margin {1e3 * margin:g} mm" + (f"\n{why}" if why else ""), fontsize=9)
+                 f"certificate: {cert.verdict.upper()} with {cert.transition} motors, margin {1e3 * margin:g} mm\n"
+                 f"claims of this pair: {_pair_claims(cert, kind)}" + (f"\n{why}" if why else ""), fontsize=9)
     ax.legend(loc="upper left", fontsize=7, framealpha=0.9)
     fig.tight_layout()
     out = save_figure(fig, path, fmt=fmt, dpi=dpi)
