@@ -251,8 +251,9 @@ class SweepResult:
                 lines.append(f"  largest margin left {best['least_margin_m'] * 1000:.3f} mm at {where}")
         for b in self.boundaries:
             word = "largest" if b["direction"] == "max" else "least"
-            lines.append(f"  {word} safe {b['parameter']} = {b['safe_value']:.8g} {b['unit']} +- {b['tolerance']:g} "
-                         f"(safe there; past it, at {b['unsafe_value']:.8g}: {b['unsafe']})")
+            u = "" if b["unit"] == "-" else f" {b['unit']}"
+            lines.append(f"  {word} safe {b['parameter']} = {b['safe_value']:.8g}{u} +- {b['tolerance']:g}{u} "
+                         f"(safe there; past it, at {b['unsafe_value']:.8g}{u}: {b['unsafe']})")
         return "\n".join(lines)
 
 

@@ -210,7 +210,8 @@ def format_summary(cert: Certificate) -> str:
                              f"min clearance {_mm(r['lower_bound_m'])} ({r['pair']})")
     conf = cert.configurations
     lines += ["", f"configurations: {conf['certified']} swept ({conf['commands']} commands, sampled), "
-                  f"{conf['one_column']} one-column skipped; by size {conf['by_size']}"]
+                  f"{conf['one_column']} one-column skipped; by size: "
+                  + ", ".join(f"{v} of {k} boats" for k, v in conf["by_size"].items())]
     for kind, w in conf["worst"].items():
         if w is None:
             continue
