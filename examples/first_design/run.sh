@@ -7,7 +7,7 @@ mkdir -p "$out"
 
 echo "== 1. certify the first design (the square raft, to keep it short)"
 set +e
-modboat-verify certify first-tail.toml --config square --quiet --hints-seconds 40 --json > "$out/first.json"
+modboat-verify certify first-tail.toml --config square --quiet --hints --json > "$out/first.json"
 rc=$?
 set -e
 if [ "$rc" -ne 1 ]; then echo "first_design: expected UNSAFE (exit 1), got $rc" >&2; exit 1; fi
