@@ -187,6 +187,8 @@ def test_a_design_file_with_slips_names_the_fix(tmp_path):
 def test_margin_in_the_wrong_unit_is_refused(capsys):
     err = _exit_2(capsys, ["certify", "--margin-mm", "2000"])
     assert "--margin-mm 2" in err
+    err = _exit_2(capsys, ["fuzz", "--margin", "2", "--seconds", "0.1"])  # the old spelling, in m
+    assert "--margin-mm 2" in err
 
 
 def test_an_unknown_option_lists_the_valid_ones(capsys):

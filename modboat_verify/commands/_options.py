@@ -153,6 +153,9 @@ class _MetresAlias(argparse.Action):
             parser.error(f"--margin {values!r} is not a number of m")
         if not (math.isfinite(v) and v >= 0):
             parser.error(f"--margin {values!r} must be a finite length >= 0 (m)")
+        if v > MAX_LENGTH_M:
+            parser.error(f"--margin {values!r} m is beyond a metre: --margin is in m, and deprecated "
+                         f"(did you mean --margin-mm {v:g}?)")
         print(f"{parser.prog}: warning: --margin (m) is deprecated; use --margin-mm {1e3 * v:g}",
               file=sys.stderr)
         setattr(namespace, self.dest, 1e3 * v)
