@@ -315,7 +315,9 @@ def _hint_row(design: TailDesign, b: dict, seconds: float | None = None) -> dict
         still = "still holds" if b["holds"] else "still fails"
         verdict = "hold" if b["holds"] else "fail"
         where = (f"all {n} values tried" if not open_ else f"the {decided} values decided of the {n} tried")
-        row["message"] = (f"{b['obligation']} {still} whatever {p} alone is: {where} in its admissible range "
+        # "at every value tried", never "whatever the value": the clearance need not be monotone in a parameter
+        row["message"] = (f"{b['obligation']} {still} at every {p} tried ({p} changed alone): {where} in its "
+                          f"admissible range "
                           f"{lo:.6g} .. {hi:.6g}{unit} ({b['value']:.6g}{unit} as designed{at.replace(' at ', ', with ')}) "
                           f"{verdict}"
                           + (f"; {', '.join(f'{v:.6g}' for v in open_)}{unit} was not decided within "
