@@ -79,6 +79,31 @@ def _stdout_gone() -> int:
     return EXIT_BROKEN_PIPE
 
 
+def _command_parser(parser: argparse.ArgumentParser, argv: list[str]) -> argparse.ArgumentParser:
+    """The (sub-)command parser that ``argv`` reaches: ``guard serve ...`` -> the parser of ``guard serve``."""
+    p = parser
+    for tok in argv:
+        subs = [a for a in p._actions if isinstance(a, argparse._SubParsersAction)]
+        if subs and tok in subs[0].choices:
+            p = subs[0].choices[tok]
+    return p
+
+
+def _unknown_options(parser: argparse.ArgumentParser, argv: list[str], extras: list[str]) -> str:
+    """One line for arguments no parser took: the closest valid options, then all of the command's."""
+    import difflib
+
+    p = _command_parser(parser, argv)
+    opts = sorted({o for a in p._actions for o in a.option_strings if a.help is not argparse.SUPPRESS})
+    close: list[str] = []
+    for e in extras:
+        if e.startswith("-"):
+            close += [c for c in difflib.get_close_matches(e.split("=", 1)[0], opts, n=2, cutoff=0.6)
+                      if c not in close]
+    hint = f"; did you mean {' or '.join(close)}?" if close else ""
+    return f"{p.prog}: error: unrecognized arguments: {' '.join(extras)}{hint} (valid options: {', '.join(opts)})\n"
+
+
 def main(argv=None) -> int:
     args_in = sys.argv[1:] if argv is None else list(argv)
     from .independent.cli import wants_checker
@@ -91,7 +116,9 @@ def main(argv=None) -> int:
         return checker_main(args_in)
     parser = build_parser()
     try:
-        args = parser.parse_args(args_in)
+        args, extras = parser.parse_known_args(args_in)
+        if extras:
+            parser.exit(2, _unknown_options(parser, args_in, extras))
     except BrokenPipeError:  # --help into a closed pipe
         return _stdout_gone()
     if not getattr(args, "func", None):
