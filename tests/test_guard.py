@@ -126,9 +126,8 @@ def test_planted_bug_transition_ignored_is_caught_by_oracle():
     lat = Lattice.from_ascii("#\n#")
 
     class Forgetful(Guard):
-        def _assess(self, phi0, amp):
-            self._prev_boundary = self._boundary(phi0, amp)
-            return super()._assess(phi0, amp)
+        def _assess(self, phi0, amp, prev_boundary=None, report_tol=None):
+            return super()._assess(phi0, amp, self._boundary(phi0, amp), report_tol)  # the jump is forgotten
 
     g = Forgetful(lat, transition="independent", initial=X_PREV)
     prev_b = g.previous_boundary
@@ -279,17 +278,23 @@ def test_first_command_from_rest_and_rest_stop():
     assert np.all(d.cycle_clearance_m > 0)
 
 
-def test_stop_falls_back_to_holding_when_the_stop_fails():
-    # Under independent motors the slew from X_PREV's boundary to the centrelines sweeps a rectangle;
-    # if it fails, the previous command (already certified, zero jump) is repeated.
+def test_stop_executes_a_plan_the_oracle_confirms_never_a_repeat():
+    # Under independent motors the one-step slew from X_PREV's boundary to the centrelines sweeps a rectangle;
+    # whatever the guard releases instead is a stop plan, each command safe by the oracle from the boundary the
+    # one before leaves, ending at amplitude 0 -- never X_PREV again.
     lat = Lattice.from_ascii("#\n#")
     g = Guard(lat, transition="independent", initial=X_PREV)
+    prev_b = np.array([1.252, 2.173])
     d = g.check({"period_s": 1.5})
-    stop_ok = oracle_least(lat, cmd([0.0, 0.0]), np.array([1.252, 2.173]), "independent")[0] > 0
-    if stop_ok:
-        assert d.command == cmd([0.0, 0.0])
-    else:
-        assert d.command == X_PREV and any("repeating the previous" in r for r in d.reasons)
+    sent = [d]
+    while not g.at_rest:
+        sent.append(g.safe_stop("test"))
+        assert len(sent) <= g.stop_steps
+    for k, s_ in enumerate(sent):
+        assert s_.command != X_PREV and f"stop plan {k + 1}/{len(sent)}" in s_.reasons[-1]
+        assert oracle_least(lat, s_.released, prev_b, "independent")[0] > -REF_ERR
+        prev_b = released_angles(lat, s_.released)[4]
+    assert all(b["amplitude"] == 0.0 for b in sent[-1].command["boats"])
 
 
 def test_internal_error_ends_in_safe_stop(monkeypatch):

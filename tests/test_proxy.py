@@ -280,7 +280,7 @@ def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
         for _, m in b.got:
             released.setdefault(m["cycle"], {})[i] = m["amplitude"]
     assert len(released) >= 40
-    assert set(released.pop(0).values()) == {0.0}  # cycle 0: the stop sent before the guard was ready
+    assert 0 not in released  # nothing unchecked before the guard is ready (without --resume-from-log: nothing)
     for cyc, amps in released.items():  # every command a boat received has its record
         rec = by_cycle[cyc]
         out = rec["output"] if rec["released"] == "output" else rec["released"]

@@ -364,7 +364,8 @@ def test_disk_full_fails_closed_keeps_running_and_retries(boats, controller, tmp
     assert c.torn is None and c.corrupt == []
     verdicts = [(d["verdict"], d["cycle"]) for d in c.decisions]
     assert verdicts[:3] == [("pass", 1), ("rejected", 2), ("pass", 3)]  # the stop's record was written later
-    assert "audit record not written" in c.decisions[1]["reasons"][-1]
+    assert any("audit record not written" in r for r in c.decisions[1]["reasons"])
+    assert "stop plan 1/" in c.decisions[1]["reasons"][-1]  # what was sent instead
     assert dropped_counts(path).get("not JSON") == 1
 
 
@@ -412,20 +413,23 @@ def test_killed_proxy_restarted_sends_the_stop_first(boats, controller, tmp_path
     n = {i: len(b.got) for i, b in boats.items()}
     p2, port2, _, _ = _spawn(tmp_path, boats, "--resume-from-log", log=log)
     try:
-        assert wait_for(lambda: all(len(b.got) >= n[i] + 2 for i, b in boats.items()))
+        assert wait_for(lambda: all(len(b.got) >= n[i] + 1 and b.got[-1][1]["amplitude"] == 0.0
+                                    for i, b in boats.items()), timeout=10)
         for i, b in boats.items():
-            first, checked = b.got[n[i]][1], b.got[n[i] + 1][1]
-            assert first["cycle"] == 0 and first["amplitude"] == 0.0 and first["phi0"] == PI  # before the guard
-            assert checked["amplitude"] == 0.0 and checked["phi0"] == PI  # the guard's checked stop
-            assert first["session"] == checked["session"] != b.got[0][1]["session"]
+            after = [m for _, m in b.got[n[i]:]]
+            # the first thing sent is the stop plan (proven from the logged state), never a cycle-0 plain stop
+            assert after[0]["cycle"] >= 1 and after[0]["phi0"] == PI and after[0]["amplitude"] < 1.0
+            assert after[0]["session"] != b.got[0][1]["session"]
+            amps = [m["amplitude"] for m in after]
+            assert amps == sorted(amps, reverse=True) and amps[-1] == 0.0
         controller.sendto(enc(cmd([0.8] * 4, [PI] * 4)), ("127.0.0.1", port2))
         assert wait_for(lambda: delivered(boats, 0.8))
     finally:
         p2.send_signal(signal.SIGTERM)
         assert p2.wait(10) == 0
     c = read_audit(log)
-    assert sum(r.get("event") == "start-up stop" for r in c.records) == 2  # one per process
-    assert sum(r.get("origin") == "start-up" for r in c.decisions) == 2
+    assert sum(r.get("event") == "start-up" for r in c.records) == 2  # one per process
+    assert sum(r.get("origin") == "start-up" for r in c.decisions) == 1  # only the resumed one sends at start-up
     assert c.records[-1]["type"] == "close"
 
 
@@ -508,10 +512,13 @@ def test_resumed_process_stages_through_the_stop(column, controller, tmp_path):
         p.send_signal(signal.SIGTERM)
         assert p.wait(10) == 0
     for b in column.values():
-        assert b.amps()[:2] == [0.0, 0.0]  # the plain stop, then the guard's stop (checked from every state)
+        assert b.amps()[0] == 0.0 and b.got[0][1]["cycle"] >= 1  # the stop plan proven from every state first
     recs = read_audit(log).decisions
     start = [r for r in recs if r.get("origin") == "start-up"]
     assert len(start) == 1 and start[0]["verdict"] == "stopped"
+    # From the mixed state (boat 1 in A, boat 2 in B) the tails already overlap, so no stop is provable from
+    # it: the record says so instead of claiming a proof.
+    assert "UNPROVEN from one of them" in start[0]["reasons"][-1]
 
 
 def test_a_failure_that_repeats_backs_off_instead_of_a_storm_of_stops(boats, controller, tmp_path):

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import json
 import logging
-import socket
+import os
 import sys
 import time
 
@@ -26,8 +26,8 @@ def register(subparsers) -> None:
         description=(
             "Receive one JSON cycle command per UDP datagram, decide it with the guard (pass, repair, reject), "
             "write the audit record, then send each boat its parameters at the address BOATS.toml gives. "
-            "A watchdog sends the safe stop after K periods without a valid command; SIGINT/SIGTERM send the "
-            "safe stop and close the log."
+            "Every stop (watchdog after K periods without a valid command, a rejected command, SIGINT/SIGTERM) "
+            "sends the proven stop plan stored with the state, one command per cycle."
         ),
     )
     s.add_argument("--config", required=True, metavar="LATTICE", help="configuration file or embedded name")
@@ -57,8 +57,12 @@ def register(subparsers) -> None:
     s.add_argument("--max-bytes", type=int, default=None, metavar="N", help="drop larger datagrams")
     s.add_argument("--formatter", metavar="MODULE:FUNCTION", help="per-boat message formatter")
     s.add_argument("--resume-from-log", action="store_true",
-                   help="start from the last command released in --audit-log instead of from rest; the first "
-                        "command is checked from every combination of the last two released states")
+                   help="start from the last command released in --audit-log instead of from rest and send the "
+                        "stop plan proven from every combination of the last two released states first (a "
+                        "missing log: a fresh install, at rest); without it nothing is sent at start-up")
+    s.add_argument("--stop-steps", type=int, default=4, metavar="K",
+                   help="most commands in a stop plan: a command passes only if a proven plan of at most K "
+                        "commands takes every boat to amplitude 0 from the state it leads to (default 4)")
     s.set_defaults(func=run_serve)
     g.set_defaults(func=lambda args: (g.print_help(), 2)[1])
 
@@ -85,31 +89,35 @@ def _last_released(path, lattice):
 
 def _last_two_released(path, lattice) -> list:
     """The last two commands released in an audit log for this lattice, oldest first (fewer if there are not)."""
-    from ..runtime.audit import read_audit
+    from ..runtime.audit import last_released
 
-    last: list = []
-    for r in read_audit(path).records:
-        if r.get("type") == "open" and r.get("ids") != list(lattice.ids):
-            last = []
-        if r.get("type") == "decision":
-            rel = r.get("released")
-            rel = r.get("output") if rel == "output" else rel
-            if isinstance(rel, dict):
-                last = (last + [rel])[-2:]
-    return last
-
-
-class _StopBeforeReady(Exception):
-    pass
+    return last_released(path, lattice.ids, 2) or []
 
 
 def run_serve(args) -> int:
-    import secrets
     import signal
+
+    # Signals first, before anything slow (imports, the log, the checker's fields): one that arrives during
+    # start-up is remembered, and the stop plan proven from the logged state is sent once the guard is ready.
+    pending: list = []
+
+    def early(signum, frame):
+        pending.append(signal.Signals(signum).name)
+
+    old = {sig: signal.signal(sig, early) for sig in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        return _serve(args, pending)
+    finally:
+        for sig, h in old.items():
+            signal.signal(sig, h)
+
+
+def _serve(args, pending) -> int:
+    import secrets
 
     from ..model.design import TailDesign
     from ..model.lattice import Lattice
-    from ..runtime.audit import AuditLog
+    from ..runtime.audit import AuditLog, last_released
     from ..runtime.guard import Guard
     from ..runtime.proxy import (
         DEFAULT_MAX_BYTES,
@@ -118,7 +126,6 @@ def run_serve(args) -> int:
         load_boats,
         load_formatter,
         parse_address,
-        stop_messages,
     )
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s",
@@ -131,40 +138,37 @@ def run_serve(args) -> int:
     if args.freshness_ms is not None and not (args.freshness_ms > 0 and args.freshness_ms < float("inf")):
         raise ValueError(f"--freshness-ms={args.freshness_ms!r} must be a positive number of ms")
     session = secrets.token_hex(4)
-    history: list = []
-    if args.resume_from_log:
-        if not args.audit_log:
-            raise ValueError("--resume-from-log needs --audit-log")
-        history = _last_two_released(args.audit_log, lattice)
-    initial = history[-1] if history else None
-    phi0 = {b["id"]: b["phi0"] for b in initial["boats"]} if initial else {}
-    out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-
-    def plain_stop(why: str) -> None:
-        # Before the guard is ready nothing can be checked: amplitude 0 on the last known centrelines.
-        for addr, msg in stop_messages(boats, phi0, period_s=design.period_s, cycle=0, session=session,
-                                       formatter=formatter):
-            try:
-                out.sendto(msg, addr)
-            except OSError as exc:
-                print(f"stop to {addr[0]}:{addr[1]} failed: {exc}", file=sys.stderr, flush=True)
-        print(f"{why}: plain stop sent to {len(boats)} boats", file=sys.stderr, flush=True)
-
-    def early(signum, frame):
-        if not args.observe:
-            plain_stop(f"signal {signal.Signals(signum).name} during start-up")
-        raise _StopBeforeReady(signal.Signals(signum).name)
-
-    old = {sig: signal.signal(sig, early) for sig in (signal.SIGINT, signal.SIGTERM)}
-    log = None
+    if args.resume_from_log and not args.audit_log:
+        raise ValueError("--resume-from-log needs --audit-log")
+    # One writer: the log is locked before anything is read from it, written or sent (exit 2 otherwise).
+    existed = bool(args.audit_log) and os.path.exists(args.audit_log)
+    log = AuditLog(args.audit_log, fsync=not args.no_fsync) if args.audit_log else None
     try:
-        if not args.observe:
-            plain_stop("start-up, before the guard is ready")  # a restarted proxy does not know the boats' state
-        log = AuditLog(args.audit_log, fsync=not args.no_fsync) if args.audit_log else None
-        if log is not None and not args.observe:
-            log.write_or_defer({"type": "event", "time_unix_s": time.time(), "event": "start-up stop",
-                                "detail": "plain stop (amplitude 0 on the last known centrelines) sent as cycle 0 "
-                                          "before the guard was ready", "session": session})
+        history: list = []
+        if args.resume_from_log:
+            got = last_released(args.audit_log, lattice.ids, 2)
+            history = got or []
+            state = ("a fresh install (no log yet): no boat has been commanded by this proxy; the boats are at rest"
+                     if not existed else
+                     "no command released for this configuration in the log; the boats are at rest"
+                     if not history else
+                     f"resumed from the log: the last {len(history)} released command(s); the first stop is "
+                     "proven from every combination of them")
+        else:
+            state = ("not resumed (no --resume-from-log): the boats are taken to be at rest, nothing is known "
+                     "of them, and nothing is sent before the controller's first command")
+            if args.audit_log:
+                prev = last_released(args.audit_log, lattice.ids, 1)
+                if prev and any(b.get("amplitude") for b in prev[0].get("boats", []) if isinstance(b, dict)):
+                    print("WARNING: the log's last released command still moves boats; without "
+                          "--resume-from-log the guard does not know it. Use --resume-from-log.",
+                          file=sys.stderr, flush=True)
+        print(f"start-up: {state}", file=sys.stderr, flush=True)
+        initial = history[-1] if history else None
+        if log is not None:
+            log.write_or_defer({"type": "event", "time_unix_s": time.time(), "event": "start-up",
+                                "detail": state, "session": session, "resumed": bool(args.resume_from_log),
+                                "signals_during_start_up": list(pending)})
         if args.observe:
             banner = "OBSERVE MODE: REPORT ONLY. Commands are checked and logged but forwarded UNCHANGED; " \
                      "the guard will NOT stop unsafe commands."
@@ -172,35 +176,34 @@ def run_serve(args) -> int:
         print("building the checker's fields (cached on disk after the first run) ...", file=sys.stderr, flush=True)
         guard = Guard(lattice, design, margin=args.margin_mm * 1e-3, transition=args.transition, mode=args.mode,
                       audit_log=log, observe=args.observe, initial=initial, uncertain=history[:-1],
-                      proofs=args.proofs)
+                      proofs=args.proofs, stop_steps=args.stop_steps)
         proxy = GuardProxy(guard, boats, listen=listen, allow=args.allow, watchdog_periods=args.watchdog_periods,
                            max_bytes=args.max_bytes if args.max_bytes is not None else DEFAULT_MAX_BYTES,
                            formatter=formatter, session=session, reply=args.reply,
                            freshness_s=None if args.freshness_ms is None else args.freshness_ms * 1e-3)
-    except _StopBeforeReady as exc:
+    except BaseException:
         if log is not None:
-            log.close({"decisions": 0, "reason": f"signal {exc} during start-up"})
-        return 0
+            log.close({"decisions": 0, "reason": "start-up failed"})
+        raise
+    if pending:
+        proxy.shutdown(f"signal {pending[0]} during start-up")
+    host, port = proxy.address
+    # The proxy's own handlers take over (installed by serve); with a known state the first thing sent is the
+    # stop plan proven from every state the log allows; a signal already received ends serve at once after it.
     try:
-        host, port = proxy.address
-        # From here the proxy's own handlers take over (installed by serve): the guard's stop, then serve.
-        proxy.serve(install_signals=True, start_stop=not args.observe, ready=lambda: print(
+        proxy.serve(install_signals=True, start_stop=bool(args.resume_from_log) and not args.observe,
+                    ready=lambda: print(
             f"guard proxy listening on {host}:{port} ({lattice.n} boats, {len(guard.pairs)} pairs, mode {args.mode}, "
             f"{guard.transition} motors, margin {args.margin_mm:g} mm, watchdog {args.watchdog_periods:g} periods, "
-            f"audit log {args.audit_log or 'none'}{', OBSERVE ONLY' if args.observe else ''}, from "
-            f"{'the logged state' if initial else 'rest'}; session {proxy.session})",
-            file=sys.stderr, flush=True))
-    except _StopBeforeReady:
-        pass  # a signal between the guard's construction and serve's handlers: serve's finally sent the stop
+            f"stop plans of at most {guard.stop_steps} commands, audit log {args.audit_log or 'none'}"
+            f"{', OBSERVE ONLY' if args.observe else ''}, from {'the logged state' if initial else 'rest'}; "
+            f"session {proxy.session})", file=sys.stderr, flush=True))
     finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
         if log is not None:
             try:
                 log.close({"decisions": guard.cycle})
             except Exception as exc:  # noqa: BLE001
                 print(f"closing the audit log failed: {exc}", file=sys.stderr, flush=True)
-        out.close()
     print(f"guard proxy stopped: {proxy.stats}; not decided: {proxy.drop_totals}", file=sys.stderr, flush=True)
     return 0
 

@@ -28,7 +28,7 @@ from ..errors import ProofError
 from .check_outline import own_outline
 from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, read_design
 
-__all__ = ["AuditCheck", "check_audit", "pairs_from_ascii"]
+__all__ = ["AuditCheck", "check_audit", "pairs_from_ascii", "check_stop_plan"]
 
 GUARD_PROOF_FORMATS = ("modboat-verify.guard-proof/1",)
 
@@ -155,6 +155,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
             session = (d, own_outline(d.knots, n=n), pairs, ids, margin, transition, diag_ok)
             init = rec.get("initial")
             prev = {i: 0.0 for i in ids} if init == "rest" else _boundary(*_command(init, ids))
+            plans = _PlanTrack(rec)
             continue
         if rec.get("type") != "decision" or session is None:
             continue
@@ -173,6 +174,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
             problems += found
         else:
             stops += 1
+        problems += check_stop_plan(session, rec, phi0, amp, plans)
         prev = _boundary(phi0, amp)
     return AuditCheck(verified=not problems, problems=problems, decisions=decisions, proven=proven,
                       unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0)
@@ -213,4 +215,73 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
             out += found + probs
             if out:
                 return out
+    return out
+
+
+# ---------------------------------------------------------------------- stop plans
+class _PlanTrack:
+    """Per session: the most commands a stop plan may hold, and the plan stored with the last released state."""
+
+    def __init__(self, open_rec: dict):
+        k = open_rec.get("stop_steps")
+        self.max_steps = k if isinstance(k, int) and not isinstance(k, bool) and k >= 1 else None
+        plan = open_rec.get("stop_plan")
+        self.plan = plan if isinstance(plan, list) else None
+
+
+def check_stop_plan(session, rec: dict, phi0: dict, amp: dict, track: _PlanTrack) -> list:
+    """Problems with one decision record's stop plan (``[]`` when it is re-proven), and the stop it released.
+
+    For a guard that logs stop plans (``stop_steps`` in its open record):
+    every ``pass`` or ``repaired`` record carries a plan of at most ``K``
+    commands whose last has every amplitude 0, and each of its commands is
+    re-proven here from the boundary the one before leaves (the first from the
+    released command's), with the leaves in ``stop_plan_proof``; every stop
+    (``rejected``, ``stopped``) released is the first command of the plan the
+    state before it stored.
+    """
+    if track.max_steps is None:
+        return []
+    d, outline, pairs, ids, margin, transition, diag_ok = session
+    cyc = rec.get("cycle")
+    out: list = []
+    verdict = rec.get("verdict")
+    if verdict in ("rejected", "stopped") and not rec.get("observe") and track.plan:
+        try:
+            want = _command(track.plan[0], ids)
+        except (ProofError, KeyError, TypeError, ValueError):
+            want = None
+        if want != (phi0, amp) and not any("no stop plan" in str(r) for r in rec.get("reasons", [])):
+            out.append(f"cycle {cyc}: the stop released is not the next command of the stored stop plan")
+    plan = rec.get("stop_plan")
+    if "stop_plan" not in rec:
+        track.plan = None
+        return out + ([f"cycle {cyc}: {verdict} without a stop plan in its record"]
+                      if verdict in ("pass", "repaired") else [])
+    if not isinstance(plan, list) or not plan:
+        track.plan = None
+        return out + ([f"cycle {cyc}: {verdict} released with no stop plan"] if verdict in ("pass", "repaired")
+                      else [])
+    track.plan = plan
+    n = len(plan)
+    if n > track.max_steps:
+        out.append(f"cycle {cyc}: stop plan of {n} commands > K = {track.max_steps}")
+    proofs = rec.get("stop_plan_proof")
+    if not isinstance(proofs, list) or len(proofs) != n:
+        if verdict not in ("pass", "repaired"):
+            return out  # the rest of a plan a stop continues (its record may have been written late, unproven)
+        return out + [f"cycle {cyc}: stop plan without one proof per command"]
+    prev = _boundary(phi0, amp)
+    for j, (cmd, proof) in enumerate(zip(plan, proofs), start=1):
+        try:
+            p_j, a_j = _command(cmd, ids)
+        except (ProofError, KeyError, TypeError, ValueError) as exc:
+            return out + [f"cycle {cyc}: stop plan command {j}/{n} is not a command ({exc})"]
+        if j == n and any(a_j[i] != 0.0 for i in ids):
+            out.append(f"cycle {cyc}: stop plan ends with amplitudes {[a_j[i] for i in ids]}, not all 0")
+        out += _check_decision(d, outline, pairs, margin, transition, diag_ok, p_j, a_j, prev, proof,
+                               f"{cyc} (stop plan {j}/{n})")
+        if out:
+            return out
+        prev = _boundary(p_j, a_j)
     return out

@@ -40,6 +40,7 @@ record once there is room again.
 from __future__ import annotations
 
 import dataclasses
+import fcntl
 import json
 import math
 import os
@@ -54,11 +55,15 @@ def _sync(fd: int) -> None:
     getattr(os, "fdatasync", os.fsync)(fd)
 
 
-__all__ = ['AuditError', 'AuditLog', 'AuditContents', 'read_audit', 'summarize', 'format_summary', 'jsonable']
+__all__ = ['AuditError', 'AuditLocked', 'AuditLog', 'last_released', 'AuditContents', 'read_audit', 'summarize', 'format_summary', 'jsonable']
 
 
 class AuditError(ModboatVerifyError, ValueError):
     """An audit log cannot be opened, written or read (names the file and the cause)."""
+
+
+class AuditLocked(AuditError):
+    """Another writer holds the audit log's lock (a second ``guard serve`` on the same file)."""
 
 
 def jsonable(value):
@@ -153,6 +158,8 @@ class AuditLog:
             self._fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
         except OSError as exc:
             raise AuditError(f"audit log {str(self.path)!r} cannot be opened for appending: {exc}") from None
+        self._fd_missing = False
+        self._lock_or_refuse()
         try:
             self._good = self._truncate_torn_tail()
         except OSError as exc:
@@ -161,6 +168,53 @@ class AuditLog:
         if self.truncated is not None:
             self.write_or_defer({"type": "event", "time_unix_s": time.time(), "event": "torn_tail_truncated",
                                  **self.truncated})
+
+    def _lock_or_refuse(self) -> None:
+        """One writer per log: an exclusive ``flock`` before anything is read back, cut or written."""
+        try:
+            fcntl.flock(self._fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError as exc:
+            os.close(self._fd)
+            self._fd = None
+            raise AuditLocked(f"audit log {str(self.path)!r} is locked by another writer (another guard serve on "
+                              f"the same log?): {exc}; nothing was written") from None
+        st = os.fstat(self._fd)
+        self._inode = (st.st_dev, st.st_ino)
+
+    def replaced(self) -> bool:
+        """True when the path no longer names the file this log writes (deleted, moved, replaced)."""
+        if self._fd is None:
+            return False
+        try:
+            st = os.stat(self.path)
+        except OSError:
+            return True
+        return (st.st_dev, st.st_ino) != self._inode
+
+    def reopen(self) -> None:
+        """Open the path again after :meth:`replaced` (a new file, locked like the first).
+
+        Raises
+        ------
+        AuditError
+            It cannot be opened or is locked by another writer; this log stays
+            closed for writing (every write fails, so the guard fails closed).
+        """
+        old, self._fd = self._fd, None
+        if old is not None:
+            try:
+                os.close(old)
+            except OSError:
+                pass
+        try:
+            self._fd = os.open(self.path, os.O_RDWR | os.O_APPEND | os.O_CREAT, 0o644)
+        except OSError as exc:
+            raise AuditError(f"audit log {str(self.path)!r} cannot be opened again: {exc}") from None
+        self._lock_or_refuse()
+        try:
+            self._good = self._truncate_torn_tail()
+        except OSError as exc:
+            raise AuditError(f"audit log {str(self.path)!r} cannot be read back: {exc}") from None
 
     #: at most this many records wait in memory while the disk is full (the oldest are kept)
     MAX_PENDING = 10_000
@@ -244,6 +298,7 @@ class AuditLog:
         """
         if self._fd is None:
             raise AuditError(f"audit log {str(self.path)!r} is closed")
+        self._follow_path()
         data = self._encode(record)
         try:
             self._flush_pending()
@@ -266,19 +321,43 @@ class AuditLog:
         """
         if self._fd is None:
             raise AuditError(f"audit log {str(self.path)!r} is closed")
+        try:
+            self._follow_path()
+        except AuditError:
+            self._defer(self._encode(record))
+            return False
         data = self._encode(record)
         try:
             self._flush_pending()
             self._write_bytes(data, sync)
         except OSError:
-            self.write_errors += 1
-            if len(self._pending) < self.MAX_PENDING:
-                self._pending.append(data)
-            else:
-                self.pending_dropped += 1
+            self._defer(data)
             return False
         self.records_written += 1
         return True
+
+    def _defer(self, data: bytes) -> None:
+        self.write_errors += 1
+        if len(self._pending) < self.MAX_PENDING:
+            self._pending.append(data)
+        else:
+            self.pending_dropped += 1
+
+    def _follow_path(self) -> None:
+        """A log deleted or replaced under the writer: reopen the path; AuditError (fail closed) until it can."""
+        if self._fd_missing or self.replaced():
+            try:
+                if not self._fd_missing:
+                    self._fd_missing = True
+                self.reopen()
+            except AuditError as exc:
+                self._fd = self._fd if self._fd is not None else os.open(os.devnull, os.O_WRONLY)
+                raise AuditError(f"audit log {str(self.path)!r} was deleted or replaced and cannot be reopened "
+                                 f"({exc}); failing closed") from None
+            self._fd_missing = False
+            self._pending.insert(0, self._encode({"type": "event", "time_unix_s": time.time(),
+                                                  "event": "log_replaced",
+                                                  "detail": "the log file was deleted or replaced; reopened"}))
 
     def retry(self) -> bool:
         """Try to write the deferred records now; True when none is left."""
@@ -395,6 +474,77 @@ def read_audit(path: str | Path) -> AuditContents:
     return AuditContents(records=records, torn=torn, corrupt=corrupt)
 
 
+def _lines_from_end(fh, chunk: int = 1 << 16):
+    """The file's complete lines, last first, read block by block from its end (memory: one block)."""
+    fh.seek(0, os.SEEK_END)
+    end = fh.tell()
+    rest = b""
+    while end > 0:
+        start = max(0, end - chunk)
+        fh.seek(start)
+        block = fh.read(end - start) + rest
+        end = start
+        parts = block.split(b"\n")
+        rest = parts[0]  # may continue in the block before
+        for line in reversed(parts[1:]):
+            if line:
+                yield line
+        if len(rest) > 64 << 20:
+            raise AuditError("an audit log line longer than 64 MiB: not a guard's log")
+    if rest:
+        yield rest
+
+
+def last_released(path: str | Path, ids, count: int = 2) -> list | None:
+    """The last ``count`` commands a guard released for boats ``ids``, oldest first, read from the log's end.
+
+    A session opened for other boats ends the search (what came before it is
+    not this configuration's state).  Torn or corrupt lines are skipped.
+    Time and memory do not grow with the log's length beyond the records
+    read back.
+
+    Returns
+    -------
+    list of dict or None
+        None when the file does not exist (a fresh install: no boat has been
+        commanded through this log); ``[]`` when it holds no released command
+        for ``ids``.
+
+    Raises
+    ------
+    AuditError
+        The file exists but cannot be read.
+    """
+    ids = list(ids)
+    found: list = []
+    try:
+        fh = open(path, "rb")
+    except FileNotFoundError:
+        return None
+    except OSError as exc:
+        raise AuditError(f"audit log {str(path)!r} cannot be read: {exc}") from None
+    with fh:
+        for raw in _lines_from_end(fh):
+            try:
+                rec = json.loads(raw.decode("utf-8"))
+            except (UnicodeDecodeError, ValueError, RecursionError):
+                continue
+            if not isinstance(rec, dict):
+                continue
+            if rec.get("type") == "open":
+                if rec.get("ids") != ids:
+                    break
+                continue
+            if rec.get("type") == "decision":
+                rel = rec.get("released")
+                rel = rec.get("output") if rel == "output" else rel
+                if isinstance(rel, dict):
+                    found.append(rel)
+                    if len(found) >= count:
+                        break
+    return found[::-1]
+
+
 def _percentiles(values, qs=(50, 90, 99)) -> dict:
     if not values:
         return {}
@@ -475,7 +625,8 @@ def summarize(path_or_contents: str | Path | AuditContents) -> dict:
             if r.get("observe"):
                 observe += 1
             if v != "pass":
-                interventions.append({"cycle": r.get("cycle"), "verdict": v, "reasons": (r.get("reasons") or [])[:3]})
+                interventions.append({"cycle": r.get("cycle"), "verdict": v, "origin": r.get("origin"),
+                                      "reasons": [str(x) for x in (r.get("reasons") or [])]})
             for key, src, pair_key in (
                 ("least_cycle_clearance_m", "least_cycle_clearance_m", "least_cycle_pair"),
                 ("least_transition_clearance_m", "least_transition_clearance_m", "least_transition_pair"),
@@ -531,8 +682,8 @@ def format_summary(summary: dict) -> str:
             lines.append(f"  {v}: {k}")
     lines.append(f"interventions (repaired, rejected, stopped): {summary['interventions']}")
     for it in summary["first_interventions"]:
-        why = "; ".join(it["reasons"]) if it["reasons"] else ""
-        lines.append(f"  cycle {it['cycle']}: {it['verdict']}: {why[:160]}")
+        why = "; ".join(it["reasons"]) if it["reasons"] else ""  # whole: a reason cut short may hide what was sent
+        lines.append(f"  cycle {it['cycle']}: {it['verdict']}: {why}")
     if summary["observe_mode_decisions"]:
         lines.append(f"observe mode (report only, not enforced): {summary['observe_mode_decisions']} decisions")
     for key, label in (

@@ -22,7 +22,7 @@ import numpy as np
 
 from ..kernel.evidence import cover_region
 
-__all__ = ["GUARD_PROOF_FORMAT", "decision_evidence", "motion_regions", "guard_evidence", "open_evidence",
+__all__ = ["GUARD_PROOF_FORMAT", "decision_evidence", "plan_evidence", "motion_regions", "guard_evidence", "open_evidence",
            "check_proofs_flag"]
 
 GUARD_PROOF_FORMAT = "modboat-verify.guard-proof/1"
@@ -98,3 +98,33 @@ def guard_evidence(guard, released) -> dict:
                                  margin=guard.margin, transition=guard.transition, settled=guard._settled)
     except Exception as exc:  # noqa: BLE001 - the evidence is for the audit; the decision stands
         return {"format": GUARD_PROOF_FORMAT, "error": f"{type(exc).__name__}: {exc}"}
+
+
+_PLAN_EVIDENCE: dict = {}
+
+
+def plan_evidence(guard, released, plan) -> list:
+    """The ``"stop_plan_proof"`` entry: one ``"proof"`` per command of the stop plan from ``released``.
+
+    Command ``j`` is proven from the boundary of command ``j - 1`` (the first
+    from ``released``'s boundary), as :mod:`.stop_plan` checks it.  Memoised
+    per plan (a controller that repeats its command repeats its plan); never
+    raises (an error is recorded instead).
+    """
+    try:
+        key = (id(guard), released[0], released[1].tobytes(), released[2].tobytes(),
+               tuple((t[0], t[1].tobytes(), t[2].tobytes()) for t in plan))
+        hit = _PLAN_EVIDENCE.get(key)
+        if hit is None:
+            hit, prev = [], guard._boundary(released[1], released[2])
+            for step in plan:
+                hit.append(decision_evidence(guard.design, guard.pairs, guard._index, step, prev,
+                                             margin=guard.margin, transition=guard.transition,
+                                             settled=guard._settled))
+                prev = guard._boundary(step[1], step[2])
+            if len(_PLAN_EVIDENCE) > 256:
+                _PLAN_EVIDENCE.clear()
+            _PLAN_EVIDENCE[key] = hit
+        return hit
+    except Exception as exc:  # noqa: BLE001 - the evidence is for the audit; the decision stands
+        return [{"format": GUARD_PROOF_FORMAT, "error": f"{type(exc).__name__}: {exc}"}]

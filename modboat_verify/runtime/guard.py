@@ -97,12 +97,15 @@ from ..model.lattice import Lattice
 from ..runtime import _guard_kernels
 from ._parse import CommandParser, OutsideDomain
 from .audit import AuditError, AuditLog, jsonable
-from .evidence import check_proofs_flag, guard_evidence, open_evidence
+from .evidence import check_proofs_flag, guard_evidence, open_evidence, plan_evidence
 from .cells import _Assessment, _cell_table
 from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
+from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
 
 __all__ = ['Guard']
+
+_COMPUTE = object()  # "find the stop plan from the released command" (see Guard._finish)
 
 
 class Guard(Remedies):
@@ -198,6 +201,7 @@ class Guard(Remedies):
         field_n: int = 1024,
         cell_rad: float | None = 2.0**-5,
         proofs: bool = False,
+        stop_steps: int = DEFAULT_STOP_STEPS,
     ) -> None:
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
@@ -225,7 +229,8 @@ class Guard(Remedies):
         if not (isinstance(report_tol, numbers.Real) and report_tol > 0):
             raise ValueError(f"report_tol={report_tol!r} must be a positive length in m (inf allowed)")
         for name, v, lo in (("max_evaluations", max_evaluations, 1), ("repair_steps", repair_steps, 1),
-                            ("repair_rounds", repair_rounds, 1), ("max_stages", max_stages, 1)):
+                            ("repair_rounds", repair_rounds, 1), ("max_stages", max_stages, 1),
+                            ("stop_steps", stop_steps, 1)):
             if isinstance(v, bool) or not isinstance(v, numbers.Integral) or v < lo:
                 raise ValueError(f"{name}={v!r} must be an integer >= {lo}")
         self.lattice = lattice
@@ -238,6 +243,7 @@ class Guard(Remedies):
         self.repair_steps = int(repair_steps)
         self.repair_rounds = int(repair_rounds)
         self.max_stages = int(max_stages)
+        self.stop_steps = int(stop_steps)
         self.checker = PairChecker(design, margin=margin, field_n=field_n)
         self.margin = self.checker.margin
         self.pairs = lattice.pairs()
@@ -292,6 +298,16 @@ class Guard(Remedies):
             self._prev = cmd
             self._prev_boundary = self._boundary(cmd[1], cmd[2])
         self._uncertain = self._uncertain_boundaries(uncertain)
+        self._plan_memo: dict = {}
+        # The stop plan from the present state (proven from every state the boats may be in), and how much
+        # of it has been released: every stop the guard releases is the next command of this plan.
+        self._stop_plan = None
+        for state in [self._prev, *(self._parse(u) for u in uncertain)]:  # ramps from each possible state
+            self._stop_plan = plan_stop(self._decides_safe, self._boundary, state,
+                                        [self._prev_boundary, *self._uncertain], self.stop_steps)
+            if self._stop_plan is not None:
+                break
+        self._stop_done = 0
         if self.audit_log is not None:
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
@@ -312,6 +328,27 @@ class Guard(Remedies):
     def previous_boundary(self) -> np.ndarray:
         """Motor angles (rad) at the end of the previous cycle, lattice order (zeros at rest)."""
         return self._prev_boundary.copy()
+
+    @property
+    def stop_plan(self) -> list | None:
+        """The proven stop plan from the present state, dict form (None: none proven; see :mod:`.stop_plan`).
+
+        Its commands are what the next stops release, one per cycle; the
+        last has every amplitude 0.  At rest it is one command: hold.
+        """
+        if self._stop_plan is None:
+            return None
+        return [Decision._as_dict(self._ids, t) for t in self._stop_plan]
+
+    @property
+    def stopping(self) -> bool:
+        """True while the boats are part-way through a stop plan (some amplitude is not yet 0)."""
+        return bool(np.any(self._prev[2])) and self._stop_done > 0
+
+    @property
+    def at_rest(self) -> bool:
+        """True when the last released command has every amplitude 0 (and no other state is possible)."""
+        return not np.any(self._prev[2]) and not self._uncertain
 
     @property
     def period_s(self) -> float:
@@ -336,6 +373,8 @@ class Guard(Remedies):
             "observe": self.observe,
             "fsync": self.audit_log.fsync,
             "initial": self.previous if resumed else "rest",
+            "stop_steps": self.stop_steps,
+            "stop_plan": self.stop_plan,
             **(open_evidence(self) if self.proofs else {}),
         }
 
@@ -355,14 +394,31 @@ class Guard(Remedies):
         return out
 
     # ------------------------------------------------------------------ the check
-    def _assess(self, phi0, amp, prev_boundary=None) -> _Assessment:
+    def _decides_safe(self, phi0, amp, prev_boundary) -> bool:
+        """The full check (cycle and jump, every pair) from ``prev_boundary``, decision only."""
+        return self._assess(phi0, amp, prev_boundary, report_tol=math.inf).safe
+
+    def _plan_from(self, triple):
+        """The proven stop plan from the state ``triple`` leads to (memoised), or None."""
+        key = (triple[0], triple[1].tobytes(), triple[2].tobytes())
+        hit = self._plan_memo.get(key, False)
+        if hit is False:
+            hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
+                            self.stop_steps)
+            if len(self._plan_memo) >= 4096:
+                self._plan_memo.clear()
+            self._plan_memo[key] = hit
+        return hit
+
+    def _assess(self, phi0, amp, prev_boundary=None, report_tol=None) -> _Assessment:
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
         prevb = self._prev_boundary if prev_boundary is None else prev_boundary
         safe = _guard_kernels.assess(
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
-            self._diag_value, phi0, amp, prevb, self._model, self.margin, self.report_tol,
+            self._diag_value, phi0, amp, prevb, self._model, self.margin,
+            self.report_tol if report_tol is None else report_tol,
             self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
             cyc, tr,
         )
@@ -404,17 +460,27 @@ class Guard(Remedies):
                 tb = type(exc).__name__
             reasons = [f"internal error in the guard ({tb}); safe stop released"]
             try:
-                stop, a = self._safe_stop(reasons)
+                stop, a, rest, done = self._next_stop(reasons)
                 nan = np.full(len(self.pairs), math.nan)
                 return self._finish("rejected", reasons, [], stop, stop, a, nan, nan,
-                                    "<input not recorded: internal error>", t0)
-            except Exception as exc2:  # noqa: BLE001 — even the record failed: the plain stop, unlogged
+                                    "<input not recorded: internal error>", t0, plan=rest, stop_done=done)
+            except Exception as exc2:  # noqa: BLE001 — even the record failed: the stored plan's step, unlogged
                 return self._plain_stop(reasons + [f"and the stop's record failed ({type(exc2).__name__})"], t0)
 
     def _plain_stop(self, reasons, t0) -> Decision:
-        """Last resort of :meth:`check`: the unchecked stop (amplitude 0 on the previous centrelines), unlogged."""
-        period, prev_phi0, _ = self._prev
-        stop = (period, prev_phi0.copy(), np.zeros(self._n))
+        """Last resort of :meth:`check`: the stored plan's next command, unlogged and not re-checked.
+
+        The plan was proven when it was stored; only without one (observe
+        mode) is it the one-step stop on the previous centrelines.
+        """
+        plan = self._stop_plan
+        if plan:
+            stop, rest, done = plan[0], (plan[1:] or [plan[0]]), self._stop_done + 1
+            reasons = reasons + [f"stop plan {done}/{self._stop_done + len(plan)} released unlogged"]
+        else:
+            period, prev_phi0, _ = self._prev
+            stop, rest, done = (period, prev_phi0.copy(), np.zeros(self._n)), None, 0
+            reasons = reasons + ["no stop plan is proven from this state; the one-step stop released unlogged"]
         nanp = np.full(len(self.pairs), math.nan)
         d = Decision(
             verdict="rejected", reasons=reasons, changes=[], pairs=self.pairs, ids=self._ids, out=stop, rel=stop,
@@ -425,8 +491,7 @@ class Guard(Remedies):
         d.logged = False if self.audit_log is not None else None
         self._cycle += 1
         if not self.observe:
-            self._prev = stop
-            self._prev_boundary = self._boundary(stop[1], stop[2])
+            self._advance(stop, rest, done)
         else:
             d._rel = None
         return d
@@ -439,60 +504,78 @@ class Guard(Remedies):
             if isinstance(exc, OutsideDomain):
                 record_input = f"<input not recorded: {exc}>"
             reasons = [f"malformed command: {exc}"]
-            stop, a = self._safe_stop(reasons)
+            stop, a, rest, done = self._next_stop(reasons)
             return self._finish("rejected", reasons, [], stop, None if self.observe else stop, a, nanp, nanp,
-                                record_input, t0)
+                                record_input, t0, plan=rest, stop_done=done)
         a = self._assess(cmd[1], cmd[2])
         in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
-        plan, self._plan = self._plan, None
+        staged, self._plan = self._plan, None
         if self._uncertain and not self.observe:
             return self._decide_uncertain(cmd, a, record_input, t0)
         if a.safe:
-            reasons = []
-            if plan is not None and np.array_equal(plan[0], cmd[1]):
-                reasons = [f"staged {plan[1] + 1}/{plan[1] + 1}: the controller's command is reached"]
-            return self._finish("pass", reasons, [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
-        reasons, boats = self._failures(a)
+            plan = self._plan_from(cmd)
+            if plan is not None:
+                reasons = []
+                if staged is not None and np.array_equal(staged[0], cmd[1]):
+                    reasons = [f"staged {staged[1] + 1}/{staged[1] + 1}: the controller's command is reached"]
+                return self._finish("pass", reasons, [], cmd, cmd, a, in_cyc, in_tr, record_input, t0, plan=plan)
+            reasons, boats = [self._no_plan_reason()], set(range(self._n))
+        else:
+            reasons, boats = self._failures(a)
         if self.mode == "repair":
-            if not self.observe and self.max_stages > 1 and bool(np.all(a.cyc[:, 0] == _SAFE)):
+            if not self.observe and self.max_stages > 1 and bool(np.all(a.cyc[:, 0] == _SAFE)) and not a.safe:
                 steps = self._stage_plan(cmd)
-                if steps is not None:
-                    done = plan[1] if plan is not None and np.array_equal(plan[0], cmd[1]) else 0
+                plan = self._plan_from(steps[0][0]) if steps is not None else None
+                if plan is not None:
+                    done = staged[1] if staged is not None and np.array_equal(staged[0], cmd[1]) else 0
                     out, sa = steps[0]
                     k, n = done + 1, done + len(steps)
                     self._plan = (cmd[1].copy(), k)
                     reasons = [f"staged {k}/{n}: the jump to the controller's command is not proven under "
                                f"{self.transition} motors; releasing a proven intermediate command"] + reasons
                     return self._finish("repaired", reasons, self._describe_stage(out, cmd), out, out, sa,
-                                        in_cyc, in_tr, record_input, t0)
-            fixed = self._repair(cmd, boats)
+                                        in_cyc, in_tr, record_input, t0, plan=plan)
+            fixed = self._repair_recoverable(cmd, boats)
             if fixed is not None:
-                out, fa, changes = fixed
+                out, fa, changes, plan = fixed
                 return self._finish("repaired", reasons, changes, out, cmd if self.observe else out, fa,
-                                    in_cyc, in_tr, record_input, t0)
-            reasons.append("no repair found (scaling the offending amplitudes to 0 does not make the command safe)")
-        stop, sa = self._safe_stop(reasons)
-        return self._finish("rejected", reasons, [], stop, cmd if self.observe else stop, sa, in_cyc, in_tr,
-                            record_input, t0)
+                                    in_cyc, in_tr, record_input, t0, plan=plan if not self.observe else _COMPUTE)
+            reasons.append("no repair found (scaling the offending amplitudes to 0 does not make the command safe "
+                           "with a stop plan)")
+        stop, sa, rest, done = self._next_stop(reasons)
+        if self.observe:
+            return self._finish("rejected", reasons, [], stop, cmd, sa, in_cyc, in_tr, record_input, t0)
+        return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0, plan=rest,
+                            stop_done=done)
+
+    def _no_plan_reason(self) -> str:
+        return (f"no stop plan: no sequence of at most {self.stop_steps} proven commands ends with every amplitude "
+                f"0 from the state this command leads to (under {self.transition} motors)")
 
     def _decide_uncertain(self, cmd, a, record_input, t0) -> Decision:
         """The first decision after a resume: pass only what is proven from every possible state."""
         in_cyc, in_tr = a.cyc[:, 1], a.tr[:, 1]
         reasons = self._failures(a)[0] if not a.safe else self._uncertain_failures(cmd[1], cmd[2])
+        plan = None
         if not reasons:
-            self._uncertain = []
-            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0)
-        reasons.append("no repair after a resume: staging through the safe stop")
-        stop, sa = self._safe_stop(reasons)
-        reasons.extend(self._uncertain_failures(stop[1], stop[2])[:1])
-        self._uncertain = []  # the stop settles the state: every boat on its centreline, amplitude 0
-        return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0)
+            plan = self._plan_from(cmd)
+            if plan is None:
+                reasons = [self._no_plan_reason()]
+        if not reasons:
+            return self._finish("pass", [], [], cmd, cmd, a, in_cyc, in_tr, record_input, t0, plan=plan)
+        reasons.append("no repair after a resume: releasing the stop plan proven from every possible state")
+        stop, sa, rest, done = self._next_stop(reasons)
+        return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0, plan=rest,
+                            stop_done=done)
 
     def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
-        """Release the safe stop on the guard's own initiative (watchdog, shutdown); verdict ``"stopped"``.
+        """Release the next command of the stop plan on the guard's own initiative; verdict ``"stopped"``.
 
-        In observe mode the stop is decided and logged but not released (the
-        state does not change).
+        Called by the watchdog, on a signal, at shutdown and at start-up; one
+        call releases one cycle's command (``"stop plan k/n"`` in the reasons),
+        so a caller stops the boats by calling it once per cycle until
+        :attr:`at_rest`.  In observe mode the stop is decided and logged but
+        not released (the state does not change).
 
         Examples
         --------
@@ -502,16 +585,29 @@ class Guard(Remedies):
         """
         t0 = time.perf_counter()
         reasons = [str(reason)]
-        stop, a = self._safe_stop(reasons)
-        if self._uncertain and not self.observe:
-            reasons.extend(self._uncertain_failures(stop[1], stop[2])[:1])
-            self._uncertain = []  # the stop settles the state
+        stop, a, rest, done = self._next_stop(reasons)
         nanp = np.full(len(self.pairs), math.nan)
-        return self._finish("stopped", reasons, [], stop, None if self.observe else stop, a, nanp, nanp, None, t0,
-                            origin=str(origin))
+        if self.observe:
+            return self._finish("stopped", reasons, [], stop, None, a, nanp, nanp, None, t0, origin=str(origin))
+        return self._finish("stopped", reasons, [], stop, stop, a, nanp, nanp, None, t0, origin=str(origin),
+                            plan=rest, stop_done=done)
+
+    def _advance(self, rel, plan, stop_done) -> None:
+        """The state becomes ``rel``; ``plan`` is the stop plan from it (``_COMPUTE``: find one)."""
+        self._prev = rel
+        self._prev_boundary = self._boundary(rel[1], rel[2])
+        self._uncertain = []  # what is released was proven from every possible state; it settles the state
+        if plan is _COMPUTE:
+            plan = self._plan_from(rel)
+        self._stop_plan = plan
+        self._stop_done = stop_done if np.any(rel[2]) else 0
 
     def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0,
-                origin="controller") -> Decision:
+                origin="controller", plan=None, stop_done=0) -> Decision:
+        if plan is None and rel is not None:
+            plan = _COMPUTE
+        if plan is _COMPUTE and rel is not None:
+            plan = self._plan_from(rel)
         if a is None:
             cyc = tr = np.full(len(self.pairs), math.nan)
         elif verdict == "pass":
@@ -526,23 +622,71 @@ class Guard(Remedies):
         )
         if self.audit_log is not None:
             try:
-                rec = d.to_record(latency_s=time.perf_counter() - t0)
+                rec = d.to_record()
+                if rel is not None:
+                    rec["stop_plan"] = None if plan is None else [Decision._as_dict(self._ids, t) for t in plan]
                 if self.proofs and d._rel is not None:
                     rec["proof"] = guard_evidence(self, d._rel)
+                    if plan is not None:
+                        rec["stop_plan_proof"] = plan_evidence(self, d._rel, plan)
+                rec["latency_s"] = time.perf_counter() - t0
                 self.audit_log.write(rec)
                 d.logged = True
             except AuditError as exc:
-                d = self._unlogged_stop(d, exc, t0)
+                d, plan, stop_done = self._unlogged_stop(d, exc, t0)
         self._cycle += 1
         if d._rel is not None:
-            self._prev = d._rel
-            self._prev_boundary = self._boundary(d._rel[1], d._rel[2])
+            self._advance(d._rel, plan, stop_done)
         return d
 
-    def _unlogged_stop(self, d: Decision, exc: Exception, t0) -> Decision:
-        """The record could not be written: only a stop may go out without one."""
-        reasons = list(d.reasons) + [f"audit record not written ({exc}); releasing the safe stop instead"]
-        stop, a = self._safe_stop(reasons)
+    def _next_stop(self, reasons: list):
+        """The next command of the stored stop plan: ``(triple, assessment, plan after it, commands done)``.
+
+        Appends ``"stop plan k/n: ..."`` to ``reasons``.  Only where no plan
+        is proven from the present state (observe mode; a resume from a state
+        no plan is proven from) is it the one-step stop on the previous
+        centrelines, checked, with a reason that says so.
+        """
+        plan = self._stop_plan
+        if not plan:
+            period, prev_phi0, _ = self._prev
+            stop = (period, prev_phi0.copy(), np.zeros(self._n))
+            try:
+                a = self._assess(stop[1], stop[2])
+            except Exception as exc:  # noqa: BLE001 — never fail open: the plain stop is still the least motion
+                reasons.append(f"no stop plan is proven from this state, and the one-step stop could not be "
+                               f"checked ({type(exc).__name__}: {exc}); released unproven")
+                return stop, None, _COMPUTE, 0
+            unsure = self._uncertain_failures(stop[1], stop[2]) if a.safe else []
+            if a.safe and not unsure:
+                reasons.append("no stop plan is stored for this state; the one-step stop is proven and released")
+            elif a.safe:
+                reasons.append("no stop plan is proven from every state the boats may be in; the one-step stop is "
+                               "released UNPROVEN from one of them: " + unsure[0])
+            else:
+                r, _ = self._failures(a)
+                reasons.append("no stop plan is proven from this state; the one-step stop is released UNPROVEN: "
+                               + "; ".join(r[:2]))
+            return stop, a, _COMPUTE, 0
+        stop = plan[0]
+        k, n = self._stop_done + 1, self._stop_done + len(plan)
+        a = self._assess(stop[1], stop[2])  # for the reported clearances; proven when the plan was made
+        amps = ", ".join(f"{x:.3f}" for x in stop[2].tolist())
+        if not np.any(self._prev[2]):
+            what = "hold: every boat already at amplitude 0"
+        elif k == n:
+            what = "every boat to amplitude 0"
+        else:
+            what = f"amplitudes [{amps}] rad"
+        reasons.append(f"stop plan {k}/{n} released ({what})")
+        rest = plan[1:] or [(stop[0], stop[1], stop[2])]
+        return stop, a, rest, k
+
+    def _unlogged_stop(self, d: Decision, exc: Exception, t0):
+        """The record could not be written: only the stop plan's next command may go out without one."""
+        reasons = list(d.reasons) + [f"audit record not written ({exc}); releasing the stop plan instead"]
+        # the state has not advanced: a decision that was itself a stop goes out as the same command
+        stop, a, rest, done = self._next_stop(reasons)
         nanp = np.full(len(self.pairs), math.nan)
         cyc = tr = nanp
         if a is not None:
@@ -556,10 +700,13 @@ class Guard(Remedies):
         s.logged = False
         try:
             # Kept in memory and written before the next record that succeeds: the stop's record is not lost.
-            self.audit_log.write_or_defer(s.to_record(latency_s=time.perf_counter() - t0))
+            rec = s.to_record(latency_s=time.perf_counter() - t0)
+            rec["stop_plan"] = None if rest is _COMPUTE or rest is None else \
+                [Decision._as_dict(self._ids, t) for t in rest]
+            self.audit_log.write_or_defer(rec)
         except Exception:  # noqa: BLE001 — a closed log: the stop still goes out
             pass
-        return s
+        return s, rest, done
 
     # ------------------------------------------------------------------ lifetime
     def event(self, event: str, *, sync: bool = True, **detail: object) -> None:

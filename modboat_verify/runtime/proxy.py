@@ -26,11 +26,18 @@ record (``"event": "dropped"``) at most once a second, never one record per
 datagram.  Any exception while handling datagrams is caught in the loop: it
 becomes a logged safe stop and the proxy keeps serving.
 
-A watchdog releases the safe stop when no valid command (one that passed or
-was repaired) has arrived for ``watchdog_periods`` periods of the last
-released command, and again every ``watchdog_periods`` periods while the
-silence lasts; nothing else resets it.  SIGINT and SIGTERM release the safe
-stop and close the audit log cleanly.
+Every stop is the guard's stored stop plan (:mod:`~modboat_verify.runtime.stop_plan`),
+executed one command per cycle: the proxy sends its next command one period
+(plus :data:`PLAN_SPACING`) after the one before, so that the firmware, which
+applies the newest message at its next cycle boundary, never skips one (a
+command it applies twice repeats a proven cycle from its own boundary).  A
+watchdog starts the plan when no valid command (one that passed or was
+repaired) has arrived for ``watchdog_periods`` periods of the last released
+command, and sends the hold (amplitude 0, jump of length zero) again every
+``watchdog_periods`` periods while the silence lasts; nothing else resets it.
+A rejected command releases the plan's next command and the proxy carries on
+with the rest.  SIGINT and SIGTERM send the whole plan, one command per cycle,
+then close the audit log cleanly.
 
 In observe mode (``Guard(observe=True)``) the proxy forwards the controller's
 command unchanged whenever it parses, and never originates a stop: the
@@ -95,6 +102,9 @@ __all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter
            'DEFAULT_MAX_BYTES', 'stop_messages']
 
 log = logging.getLogger("modboat_verify.runtime.proxy")
+
+#: each command of a stop plan is sent this many periods after the one before (> 1: never skipped)
+PLAN_SPACING = 1.05
 
 #: datagrams above this many bytes are dropped (a 30 x 30 command is about 50 kB)
 DEFAULT_MAX_BYTES = 65_000
@@ -231,6 +241,10 @@ class GuardProxy:
         self._drops = DropCounts()
         self._next_summary = 0.0
         self._deadline = math.inf
+        self._plan_next = math.inf  # when the stop plan's next command is due (inf: no plan in progress)
+        self._plan_origin = "watchdog"
+        self._last_stop_release = -math.inf
+        self._held = None  # (best, time held): a command waiting for the stop plan's next command to be due
         self.stats = {"received": 0, "decisions": 0, "dropped": 0, "watchdog": 0, "sent": 0, "send_errors": 0,
                       "contained": 0}
 
@@ -264,28 +278,53 @@ class GuardProxy:
                 log.error("send to boat %s at %s:%s failed: %s", boat["id"], addr[0], addr[1], exc)
 
     def _plain_stop(self, why: str) -> None:
-        """The unchecked stop, straight to the boats: for when even the guard's stop failed."""
-        prev = self.guard.previous
-        phi0 = {b["id"]: b["phi0"] for b in prev["boats"]}
-        for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
-                                       session=self.session):
-            try:
-                self.out.sendto(msg, addr)
-                self.stats["sent"] += 1
-            except OSError:
-                self.stats["send_errors"] += 1
-        log.error("plain stop sent to every boat: %s", why)
+        """The guard's own stop failed: its stored plan's next command, straight to the boats, unlogged.
+
+        The plan was proven when it was stored; nothing unchecked is sent
+        unless no plan is stored at all (observe mode).
+        """
+        try:
+            d = self.guard._plain_stop([why], time.perf_counter())
+            self._release(d)
+            log.error("stop plan's next command sent to every boat without a record: %s", why)
+        except Exception as exc:  # noqa: BLE001 — the last resort: amplitude 0 on the previous centrelines
+            prev = self.guard.previous
+            phi0 = {b["id"]: b["phi0"] for b in prev["boats"]}
+            for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
+                                           session=self.session):
+                try:
+                    self.out.sendto(msg, addr)
+                    self.stats["sent"] += 1
+                except OSError:
+                    self.stats["send_errors"] += 1
+            log.error("plain stop sent to every boat: %s (%s)", why, exc)
 
     def _stop(self, reason: str, origin: str) -> None:
-        """Release the guard's safe stop (logged); never raises."""
+        """Release the stop plan's next command (logged) and schedule the rest; never raises."""
         if self.guard.observe:
-            log.warning("%s (observe mode: the safe stop is NOT sent)", reason)
+            log.warning("%s (observe mode: the stop plan is NOT sent)", reason)
             self.guard.event(origin, detail=f"observe mode: stop not sent: {reason}")
             return
         try:
-            self._release(self.guard.safe_stop(reason, origin=origin))
+            d = self.guard.safe_stop(reason, origin=origin)
+            self._release(d)
+            log.warning("%s: sent %s", reason, d.reasons[-1] if d.reasons else "the stop")
         except Exception as exc:  # noqa: BLE001
             self._plain_stop(f"{reason}; the guard's stop failed ({type(exc).__name__}: {exc})")
+        self._after_stop(origin)
+
+    def _after_stop(self, origin: str) -> None:
+        """A stop plan's command went out: the next one is due one spaced period later, if any is left."""
+        now = time.monotonic()
+        self._last_stop_release = now
+        if self.guard.stopping:
+            self._plan_origin = origin
+            self._plan_next = now + PLAN_SPACING * self.guard.period_s
+        else:
+            self._plan_next = math.inf
+
+    def _plan_due(self) -> None:
+        self._stop(f"{self._plan_origin}: continuing the stop plan", self._plan_origin)
 
     def _send_reply(self, decision, sender, seq, waited_s: float) -> None:
         rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]],
@@ -371,9 +410,9 @@ class GuardProxy:
             best = (obj, sender, seq, age, time.monotonic())
         return best
 
-    def _decide(self, best) -> None:
+    def _decide(self, best, held_s: float = 0.0) -> None:
         obj, sender, seq, age0, t_read = best
-        age = age0 + (time.monotonic() - t_read)
+        age = age0 + (time.monotonic() - t_read) - held_s  # the wait for a stop plan's pace is not staleness
         bound = self._freshness()
         if age > bound:
             self._drops.add("stale", sender, None, f"waited {age * 1e3:.1f} ms > freshness bound {bound * 1e3:.1f} ms")
@@ -390,8 +429,12 @@ class GuardProxy:
                       d.cycle)
         if d.verdict in ("pass", "repaired"):
             self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+            self._plan_next = math.inf  # the controller is back: its command has a plan of its own
         else:
-            log.warning("cycle %d %s: %s", d.cycle, d.verdict, "; ".join(r[:200] for r in d.reasons[:2]))
+            log.warning("cycle %d %s: %s; sent %s", d.cycle, d.verdict, "; ".join(d.reasons[:2]),
+                        d.reasons[-1] if d.reasons else "the stop")
+            if d.released is not None and not self.guard.observe:
+                self._after_stop("rejected")
 
     def handle(self, data: bytes, sender: tuple[str, int]) -> Decision | None:
         """Process one datagram on its own (no queue); returns the Decision, or None when it was dropped."""
@@ -428,8 +471,9 @@ class GuardProxy:
     def _watchdog(self) -> None:
         self.stats["watchdog"] += 1
         reason = f"watchdog: no valid command for {self.watchdog_periods:g} periods"
-        if not self.guard.observe:
-            log.warning("%s: releasing the safe stop", reason)
+        if self._plan_next < math.inf:  # a plan in progress goes on at its own pace (never a command skipped)
+            self.guard.event("watchdog", detail=f"{reason}; the stop plan in progress continues")
+            return
         self._stop(reason, "watchdog")
 
     def _contain(self, exc: BaseException) -> None:
@@ -437,7 +481,9 @@ class GuardProxy:
         self.stats["contained"] += 1
         log.error("error while handling datagrams (contained; releasing the safe stop):\n%s",
                   "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:])
-        self._stop(f"proxy error ({type(exc).__name__}: {str(exc)[:300]}); safe stop released", "contained")
+        if self._plan_next < math.inf:
+            return  # a plan in progress goes on at its own pace
+        self._stop(f"proxy error ({type(exc).__name__}: {str(exc)[:300]})", "contained")
 
     # ------------------------------------------------------------------ loop
     def shutdown(self, reason: str = "shutdown") -> None:
@@ -489,10 +535,16 @@ class GuardProxy:
 
     def _step(self) -> None:
         now = time.monotonic()
+        if now >= self._plan_next:
+            held, self._held = self._held, None
+            if held is not None:  # the controller's newest command, decided when the plan's next command is due
+                self._decide(held[0], held_s=now - held[1])
+            else:
+                self._plan_due()
         if now >= self._deadline:
             self._watchdog()
             self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
-        wake = self._deadline
+        wake = min(self._deadline, self._plan_next)
         if self._drops or (self.guard.audit_log is not None and self.guard.audit_log.pending):
             wake = min(wake, self._next_summary)
         timeout = max(0.0, wake - time.monotonic())
@@ -502,7 +554,14 @@ class GuardProxy:
         if self.sock in r:
             best = self._drain()
             if best is not None:
-                self._decide(best)
+                if self._plan_next < math.inf and time.monotonic() < self._plan_next:
+                    # A stop plan in progress sets the pace: what is released next waits until its command is
+                    # due, so that the firmware never skips one.  The newest command waits there (latest wins).
+                    if self._held is not None:
+                        self._drops.add("superseded by a newer command", self._held[0][1])
+                    self._held = (best, time.monotonic())
+                else:
+                    self._decide(best)
         if time.monotonic() >= self._next_summary:
             self._summarize()
             log_ = self.guard.audit_log
@@ -520,9 +579,7 @@ class GuardProxy:
                 self._summarize(force=True)
             except Exception:  # noqa: BLE001
                 pass
-            if not self.guard.observe:
-                log.warning("%s: releasing the safe stop", reason)
-            self._stop(reason, "shutdown")
+            self._run_plan(reason, "shutdown")
         finally:
             try:
                 self.guard.close()
@@ -531,8 +588,22 @@ class GuardProxy:
             for s in (self.sock, self.out, self._wake_r, self._wake_w):
                 s.close()
 
+    def _run_plan(self, reason: str, origin: str) -> None:
+        """Send the whole stop plan, one command per spaced period, before returning (shutdown)."""
+        if self.guard.observe:
+            self._stop(reason, origin)
+            return
+        if self._plan_next < math.inf:  # part-way through a plan: its next command when it is due
+            time.sleep(max(0.0, self._plan_next - time.monotonic()))
+        self._stop(reason, origin)
+        for _ in range(self.guard.stop_steps + 1):
+            if self._plan_next == math.inf:
+                break
+            time.sleep(max(0.0, self._plan_next - time.monotonic()))
+            self._stop(f"{reason}: continuing the stop plan", origin)
+
     def close(self) -> None:
-        """Release the safe stop (unless observing), close the log and the sockets, if :meth:`serve` did not."""
+        """Send the stop plan (unless observing), close the log and the sockets, if :meth:`serve` did not."""
         self._finish("proxy closed")
 
     def __enter__(self) -> "GuardProxy":

@@ -109,6 +109,53 @@ class Remedies:
                 changes.append(f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {best_amp[k]:.6f} rad")
         return (period, phi0, best_amp), best_a, changes
 
+    def _repair_recoverable(self, cmd, boats: set[int]):
+        """A repair that is safe *and* has a stop plan: ``(triple, assessment, changes, plan)`` or None.
+
+        The scaled repair first; when what it finds has no stop plan, the
+        common factor of every boat's amplitude is bisected again with the
+        plan's existence as part of the test (``repair_steps`` halvings).
+        """
+        fixed = self._repair(cmd, boats) if boats else None
+        if fixed is not None:
+            plan = self._plan_from(fixed[0])
+            if plan is not None:
+                return (*fixed, plan)
+        period, phi0, amp = cmd
+
+        def ok(s):
+            trial = amp * s
+            a = self._assess(phi0, trial)
+            if not a.safe:
+                return None
+            plan = self._plan_from((period, phi0, trial))
+            return None if plan is None else (trial, a, plan)
+
+        # Safety with a plan need not be monotone in the factor: scan down from 1 in sixteenths, then bisect
+        # between the first factor that works and the one above it (which did not).
+        best, lo, hi = None, 0.0, 1.0
+        for j in range(1, 17):
+            s = 1.0 - j / 16.0
+            best = ok(s)
+            if best is not None:
+                lo, hi = s, s + 1.0 / 16.0
+                break
+        if best is None:
+            return None
+        for _ in range(max(0, self.repair_steps - 4)):
+            mid = 0.5 * (lo + hi)
+            got = ok(mid)
+            if got is not None:
+                lo, best = mid, got
+            else:
+                hi = mid
+        trial, a, plan = best
+        changes = [f"amplitudes of every boat scaled by {lo:.6f} (largest common factor with a proven stop plan "
+                   f"found by {self.repair_steps} bisection steps)"]
+        changes += [f"boat {self._ids[k]}: amplitude {amp[k]:.6f} -> {trial[k]:.6f} rad"
+                    for k in range(self._n) if amp[k] != trial[k]]
+        return (period, phi0, trial), a, changes, plan
+
     def _stage_plan(self, cmd):
         """Proven intermediate commands from the present state to ``cmd`` (see :func:`.staging.plan_stages`)."""
         return plan_stages(self._assess, self._boundary, self._prev, self._prev_boundary, cmd, self._stage_order,
