@@ -80,6 +80,11 @@ def _stdout_gone() -> int:
 
 
 def main(argv=None) -> int:
+    words = [a for a in (sys.argv[1:] if argv is None else list(argv)) if not a.startswith("-")][:2]
+    if words == ["guard", "serve"]:  # signal handlers before the slow imports of build_parser
+        from .commands import _early
+
+        _early.install()
     parser = build_parser()
     try:
         args = parser.parse_args(argv)

@@ -95,21 +95,16 @@ def _last_two_released(path, lattice) -> list:
 
 
 def run_serve(args) -> int:
-    import signal
+    from . import _early
 
-    # Signals first, before anything slow (imports, the log, the checker's fields): one that arrives during
-    # start-up is remembered, and the stop plan proven from the logged state is sent once the guard is ready.
-    pending: list = []
-
-    def early(signum, frame):
-        pending.append(signal.Signals(signum).name)
-
-    old = {sig: signal.signal(sig, early) for sig in (signal.SIGINT, signal.SIGTERM)}
+    # Signals first, before anything slow (imports, the log, the checker's fields; the command line installs
+    # them before it imports anything numerical): one that arrives during start-up is remembered, and the stop
+    # plan proven from the logged state is sent once the guard is ready.
+    _early.install()
     try:
-        return _serve(args, pending)
+        return _serve(args, _early.PENDING)
     finally:
-        for sig, h in old.items():
-            signal.signal(sig, h)
+        _early.restore()
 
 
 def _serve(args, pending) -> int:
@@ -126,6 +121,7 @@ def _serve(args, pending) -> int:
         load_boats,
         load_formatter,
         parse_address,
+        resolve_address,
     )
 
     logging.basicConfig(level=logging.INFO, format="%(asctime)s %(name)s %(levelname)s: %(message)s",
@@ -134,6 +130,12 @@ def _serve(args, pending) -> int:
     lattice = Lattice.from_file(args.config, design=design)
     boats = load_boats(args.boats, lattice)
     listen = parse_address(args.listen, what="--listen")
+    # Addresses resolved once, before anything is locked, built or sent: an unresolvable boat is exit 2.
+    _, listen_addr = resolve_address(listen, what="--listen")
+    for k, a in boats.items():
+        _, ba = resolve_address(a, what=f"boat {k}")
+        if listen_addr[1] != 0 and ba[:2] == listen_addr[:2]:
+            raise ValueError(f"boat {k}'s address {a[0]}:{a[1]} is the proxy's own --listen address")
     formatter = load_formatter(args.formatter) if args.formatter else format_boat_message
     if args.freshness_ms is not None and not (args.freshness_ms > 0 and args.freshness_ms < float("inf")):
         raise ValueError(f"--freshness-ms={args.freshness_ms!r} must be a positive number of ms")

@@ -9,7 +9,7 @@ import socket
 import tomllib
 from pathlib import Path
 
-__all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter', 'AllowList', 'DropCounts',
+__all__ = ['format_boat_message', 'load_boats', 'parse_address', 'resolve_address', 'load_formatter', 'AllowList', 'DropCounts',
            'stop_messages']
 
 log = logging.getLogger("modboat_verify.runtime.proxy")
@@ -64,6 +64,31 @@ def parse_address(text, *, what: str = "address") -> tuple[str, int]:
     if not host or not 0 <= p <= 65535:
         raise ValueError(f"{what}={text!r} must be 'host:port' with port in 0..65535")
     return host, p
+
+
+def resolve_address(addr, *, what: str = "address"):
+    """``(host, port)`` -> ``(family, sockaddr)``, resolved once (IPv4 or IPv6, the first the resolver gives).
+
+    Raises
+    ------
+    ValueError
+        The host does not resolve (the message names ``what``).
+
+    Examples
+    --------
+    >>> resolve_address(("127.0.0.1", 9))[1]
+    ('127.0.0.1', 9)
+    """
+    host, port = addr[0], addr[1]
+    try:
+        infos = socket.getaddrinfo(host, port, socket.AF_UNSPEC, socket.SOCK_DGRAM)
+    except (socket.gaierror, UnicodeError, OSError) as exc:
+        raise ValueError(f"{what} host {host!r} cannot be resolved: {exc}") from None
+    infos = [i for i in infos if i[0] in (socket.AF_INET, socket.AF_INET6)]
+    if not infos:
+        raise ValueError(f"{what} host {host!r} resolves to no IPv4 or IPv6 address")
+    family, _, _, _, sockaddr = infos[0]
+    return family, tuple(sockaddr)
 
 
 def load_boats(path, lattice) -> dict[int, tuple[str, int]]:
@@ -140,7 +165,7 @@ def load_formatter(spec: str):
 class AllowList:
     """Senders whose datagrams are heard: ``"host"`` (any port) or ``"host:port"`` entries.
 
-    Names are resolved once (IPv4).  ``sender in allow`` is one set lookup.
+    Names are resolved once (IPv4 and IPv6; ``"::1"`` or ``"[::1]:6000"``).  ``sender in allow`` is one set lookup.
 
     Raises
     ------
@@ -164,9 +189,12 @@ class AllowList:
         for e in entries:
             if not isinstance(e, str) or not e:
                 raise ValueError(f"allow entry {e!r} must be 'host' or 'host:port'")
-            host, port = (parse_address(e, what="allow entry") if ":" in e else (e, None))
+            # "host", "host:port", "[v6]:port", or a bare IPv6 address (more than one colon, no brackets)
+            with_port = e.startswith("[") or e.count(":") == 1
+            host, port = (parse_address(e, what="allow entry") if with_port else (e, None))
             try:
-                ips = {info[4][0] for info in socket.getaddrinfo(host, None, socket.AF_INET)}
+                ips = {info[4][0] for info in socket.getaddrinfo(host, None, socket.AF_UNSPEC)
+                       if info[0] in (socket.AF_INET, socket.AF_INET6)}
             except socket.gaierror as exc:
                 raise ValueError(f"allow host {host!r} cannot be resolved: {exc}") from None
             if port is None:

@@ -516,7 +516,8 @@ def last_released(path: str | Path, ids, count: int = 2) -> list | None:
         The file exists but cannot be read.
     """
     ids = list(ids)
-    found: list = []
+    found: list = []  # newest first, from sessions opened for ``ids``
+    pending: list = []  # newest first, since the last open record seen (its session not yet known)
     try:
         fh = open(path, "rb")
     except FileNotFoundError:
@@ -525,6 +526,9 @@ def last_released(path: str | Path, ids, count: int = 2) -> list | None:
         raise AuditError(f"audit log {str(path)!r} cannot be read: {exc}") from None
     with fh:
         for raw in _lines_from_end(fh):
+            full = len(found) + len(pending) >= count
+            if full and b'"open"' not in raw:
+                continue  # enough commands: only the open record that says whose they are is still wanted
             try:
                 rec = json.loads(raw.decode("utf-8"))
             except (UnicodeDecodeError, ValueError, RecursionError):
@@ -533,16 +537,20 @@ def last_released(path: str | Path, ids, count: int = 2) -> list | None:
                 continue
             if rec.get("type") == "open":
                 if rec.get("ids") != ids:
+                    return found[:count][::-1]  # what came after this open belongs to another configuration
+                found += pending
+                pending = []
+                if len(found) >= count:
                     break
                 continue
-            if rec.get("type") == "decision":
+            if rec.get("type") == "decision" and not full:
                 rel = rec.get("released")
                 rel = rec.get("output") if rel == "output" else rel
                 if isinstance(rel, dict):
-                    found.append(rel)
-                    if len(found) >= count:
-                        break
-    return found[::-1]
+                    pending.append(rel)
+        else:
+            found += pending  # the file's start: a log without an open record keeps what it holds
+    return found[:count][::-1]
 
 
 def _percentiles(values, qs=(50, 90, 99)) -> dict:

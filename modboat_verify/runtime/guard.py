@@ -78,6 +78,7 @@ check is then one numba call of the shared batched region kernel.
 
 from __future__ import annotations
 
+import json
 import math
 import numbers
 import os
@@ -104,6 +105,9 @@ from .remedies import Remedies
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
 
 __all__ = ['Guard']
+
+#: rejected commands per second whose input is recorded whole; beyond it only the size and a head (no 13 MB logs)
+REJECTED_FULL_RECORDS_PER_S = 10
 
 _COMPUTE = object()  # "find the stop plan from the released command" (see Guard._finish)
 
@@ -308,6 +312,8 @@ class Guard(Remedies):
             if self._stop_plan is not None:
                 break
         self._stop_done = 0
+        self._received = None
+        self._full_since, self._full_count = -math.inf, 0
         if self.audit_log is not None:
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
@@ -424,7 +430,7 @@ class Guard(Remedies):
         )
         return _Assessment(cyc, tr, bool(safe))
 
-    def check(self, command: CycleCommand | Mapping) -> Decision:
+    def check(self, command: CycleCommand | Mapping, *, received: str | None = None) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
 
         Parameters
@@ -432,6 +438,11 @@ class Guard(Remedies):
         command : CycleCommand or dict
             ``{"period_s": float, "boats": [{"id": int, "phi0": 0 or pi, "amplitude": float}, ...]}``
             naming every boat of the lattice exactly once.
+        received : str or None
+            The text the command was parsed from, when the parsed object does
+            not say everything it held (NaN, duplicate keys): recorded as
+            ``input_received`` (rate-limited for rejected commands, see
+            :data:`REJECTED_FULL_RECORDS_PER_S`).
 
         Returns
         -------
@@ -449,6 +460,7 @@ class Guard(Remedies):
         """
         t0 = time.perf_counter()
         record_input = command
+        self._received = received if isinstance(received, str) else None
         try:
             if isinstance(command, CycleCommand):
                 record_input = command.to_dict()
@@ -629,6 +641,7 @@ class Guard(Remedies):
                     rec["proof"] = guard_evidence(self, d._rel)
                     if plan is not None:
                         rec["stop_plan_proof"] = plan_evidence(self, d._rel, plan)
+                self._limit_input(rec)
                 rec["latency_s"] = time.perf_counter() - t0
                 self.audit_log.write(rec)
                 d.logged = True
@@ -638,6 +651,24 @@ class Guard(Remedies):
         if d._rel is not None:
             self._advance(d._rel, plan, stop_done)
         return d
+
+    def _limit_input(self, rec: dict) -> None:
+        """The input as received; for rejected commands beyond the rate limit, only its size and head."""
+        received, self._received = getattr(self, "_received", None), None
+        if received is not None:
+            rec["input_received"] = received
+        if rec.get("verdict") != "rejected" or rec.get("origin") != "controller":
+            return
+        now = time.monotonic()
+        if now - self._full_since >= 1.0:
+            self._full_since, self._full_count = now, 0
+        self._full_count += 1
+        if self._full_count <= REJECTED_FULL_RECORDS_PER_S:
+            return
+        text = received if received is not None else json.dumps(jsonable(rec.get("input")))
+        rec["input"] = (f"<input not recorded: more than {REJECTED_FULL_RECORDS_PER_S} rejected commands this "
+                        f"second; {len(text)} characters, beginning {text[:120]!r}>")
+        rec.pop("input_received", None)
 
     def _next_stop(self, reasons: list):
         """The next command of the stored stop plan: ``(triple, assessment, plan after it, commands done)``.

@@ -91,6 +91,7 @@ from ._proxy_io import (
     load_boats,
     load_formatter,
     parse_address,
+    resolve_address,
     stop_messages,
 )
 
@@ -106,11 +107,18 @@ log = logging.getLogger("modboat_verify.runtime.proxy")
 #: each command of a stop plan is sent this many periods after the one before (> 1: never skipped)
 PLAN_SPACING = 1.05
 
+#: s: the most time one wake-up spends reading datagrams before the watchdog, signals and decisions get a turn
+DRAIN_BUDGET_S = 0.02
+
 #: datagrams above this many bytes are dropped (a 30 x 30 command is about 50 kB)
 DEFAULT_MAX_BYTES = 65_000
 # the kernel's receive time stamp of each datagram (Linux: SO_TIMESTAMPNS = 35, not exported by Python)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _MAX_SEQ = 2**63
+#: How far ``seq`` (within one ``epoch``) or ``epoch`` may jump ahead of the last accepted, and the largest first
+#: ``seq`` of an epoch: one absurd value never locks the controller out.  A controller that restarts its
+#: sequence sends a larger ``epoch`` (e.g. its start count) with ``seq`` from 0.
+SEQ_WINDOW = 2**32
 
 
 _STAMPER: list = []
@@ -217,13 +225,27 @@ class GuardProxy:
         self.max_drain = max_drain
         self.session = session or secrets.token_hex(4)
         self.allow = AllowList(allow)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # Every address is resolved once, here: a send never waits for a name server, and a name that does
+        # not resolve is an error at start, not a boat left unserved.
+        listen_family, listen_addr = resolve_address(tuple(listen), what="listen")
+        self.boats = {k: resolve_address(a, what=f"boat {k}")[1] for k, a in self.boats.items()}
+        self._boat_families = {k: socket.AF_INET6 if len(a) == 4 else socket.AF_INET for k, a in self.boats.items()}
+        for k, a in self.boats.items():
+            if listen_addr[1] != 0 and a[:2] == listen_addr[:2]:
+                raise ValueError(f"boat {k}'s address {a[0]}:{a[1]} is the proxy's own --listen address")
+        self._boat_addrs = {a[:2] for a in self.boats.values()}
+        self.sock = socket.socket(listen_family, socket.SOCK_DGRAM)
         try:  # room for bursts (the kernel caps it at net.core.rmem_max)
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         except OSError:
             pass
-        self.sock.bind(tuple(listen))
+        self.sock.bind(listen_addr)
         self.sock.setblocking(False)
+        bound = self.sock.getsockname()
+        for k, a in self.boats.items():
+            if a[:2] == bound[:2]:
+                self.sock.close()
+                raise ValueError(f"boat {k}'s address {a[0]}:{a[1]} is the proxy's own listening address")
         self._kernel_stamps = False
         if _SO_TIMESTAMPNS is not None:
             try:
@@ -233,6 +255,8 @@ class GuardProxy:
             except OSError:
                 pass
         self.out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.out6 = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM) if (
+            socket.AF_INET6 in self._boat_families.values() or listen_family == socket.AF_INET6) else None
         self._wake_r, self._wake_w = socket.socketpair()
         self._stop_reason = None
         self._closed = False
@@ -244,6 +268,7 @@ class GuardProxy:
         self._plan_next = math.inf  # when the stop plan's next command is due (inf: no plan in progress)
         self._plan_origin = "watchdog"
         self._last_stop_release = -math.inf
+        self._screen_received = None
         self._held = None  # (best, time held): a command waiting for the stop plan's next command to be due
         self.stats = {"received": 0, "decisions": 0, "dropped": 0, "watchdog": 0, "sent": 0, "send_errors": 0,
                       "contained": 0}
@@ -271,7 +296,7 @@ class GuardProxy:
             addr = self.boats[boat["id"]]
             try:
                 msg = self.formatter(boat, period_s=period, cycle=decision.cycle, session=self.session)
-                self.out.sendto(msg, addr)
+                self._sock_for(addr).sendto(msg, addr)
                 self.stats["sent"] += 1
             except Exception as exc:  # noqa: BLE001 — one unreachable boat must not stop the others
                 self.stats["send_errors"] += 1
@@ -293,7 +318,7 @@ class GuardProxy:
             for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
                                            session=self.session):
                 try:
-                    self.out.sendto(msg, addr)
+                    self._sock_for(addr).sendto(msg, addr)
                     self.stats["sent"] += 1
                 except OSError:
                     self.stats["send_errors"] += 1
@@ -326,13 +351,31 @@ class GuardProxy:
     def _plan_due(self) -> None:
         self._stop(f"{self._plan_origin}: continuing the stop plan", self._plan_origin)
 
-    def _send_reply(self, decision, sender, seq, waited_s: float) -> None:
-        rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]],
-               "waited_s": round(waited_s, 6)}
+    def _sock_for(self, addr):
+        return self.out6 if len(addr) == 4 else self.out
+
+    def _send_reply(self, decision, sender, seq, waited_s: float, request_bytes: int = 65507) -> None:
+        """One datagram to the controller: never to a boat's address, never larger than the request."""
+        if sender[:2] in self._boat_addrs or sender not in self.allow:
+            log.warning("no reply to %s:%s: not a controller address", sender[0], sender[1])
+            return
+        base = {"cycle": decision.cycle, "verdict": decision.verdict}
         if seq is not None:
-            rec["seq"] = seq
+            if seq[0]:
+                base["epoch"] = seq[0]
+            base["seq"] = seq[1]
+        reasons = [r[:300] for r in decision.reasons[:8]]
+        waited = {"waited_s": round(waited_s, 6)}
+        # fewer reasons until it fits in the request's size; then without waited_s; at the least cycle, verdict, seq
+        tries = [dict(base, reasons=reasons[:k], **waited) for k in range(len(reasons), -1, -1)] + [base]
+        for rec in tries:
+            data = json.dumps(rec).encode("utf-8")
+            if len(data) <= request_bytes:
+                break
+        if len(data) > request_bytes:
+            return  # not even the verdict fits: an amplifier is worse than no reply
         try:
-            self.out.sendto(json.dumps(rec).encode("utf-8")[:65000], sender)
+            self.sock.sendto(data, sender)
         except OSError as exc:
             log.warning("reply to %s:%s failed: %s", sender[0], sender[1], exc)
 
@@ -362,8 +405,22 @@ class GuardProxy:
         if len(data) > self.max_bytes:
             drops.add("oversized", sender, data, f"{len(data)} bytes > max {self.max_bytes}")
             return None
+        self._screen_received = None
+        lossy: list = []
+
+        def pairs(items):
+            d = dict(items)
+            if len(d) != len(items):
+                lossy.append("duplicate keys")
+            return d
+
+        def constant(name):
+            lossy.append(name)
+            return float(name.replace("Infinity", "inf"))
+
         try:
-            obj = json.loads(data.decode("utf-8"))
+            text = data.decode("utf-8")
+            obj = json.loads(text, object_pairs_hook=pairs, parse_constant=constant)
         except UnicodeDecodeError as exc:
             drops.add("not UTF-8", sender, data, str(exc))
             return None
@@ -373,27 +430,50 @@ class GuardProxy:
         if not isinstance(obj, dict):
             drops.add("not a JSON object", sender, data, type(obj).__name__)
             return None
+        if lossy:  # the parsed object does not say everything the text held: the log keeps the text
+            self._screen_received = text
         return obj
 
     def _take_seq(self, obj: dict, sender, data, newest_seq):
-        """Pop ``seq``; ``(ok, seq)``; a seq that is malformed or not above the last one drops the command."""
+        """Pop ``seq`` and ``epoch``; ``(ok, (epoch, seq))``; see :data:`SEQ_WINDOW` for what is accepted."""
         if "seq" not in obj:
+            if "epoch" in obj:
+                obj.pop("epoch")
+                self._drops.add("bad seq", sender, data, "epoch without seq")
+                return False, None
             return True, None
         seq = obj.pop("seq")
-        if isinstance(seq, bool) or not isinstance(seq, int) or not 0 <= seq < _MAX_SEQ:
-            self._drops.add("bad seq", sender, data, "seq must be an integer in 0..2**63-1")
-            return False, None
+        epoch = obj.pop("epoch", 0)
+        for name, v in (("seq", seq), ("epoch", epoch)):
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < _MAX_SEQ:
+                self._drops.add("bad seq", sender, data, f"{name} must be an integer in 0..2**63-1")
+                return False, None
         seen = [x for x in (self._last_seq, newest_seq) if x is not None]
         last = max(seen) if seen else None
-        if last is not None and seq <= last:
-            self._drops.add("replayed or reordered (seq)", sender, data, f"seq {seq} <= last {last}")
+        key = (epoch, seq)
+        if last is None:
+            if seq >= SEQ_WINDOW:
+                self._drops.add("seq beyond the window", sender, data,
+                                f"the first seq of an epoch must be < {SEQ_WINDOW}; got {seq}")
+                return False, None
+            return True, key
+        if key <= last:
+            self._drops.add("replayed or reordered (seq)", sender, data, f"(epoch, seq) {key} <= last {last}")
             return False, None
-        return True, seq
+        if (epoch == last[0] and seq > last[1] + SEQ_WINDOW) or (epoch > last[0] and (
+                epoch > last[0] + SEQ_WINDOW or seq >= SEQ_WINDOW)):
+            self._drops.add("seq beyond the window", sender, data,
+                            f"(epoch, seq) {key} jumps more than {SEQ_WINDOW} beyond the last {last}")
+            return False, None
+        return True, key
 
     def _drain(self):
         """Read every waiting datagram; the newest JSON object, its sender, seq and age (or None)."""
         best = None
+        t_end = time.monotonic() + DRAIN_BUDGET_S
         for _ in range(self.max_drain):
+            if self._stop_reason is not None or time.monotonic() >= min(self._deadline, self._plan_next, t_end):
+                break  # bounded work: checked between datagrams, whatever they are
             got = self._recv()
             if got is None:
                 break
@@ -407,11 +487,13 @@ class GuardProxy:
                 continue
             if best is not None:
                 self._drops.add("superseded by a newer command", best[1])
-            best = (obj, sender, seq, age, time.monotonic())
+            best = (obj, sender, seq, age, time.monotonic(), len(data), self._screen_received)
+            if self._stop_reason is not None or time.monotonic() >= min(self._deadline, self._plan_next, t_end):
+                break  # bounded work: a signal, the watchdog or the stop plan's next command is due
         return best
 
     def _decide(self, best, held_s: float = 0.0) -> None:
-        obj, sender, seq, age0, t_read = best
+        obj, sender, seq, age0, t_read, nbytes, received = best
         age = age0 + (time.monotonic() - t_read) - held_s  # the wait for a stop plan's pace is not staleness
         bound = self._freshness()
         if age > bound:
@@ -419,11 +501,11 @@ class GuardProxy:
             return
         if seq is not None:
             self._last_seq = seq
-        d = self.guard.check(obj)
+        d = self.guard.check(obj) if received is None else self.guard.check(obj, received=received)
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq, age)
+            self._send_reply(d, sender, seq, age, nbytes)
         if d.logged is False:
             log.error("cycle %d: audit record not written (disk full?); released the safe stop; retrying the write",
                       d.cycle)
@@ -449,11 +531,12 @@ class GuardProxy:
             return None
         if seq is not None:
             self._last_seq = seq
-        d = self.guard.check(obj)
+        d = (self.guard.check(obj) if self._screen_received is None
+             else self.guard.check(obj, received=self._screen_received))
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq, 0.0)
+            self._send_reply(d, sender, seq, 0.0, len(data))
         return d
 
     def _summarize(self, force: bool = False) -> None:
@@ -585,7 +668,9 @@ class GuardProxy:
                 self.guard.close()
             except Exception as exc:  # noqa: BLE001 — a full disk at close: the stop is out already
                 log.error("closing the audit log failed: %s", exc)
-            for s in (self.sock, self.out, self._wake_r, self._wake_w):
+            for s in (self.sock, self.out, self.out6, self._wake_r, self._wake_w):
+                if s is None:
+                    continue
                 s.close()
 
     def _run_plan(self, reason: str, origin: str) -> None:
