@@ -7,6 +7,12 @@ fsync, none decided after waiting longer than the freshness bound and the supers
 the log; 10/s under 10k/s foreign plus 10k/s allowed-host garbage, >= 99 % delivered with p99 <= 20 ms;
 memory flat at 100/s (slope of the resident set over the second half of a 3-minute run).
 
+Run-time assurance goals (``bench_assurance``, ``--assurance``): decision p99 with the stop plan
+<= 200 us for 3 x 3; no state the guard released in 10,000 random controller and random commands
+lacks a stop plan; the watchdog fires within K T + 100 ms and SIGTERM's first stop-plan command is
+sent within 100 ms, under 20k/s foreign garbage, 20k/s allowed-host garbage and 300/s 64 kB arrays;
+the last released commands of a 100,000-record log are read in well under 1 s with flat memory.
+
 Run: ``python benchmarks/bench_guard.py [--quick] [--goals-only]``.
 
 Prints tables; timings are wall clock on
@@ -435,6 +441,134 @@ def bench_goals(quick: bool, only=None) -> list[tuple[str, str, str]]:
     return rows
 
 
+def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
+    """The run-time assurance goals of the stop plans (see the module docstring); returns the rows."""
+    import resource
+    import signal
+    import subprocess
+    import sys
+
+    from modboat_verify.runtime.audit import last_released
+
+    rows = []
+    # 1. decision time with the stop plan, 3 x 3, the controller's random walk (every command new)
+    lat = square(3)
+    g = Guard(lat)
+    cmds = controller_commands(lat, 400 if quick else 2000, seed=5)
+    for c in cmds[:50]:
+        g.check(c)
+    ts = []
+    for c in cmds[50:]:
+        t0 = time.perf_counter()
+        g.check(c)
+        ts.append(time.perf_counter() - t0)
+    p50, p99, mx = pct(ts)
+    rows.append(("decision with the stop plan, 3 x 3, controller walk", "p99 <= 200 us",
+                 f"p50 {p50:.1f} us, p99 {p99:.1f} us, max {mx:.0f} us ({len(ts)} commands, design's "
+                 f"{g.transition} motors)"))
+    # 2. random commands: nothing released without a stop plan
+    n = 2000 if quick else 10_000
+    rng = np.random.default_rng(7)
+    lattices = [Lattice.from_file("L"), lat]
+    released = without = passed = 0
+    t0 = time.perf_counter()
+    for lt in lattices:
+        for mode in ("reject", "repair"):
+            gg = Guard(lt, mode=mode)
+            walk = controller_commands(lt, n // 8, seed=int(rng.integers(1 << 30)))
+            for k in range(n // 4):
+                if k % 2:
+                    c = walk[k // 2]
+                else:
+                    c = {"period_s": 1.5, "boats": [{"id": i, "phi0": float(rng.choice([0.0, math.pi])),
+                                                     "amplitude": float(rng.uniform(0, 2.5))} for i in lt.ids]}
+                d = gg.check(c)
+                if d.verdict in ("pass", "repaired"):
+                    passed += 1
+                if d.released is not None:
+                    released += 1
+                    plan = gg.stop_plan
+                    if plan is None or len(plan) > gg.stop_steps or any(
+                            b["amplitude"] != 0.0 for b in plan[-1]["boats"]):
+                        without += 1
+    rows.append((f"{n} random commands (L and 3 x 3, reject and repair)", "none released without a stop plan",
+                 f"{without} of {released} released states without a plan ({passed} passed or repaired; "
+                 f"{time.perf_counter() - t0:.1f} s)"))
+    # 3. watchdog and SIGTERM under floods
+    dur = 4.0 if quick else 10.0
+    with tempfile.TemporaryDirectory() as tmp:
+        rig = _Rig(Path(tmp), "--watchdog-periods", "1", fsync=True)
+        arr = ("[" + ",".join(["0.123456789012345"] * 3800) + "]")
+        arr = arr[:arr.rfind(",", 0, 64000)] + "]"
+        floods = [subprocess.Popen([sys.executable, "-c", _FLOOD, src, str(rig.port), str(rate), str(dur + 3), payload],
+                                   stdout=subprocess.PIPE, text=True)
+                  for src, rate, payload in (("127.0.0.2", 20000, "foreign datagram"), ("127.0.0.1", 20000, "{garbage"),
+                                             ("127.0.0.1", 300, arr))]
+        time.sleep(1.0)
+        addr = ("127.0.0.1", rig.port)
+        c = dict(rig.cmds[0], seq=0)
+        t_sent = time.perf_counter()
+        rig.ctl.sendto(json.dumps(c).encode(), addr)
+        time.sleep(0.3)
+        r0 = rig.replies.get(0)
+        cyc0 = r0["cycle"] if r0 else None
+        time.sleep(1.5 + 0.6)  # K T = 1.5 s at the design's period, then some
+        later = sorted(k for k in rig.arrivals if cyc0 is not None and k > cyc0)
+        wd = (max(rig.arrivals[later[0]]) - t_sent - 1.5) if later else math.nan
+        c = dict(rig.cmds[1], seq=1)
+        rig.ctl.sendto(json.dumps(c).encode(), addr)
+        time.sleep(0.3)
+        r1 = rig.replies.get(1)
+        cyc1 = r1["cycle"] if r1 else 10**9
+        t_kill = time.perf_counter()
+        rig.proc.send_signal(signal.SIGTERM)
+        end = time.perf_counter() + 3
+        first = math.nan
+        while time.perf_counter() < end:
+            later = sorted(k for k in rig.arrivals if k > cyc1 and len(rig.arrivals[k]) == rig.lat.n)
+            if later:
+                first = min(rig.arrivals[later[0]]) - t_kill
+                break
+            time.sleep(0.001)
+        rig.proc.wait(30)
+        rates = []
+        for f in floods:
+            f.terminate()
+            try:
+                rates.append(float(f.communicate(timeout=5)[0] or "nan"))
+            except Exception:  # noqa: BLE001
+                rates.append(math.nan)
+        rig._run = False
+        rows.append(("watchdog under floods (K = 1, T = 1.5 s)", "first stop-plan command <= K T + 100 ms",
+                     f"K T + {wd * 1e3:.0f} ms (valid command {'passed' if r0 else 'NOT decided'})"))
+        rows.append(("SIGTERM under floods", "first stop-plan command within 100 ms",
+                     f"{first * 1e3:.0f} ms (floods: {rates[0]:.0f}/s foreign, {rates[1]:.0f}/s allowed-host "
+                     f"garbage, {rates[2]:.0f}/s 64 kB arrays; the valid command "
+                     f"{'passed' if r1 else 'NOT decided'})"))
+    # 4. start-up: the last two released commands of a 100,000-record log, from its end
+    with tempfile.TemporaryDirectory() as tmp:
+        path = Path(tmp) / "long.jsonl"
+        c = controller_commands(lat, 1, seed=1)[0]
+        line = json.dumps({"type": "decision", "released": "output", "output": c, "reasons": []}) + "\n"
+        with open(path, "w") as fh:
+            fh.write(json.dumps({"type": "open", "ids": list(lat.ids)}) + "\n")
+            fh.write(line * 100_000)
+        rss0 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        t0 = time.perf_counter()
+        got = last_released(path, lat.ids, 2)
+        t = time.perf_counter() - t0
+        rss1 = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+        rows.append(("start-up: last released commands of a 100,000-record log",
+                     "< 1 s, flat memory",
+                     f"{t * 1e3:.1f} ms ({path.stat().st_size / 1e6:.0f} MB file, {len(got)} commands found; peak "
+                     f"RSS grew {max(0, rss1 - rss0)} kB)"))
+    print(f"\nrun-time assurance goals (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):")
+    w = max(len(r[0]) for r in rows)
+    for what, goal, got in rows:
+        print(f"  {what:<{w}} | goal: {goal}\n  {'':<{w}} | measured: {got}")
+    return rows
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--quick", action="store_true", help="fewer commands, shorter runs (for a smoke run)")
@@ -442,8 +576,12 @@ def main() -> None:
     ap.add_argument("--goal", type=int, action="append", choices=(1, 2, 3, 4), help="only this goal (repeatable)")
     ap.add_argument("--proxy-nice", type=int, default=0, metavar="N",
                     help="run the proxy at niceness N (negative: priority over other load; needs root)")
+    ap.add_argument("--assurance", action="store_true", help="only the run-time assurance goals (stop plans)")
     args = ap.parse_args()
     _Rig.NICE = args.proxy_nice
+    if args.assurance:
+        bench_assurance(args.quick)
+        return
     if args.goals_only:
         bench_goals(args.quick, args.goal)
         return
@@ -456,6 +594,7 @@ def main() -> None:
     bench_handle(count)
     bench_proxy(200 if args.quick else 1000, 100.0)
     bench_goals(args.quick)
+    bench_assurance(args.quick)
 
 
 if __name__ == "__main__":

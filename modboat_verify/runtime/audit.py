@@ -149,6 +149,7 @@ class AuditLog:
         self.path = Path(path)
         self.fsync = fsync
         self.records_written = 0
+        self.last_write_s = None
         self.write_errors = 0
         self.truncated = None  # the torn tail cut on open, if any: {"offset": int, "bytes": int, "text": str}
         self._os_write = writer if writer is not None else os.write
@@ -256,6 +257,7 @@ class AuditLog:
         return len(self._pending)
 
     def _write_bytes(self, data: bytes, sync: bool = True) -> None:
+        t0 = time.perf_counter()
         view = memoryview(data)
         try:
             while view:
@@ -271,6 +273,7 @@ class AuditLog:
                 pass
             raise
         self._good += len(data)
+        self.last_write_s = time.perf_counter() - t0  # the write(2) and fsync of the last record, s
 
     def _encode(self, record) -> bytes:
         try:
@@ -601,6 +604,7 @@ def summarize(path_or_contents: str | Path | AuditContents) -> dict:
     by_verdict: dict[str, int] = {}
     events: dict[str, int] = {}
     check_t, lat_t = [], []
+    lat_pending = None
     least = {
         "least_cycle_clearance_m": None,
         "least_transition_clearance_m": None,
@@ -644,10 +648,18 @@ def summarize(path_or_contents: str | Path | AuditContents) -> dict:
                 if isinstance(x, (int, float)) and (least[key] is None or x < least[key]):
                     least[key] = x
                     where[key] = {"cycle": r.get("cycle"), "pair": r.get(pair_key)}
-            for lst, key in ((check_t, "check_time_s"), (lat_t, "latency_s")):
-                x = r.get(key)
-                if isinstance(x, (int, float)):
-                    lst.append(float(x))
+            x = r.get("check_time_s")
+            if isinstance(x, (int, float)):
+                check_t.append(float(x))
+            # A record cannot hold the time of its own write: the next decision's record carries it
+            # (previous_write_s), and the latency is the two added; the last decision's is its own alone.
+            w = r.get("previous_write_s")
+            if lat_pending is not None and isinstance(w, (int, float)):
+                lat_t[-1] = lat_pending + float(w)
+            x = r.get("latency_s")
+            lat_pending = float(x) if isinstance(x, (int, float)) else None
+            if lat_pending is not None:
+                lat_t.append(lat_pending)
     n = sum(by_verdict.values())
     out = {
         "decisions": n,

@@ -51,15 +51,20 @@ the previous cycle (rest — every boat at ``phi = 0`` — before the first).
     outside the design's ``[period_min_s, period_max_s]``, duplicate ids,
     unknown fields; input nested deeper than a command, integers too large
     for a float — such input is not copied into the audit record), a command
-    that fails the check, or any internal error.  The *safe stop* is released
-    instead: amplitude 0, every boat on its previous cycle's centreline
-    (``phi0 = 0`` before the first cycle), itself checked like any command.
-    Should the stop fail its check (possible under ``independent``, where the
-    slew from the previous boundary to the centreline sweeps a rectangle),
-    the previous cycle's command is repeated instead when that passes — its
-    motion was certified and its boundary jump has length zero — and if even
-    that fails the stop is released with a reason that says so (nothing
-    moves less).
+    that fails the check, a command from whose end no stop plan exists
+    (``"no stop plan: ..."``), or any internal error.  The next command of the
+    *stop plan* stored with the present state is released instead
+    (:mod:`.stop_plan`): never a repeat of a moving command, never an
+    unchecked stop.
+
+Recoverability is part of safety: a command passes (or a repair is released)
+only if a stop plan exists from the state it leads to — at most
+``stop_steps`` commands (default 4), each proven like any command from the
+boundary the one before leaves, the last with every amplitude 0.  The plan is
+computed with the decision, logged with it (``stop_plan``, and its leaves in
+``stop_plan_proof`` with ``proofs=True``) and re-proven by ``audit --check``;
+:attr:`Guard.stop_plan` is what the next stops will release, one per call of
+:meth:`Guard.safe_stop` or per rejected command.
 
 The guard's state advances only with what it releases: a rejected command
 never becomes "the previous cycle".  With ``observe=True`` (report only) the
@@ -162,6 +167,10 @@ class Guard(Remedies):
     max_stages : int
         Most commands in a staged transition, the controller's own included
         (``1`` disables staging).
+    stop_steps : int
+        K, the most commands in a stop plan (>= 1; default 4): a command is
+        passed or repaired only if a proven plan of at most K commands takes
+        every boat to amplitude 0 from the state it leads to.
     field_n : int
         Grid of the checker's clearance fields (built once, cached on disk).
     cell_rad : float or None, rad
@@ -642,6 +651,8 @@ class Guard(Remedies):
                     if plan is not None:
                         rec["stop_plan_proof"] = plan_evidence(self, d._rel, plan)
                 self._limit_input(rec)
+                if self.audit_log.last_write_s is not None:
+                    rec["previous_write_s"] = self.audit_log.last_write_s  # see audit.summarize: latency_s
                 rec["latency_s"] = time.perf_counter() - t0
                 self.audit_log.write(rec)
                 d.logged = True
