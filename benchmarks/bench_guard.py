@@ -457,15 +457,28 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
     cmds = controller_commands(lat, 400 if quick else 2000, seed=5)
     for c in cmds[:50]:
         g.check(c)
-    ts = []
+    plan_from, spent = g._plan_from, [0.0]
+
+    def timed(triple):
+        t = time.perf_counter()
+        try:
+            return plan_from(triple)
+        finally:
+            spent[0] += time.perf_counter() - t
+
+    g._plan_from = timed
+    ts, tp = [], []
     for c in cmds[50:]:
+        spent[0] = 0.0
         t0 = time.perf_counter()
         g.check(c)
         ts.append(time.perf_counter() - t0)
+        tp.append(spent[0])
     p50, p99, mx = pct(ts)
+    q50, q99, qmx = pct(tp)
     rows.append(("decision with the stop plan, 3 x 3, controller walk", "p99 <= 200 us",
-                 f"p50 {p50:.1f} us, p99 {p99:.1f} us, max {mx:.0f} us ({len(ts)} commands, design's "
-                 f"{g.transition} motors)"))
+                 f"p50 {p50:.1f} us, p99 {p99:.1f} us, max {mx:.0f} us; of which the stop plan p50 {q50:.1f} us, "
+                 f"p99 {q99:.1f} us ({len(ts)} commands, design's {g.transition} motors)"))
     # 2. random commands: nothing released without a stop plan
     n = 2000 if quick else 10_000
     rng = np.random.default_rng(7)
@@ -495,7 +508,7 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
                  f"{without} of {released} released states without a plan ({passed} passed or repaired; "
                  f"{time.perf_counter() - t0:.1f} s)"))
     # 3. watchdog and SIGTERM under floods
-    dur = 4.0 if quick else 10.0
+    dur = 8.0 if quick else 12.0
     with tempfile.TemporaryDirectory() as tmp:
         rig = _Rig(Path(tmp), "--watchdog-periods", "1", fsync=True)
         arr = ("[" + ",".join(["0.123456789012345"] * 3800) + "]")
@@ -506,19 +519,25 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
                                              ("127.0.0.1", 300, arr))]
         time.sleep(1.0)
         addr = ("127.0.0.1", rig.port)
-        c = dict(rig.cmds[0], seq=0)
-        t_sent = time.perf_counter()
-        rig.ctl.sendto(json.dumps(c).encode(), addr)
-        time.sleep(0.3)
-        r0 = rig.replies.get(0)
+        r0, k = None, 0
+        while r0 is None and k < 20:  # a valid command that passes, under the floods (resent until decided)
+            c = dict(rig.cmds[0], seq=k)
+            t_sent = time.perf_counter()
+            rig.ctl.sendto(json.dumps(c).encode(), addr)
+            time.sleep(0.3)
+            r0 = rig.replies.get(k)
+            k += 1
         cyc0 = r0["cycle"] if r0 else None
-        time.sleep(1.5 + 0.6)  # K T = 1.5 s at the design's period, then some
+        time.sleep(1.5 + 0.6)  # K T = 1.5 s at the design's period, then some (the floods last dur + 3 s)
         later = sorted(k for k in rig.arrivals if cyc0 is not None and k > cyc0)
         wd = (max(rig.arrivals[later[0]]) - t_sent - 1.5) if later else math.nan
-        c = dict(rig.cmds[1], seq=1)
-        rig.ctl.sendto(json.dumps(c).encode(), addr)
-        time.sleep(0.3)
-        r1 = rig.replies.get(1)
+        r1 = None
+        while r1 is None and k < 40:
+            c = dict(rig.cmds[1], seq=k)
+            rig.ctl.sendto(json.dumps(c).encode(), addr)
+            time.sleep(0.3)
+            r1 = rig.replies.get(k)
+            k += 1
         cyc1 = r1["cycle"] if r1 else 10**9
         t_kill = time.perf_counter()
         rig.proc.send_signal(signal.SIGTERM)
@@ -533,10 +552,10 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
         rig.proc.wait(30)
         rates = []
         for f in floods:
-            f.terminate()
             try:
-                rates.append(float(f.communicate(timeout=5)[0] or "nan"))
+                rates.append(float(f.communicate(timeout=dur + 10)[0] or "nan"))
             except Exception:  # noqa: BLE001
+                f.kill()
                 rates.append(math.nan)
         rig._run = False
         rows.append(("watchdog under floods (K = 1, T = 1.5 s)", "first stop-plan command <= K T + 100 ms",

@@ -122,7 +122,8 @@ def test_garbage_and_oversized_datagrams_dropped(boats, controller, tmp_path):
     for e in ev:  # aggregate records: counts by reason, the first example of each
         for k, v in e["counts"].items():
             counts[k] = counts.get(k, 0) + v
-    assert counts == {"not UTF-8": 1, "not JSON": 3, "oversized": 1}
+    # what does not begin with "{" is not parsed at all (a flood of 64 kB arrays costs nothing)
+    assert counts == {"not UTF-8": 1, "not JSON": 1, "not a JSON object": 2, "oversized": 1}
     assert any("> max 2000" in e["examples"].get("oversized", {}).get("detail", "") for e in ev)
 
 

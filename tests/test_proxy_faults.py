@@ -83,11 +83,12 @@ def dropped_counts(path) -> dict:
 
 # ------------------------------------------------------------------------------------------ the table's rows
 @pytest.mark.parametrize("garbage, reason", [
-    (b"[" * 1000 + b"]" * 1000, "not JSON"),  # RecursionError in the parser
+    # what does not begin with "{" is dropped unparsed (deep arrays, huge numbers: no parser time spent)
+    (b"[" * 1000 + b"]" * 1000, "not a JSON object"),
     (b"[" * 500 + b"]" * 500, "not a JSON object"),
     (b"[" * 32_600 + b"]" * 32_600, "oversized"),  # 65,200 bytes
-    (b"[" * 30_000 + b"]" * 30_000, "not JSON"),  # the parser's own recursion limit
-    (b"1" * 5000, "not JSON"),  # the int digit limit
+    (b"[" * 30_000 + b"]" * 30_000, "not a JSON object"),
+    (b"1" * 5000, "not a JSON object"),
     (b"-" + b"9" * 4400 + b".5e1", "not a JSON object"),
     (b'{"period_s": ' + b"[" * 500 + b"]" * 500 + b', "boats": []}', None),  # an object: decided, rejected
     (b'{"period_s": ' + b"1" * 5000 + b', "boats": []}', "not JSON"),

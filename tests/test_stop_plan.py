@@ -296,3 +296,64 @@ def test_state_c_over_loopback_every_stop_path_sends_the_plan(l_boats, tmp_path,
     assert np.all(gaps >= 1.5 * 0.99), gaps
     recs = read_audit(tmp_path / "p.jsonl").decisions
     assert any("stop plan 1/" in " ".join(r["reasons"]) for r in recs)
+
+
+# ------------------------------------------------------------------------------------------ real processes
+def _serve(tmp_path, boats, *extra, log):
+    import subprocess
+    import sys
+    import threading
+
+    bt = tmp_path / "boats.toml"
+    bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{b.address[1]}"\n' for i, b in boats.items()))
+    p = subprocess.Popen([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", "L", "--boats",
+                          str(bt), "--listen", "127.0.0.1:0", "--audit-log", str(log), *extra],
+                         stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+    port, lines = None, []
+    for line in p.stderr:
+        lines.append(line)
+        if "listening on" in line:
+            port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+            break
+    assert port, "".join(lines)
+    threading.Thread(target=lambda: [lines.append(x) for x in p.stderr], daemon=True).start()
+    return p, port, lines
+
+
+@pytest.mark.slow
+def test_state_c_sigterm_and_restart_send_the_plan(l_boats, tmp_path):
+    import signal
+
+    g = Guard(L)
+    plan = [cmd(t[2].tolist(), t[1].tolist()) for t in g._plan_from(g._parse(C))]
+    for how in ("SIGTERM", "SIGKILL then restart"):
+        log = tmp_path / f"{how.split()[0]}.jsonl"
+        for b in l_boats.values():
+            b.got.clear()
+        p, port, lines = _serve(tmp_path, l_boats, "--resume-from-log", log=log)
+        with controller_socket() as ctl:
+            ctl.sendto(json.dumps(C).encode(), ("127.0.0.1", port))
+            assert wait_for(lambda: C in _messages(l_boats), timeout=10), "".join(lines)
+        if how == "SIGTERM":
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(20) == 0
+            got = _after_c(_messages(l_boats))
+            assert got[1:1 + len(plan)] == plan, got
+            assert_plan_is_safe(L, C, got[1:])
+        else:
+            p.send_signal(signal.SIGKILL)
+            p.wait(10)
+            session = l_boats[1].got[-1][1]["session"]
+            p, port, lines = _serve(tmp_path, l_boats, "--resume-from-log", log=log)
+            new = lambda: [m for _, m in l_boats[2].got if m["session"] != session]  # noqa: E731
+            assert wait_for(lambda: new() and new()[-1]["amplitude"] == 0.0, timeout=10)
+            p.send_signal(signal.SIGTERM)
+            assert p.wait(20) == 0
+            got = _after_c(_messages(l_boats))[1:]
+            ends = [k for k, m in enumerate(got) if all(b["amplitude"] == 0.0 for b in m["boats"])]
+            got = got[:ends[0] + 1]  # up to the first command at amplitude 0 (the shutdown's hold follows)
+            # The restarted proxy does not know whether C reached every boat: its plan must hold from C and
+            # from rest (the state before C); judged here from both, by the oracle.
+            assert_plan_is_safe(L, C, got)
+            assert oracle(L, got[0], np.zeros(5)) > -REF_ERR
+        assert all(m != C for m in got[1:])

@@ -477,8 +477,12 @@ def read_audit(path: str | Path) -> AuditContents:
     return AuditContents(records=records, torn=torn, corrupt=corrupt)
 
 
-def _lines_from_end(fh, chunk: int = 1 << 16):
-    """The file's complete lines, last first, read block by block from its end (memory: one block)."""
+def _lines_from_end(fh, chunk: int = 1 << 16, only: list | None = None):
+    """The file's complete lines, last first, read block by block from its end (memory: one block).
+
+    While ``only`` holds a byte string, only the lines that contain it are
+    yielded, found by a search of each block rather than by splitting it.
+    """
     fh.seek(0, os.SEEK_END)
     end = fh.tell()
     rest = b""
@@ -487,14 +491,28 @@ def _lines_from_end(fh, chunk: int = 1 << 16):
         fh.seek(start)
         block = fh.read(end - start) + rest
         end = start
-        parts = block.split(b"\n")
-        rest = parts[0]  # may continue in the block before
-        for line in reversed(parts[1:]):
-            if line:
-                yield line
+        first = block.find(b"\n")
+        if first < 0:
+            rest = block  # one line longer than the block: it continues in the block before
+        else:
+            rest, body = block[:first], block[first + 1:]
+            if only:
+                needle = only[0]
+                k = body.rfind(needle)
+                while k >= 0:
+                    a = body.rfind(b"\n", 0, k) + 1
+                    b = body.find(b"\n", k)
+                    yield body[a:b if b >= 0 else len(body)]
+                    k = body.rfind(needle, 0, a) if a > 0 else -1
+                    if not only:
+                        break
+            else:
+                for line in reversed(body.split(b"\n")):
+                    if line:
+                        yield line
         if len(rest) > 64 << 20:
             raise AuditError("an audit log line longer than 64 MiB: not a guard's log")
-    if rest:
+    if rest and (not only or only[0] in rest):
         yield rest
 
 
@@ -527,11 +545,14 @@ def last_released(path: str | Path, ids, count: int = 2) -> list | None:
         return None
     except OSError as exc:
         raise AuditError(f"audit log {str(path)!r} cannot be read: {exc}") from None
+    only: list = []
     with fh:
-        for raw in _lines_from_end(fh):
+        for raw in _lines_from_end(fh, only=only):
             full = len(found) + len(pending) >= count
+            if full and not only:
+                only.append(b'"open"')  # enough commands: only the open record that says whose they are is wanted
             if full and b'"open"' not in raw:
-                continue  # enough commands: only the open record that says whose they are is still wanted
+                continue
             try:
                 rec = json.loads(raw.decode("utf-8"))
             except (UnicodeDecodeError, ValueError, RecursionError):

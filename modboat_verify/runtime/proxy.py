@@ -420,6 +420,9 @@ class GuardProxy:
 
         try:
             text = data.decode("utf-8")
+            if not text[:64].lstrip().startswith("{"):  # not an object: not parsed (64 kB arrays cost ms each)
+                drops.add("not a JSON object", sender, data, "does not begin with '{'")
+                return None
             obj = json.loads(text, object_pairs_hook=pairs, parse_constant=constant)
         except UnicodeDecodeError as exc:
             drops.add("not UTF-8", sender, data, str(exc))
