@@ -239,14 +239,17 @@ def l_boats():
 
 
 def _messages(boats):
-    """Per cycle number, the command the boats received (dict form, lattice order)."""
+    """The commands the boats received, one per (session, cycle), in order of arrival (dict form)."""
     by_cycle: dict = {}
+    first: dict = {}
     for i, b in boats.items():
-        for _, m in b.got:
-            by_cycle.setdefault(m["cycle"], {})[i] = m
+        for ts, m in list(b.got):
+            key = (m["session"], m["cycle"])
+            by_cycle.setdefault(key, {})[i] = m
+            first[key] = min(first.get(key, ts), ts)
     out = []
-    for c in sorted(by_cycle):
-        ms = by_cycle[c]
+    for key in sorted(by_cycle, key=lambda k: first[k]):
+        ms = by_cycle[key]
         if len(ms) < len(L.ids):
             continue  # still arriving
         out.append(cmd([ms[i]["amplitude"] for i in L.ids], [ms[i]["phi0"] for i in L.ids],
