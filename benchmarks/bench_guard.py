@@ -467,18 +467,22 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
             spent[0] += time.perf_counter() - t
 
     g._plan_from = timed
-    ts, tp = [], []
+    ts, tp, tc = [], [], []
     for c in cmds[50:]:
         spent[0] = 0.0
+        c0 = time.thread_time()
         t0 = time.perf_counter()
         g.check(c)
         ts.append(time.perf_counter() - t0)
+        tc.append(time.thread_time() - c0)
         tp.append(spent[0])
     p50, p99, mx = pct(ts)
+    c50, c99, _ = pct(tc)
     q50, q99, qmx = pct(tp)
     rows.append(("decision with the stop plan, 3 x 3, controller walk", "p99 <= 200 us",
-                 f"p50 {p50:.1f} us, p99 {p99:.1f} us, max {mx:.0f} us; of which the stop plan p50 {q50:.1f} us, "
-                 f"p99 {q99:.1f} us ({len(ts)} commands, design's {g.transition} motors)"))
+                 f"wall p50 {p50:.1f} us, p99 {p99:.1f} us (of which the stop plan p50 {q50:.1f} us, p99 "
+                 f"{q99:.1f} us); CPU p50 {c50:.1f} us, p99 {c99:.1f} us ({len(ts)} commands, design's "
+                 f"{g.transition} motors)"))
     # 2. random commands: nothing released without a stop plan
     n = 2000 if quick else 10_000
     rng = np.random.default_rng(7)
@@ -519,18 +523,15 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
                                              ("127.0.0.1", 300, arr))]
         time.sleep(1.0)
         addr = ("127.0.0.1", rig.port)
-        r0, k = None, 0
-        while r0 is None and k < 20:  # a valid command that passes, under the floods (resent until decided)
-            c = dict(rig.cmds[0], seq=k)
-            t_sent = time.perf_counter()
-            rig.ctl.sendto(json.dumps(c).encode(), addr)
-            time.sleep(0.3)
-            r0 = rig.replies.get(k)
-            k += 1
-        cyc0 = r0["cycle"] if r0 else None
-        time.sleep(1.5 + 0.6)  # K T = 1.5 s at the design's period, then some (the floods last dur + 3 s)
-        later = sorted(k for k in rig.arrivals if cyc0 is not None and k > cyc0)
-        wd = (max(rig.arrivals[later[0]]) - t_sent - 1.5) if later else math.nan
+        # the watchdog under the floods: the boats' messages (at rest: the hold, every K T) must keep coming,
+        # each within K T + 100 ms of the one before
+        t_w0 = time.perf_counter()
+        time.sleep(4 * 1.5 + 0.2)
+        firing = sorted(max(ts) for cyc, ts in list(rig.arrivals.items()) if len(ts) == rig.lat.n and
+                        min(ts) >= t_w0)
+        gaps = np.diff(firing) if len(firing) >= 2 else np.array([math.nan])
+        wd = float(np.max(gaps)) - 1.5
+        k = 0
         r1 = None
         while r1 is None and k < 40:
             c = dict(rig.cmds[1], seq=k)
@@ -544,7 +545,8 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
         end = time.perf_counter() + 3
         first = math.nan
         while time.perf_counter() < end:
-            later = sorted(k for k in rig.arrivals if k > cyc1 and len(rig.arrivals[k]) == rig.lat.n)
+            later = sorted(k for k, ts in list(rig.arrivals.items()) if k > cyc1 and len(ts) == rig.lat.n
+                           and min(ts) >= t_kill)
             if later:
                 first = min(rig.arrivals[later[0]]) - t_kill
                 break
@@ -558,8 +560,8 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
                 f.kill()
                 rates.append(math.nan)
         rig._run = False
-        rows.append(("watchdog under floods (K = 1, T = 1.5 s)", "first stop-plan command <= K T + 100 ms",
-                     f"K T + {wd * 1e3:.0f} ms (valid command {'passed' if r0 else 'NOT decided'})"))
+        rows.append(("watchdog under floods (K = 1, T = 1.5 s)", "each firing <= K T + 100 ms after the last",
+                     f"longest interval K T + {wd * 1e3:.0f} ms over {len(firing)} firings"))
         rows.append(("SIGTERM under floods", "first stop-plan command within 100 ms",
                      f"{first * 1e3:.0f} ms (floods: {rates[0]:.0f}/s foreign, {rates[1]:.0f}/s allowed-host "
                      f"garbage, {rates[2]:.0f}/s 64 kB arrays; the valid command "

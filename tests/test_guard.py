@@ -126,8 +126,8 @@ def test_planted_bug_transition_ignored_is_caught_by_oracle():
     lat = Lattice.from_ascii("#\n#")
 
     class Forgetful(Guard):
-        def _assess(self, phi0, amp, prev_boundary=None, report_tol=None):
-            return super()._assess(phi0, amp, self._boundary(phi0, amp), report_tol)  # the jump is forgotten
+        def _assess(self, phi0, amp, prev_boundary=None, **kw):
+            return super()._assess(phi0, amp, self._boundary(phi0, amp), **kw)  # the jump is forgotten
 
     g = Forgetful(lat, transition="independent", initial=X_PREV)
     prev_b = g.previous_boundary

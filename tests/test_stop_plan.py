@@ -360,3 +360,22 @@ def test_state_c_sigterm_and_restart_send_the_plan(l_boats, tmp_path):
             assert_plan_is_safe(L, C, got)
             assert oracle(L, got[0], np.zeros(5)) > -REF_ERR
         assert all(m != C for m in got[1:])
+
+
+@settings(max_examples=10, deadline=None)
+@given(st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5), st.lists(st.floats(0.0, 1.0), min_size=5, max_size=5))
+def test_a_stop_proven_by_containment_is_safe_by_the_oracle(big, frac):
+    # Under independent motors a one-step stop dominated by a proven one is taken without a kernel call;
+    # would catch a containment argument that does not hold (e.g. a region that is not the rectangle).
+    g = Guard(L, cell_rad=None) if not hasattr(test_a_stop_proven_by_containment_is_safe_by_the_oracle, "g") \
+        else test_a_stop_proven_by_containment_is_safe_by_the_oracle.g
+    test_a_stop_proven_by_containment_is_safe_by_the_oracle.g = g
+    phi0 = np.full(5, PI)
+    a_big = np.array(big) * 2.5
+    if g._plan_from((1.5, phi0, a_big)) is None or len(g._plan_from((1.5, phi0, a_big))) != 1:
+        return
+    a = a_big * np.array(frac)
+    plan = g._plan_from((1.5, phi0, a))
+    assert plan is not None and len(plan) == 1
+    start = cmd(a.tolist(), phi0.tolist())
+    assert oracle(L, cmd([0.0] * 5, [PI] * 5), boundary_of(L, start)) > -REF_ERR

@@ -114,6 +114,10 @@ __all__ = ['Guard']
 #: rejected commands per second whose input is recorded whole; beyond it only the size and a head (no 13 MB logs)
 REJECTED_FULL_RECORDS_PER_S = 10
 
+#: kernel budget per region for the checks of a stop plan's commands (a plan not found within it is looked for
+#: with more commands; undecided is never safe)
+_PLAN_EVALUATIONS = 100
+
 _COMPUTE = object()  # "find the stop plan from the released command" (see Guard._finish)
 
 
@@ -312,6 +316,7 @@ class Guard(Remedies):
             self._prev_boundary = self._boundary(cmd[1], cmd[2])
         self._uncertain = self._uncertain_boundaries(uncertain)
         self._plan_memo: dict = {}
+        self._proven_stops: dict = {}  # centrelines -> amplitude vectors whose one-step stop is proven
         # The stop plan from the present state (proven from every state the boats may be in), and how much
         # of it has been released: every stop the guard releases is the next command of this plan.
         self._stop_plan = None
@@ -411,21 +416,50 @@ class Guard(Remedies):
     # ------------------------------------------------------------------ the check
     def _decides_safe(self, phi0, amp, prev_boundary) -> bool:
         """The full check (cycle and jump, every pair) from ``prev_boundary``, decision only."""
-        return self._assess(phi0, amp, prev_boundary, report_tol=math.inf).safe
+        return self._assess(phi0, amp, prev_boundary, report_tol=math.inf,
+                            max_evaluations=min(self.max_evaluations, _PLAN_EVALUATIONS)).safe
 
     def _plan_from(self, triple):
         """The proven stop plan from the state ``triple`` leads to (memoised), or None."""
         key = (triple[0], triple[1].tobytes(), triple[2].tobytes())
         hit = self._plan_memo.get(key, False)
         if hit is False:
-            hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
-                            self.stop_steps)
+            hit = self._dominated_stop(triple)
+            if hit is None:
+                hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
+                                self.stop_steps)
+                if hit is not None and len(hit) == 1 and self.transition == "independent":
+                    self._remember_stop(triple)
             if len(self._plan_memo) >= 4096:
                 self._plan_memo.clear()
             self._plan_memo[key] = hit
         return hit
 
-    def _assess(self, phi0, amp, prev_boundary=None, report_tol=None) -> _Assessment:
+    def _dominated_stop(self, triple):
+        """The one-step stop, proven by containment, when a proven one dominates it (``independent`` only).
+
+        Under ``independent`` motors the one-step stop of a pair is checked on
+        the rectangle spanned by its boundary angles ``phi0 + cos(phi0) A``
+        and its centrelines ``phi0``, and its cycle is the corner ``phi0``.
+        With the same centrelines and every amplitude at most the amplitudes
+        of a stop already proven, each rectangle lies inside a proven one, so
+        the stop is proven without a kernel call.  (Not so for the segment of
+        ``synchronized`` or the triangle of ``equal-speed`` motors.)
+        """
+        if self.transition != "independent":
+            return None
+        period, phi0, amp = triple
+        for big in self._proven_stops.get(phi0.tobytes(), ()):
+            if bool(np.all(amp <= big)):
+                return [(period, phi0.copy(), np.zeros(self._n))]
+        return None
+
+    def _remember_stop(self, triple) -> None:
+        _, phi0, amp = triple
+        kept = [b for b in self._proven_stops.get(phi0.tobytes(), []) if not bool(np.all(b <= amp))]
+        self._proven_stops[phi0.tobytes()] = ([amp.copy()] + kept)[:32]
+
+    def _assess(self, phi0, amp, prev_boundary=None, report_tol=None, max_evaluations=None) -> _Assessment:
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
@@ -434,7 +468,7 @@ class Guard(Remedies):
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
             self._diag_value, phi0, amp, prevb, self._model, self.margin,
             self.report_tol if report_tol is None else report_tol,
-            self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
+            self.max_evaluations if max_evaluations is None else max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
             cyc, tr,
         )
         return _Assessment(cyc, tr, bool(safe))

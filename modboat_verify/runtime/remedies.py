@@ -50,32 +50,6 @@ class Remedies:
             reasons.append(f"... and {bad - len(reasons)} more failing pair regions")
         return reasons, boats
 
-    def _safe_stop(self, reasons: list[str]):
-        """Choose the stop to release: ``(triple, assessment or None)``; appends to ``reasons``."""
-        period, prev_phi0, prev_amp = self._prev
-        stop = (period, prev_phi0.copy(), np.zeros(self._n))
-        try:
-            a = self._assess(stop[1], stop[2])
-        except Exception as exc:  # noqa: BLE001 — never fail open: the plain stop is still the least motion
-            reasons.append(f"the safe stop could not be checked ({type(exc).__name__}: {exc}); released unchecked")
-            return stop, None
-        if a.safe:
-            return stop, a
-        r, _ = self._failures(a)
-        reasons.append("the safe stop itself fails its check: " + "; ".join(r[:2]))
-        if np.any(prev_amp != 0.0):
-            try:
-                h = self._assess(prev_phi0, prev_amp)
-            except Exception:  # noqa: BLE001
-                h = None
-            if h is not None and h.safe:
-                reasons.append(
-                    "repeating the previous cycle's command instead (its motion passed; its boundary jump is zero)"
-                )
-                return self._prev, h
-        reasons.append("no command passes from this state; releasing the safe stop anyway (nothing moves less)")
-        return stop, a
-
     def _repair(self, cmd, boats: set[int]):
         """Scale the offending boats' amplitudes down; ``(triple, assessment, changes)`` or None."""
         period, phi0, amp = cmd

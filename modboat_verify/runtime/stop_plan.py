@@ -12,7 +12,7 @@ is never "repeat the last command" and never an unchecked stop.
 :func:`plan_stop` searches, in this order, and returns the first plan found
 (fewest commands first within each family):
 
-1. *Uniform ramps* of ``k = 1 .. K`` commands: on the state's own
+1. *Uniform ramps* of ``k = 1 .. K`` commands (``first`` of them tried first): on the state's own
    centrelines, amplitudes ``A (1 - j/k)`` for ``j = 1 .. k``.  Under
    ``independent`` motors a one-step stop jumps over the whole rectangle
    between the boundary angles and the centrelines; ramps cut it into
@@ -45,7 +45,7 @@ def _proven(safe, phi0, amp, starts) -> bool:
     return all(safe(phi0, amp, b) for b in starts)
 
 
-def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS):
+def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS, *, first: int = 1):
     """A proven stop plan from ``state``; a list of ``(period_s, phi0, amplitude)`` triples, or None.
 
     Parameters
@@ -63,6 +63,8 @@ def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS
         Boundary angles the first command must be proven from (at least one).
     max_steps : int
         K, the most commands in the plan (>= 1).
+    first : int
+        The ramp tried first (then the others, fewest commands first).
 
     Returns
     -------
@@ -89,7 +91,9 @@ def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS
     if not np.any(amp):
         return [(period, phi0.copy(), zero)] if _proven(safe, phi0, zero, starts) else None
     # 1. uniform ramps, fewest commands first
-    for k in range(1, max_steps + 1):
+    ramps = [first] + [k for k in range(1, max_steps + 1) if k != first] if 1 <= first <= max_steps else \
+        list(range(1, max_steps + 1))
+    for k in ramps:
         plan, cur = [], starts
         for j in range(1, k + 1):
             a = zero.copy() if j == k else amp * (1.0 - j / k)
