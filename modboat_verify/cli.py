@@ -114,6 +114,11 @@ def main(argv=None) -> int:
         from .independent.cli import main as checker_main
 
         return checker_main(args_in)
+    words = [a for a in args_in if not a.startswith("-")][:2]
+    if words == ["guard", "serve"]:  # signal handlers before the slow imports of build_parser
+        from .commands import _early
+
+        _early.install()
     parser = build_parser()
     try:
         args, extras = parser.parse_known_args(args_in)

@@ -122,7 +122,8 @@ def test_garbage_and_oversized_datagrams_dropped(boats, controller, tmp_path):
     for e in ev:  # aggregate records: counts by reason, the first example of each
         for k, v in e["counts"].items():
             counts[k] = counts.get(k, 0) + v
-    assert counts == {"not UTF-8": 1, "not JSON": 3, "oversized": 1}
+    # what does not begin with "{" is not parsed at all (a flood of 64 kB arrays costs nothing)
+    assert counts == {"not UTF-8": 1, "not JSON": 1, "not a JSON object": 2, "oversized": 1}
     assert any("> max 2000" in e["examples"].get("oversized", {}).get("detail", "") for e in ev)
 
 
@@ -281,7 +282,7 @@ def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
         for _, m in b.got:
             released.setdefault(m["cycle"], {})[i] = m["amplitude"]
     assert len(released) >= 40
-    assert set(released.pop(0).values()) == {0.0}  # cycle 0: the stop sent before the guard was ready
+    assert 0 not in released  # nothing unchecked before the guard is ready (without --resume-from-log: nothing)
     for cyc, amps in released.items():  # every command a boat received has its record
         rec = by_cycle[cyc]
         out = rec["output"] if rec["released"] == "output" else rec["released"]

@@ -26,11 +26,18 @@ record (``"event": "dropped"``) at most once a second, never one record per
 datagram.  Any exception while handling datagrams is caught in the loop: it
 becomes a logged safe stop and the proxy keeps serving.
 
-A watchdog releases the safe stop when no valid command (one that passed or
-was repaired) has arrived for ``watchdog_periods`` periods of the last
-released command, and again every ``watchdog_periods`` periods while the
-silence lasts; nothing else resets it.  SIGINT and SIGTERM release the safe
-stop and close the audit log cleanly.
+Every stop is the guard's stored stop plan (:mod:`~modboat_verify.runtime.stop_plan`),
+executed one command per cycle: the proxy sends its next command one period
+(plus :data:`PLAN_SPACING`) after the one before, so that the firmware, which
+applies the newest message at its next cycle boundary, never skips one (a
+command it applies twice repeats a proven cycle from its own boundary).  A
+watchdog starts the plan when no valid command (one that passed or was
+repaired) has arrived for ``watchdog_periods`` periods of the last released
+command, and sends the hold (amplitude 0, jump of length zero) again every
+``watchdog_periods`` periods while the silence lasts; nothing else resets it.
+A rejected command releases the plan's next command and the proxy carries on
+with the rest.  SIGINT and SIGTERM send the whole plan, one command per cycle,
+then close the audit log cleanly.
 
 In observe mode (``Guard(observe=True)``) the proxy forwards the controller's
 command unchanged whenever it parses, and never originates a stop: the
@@ -84,6 +91,7 @@ from ._proxy_io import (
     load_boats,
     load_formatter,
     parse_address,
+    resolve_address,
     stop_messages,
 )
 
@@ -96,11 +104,21 @@ __all__ = ['format_boat_message', 'load_boats', 'parse_address', 'load_formatter
 
 log = logging.getLogger("modboat_verify.runtime.proxy")
 
+#: each command of a stop plan is sent this many periods after the one before (> 1: never skipped)
+PLAN_SPACING = 1.05
+
+#: s: the most time one wake-up spends reading datagrams before the watchdog, signals and decisions get a turn
+DRAIN_BUDGET_S = 0.02
+
 #: datagrams above this many bytes are dropped (a 30 x 30 command is about 50 kB)
 DEFAULT_MAX_BYTES = 65_000
 # the kernel's receive time stamp of each datagram (Linux: SO_TIMESTAMPNS = 35, not exported by Python)
 _SO_TIMESTAMPNS = getattr(socket, "SO_TIMESTAMPNS", 35 if sys.platform.startswith("linux") else None)
 _MAX_SEQ = 2**63
+#: How far ``seq`` (within one ``epoch``) or ``epoch`` may jump ahead of the last accepted, and the largest first
+#: ``seq`` of an epoch: one absurd value never locks the controller out.  A controller that restarts its
+#: sequence sends a larger ``epoch`` (e.g. its start count) with ``seq`` from 0.
+SEQ_WINDOW = 2**32
 
 
 _STAMPER: list = []
@@ -207,13 +225,27 @@ class GuardProxy:
         self.max_drain = max_drain
         self.session = session or secrets.token_hex(4)
         self.allow = AllowList(allow)
-        self.sock = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        # Every address is resolved once, here: a send never waits for a name server, and a name that does
+        # not resolve is an error at start, not a boat left unserved.
+        listen_family, listen_addr = resolve_address(tuple(listen), what="listen")
+        self.boats = {k: resolve_address(a, what=f"boat {k}")[1] for k, a in self.boats.items()}
+        self._boat_families = {k: socket.AF_INET6 if len(a) == 4 else socket.AF_INET for k, a in self.boats.items()}
+        for k, a in self.boats.items():
+            if listen_addr[1] != 0 and a[:2] == listen_addr[:2]:
+                raise ValueError(f"boat {k}'s address {a[0]}:{a[1]} is the proxy's own --listen address")
+        self._boat_addrs = {a[:2] for a in self.boats.values()}
+        self.sock = socket.socket(listen_family, socket.SOCK_DGRAM)
         try:  # room for bursts (the kernel caps it at net.core.rmem_max)
             self.sock.setsockopt(socket.SOL_SOCKET, socket.SO_RCVBUF, 4 << 20)
         except OSError:
             pass
-        self.sock.bind(tuple(listen))
+        self.sock.bind(listen_addr)
         self.sock.setblocking(False)
+        bound = self.sock.getsockname()
+        for k, a in self.boats.items():
+            if a[:2] == bound[:2]:
+                self.sock.close()
+                raise ValueError(f"boat {k}'s address {a[0]}:{a[1]} is the proxy's own listening address")
         self._kernel_stamps = False
         if _SO_TIMESTAMPNS is not None:
             try:
@@ -223,6 +255,8 @@ class GuardProxy:
             except OSError:
                 pass
         self.out = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+        self.out6 = socket.socket(socket.AF_INET6, socket.SOCK_DGRAM) if (
+            socket.AF_INET6 in self._boat_families.values() or listen_family == socket.AF_INET6) else None
         self._wake_r, self._wake_w = socket.socketpair()
         self._stop_reason = None
         self._closed = False
@@ -231,6 +265,11 @@ class GuardProxy:
         self._drops = DropCounts()
         self._next_summary = 0.0
         self._deadline = math.inf
+        self._plan_next = math.inf  # when the stop plan's next command is due (inf: no plan in progress)
+        self._plan_origin = "watchdog"
+        self._last_stop_release = -math.inf
+        self._screen_received = None
+        self._held = None  # (best, time held): a command waiting for the stop plan's next command to be due
         self.stats = {"received": 0, "decisions": 0, "dropped": 0, "watchdog": 0, "sent": 0, "send_errors": 0,
                       "contained": 0}
 
@@ -257,43 +296,86 @@ class GuardProxy:
             addr = self.boats[boat["id"]]
             try:
                 msg = self.formatter(boat, period_s=period, cycle=decision.cycle, session=self.session)
-                self.out.sendto(msg, addr)
+                self._sock_for(addr).sendto(msg, addr)
                 self.stats["sent"] += 1
             except Exception as exc:  # noqa: BLE001 — one unreachable boat must not stop the others
                 self.stats["send_errors"] += 1
                 log.error("send to boat %s at %s:%s failed: %s", boat["id"], addr[0], addr[1], exc)
 
     def _plain_stop(self, why: str) -> None:
-        """The unchecked stop, straight to the boats: for when even the guard's stop failed."""
-        prev = self.guard.previous
-        phi0 = {b["id"]: b["phi0"] for b in prev["boats"]}
-        for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
-                                       session=self.session):
-            try:
-                self.out.sendto(msg, addr)
-                self.stats["sent"] += 1
-            except OSError:
-                self.stats["send_errors"] += 1
-        log.error("plain stop sent to every boat: %s", why)
+        """The guard's own stop failed: its stored plan's next command, straight to the boats, unlogged.
+
+        The plan was proven when it was stored; nothing unchecked is sent
+        unless no plan is stored at all (observe mode).
+        """
+        try:
+            d = self.guard._plain_stop([why], time.perf_counter())
+            self._release(d)
+            log.error("stop plan's next command sent to every boat without a record: %s", why)
+        except Exception as exc:  # noqa: BLE001 — the last resort: amplitude 0 on the previous centrelines
+            prev = self.guard.previous
+            phi0 = {b["id"]: b["phi0"] for b in prev["boats"]}
+            for addr, msg in stop_messages(self.boats, phi0, period_s=prev["period_s"], cycle=self.guard.cycle + 1,
+                                           session=self.session):
+                try:
+                    self._sock_for(addr).sendto(msg, addr)
+                    self.stats["sent"] += 1
+                except OSError:
+                    self.stats["send_errors"] += 1
+            log.error("plain stop sent to every boat: %s (%s)", why, exc)
 
     def _stop(self, reason: str, origin: str) -> None:
-        """Release the guard's safe stop (logged); never raises."""
+        """Release the stop plan's next command (logged) and schedule the rest; never raises."""
         if self.guard.observe:
-            log.warning("%s (observe mode: the safe stop is NOT sent)", reason)
+            log.warning("%s (observe mode: the stop plan is NOT sent)", reason)
             self.guard.event(origin, detail=f"observe mode: stop not sent: {reason}")
             return
         try:
-            self._release(self.guard.safe_stop(reason, origin=origin))
+            d = self.guard.safe_stop(reason, origin=origin)
+            self._release(d)
+            log.warning("%s: sent %s", reason, d.reasons[-1] if d.reasons else "the stop")
         except Exception as exc:  # noqa: BLE001
             self._plain_stop(f"{reason}; the guard's stop failed ({type(exc).__name__}: {exc})")
+        self._after_stop(origin)
 
-    def _send_reply(self, decision, sender, seq, waited_s: float) -> None:
-        rec = {"cycle": decision.cycle, "verdict": decision.verdict, "reasons": [r[:300] for r in decision.reasons[:8]],
-               "waited_s": round(waited_s, 6)}
+    def _after_stop(self, origin: str) -> None:
+        """A stop plan's command went out: the next one is due one spaced period later, if any is left."""
+        now = time.monotonic()
+        self._last_stop_release = now
+        if self.guard.stopping:
+            self._plan_origin = origin
+            self._plan_next = now + PLAN_SPACING * self.guard.period_s
+        else:
+            self._plan_next = math.inf
+
+    def _plan_due(self) -> None:
+        self._stop(f"{self._plan_origin}: continuing the stop plan", self._plan_origin)
+
+    def _sock_for(self, addr):
+        return self.out6 if len(addr) == 4 else self.out
+
+    def _send_reply(self, decision, sender, seq, waited_s: float, request_bytes: int = 65507) -> None:
+        """One datagram to the controller: never to a boat's address, never larger than the request."""
+        if sender[:2] in self._boat_addrs or sender not in self.allow:
+            log.warning("no reply to %s:%s: not a controller address", sender[0], sender[1])
+            return
+        base = {"cycle": decision.cycle, "verdict": decision.verdict}
         if seq is not None:
-            rec["seq"] = seq
+            if seq[0]:
+                base["epoch"] = seq[0]
+            base["seq"] = seq[1]
+        reasons = [r[:300] for r in decision.reasons[:8]]
+        waited = {"waited_s": round(waited_s, 6)}
+        # fewer reasons until it fits in the request's size; then without waited_s; at the least cycle, verdict, seq
+        tries = [dict(base, reasons=reasons[:k], **waited) for k in range(len(reasons), -1, -1)] + [base]
+        for rec in tries:
+            data = json.dumps(rec).encode("utf-8")
+            if len(data) <= request_bytes:
+                break
+        if len(data) > request_bytes:
+            return  # not even the verdict fits: an amplifier is worse than no reply
         try:
-            self.out.sendto(json.dumps(rec).encode("utf-8")[:65000], sender)
+            self.sock.sendto(data, sender)
         except OSError as exc:
             log.warning("reply to %s:%s failed: %s", sender[0], sender[1], exc)
 
@@ -323,8 +405,25 @@ class GuardProxy:
         if len(data) > self.max_bytes:
             drops.add("oversized", sender, data, f"{len(data)} bytes > max {self.max_bytes}")
             return None
+        self._screen_received = None
+        lossy: list = []
+
+        def pairs(items):
+            d = dict(items)
+            if len(d) != len(items):
+                lossy.append("duplicate keys")
+            return d
+
+        def constant(name):
+            lossy.append(name)
+            return float(name.replace("Infinity", "inf"))
+
         try:
-            obj = json.loads(data.decode("utf-8"))
+            text = data.decode("utf-8")
+            if not text[:64].lstrip().startswith("{"):  # not an object: not parsed (64 kB arrays cost ms each)
+                drops.add("not a JSON object", sender, data, "does not begin with '{'")
+                return None
+            obj = json.loads(text, object_pairs_hook=pairs, parse_constant=constant)
         except UnicodeDecodeError as exc:
             drops.add("not UTF-8", sender, data, str(exc))
             return None
@@ -334,27 +433,50 @@ class GuardProxy:
         if not isinstance(obj, dict):
             drops.add("not a JSON object", sender, data, type(obj).__name__)
             return None
+        if lossy:  # the parsed object does not say everything the text held: the log keeps the text
+            self._screen_received = text
         return obj
 
     def _take_seq(self, obj: dict, sender, data, newest_seq):
-        """Pop ``seq``; ``(ok, seq)``; a seq that is malformed or not above the last one drops the command."""
+        """Pop ``seq`` and ``epoch``; ``(ok, (epoch, seq))``; see :data:`SEQ_WINDOW` for what is accepted."""
         if "seq" not in obj:
+            if "epoch" in obj:
+                obj.pop("epoch")
+                self._drops.add("bad seq", sender, data, "epoch without seq")
+                return False, None
             return True, None
         seq = obj.pop("seq")
-        if isinstance(seq, bool) or not isinstance(seq, int) or not 0 <= seq < _MAX_SEQ:
-            self._drops.add("bad seq", sender, data, "seq must be an integer in 0..2**63-1")
-            return False, None
+        epoch = obj.pop("epoch", 0)
+        for name, v in (("seq", seq), ("epoch", epoch)):
+            if isinstance(v, bool) or not isinstance(v, int) or not 0 <= v < _MAX_SEQ:
+                self._drops.add("bad seq", sender, data, f"{name} must be an integer in 0..2**63-1")
+                return False, None
         seen = [x for x in (self._last_seq, newest_seq) if x is not None]
         last = max(seen) if seen else None
-        if last is not None and seq <= last:
-            self._drops.add("replayed or reordered (seq)", sender, data, f"seq {seq} <= last {last}")
+        key = (epoch, seq)
+        if last is None:
+            if seq >= SEQ_WINDOW:
+                self._drops.add("seq beyond the window", sender, data,
+                                f"the first seq of an epoch must be < {SEQ_WINDOW}; got {seq}")
+                return False, None
+            return True, key
+        if key <= last:
+            self._drops.add("replayed or reordered (seq)", sender, data, f"(epoch, seq) {key} <= last {last}")
             return False, None
-        return True, seq
+        if (epoch == last[0] and seq > last[1] + SEQ_WINDOW) or (epoch > last[0] and (
+                epoch > last[0] + SEQ_WINDOW or seq >= SEQ_WINDOW)):
+            self._drops.add("seq beyond the window", sender, data,
+                            f"(epoch, seq) {key} jumps more than {SEQ_WINDOW} beyond the last {last}")
+            return False, None
+        return True, key
 
     def _drain(self):
         """Read every waiting datagram; the newest JSON object, its sender, seq and age (or None)."""
         best = None
+        t_end = time.monotonic() + DRAIN_BUDGET_S
         for _ in range(self.max_drain):
+            if self._stop_reason is not None or time.monotonic() >= min(self._deadline, self._plan_next, t_end):
+                break  # bounded work: checked between datagrams, whatever they are
             got = self._recv()
             if got is None:
                 break
@@ -368,30 +490,36 @@ class GuardProxy:
                 continue
             if best is not None:
                 self._drops.add("superseded by a newer command", best[1])
-            best = (obj, sender, seq, age, time.monotonic())
+            best = (obj, sender, seq, age, time.monotonic(), len(data), self._screen_received)
+            if self._stop_reason is not None or time.monotonic() >= min(self._deadline, self._plan_next, t_end):
+                break  # bounded work: a signal, the watchdog or the stop plan's next command is due
         return best
 
-    def _decide(self, best) -> None:
-        obj, sender, seq, age0, t_read = best
-        age = age0 + (time.monotonic() - t_read)
+    def _decide(self, best, held_s: float = 0.0) -> None:
+        obj, sender, seq, age0, t_read, nbytes, received = best
+        age = age0 + (time.monotonic() - t_read) - held_s  # the wait for a stop plan's pace is not staleness
         bound = self._freshness()
         if age > bound:
             self._drops.add("stale", sender, None, f"waited {age * 1e3:.1f} ms > freshness bound {bound * 1e3:.1f} ms")
             return
         if seq is not None:
             self._last_seq = seq
-        d = self.guard.check(obj)
+        d = self.guard.check(obj) if received is None else self.guard.check(obj, received=received)
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq, age)
+            self._send_reply(d, sender, seq, age, nbytes)
         if d.logged is False:
             log.error("cycle %d: audit record not written (disk full?); released the safe stop; retrying the write",
                       d.cycle)
         if d.verdict in ("pass", "repaired"):
             self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
+            self._plan_next = math.inf  # the controller is back: its command has a plan of its own
         else:
-            log.warning("cycle %d %s: %s", d.cycle, d.verdict, "; ".join(r[:200] for r in d.reasons[:2]))
+            log.warning("cycle %d %s: %s; sent %s", d.cycle, d.verdict, "; ".join(d.reasons[:2]),
+                        d.reasons[-1] if d.reasons else "the stop")
+            if d.released is not None and not self.guard.observe:
+                self._after_stop("rejected")
 
     def handle(self, data: bytes, sender: tuple[str, int]) -> Decision | None:
         """Process one datagram on its own (no queue); returns the Decision, or None when it was dropped."""
@@ -406,11 +534,12 @@ class GuardProxy:
             return None
         if seq is not None:
             self._last_seq = seq
-        d = self.guard.check(obj)
+        d = (self.guard.check(obj) if self._screen_received is None
+             else self.guard.check(obj, received=self._screen_received))
         self.stats["decisions"] += 1
         self._release(d)
         if self.reply:
-            self._send_reply(d, sender, seq, 0.0)
+            self._send_reply(d, sender, seq, 0.0, len(data))
         return d
 
     def _summarize(self, force: bool = False) -> None:
@@ -428,8 +557,9 @@ class GuardProxy:
     def _watchdog(self) -> None:
         self.stats["watchdog"] += 1
         reason = f"watchdog: no valid command for {self.watchdog_periods:g} periods"
-        if not self.guard.observe:
-            log.warning("%s: releasing the safe stop", reason)
+        if self._plan_next < math.inf:  # a plan in progress goes on at its own pace (never a command skipped)
+            self.guard.event("watchdog", detail=f"{reason}; the stop plan in progress continues")
+            return
         self._stop(reason, "watchdog")
 
     def _contain(self, exc: BaseException) -> None:
@@ -437,7 +567,9 @@ class GuardProxy:
         self.stats["contained"] += 1
         log.error("error while handling datagrams (contained; releasing the safe stop):\n%s",
                   "".join(traceback.format_exception(type(exc), exc, exc.__traceback__))[-4000:])
-        self._stop(f"proxy error ({type(exc).__name__}: {str(exc)[:300]}); safe stop released", "contained")
+        if self._plan_next < math.inf:
+            return  # a plan in progress goes on at its own pace
+        self._stop(f"proxy error ({type(exc).__name__}: {str(exc)[:300]})", "contained")
 
     # ------------------------------------------------------------------ loop
     def shutdown(self, reason: str = "shutdown") -> None:
@@ -489,10 +621,16 @@ class GuardProxy:
 
     def _step(self) -> None:
         now = time.monotonic()
+        if now >= self._plan_next:
+            held, self._held = self._held, None
+            if held is not None:  # the controller's newest command, decided when the plan's next command is due
+                self._decide(held[0], held_s=now - held[1])
+            else:
+                self._plan_due()
         if now >= self._deadline:
             self._watchdog()
             self._deadline = time.monotonic() + self.watchdog_periods * self.guard.period_s
-        wake = self._deadline
+        wake = min(self._deadline, self._plan_next)
         if self._drops or (self.guard.audit_log is not None and self.guard.audit_log.pending):
             wake = min(wake, self._next_summary)
         timeout = max(0.0, wake - time.monotonic())
@@ -502,7 +640,14 @@ class GuardProxy:
         if self.sock in r:
             best = self._drain()
             if best is not None:
-                self._decide(best)
+                if self._plan_next < math.inf and time.monotonic() < self._plan_next:
+                    # A stop plan in progress sets the pace: what is released next waits until its command is
+                    # due, so that the firmware never skips one.  The newest command waits there (latest wins).
+                    if self._held is not None:
+                        self._drops.add("superseded by a newer command", self._held[0][1])
+                    self._held = (best, time.monotonic())
+                else:
+                    self._decide(best)
         if time.monotonic() >= self._next_summary:
             self._summarize()
             log_ = self.guard.audit_log
@@ -520,19 +665,33 @@ class GuardProxy:
                 self._summarize(force=True)
             except Exception:  # noqa: BLE001
                 pass
-            if not self.guard.observe:
-                log.warning("%s: releasing the safe stop", reason)
-            self._stop(reason, "shutdown")
+            self._run_plan(reason, "shutdown")
         finally:
             try:
                 self.guard.close()
             except Exception as exc:  # noqa: BLE001 — a full disk at close: the stop is out already
                 log.error("closing the audit log failed: %s", exc)
-            for s in (self.sock, self.out, self._wake_r, self._wake_w):
+            for s in (self.sock, self.out, self.out6, self._wake_r, self._wake_w):
+                if s is None:
+                    continue
                 s.close()
 
+    def _run_plan(self, reason: str, origin: str) -> None:
+        """Send the whole stop plan, one command per spaced period, before returning (shutdown)."""
+        if self.guard.observe:
+            self._stop(reason, origin)
+            return
+        if self._plan_next < math.inf:  # part-way through a plan: its next command when it is due
+            time.sleep(max(0.0, self._plan_next - time.monotonic()))
+        self._stop(reason, origin)
+        for _ in range(self.guard.stop_steps + 1):
+            if self._plan_next == math.inf:
+                break
+            time.sleep(max(0.0, self._plan_next - time.monotonic()))
+            self._stop(f"{reason}: continuing the stop plan", origin)
+
     def close(self) -> None:
-        """Release the safe stop (unless observing), close the log and the sockets, if :meth:`serve` did not."""
+        """Send the stop plan (unless observing), close the log and the sockets, if :meth:`serve` did not."""
         self._finish("proxy closed")
 
     def __enter__(self) -> "GuardProxy":
