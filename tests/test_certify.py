@@ -16,19 +16,13 @@ from modboat_verify.kernel.checker import PairChecker
 from modboat_verify.cli import main
 from modboat_verify.kernel.reference import reference_clearance
 
+from _certdiff import differences, strip_timings  # tests/_certdiff.py: the comparison .ci/certificate-diff makes too
+
 ROOT = Path(__file__).resolve().parents[1]
 COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
 # OEIS A001168, typed in here rather than read from the code under test
 FIXED_POLYOMINOES = {1: 1, 2: 2, 3: 6, 4: 19, 5: 63}
-
-
-def _strip_timings(obj):
-    if isinstance(obj, dict):
-        return {k: _strip_timings(v) for k, v in obj.items() if k not in ("timings_s", "seconds")}
-    if isinstance(obj, list):
-        return [_strip_timings(v) for v in obj]
-    return obj
 
 
 @pytest.fixture(scope="module")
@@ -183,29 +177,41 @@ def test_cli_exit_0_json_and_out(tmp_path, capsys):
 
 # ---------------------------------------------------------------------- the committed certificate
 def test_committed_certificate_is_reproduced():
-    """Regenerates proofs/certificates/modboat.json: a kernel change that moves a number shows up here."""
-    committed = _strip_timings(json.loads(COMMITTED.read_text()))
-    fresh = _strip_timings(json.loads(certify().to_json()))
-    diffs = list(_differences(fresh, committed))
-    assert not diffs, f"{len(diffs)} differences, first: {diffs[:5]}; regenerate with " \
+    """Regenerates proofs/certificates/modboat.json: a kernel change that moves a number shows up here.
+
+    Region polygons are compared as sets (Hausdorff distance within
+    ``_certdiff.POLYGON_TOL_RAD``), other numbers as before; each difference
+    names its obligation and path (tests/_certdiff.py, also behind
+    ``.ci/certificate-diff``).
+    """
+    committed = strip_timings(json.loads(COMMITTED.read_text()))
+    fresh = strip_timings(json.loads(certify().to_json()))
+    diffs = list(differences(fresh, committed))
+    assert not diffs, f"{len(diffs)} differences (fresh vs committed), first: {diffs[:5]}; regenerate with " \
         "`modboat-verify certify --no-hints --out proofs/certificates --name modboat` if the change is intended"
 
 
-def _differences(a, b, path=""):
-    """Paths where two JSON values differ; floats within 1e-10 (the kernel reproduces to about 1e-11 m) agree."""
-    if isinstance(a, dict) and isinstance(b, dict):
-        for k in sorted(set(a) | set(b)):
-            if k not in a or k not in b:
-                yield f"{path}/{k} (missing)"
-            else:
-                yield from _differences(a[k], b[k], f"{path}/{k}")
-    elif isinstance(a, list) and isinstance(b, list):
-        if len(a) != len(b):
-            yield f"{path} (length {len(a)} vs {len(b)})"
-        for i, (x, y) in enumerate(zip(a, b)):
-            yield from _differences(x, y, f"{path}[{i}]")
-    elif isinstance(a, float) and isinstance(b, float):
-        if not math.isclose(a, b, rel_tol=1e-9, abs_tol=1e-10):
-            yield f"{path}: {a!r} vs {b!r}"
-    elif a != b:
-        yield f"{path}: {a!r} vs {b!r}"
+def test_certificate_comparison_names_the_obligation_and_path_and_ignores_vertex_order():
+    cert = {"schema": "s", "timings_s": {"H": 1.0},
+            "obligations": [{"id": "H", "details": {"regions": [{"region": "r", "lower_bound_m": 0.01,
+                                                                 "vertices_rad": [[0, 0], [1, 0], [1, 1]]}]}},
+                            {"id": "X", "details": {"regions": [{"region": "s", "lower_bound_m": 0.02,
+                                                                 "vertices_rad": [[0, 0], [2, 0], [2, 2], [0, 2]]}]}}]}
+    same = json.loads(json.dumps(cert))
+    same["timings_s"] = {"H": 9.0}
+    # the same square from another start, the other way round, with a repeated and a collinear vertex, 1e-12 off
+    same["obligations"][1]["details"]["regions"][0]["vertices_rad"] = [
+        [2, 2 + 1e-12], [2, 1], [2, 0], [0, 0], [0, 0], [0, 2]]
+    same["obligations"][0]["details"]["regions"][0]["lower_bound_m"] = 0.01 + 1e-12
+    assert list(differences(strip_timings(cert), strip_timings(same))) == []
+    moved = json.loads(json.dumps(cert))
+    moved["obligations"][1]["details"]["regions"][0]["vertices_rad"][2] = [2, 2 + 1e-8]
+    moved["obligations"][0]["details"]["regions"][0]["lower_bound_m"] = 0.0101
+    diffs = list(differences(moved, cert))
+    assert len(diffs) == 2
+    assert diffs[0].startswith("obligation H: /obligations[0]/details/regions[0]/lower_bound_m: ")
+    assert diffs[1].startswith("obligation X: /obligations[1]/details/regions[0]/vertices_rad: polygons differ by "
+                               "1e-08")
+    fewer = json.loads(json.dumps(cert))
+    del fewer["obligations"][1]["details"]["regions"][0]
+    assert list(differences(fewer, cert)) == ["obligation X: /obligations[1]/details/regions: length 0 vs 1"]

@@ -251,3 +251,137 @@ def test_invalid_inputs_are_rejected(paper):
         column_regions(paper, 1.2, phi0=1.0)
     with pytest.raises(TypeError):
         obligation_v("not a design")
+
+
+# ---------------------------------------------------------------------- canonical region polygons
+# The regions a certificate states are canonical (regions._canonical): the same bytes for the same set on every
+# machine, whatever the BLAS, and within the stated slack_rad of the set they stand for.  Coverage is judged with
+# shapely here, not with the code under test.
+import shapely  # noqa: E402
+
+from modboat_verify.proof import regions as _regions  # noqa: E402
+
+_GRID = 1.0 / 512  # input vertices on a dyadic grid: exact in binary and in 12 decimals, far from rounding ties
+
+
+def _clean_points(ks):
+    return [(kx * _GRID, ky * _GRID) for kx, ky in ks]
+
+
+def _with_extras(points):
+    """The points, plus a copy of each hull vertex and the midpoint of each hull edge (hull by shapely)."""
+    hull = shapely.multipoints(np.array(points)).convex_hull
+    ring = shapely.get_coordinates(hull)
+    ring = ring[:-1] if hull.geom_type == "Polygon" else ring
+    extra = [tuple(v) for v in ring] + [tuple((ring[i] + ring[(i + 1) % len(ring)]) / 2) for i in range(len(ring))]
+    return list(points) + extra
+
+
+def _is_canonical_form(v, rounded=True):
+    """Counter-clockwise, from the lexicographically least vertex, no repeated vertices, on the 12-digit grid."""
+    v = np.asarray(v)
+    assert v.ndim == 2 and v.shape[1] == 2 and len(v) >= 1
+    assert not np.any(np.signbit(v) & (v == 0.0))
+    assert np.array_equal(np.round(v, 12), v) or not rounded
+    rows = [tuple(r) for r in v.tolist()]
+    assert len(set(rows)) == len(rows) and rows[0] == min(rows)
+    if len(v) >= 3:
+        assert shapely.Polygon(v).exterior.is_ccw
+        for i in range(len(v)):  # every vertex is a real corner: farther than the tolerance from its neighbours' chord
+            a, b, c = v[i - 1], v[i], v[(i + 1) % len(v)]
+            assert shapely.LineString([a, c]).distance(shapely.Point(b)) > _regions._CANON_TOL
+
+
+_points_st = st.lists(st.tuples(st.integers(-1600, 1600), st.integers(-1600, 1600)), min_size=1, max_size=10)
+
+
+@given(_points_st, st.integers(0, 40), st.booleans(),
+       st.lists(st.floats(-1e-14, 1e-14, allow_subnormal=False), min_size=80, max_size=80))
+def test_canonical_polygon_is_invariant_under_rotation_reversal_and_tiny_perturbations(ks, rot, rev, noise):
+    """Catches: region vertices whose order, start, count or last digits depend on how (and how exactly) the
+    points were computed: what made the committed certificate differ from one BLAS to another."""
+    clean = _clean_points(ks)
+    want = _regions._canonical(clean)
+    _is_canonical_form(want)
+    pts = np.array(_with_extras(clean))
+    pts = pts + np.array(noise[: 2 * len(pts)] + [0.0] * max(0, 2 * len(pts) - 80)).reshape(-1, 2)
+    pts = np.roll(pts, rot % len(pts), axis=0)
+    if rev:
+        pts = pts[::-1]
+    got = _regions._canonical(pts)
+    assert got.shape == want.shape and got.tobytes() == want.tobytes(), (clean, got, want)
+
+
+@given(_points_st, st.lists(st.floats(-1e-11, 1e-11, allow_subnormal=False), min_size=80, max_size=80),
+       st.floats(-4.0, 4.0), st.floats(-4.0, 4.0), st.sampled_from([12, None]))
+def test_canonical_polygon_covers_its_input_within_its_slack(ks, noise, dx, dy, digits):
+    """Catches: a canonical form that drops a vertex, rounds or dedupes so that part of the input set falls
+    outside the region by more than the slack_rad the region check allows for (which would be unsound)."""
+    pts = np.array(_with_extras(_clean_points(ks))) + (dx, dy)  # off the grid: rounding moves every point
+    pts = pts + np.array(noise[: 2 * len(pts)] + [0.0] * max(0, 2 * len(pts) - 80)).reshape(-1, 2)
+    got = _regions._canonical(pts, digits)
+    _is_canonical_form(got, rounded=digits is not None)
+    given_set = shapely.multipoints(pts).convex_hull
+    canon = shapely.multipoints(got).convex_hull
+    # the buffer's arcs are inscribed (a subset of the true slack neighbourhood), so this judges conservatively
+    assert canon.buffer(_regions._CANON_SLACK, quad_segs=16).covers(given_set)
+    assert canon.hausdorff_distance(given_set) <= _regions._CANON_SLACK
+    # and canonical is a fixed point
+    assert _regions._canonical(got, digits).tobytes() == got.tobytes()
+
+
+def test_canonical_polygon_drops_near_duplicates_and_near_collinear_vertices():
+    sq = [(0.0, 0.0), (2.5, 0.0), (2.5, 2.5), (0.0, 2.5)]
+    noisy = sq + [(2.5 + 3e-13, 1.25), (1.25, 2.5 + 4e-16), (2.5, 2.5 + 2e-12), (-1e-17, 0.0)]
+    # the bulge of 3e-13 goes (within the tolerance of the side), the 4e-16 and -1e-17 are rounded away, and of the
+    # two near-duplicate corners the outer one stays (a canonical polygon keeps only input points, rounded)
+    assert _regions._canonical(noisy).tolist() == [[0.0, 0.0], [2.5, 0.0], [2.5, 2.500000000002], [0.0, 2.5]]
+    assert _regions._canonical(sq[::-1] + sq).tolist() == [[0.0, 0.0], [2.5, 0.0], [2.5, 2.5], [0.0, 2.5]]
+    # a triangle thinner than the tolerance is its long side; a segment shorter than it, a point
+    assert _regions._canonical([(0.0, 0.0), (1.0, 1.0), (0.5, 0.5 + 5e-11)]).tolist() == [[0.0, 0.0], [1.0, 1.0]]
+    assert _regions._canonical([(1.0, 1.0), (1.0 + 5e-11, 1.0)]).tolist() == [[1.0, 1.0]]
+    with pytest.raises(ValueError):
+        _regions._canonical(np.zeros((0, 2)))
+
+
+def test_certificate_regions_are_canonical_and_state_their_slack(paper):
+    """Catches: a region builder that skips the canonical form, or a region without the slack that covers it.
+
+    The equal-speed vertices are computed (by elimination) and rounded; the others are exact expressions of the
+    design (0, pi, pi - A, A / ratio), kept exact."""
+    exact = horizontal_regions(paper) + column_regions(paper, 1.49) + column_regions(paper, 1.49, phi0=PI)
+    regs = [(None, r) for r in exact]
+    for model in ("synchronized", "independent", "equal-speed"):
+        for kind, ratio in (("horizontal", 1.0), ("vertical", 1.3889), ("vertical", 1.0)):
+            regs += [(12 if model == "equal-speed" else None, r)
+                     for r in transition_regions(paper, kind=kind, transition=model, ratio=ratio)]
+    for digits, r in regs:
+        _is_canonical_form(r["vertices"], rounded=digits is not None)
+        assert _regions._canonical(r["vertices"], digits).tobytes() == np.asarray(r["vertices"]).tobytes()
+        assert r["slack_rad"] >= _regions._CANON_SLACK + (_regions._VERTEX_SLACK if digits else 0.0)
+    # the anchors stay exact: each fan has its apex at the centreline
+    assert all((PI, PI) in [tuple(v) for v in r["vertices"].tolist()] for r in column_regions(paper, 1.49, phi0=PI))
+
+
+def test_equal_speed_regions_do_not_use_lapack_or_blas(paper, monkeypatch):
+    """Catches: vertex enumeration that goes back to np.linalg (its rounding differs between BLAS builds)."""
+    want = [r["vertices"].tobytes() for r in transition_regions(paper, kind="vertical", transition="equal-speed",
+                                                                 ratio=1.49)]
+
+    def banned(*a, **k):
+        raise AssertionError("np.linalg called while building regions")
+
+    for name in ("solve", "det", "norm", "inv", "lstsq"):
+        monkeypatch.setattr(np.linalg, name, banned)
+    got = [r["vertices"].tobytes() for r in transition_regions(paper, kind="vertical", transition="equal-speed",
+                                                                ratio=1.49)]
+    assert got == want
+
+
+@given(st.lists(st.floats(-1.0, 1.0), min_size=20, max_size=20))
+def test_the_4x4_solver_agrees_with_lapack(vals):
+    a = np.array(vals[:16]).reshape(1, 4, 4) + 5.0 * np.eye(4)  # strictly diagonally dominant: well conditioned
+    b = np.array(vals[16:]).reshape(1, 4)
+    x, det = _regions._solve4(a, b)
+    assert np.allclose(x[0], np.linalg.solve(a[0], b[0]), rtol=1e-10, atol=1e-10)
+    assert math.isclose(det[0], abs(np.linalg.det(a[0])), rel_tol=1e-9)

@@ -41,6 +41,88 @@ def _hull(points) -> np.ndarray:
     return np.array(hull, dtype=float)
 
 
+#: decimals of region vertices (rad) that are computed (the equal-speed polytope vertices and corners), and of
+#: every vertex the certificate writes (:func:`_region_rows`)
+_DIGITS = 12
+#: rad: a hull vertex within this of the segment joining its neighbours (a near-duplicate or a near-collinear
+#: vertex, which floating point and BLAS rounding make or not) is dropped from a canonical polygon
+_CANON_TOL = 1e-10
+#: rad: how far a point of the hull of a canonical polygon's input may lie outside it (Euclidean): the dropped
+#: vertices (``_CANON_TOL``) plus rounding to ``_DIGITS`` decimals (at most ``sqrt(2) 0.5e-12`` rad for
+#: ``|angle| <= 1024``), with room for the rounding of the distances; every region built here carries it as
+#: ``slack_rad``
+_CANON_SLACK = _CANON_TOL + 1e-11
+
+
+def _seg_dist(p, a, b) -> float:
+    """Euclidean distance from point ``p`` to the closed segment ``a b`` (2-tuples)."""
+    ex, ey = b[0] - a[0], b[1] - a[1]
+    px, py = p[0] - a[0], p[1] - a[1]
+    ee = ex * ex + ey * ey
+    t = 0.0 if ee == 0.0 else min(1.0, max(0.0, (px * ex + py * ey) / ee))
+    return math.hypot(px - t * ex, py - t * ey)
+
+
+def _canonical(points, digits: int | None = _DIGITS) -> np.ndarray:
+    """The canonical polygon of the convex hull of a few 2-D points: the same bytes for the same set, on any machine.
+
+    Every point is rounded to ``digits`` decimals (``-0.0`` made ``0.0``)
+    and the hull taken (:func:`_hull`: exact duplicates and collinear points
+    gone); then, while some hull vertex and the points already dropped beside
+    it lie within ``_CANON_TOL`` of the segment joining its two neighbours,
+    the one with the least such distance (ties: the lexicographically least
+    vertex) is dropped; a segment shorter than ``_CANON_TOL`` becomes a point.
+    The result is counter-clockwise and starts at its lexicographically least
+    vertex (a segment: the lesser end first); it is a subset of the rounded
+    points, and is the same for any order, rotation or reversal of the input,
+    and (rounded) for any perturbation that does not cross a rounding tie.
+
+    ``digits=None`` leaves the coordinates as they are: for vertices that are
+    exact expressions of the design (``0``, ``pi``, ``pi - A``,
+    ``A / ratio``, ...), computed in a few IEEE operations that give the same
+    bits on every machine, so the region keeps its anchors (the centrelines)
+    exactly and contains the exact set but for dropped vertices.  Vertices
+    computed by elimination (:func:`_polytope_vertices`) are rounded.
+
+    It need not contain the input's hull, but comes within ``_CANON_SLACK``
+    rad (Euclidean) of each of its points: every dropped point stays within
+    ``_CANON_TOL`` of the segment that replaced it, and rounding moves a point
+    by less than ``1e-12`` rad.  A region check covers that with the region's
+    ``slack_rad`` (:func:`_check_regions`).
+
+    Returns
+    -------
+    ndarray (k, 2), rad, ``1 <= k``
+    """
+    p = np.asarray(points, dtype=float).reshape(-1, 2)
+    if len(p) == 0 or not np.all(np.isfinite(p)):
+        raise ValueError("a region needs at least one point, all finite")
+    hull = [(float(x), float(y)) for x, y in (p if digits is None else np.round(p, digits)) + 0.0]
+    hull = [tuple(v) for v in _hull(hull).tolist()]
+    # dropped points, per edge (index i: the edge from hull[i] to hull[i + 1])
+    kept: list[list] = [[] for _ in hull]
+    while len(hull) >= 3:
+        n = len(hull)
+        best = None
+        for i in range(n):
+            a, v, b = hull[i - 1], hull[i], hull[(i + 1) % n]
+            cost = max([_seg_dist(q, a, b) for q in [v, *kept[i - 1], *kept[i]]])
+            if cost <= _CANON_TOL and (best is None or (cost, v) < best[:2]):
+                best = (cost, v, i)
+        if best is None:
+            break
+        i = best[2]
+        kept[i - 1] = [*kept[i - 1], hull[i], *kept[i]]
+        del hull[i], kept[i]
+    if len(hull) == 2:
+        a, b = sorted(hull)
+        if all(_seg_dist(q, a, a) <= _CANON_TOL for q in [b, *kept[0], *kept[1]]):
+            hull = [a]
+    start = min(range(len(hull)), key=lambda k: hull[k])
+    hull = hull[start:] + hull[:start]
+    return np.array(hull, dtype=float).reshape(-1, 2) + 0.0
+
+
 def _bbox(points) -> np.ndarray:
     p = np.asarray(points, dtype=float).reshape(-1, 2)
     x0, y0 = p.min(axis=0)
@@ -62,8 +144,9 @@ def horizontal_regions(design=None, *, a_max: float | None = None) -> list[dict]
     -------
     list of dict
         Each with ``label``, ``phi0`` (pair of rad), ``half`` (+1: ``cos(wt) >= 0``,
-        -1: ``cos(wt) <= 0``) and ``vertices`` (ndarray (4, 2), rad): the square
-        ``{(phi0_a + s_a u, phi0_b + s_b v) : u, v in half * [0, a_max]}``.
+        -1: ``cos(wt) <= 0``), ``vertices`` (ndarray (4, 2), rad): the square
+        ``{(phi0_a + s_a u, phi0_b + s_b v) : u, v in half * [0, a_max]}`` in
+        canonical form (:func:`_canonical`), and ``slack_rad``.
 
     Examples
     --------
@@ -85,7 +168,8 @@ def horizontal_regions(design=None, *, a_max: float | None = None) -> list[dict]
                         "label": f"phi0=({_pname(p0a)}, {_pname(p0b)}), cos(wt){'>=' if half > 0 else '<='}0",
                         "phi0": (p0a, p0b),
                         "half": half,
-                        "vertices": _hull(verts),
+                        "vertices": _canonical(verts, None),
+                        "slack_rad": _CANON_SLACK,
                     }
                 )
     return out
@@ -126,7 +210,8 @@ def column_regions(design=None, ratio: float = 1.0, *, phi0: float = 0.0, a_max:
     -------
     list of dict
         Two regions (``half`` = +1, -1), each a triangle ``vertices`` (3, 2) in
-        (front, rear) angles, containing every cycle segment of the pair.
+        (front, rear) angles, containing every cycle segment of the pair to
+        within ``slack_rad`` (canonical form, :func:`_canonical`).
 
     Examples
     --------
@@ -149,7 +234,8 @@ def column_regions(design=None, ratio: float = 1.0, *, phi0: float = 0.0, a_max:
                 "phi0": (phi0, phi0),
                 "half": half,
                 "ratio": r,
-                "vertices": _hull(verts),
+                "vertices": _canonical(verts, None),
+                "slack_rad": _CANON_SLACK,
             }
         )
     return out
@@ -246,14 +332,24 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     in the hull of ``c(v)`` and ``q(v)``: two convex regions per piece (split
     into triangles when a hull has more than eight vertices), for every
     ordered choice ``(i, j)`` (the path depends on the direction).  The
-    vertices are computed in floating point and kept only where they meet
-    their defining constraints within ``1e-9`` rad; :func:`_check_regions`
-    covers the rounding by checking against the margin plus ``r_max`` times
-    ``2e-9`` rad.
+    vertices are computed in floating point without BLAS (the same bits on
+    every machine), rounded to ``_DIGITS`` decimals and kept only where they
+    meet their defining constraints within ``1e-9`` rad (``_VERTEX_SLACK``).
+
+    Every region is in canonical form (:func:`_canonical`: counter-clockwise
+    from its lexicographically least vertex, no repeated or
+    collinear-within-``1e-10``-rad vertices; the computed equal-speed vertices
+    rounded to ``_DIGITS`` decimals, the others exact expressions of the
+    design), so a design gives the same regions, bit for bit, whatever the
+    BLAS.  ``slack_rad``
+    states how far a point of the exact set may lie from its region
+    (``_CANON_SLACK``, plus ``_VERTEX_SLACK`` for ``equal-speed``);
+    :func:`_check_regions` covers it by checking against the margin plus
+    ``r_max`` times ``2 slack_rad``.
 
     Returns
     -------
-    list of dict with ``label`` and ``vertices`` (k <= 8, 2), rad
+    list of dict with ``label``, ``vertices`` (k <= 8, 2), rad, and ``slack_rad``
 
     Examples
     --------
@@ -270,14 +366,15 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
                 for part, verts in (("diagonal", first), ("axis", second)):
                     for t, tri in enumerate(_at_most_8(verts)):
                         out.append({"label": f"{li} -> {lj}, {piece}, {part} segment" + (f" #{t}" if t else ""),
-                                    "vertices": tri, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK})
+                                    "vertices": tri, "from": li, "to": lj,
+                                    "slack_rad": _VERTEX_SLACK + _CANON_SLACK})
         return out
     for i in range(len(sets)):
         for j in range(i, len(sets)):
             (li, si), (lj, sj) = sets[i], sets[j]
             pts = np.vstack([si, sj])
-            verts = _hull(pts) if transition == "synchronized" else _bbox(pts)
-            out.append({"label": f"{li} -> {lj}", "vertices": verts, "from": li, "to": lj})
+            verts = _canonical(pts if transition == "synchronized" else _bbox(pts), None)
+            out.append({"label": f"{li} -> {lj}", "vertices": verts, "from": li, "to": lj, "slack_rad": _CANON_SLACK})
     return out
 
 
@@ -297,31 +394,80 @@ def _halfspaces(poly: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         nrm = np.array([e[1], -e[0]])
         for g in (nrm, -nrm, -e, e):
             rows.append(g)
-        rhs = [nrm @ p[0], -(nrm @ p[0]), -(e @ p[0]), e @ p[1]]
+        rhs = [_dot2(nrm, p[0]), -_dot2(nrm, p[0]), -_dot2(e, p[0]), _dot2(e, p[1])]
     else:
         for k in range(len(p)):
             e = p[(k + 1) % len(p)] - p[k]
             g = np.array([e[1], -e[0]])  # outward normal of a counter-clockwise polygon
             rows.append(g)
-            rhs.append(g @ p[k])
+            rhs.append(_dot2(g, p[k]))
     g = np.array(rows, dtype=float)
-    scale = np.linalg.norm(g, axis=1)
+    scale = np.sqrt(g[:, 0] * g[:, 0] + g[:, 1] * g[:, 1])  # elementwise: no BLAS, the same bits everywhere
     return g / scale[:, None], np.array(rhs, dtype=float) / scale
 
 
+def _dot2(u, v) -> float:
+    """``u . v`` of two 2-vectors in plain float arithmetic (``@`` may call BLAS, whose rounding varies)."""
+    return float(u[0]) * float(v[0]) + float(u[1]) * float(v[1])
+
+
+def _solve4(a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """``(x, |det a|)`` for a stack of 4 x 4 systems ``a x = b``, by Gaussian elimination with partial pivoting.
+
+    Elementwise numpy arithmetic only (no LAPACK or BLAS, whose kernels round
+    differently from one machine to the next): the same bits everywhere.
+    Singular systems give ``det`` 0 and a meaningless ``x``.
+    """
+    a = np.array(a, dtype=float)
+    b = np.array(b, dtype=float)
+    k = len(a)
+    at = np.arange(k)
+    det = np.ones(k)
+    for col in range(4):
+        piv = col + np.argmax(np.abs(a[:, col:, col]), axis=1)
+        row, brow = a[at, col].copy(), b[at, col].copy()
+        a[at, col], b[at, col] = a[at, piv], b[at, piv]
+        a[at, piv], b[at, piv] = row, brow
+        d = a[:, col, col]
+        det = det * np.abs(d)
+        d = np.where(d == 0.0, 1.0, d)
+        for r in range(col + 1, 4):
+            f = a[:, r, col] / d
+            a[:, r, col:] = a[:, r, col:] - f[:, None] * a[:, col, col:]
+            b[:, r] = b[:, r] - f * b[:, col]
+    x = np.zeros((k, 4))
+    for r in range(3, -1, -1):
+        acc = b[:, r]
+        for c in range(r + 1, 4):
+            acc = acc - a[:, r, c] * x[:, c]
+        d = a[:, r, r]
+        x[:, r] = acc / np.where(d == 0.0, 1.0, d)
+    return x, det
+
+
 def _polytope_vertices(G: np.ndarray, h: np.ndarray) -> np.ndarray:
-    """Vertices of the bounded polytope ``{x in R^4 : G x <= h}`` (rows of 4), by enumeration of bases."""
-    verts = []
-    for idx in itertools.combinations(range(len(G)), 4):
-        m = G[list(idx)]
-        if abs(np.linalg.det(m)) < 1e-12:
-            continue
-        x = np.linalg.solve(m, h[list(idx)])
-        if np.all(G @ x <= h + _VERTEX_SLACK):
-            verts.append(x)
-    if not verts:
+    """Vertices of the bounded polytope ``{x in R^4 : G x <= h}`` (rows of 4), by enumeration of bases.
+
+    Solved without BLAS (:func:`_solve4`), kept where every constraint holds
+    within ``_VERTEX_SLACK``, rounded to ``_DIGITS`` decimals (a degenerate
+    vertex reached from several bases is then one row, but for a rounding tie
+    that :func:`_canonical` absorbs; rounding moves a vertex by far less than
+    ``_VERTEX_SLACK``) and sorted.
+    """
+    G = np.asarray(G, dtype=float)
+    h = np.asarray(h, dtype=float)
+    idx = np.array(list(itertools.combinations(range(len(G)), 4)), dtype=np.int64).reshape(-1, 4)
+    if not len(idx):
         return np.zeros((0, 4))
-    return np.unique(np.round(np.array(verts), 15), axis=0)
+    x, det = _solve4(G[idx], h[idx])
+    x = x[det >= 1e-12]
+    lhs = G[None, :, 0] * x[:, None, 0]
+    for c in range(1, 4):
+        lhs = lhs + G[None, :, c] * x[:, None, c]  # G x, elementwise in a fixed order
+    x = x[np.all(lhs <= h[None, :] + _VERTEX_SLACK, axis=1)]
+    if not len(x):
+        return np.zeros((0, 4))
+    return np.unique(np.round(x, _DIGITS) + 0.0, axis=0)
 
 
 def _equal_speed_pieces(si: np.ndarray, sj: np.ndarray):
@@ -355,15 +501,16 @@ def _equal_speed_pieces(si: np.ndarray, sj: np.ndarray):
         else:
             c = np.stack([p[:, 0] + sa * sb * (q[:, 1] - p[:, 1]), q[:, 1]], axis=1)
         label = f"moves ({'+' if sa > 0 else '-'}, {'+' if sb > 0 else '-'}), {'a' if a_first else 'b'} arrives first"
-        out.append((label, (_hull(np.vstack([p, c])), _hull(np.vstack([c, q])))))
+        out.append((label, (_canonical(np.vstack([p, c])), _canonical(np.vstack([c, q])))))
     return out
 
 
 def _at_most_8(verts: np.ndarray) -> list[np.ndarray]:
-    """A convex polygon as itself, or as a fan of triangles when it has more than eight vertices."""
+    """A canonical polygon as itself, or as a fan of canonical triangles from its first vertex when it has more than
+    eight vertices."""
     if len(verts) <= 8:
         return [verts]
-    return [np.array([verts[0], verts[k], verts[k + 1]]) for k in range(1, len(verts) - 1)]
+    return [_canonical([verts[0], verts[k], verts[k + 1]]) for k in range(1, len(verts) - 1)]
 
 
 # ---------------------------------------------------------------------- checks
@@ -462,7 +609,7 @@ def _region_rows(results) -> list[dict]:
     return [
         {
             "region": reg["label"],
-            "vertices_rad": np.round(reg["vertices"], 12).tolist(),
+            "vertices_rad": (np.round(np.asarray(reg["vertices"], dtype=float), _DIGITS) + 0.0).tolist(),
             "status": res.status,
             "lower_bound_m": _num(res.lower_bound),
             "least_found_m": _num(res.least_found),
