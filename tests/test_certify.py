@@ -32,6 +32,7 @@ def small_cert():
                    transition="synchronized")
 
 
+@pytest.mark.slow
 def test_certificate_has_the_fields_of_the_schema(small_cert):
     d = small_cert.to_dict()
     for key in ("schema", "verdict", "design", "tool_version", "margin_m", "gamma_max", "obligations", "findings",
@@ -55,6 +56,7 @@ def test_paper_design_is_safe_with_findings(small_cert):
     assert "verdict: SAFE" in text and "gamma_max" in text
 
 
+@pytest.mark.slow
 def test_default_verdict_names_the_declared_model_and_x_is_reported_under_every_model():
     cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
     assert cert.transition == "independent" and cert.motor_model_source == "declared"
@@ -70,6 +72,7 @@ def test_default_verdict_names_the_declared_model_and_x_is_reported_under_every_
     assert "assumed: the design declares no motor model" in bare.summary()
 
 
+@pytest.mark.slow
 def test_gamma_above_gamma_max_makes_the_design_unsafe():
     cert = certify(gammas=[1.0, 3.2, 1.07], configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
     assert cert.verdict == "unsafe"
@@ -165,6 +168,7 @@ def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
     assert main(["certify", "--margin-mm", "-3", "--quiet"]) == 2
 
 
+@pytest.mark.slow
 def test_cli_exit_0_json_and_out(tmp_path, capsys):
     assert main(["certify", "--config", "square", "--json", "--quiet", "--out", str(tmp_path),
                  "--transition", "synchronized"]) == 0
