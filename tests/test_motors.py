@@ -165,17 +165,19 @@ def test_equal_speed_obligation_regions_cover_every_path_between_boundary_sets(k
     # Catches: a missing piece (sign or arrival order), a corner set that misses reachable corners, a
     # direction of jump left out (the equal-speed path from q to p is not the path from p to q reversed).
     pytest.importorskip("shapely")
-    from shapely.geometry import Point, Polygon
+    from shapely.geometry import LineString, Point, Polygon
 
     regs = _regions(kind, ratio)
-    polys = [Polygon(r["vertices"]).buffer(1e-9) if len(r["vertices"]) >= 3 else None for r in regs]
+    # a region is a polygon, a segment (a degenerate hull, e.g. ratio 1 columns on the diagonal) or a point
+    polys = [Polygon(v).buffer(1e-9) if len(v) >= 3 else LineString(v).buffer(1e-9) if len(v) == 2
+             else Point(v[0]).buffer(1e-9) for v in (np.asarray(r["vertices"]) for r in regs)]
     sets = boundary_sets(kind=kind, ratio=ratio)
     rng = np.random.default_rng(seed)
     i, j = rng.integers(0, len(sets), 2)
     p, q = _sample_in(sets[i][1], rng), _sample_in(sets[j][1], rng)
     for x, y in equal_speed_samples(p, q, 25):
         pt = Point(x, y)
-        assert any(pg is not None and pg.covers(pt) for pg in polys), (sets[i][0], sets[j][0], p, q, (x, y))
+        assert any(pg.covers(pt) for pg in polys), (sets[i][0], sets[j][0], p, q, (x, y))
 
 
 _REG_CACHE: dict = {}
