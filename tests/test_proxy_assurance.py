@@ -343,3 +343,26 @@ def test_the_last_released_commands_are_read_from_the_end(tmp_path):
     assert len(last_released(short, [1, 2, 3, 4], 2)) == 1
     assert last_released(short, [9], 2) == []  # the newer session for 1..4 ends the search for 9
     assert last_released(tmp_path / "missing.jsonl", [1, 2, 3, 4], 2) is None  # a fresh install
+
+
+def test_the_summarys_latency_includes_each_records_own_write(tmp_path):
+    from modboat_verify.runtime.audit import summarize
+
+    slow = []
+
+    def writer(fd, data):  # a disk that takes 50 ms per write: the summary's latency must show it
+        time.sleep(0.05)
+        slow.append(len(data))
+        return os.write(fd, data)
+
+    log = AuditLog(tmp_path / "w.jsonl", writer=writer, fsync=False)
+    g = Guard(LAT, audit_log=log, transition="synchronized")
+    for a in (0.5, 0.6, 0.7):
+        g.check(cmd([a] * 4))
+    g.close()
+    log.close()
+    recs = read_audit(tmp_path / "w.jsonl").decisions
+    assert all(r["latency_s"] < 0.05 for r in recs)  # a record cannot hold its own write ...
+    assert all(r["previous_write_s"] >= 0.05 for r in recs[1:])  # ... the next one carries it
+    lat = summarize(tmp_path / "w.jsonl")["latency_s"]
+    assert lat["p50"] >= 0.05  # the first two decisions' latencies include their writes
