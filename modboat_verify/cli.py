@@ -126,8 +126,6 @@ def main(argv=None) -> int:
             parser.exit(2, _unknown_options(parser, args_in, extras))
     except BrokenPipeError:  # --help into a closed pipe
         return _stdout_gone()
-    except SystemExit as exc:  # --help, --version (0) and argument errors (2): main returns the exit code
-        return exc.code if isinstance(exc.code, int) else 2
     if not getattr(args, "func", None):
         parser.print_help()
         return 2

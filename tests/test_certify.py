@@ -165,7 +165,10 @@ def test_cli_exit_2_for_an_invalid_design_file(tmp_path, capsys):
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "r_t" in err[0]
     assert main(["certify", str(tmp_path / "missing.toml"), "--quiet"]) == 2
-    assert main(["certify", "--margin-mm", "-3", "--quiet"]) == 2
+    with pytest.raises(SystemExit) as exc:  # refused by the option's own check, as argparse does: exit 2
+        main(["certify", "--margin-mm", "-3", "--quiet"])
+    assert exc.value.code == 2
+    assert "--margin-mm '-3' must be a finite length >= 0 (mm)" in capsys.readouterr().err
 
 
 @pytest.mark.slow
