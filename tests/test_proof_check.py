@@ -235,6 +235,8 @@ def capped_only(tmp_path):
     b = next(o for o in cj["obligations"] if o["id"] == "B")
     for case in ("uncapped", "uncapped_reverse"):
         b["details"].pop(case)
+        cj["gamma_max"].pop(case)  # no figure without its bracket
+        cj["gamma_max"].pop(f"{case}_bracket", None)
     for o in cj["obligations"]:
         if o["id"] not in ("B",):
             o["holds"] = False
@@ -373,7 +375,9 @@ def test_swapping_the_design_is_found(h_only):
     res = check_proof(h_only)
     assert not res.verified
     assert any("the certificate about" in p for p in res.problems), res.problems
-    assert any("does not close" in p or "outside the stated" in p for p in res.problems), res.problems
+    # the checker reads the design from the certificate (hashed by itself), never from the proof's copy
+    assert any("copy of the design sections is not the certificate's" in p for p in res.problems), res.problems
+    assert any("r_max" in p for p in res.problems), res.problems
 
 
 def test_shrinking_r_max_is_found(h_only):
@@ -488,6 +492,8 @@ def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
         o["holds"] = o["id"] == "X"
         if o["id"] == "B":
             o["details"] = {}
+    cj["gamma_max"] = {}  # B states no bracket now: no figure of it either
+    cj["verdict"] = "unsafe"  # what the claims left make it
     (tmp_path / "es.json").write_text(json.dumps(cj))
     res = check_proof(tmp_path / "es.json")
     assert res.verified, res.problems

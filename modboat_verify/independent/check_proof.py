@@ -709,8 +709,8 @@ def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.Pat
         problems.append(f"the certificate's design sections hash to {own_hash[:12]}, not to the "
                         f"{str(cert['design'].get('sha256'))[:12]} it states")
     if own_hash != meta.get("design_sha256"):
-        problems.append(f"the proof is about design {str(meta.get('design_sha256'))[:12]}, the certificate's "
-                        f"sections hash to {own_hash[:12]}")
+        problems.append(f"the proof is about design {str(meta.get('design_sha256'))[:12]}, the certificate about "
+                        f"{own_hash[:12]} (its sections hashed here)")
     if not isinstance(meta.get("design"), dict) or sections_hash(meta["design"]) != own_hash:
         problems.append("the proof's copy of the design sections is not the certificate's")
     sections = normalise_sections(raw, fill=False)
