@@ -263,7 +263,7 @@ def test_check_proof_refuses_each_tamper_of_the_committed_certificate(tmp_path):
         c["verdict"] = "safe"
 
     def design(c):
-        c["design"]["tail"]["r_p"] *= 1.3
+        c["design"]["tail"]["r_p"] *= 1.1  # (x 1.3 is no valid tent: an input error that names the hash too)
 
     def source(c):
         c["transition"] = "synchronized"  # what certify --transition synchronized writes for this design
@@ -272,6 +272,10 @@ def test_check_proof_refuses_each_tamper_of_the_committed_certificate(tmp_path):
     for change, words in ((verdict, "does not follow"), (design, "hash to"), (source, "motor model")):
         res = check_proof(_copy_committed(tmp_path, change), workers=2)
         assert not res.verified and any(words in p for p in res.problems), (change.__name__, res.problems)
+    from modboat_verify.errors import ProofError
+
+    with pytest.raises(ProofError, match="hash to"):
+        check_proof(_copy_committed(tmp_path, lambda c: c["design"]["tail"].update(r_p=0.015 * 1.3)), workers=2)
     minimal = tmp_path / "minimal.toml"
     minimal.write_text("[tail]\nr_p = 0.015\n")  # the paper's design, but no [motors]: it declares none
     res = check_proof(COMMITTED, design_file=minimal, workers=2)
@@ -421,13 +425,18 @@ def test_the_audit_rebuilds_the_far_pairs_the_guard_checks():
 
 
 @pytest.mark.slow
-def test_certify_fails_d_through_a_far_pair_alone():
-    """A tail whose spike clears the diagonal neighbours at every angle but reaches two cells away: D fails there."""
+def test_certify_checks_the_knight_move_pair_and_finds_its_contact():
+    """Certify's D covers the farther kinds: the knight's-move pair fails with a witness shapely confirms."""
+    from modboat_verify.kernel.clearance import pair_offset
     from modboat_verify.proof.obligations import obligation_d
 
-    design = _spike_design(base=0.02)
+    design = _spike_design()
     r = obligation_d(design, tol=1e-4)
     assert not r.holds
-    status = {k["pair"]: k["status"] for k in r.details["kinds"]}
-    assert status["diagonal-right"] == status["diagonal-left"] == "safe"
-    assert status["offset(-2,-1)"] == "unsafe" and status["offset(+2,+0)"] == "unsafe"
+    rows = {k["pair"]: k for k in r.details["kinds"]}
+    assert {"offset(-2,-1)", "offset(+2,-1)", "offset(+2,+0)", "offset(+0,-2)"} <= set(rows)
+    w = rows["offset(-2,-1)"]
+    assert w["status"] == "unsafe"
+    a = _dense_outline(design, w["witness_rad"][0], (0.0, 0.0))
+    b = _dense_outline(design, w["witness_rad"][1], pair_offset(design, "offset(-2,-1)"))
+    assert a.distance(b) <= 1e-6  # m: they touch there (judged on the dense true outlines)

@@ -704,7 +704,13 @@ def check_proof(certificate_json: str | os.PathLike[str], *, proof: str | os.Pat
     # the design: the certificate's sections, hashed here (the stated hashes are compared, never trusted)
     raw = {k: v for k, v in cert["design"].items() if k not in ("name", "sha256")}
     own_hash = sections_hash(raw)
-    d = read_design(raw)
+    try:
+        d = read_design(raw)
+    except ProofError as exc:
+        if own_hash != cert["design"].get("sha256"):
+            raise ProofError(f"the certificate's design sections hash to {own_hash[:12]}, not to the "
+                             f"{str(cert['design'].get('sha256'))[:12]} it states, and they are no design: {exc}") from None
+        raise
     if own_hash != cert["design"].get("sha256"):
         problems.append(f"the certificate's design sections hash to {own_hash[:12]}, not to the "
                         f"{str(cert['design'].get('sha256'))[:12]} it states")
