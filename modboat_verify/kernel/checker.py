@@ -15,6 +15,8 @@ what is its least value?*  The sets that occur are convex polygons in the
   the shorter move ends, then the segment along the other axis; under
   ``independent`` (any timing) it is the rectangle they span
   (:func:`transition_path`);
+- under ``phase-locked`` (equal-speed with a start skew and a clock offset)
+  it is the equal-speed path widened into a band (:mod:`.bands`);
 - the claims of the paper are unions of such sets (rectangles for H, fans of
   segments for V, lines for B).
 
@@ -427,15 +429,19 @@ def _corner_slack(v: float) -> float:
     return 4.0 * max(abs(v), 8.0) * 2.0**-52
 
 
-def transition_path(start: Iterable[float], end: Iterable[float], transition: str = "synchronized") -> list[np.ndarray]:
+def transition_path(start: Iterable[float], end: Iterable[float], transition: str = "synchronized", *,
+                    band: tuple[float, float] | None = None) -> list[np.ndarray]:
     """Convex regions that together contain every angle a cycle-boundary jump visits.
 
     Parameters
     ----------
     start, end : (float, float), rad
         The pair's angles at the end of one cycle and at the start of the next.
-    transition : {"synchronized", "equal-speed", "independent"}
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"}
         The motor model (see :data:`~modboat_verify.model.design.MOTOR_MODELS`).
+    band : (float, float) or None, rad
+        ``phase-locked`` only: the half-widths ``(long, short)`` of the band
+        about the equal-speed path (:func:`~modboat_verify.kernel.bands.skew_widths`).
 
     Returns
     -------
@@ -446,7 +452,10 @@ def transition_path(start: Iterable[float], end: Iterable[float], transition: st
         corner by four units in the last place along the rounded coordinate,
         so that they contain the exact path whatever the rounding of the
         corner (a point or a segment when the jump is along one axis or
-        diagonal).
+        diagonal).  ``phase-locked``: the two equal-speed triangles swept by
+        the box of half-widths ``band`` (long along the motor with the longer
+        move), cut to the box the jump spans (:mod:`modboat_verify.kernel.bands`);
+        at most 7 vertices each.
 
     Examples
     --------
@@ -454,6 +463,15 @@ def transition_path(start: Iterable[float], end: Iterable[float], transition: st
     [(3, 2), (3, 2)]
     """
     (a0, b0), (a1, b1) = (float(v) for v in start), (float(v) for v in end)
+    if transition == "phase-locked":
+        if band is None:
+            raise ValueError("transition='phase-locked' needs band=(long, short) half-widths in rad")
+        from .bands import clip_to_box, minkowski_box
+        long_w, short_w = (float(v) for v in band)
+        wa, wb = (short_w, long_w) if abs(a1 - a0) <= abs(b1 - b0) else (long_w, short_w)
+        e = _corner_slack(max(abs(a0), abs(a1), abs(b0), abs(b1)))
+        box = (min(a0, a1) - e, min(b0, b1) - e, max(a0, a1) + e, max(b0, b1) + e)
+        return [clip_to_box(minkowski_box(t, wa, wb), box) for t in transition_path((a0, b0), (a1, b1), "equal-speed")]
     if transition != "equal-speed":
         return [transition_region((a0, b0), (a1, b1), transition)]
     ca, cb = equal_speed_corner((a0, b0), (a1, b1))

@@ -103,9 +103,12 @@ _PAPER: dict[str, dict[str, Any]] = {
     },
 }
 
-# The paper's boats (geometry/modboat.toml): the paper says nothing of coordinated motors, so its
-# design declares the model that holds whatever the relative timing of the motors.
-_PAPER_MOTORS = {"model": "independent"}
+# The paper's boats (geometry/modboat.toml): Assumption 1 (Phase Lock, Sec. V) puts every boat in phase
+# and makes control decisions concurrently at the end of each cycle, so the design declares phase-locked
+# motors. The slew rate is what the waveform needs (A_max omega at the nominal period); the two skews are
+# OUR ASSUMPTION (the paper gives no figure): commands over WiFi to one ESP32 per boat (Sec. VI).
+_PAPER_MOTORS = {"model": "phase-locked", "slew_rate_rad_per_s": 10.472, "start_skew_s": 0.010,
+                 "clock_offset_s": 0.010}
 
 _TAIL_KEYS = {
     "tent": {"profile", "r_t", "r_p", "theta_w"},
@@ -118,11 +121,14 @@ _WAKE_RULES = ("hold-last",)
 #: moves along the straight segment); ``equal-speed`` — each motor slews to its
 #: target at the design's maximum rate, all starting together (identical motors:
 #: diagonally first, then along one axis); ``independent`` — any relative timing
-#: (the pair may visit any point of the spanned rectangle).
-MOTOR_MODELS = ("synchronized", "equal-speed", "independent")
+#: (the pair may visit any point of the spanned rectangle); ``phase-locked`` — the paper's
+#: Assumption 1 with the skew hardware has: each motor slews at ``slew_rate_rad_per_s``, the
+#: boats start a change up to ``start_skew_s`` apart, and each boat's waveform clock runs up to
+#: ``clock_offset_s`` off the others' within a cycle (``equal-speed`` is its zero-skew case).
+MOTOR_MODELS = ("synchronized", "equal-speed", "independent", "phase-locked")
 #: The model assumed for a design that declares none: the only one that holds for motors nobody coordinates.
 ASSUMED_MOTOR_MODEL = "independent"
-_MOTOR_KEYS = {"model", "slew_rate_rad_per_s"}
+_MOTOR_KEYS = {"model", "slew_rate_rad_per_s", "start_skew_s", "clock_offset_s"}
 
 
 def check_motor_model(model: str, field: str = "motor_model") -> str:
@@ -143,10 +149,10 @@ def check_motor_model(model: str, field: str = "motor_model") -> str:
     return model
 
 
-def _check_motors(given: Any) -> tuple[str | None, float | None]:
-    """``(model, slew_rate)`` of a design file's ``[motors]`` table (None, None when absent)."""
+def _check_motors(given: Any) -> tuple[str | None, float | None, float | None, float | None]:
+    """``(model, slew_rate, start_skew, clock_offset)`` of a design file's ``[motors]`` table (Nones when absent)."""
     if given is None:
-        return None, None
+        return None, None, None, None
     if not isinstance(given, dict):
         raise DesignError(f"[motors]={given!r} must be a table")
     bad = set(given) - _MOTOR_KEYS
@@ -158,9 +164,21 @@ def _check_motors(given: Any) -> tuple[str | None, float | None]:
     rate = given.get("slew_rate_rad_per_s")
     if rate is not None:
         rate = _number("motors", "slew_rate_rad_per_s", rate, positive=True)
-    if model == "equal-speed" and rate is None:
-        raise DesignError("[motors] model='equal-speed' needs slew_rate_rad_per_s = the motors' maximum rate (rad/s)")
-    return model, rate
+    if model in ("equal-speed", "phase-locked") and rate is None:
+        raise DesignError(f"[motors] model={model!r} needs slew_rate_rad_per_s = the motors' slew rate (rad/s)")
+    skews = []
+    for key in ("start_skew_s", "clock_offset_s"):
+        v = given.get(key)
+        if v is not None:
+            if model != "phase-locked":
+                raise DesignError(f"[motors] {key}={v!r} applies only to model='phase-locked', not {model!r}")
+            v = _number("motors", key, v, nonneg=True)
+            if v > 1.0:
+                raise DesignError(f"[motors] {key}={v!r} s must be at most 1 s (a skew, not a period)")
+        elif model == "phase-locked":
+            raise DesignError(f"[motors] model='phase-locked' needs {key} (s, >= 0)")
+        skews.append(v)
+    return model, rate, skews[0], skews[1]
 
 
 def _number(section: str, key: str, value: Any, *, positive: bool = False, nonneg: bool = False) -> float:
@@ -249,13 +267,18 @@ class TailDesign:
         Controller gains (1/s, -, 1/s^2, 1/s).
     drag_c_l, drag_c_r : tuple of float (kg/m, kg m^2)
         Parallel-configuration drag tables for widths 1, 2, ...
-    motor_model : {"synchronized", "equal-speed", "independent"} or None
+    motor_model : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
         What the firmware's motors do at a cycle change, as the design file's
         ``[motors] model`` declares it (None: not declared; the guard then
         assumes :data:`ASSUMED_MOTOR_MODEL`, see :attr:`assumed_motor_model`).
     slew_rate : float or None, rad/s
         ``[motors] slew_rate_rad_per_s``: every motor's maximum slew rate
-        (required for ``equal-speed``).
+        (required for ``equal-speed`` and ``phase-locked``).
+    start_skew_s, clock_offset_s : float or None, s
+        ``phase-locked`` only: the largest difference between two boats'
+        start times of a cycle change, and the largest offset between two
+        boats' waveform clocks within a cycle (a boat running ``delta`` late
+        follows ``phi0 + A cos(w (t - delta)) cos(phi0)``); docs/model.md.
     name : str
     """
 
@@ -285,6 +308,8 @@ class TailDesign:
     name: str = "modboat"
     motor_model: str | None = None
     slew_rate: float | None = None
+    start_skew_s: float | None = None
+    clock_offset_s: float | None = None
 
     # ------------------------------------------------------------------ construction
     @classmethod
@@ -331,7 +356,7 @@ class TailDesign:
         unknown = set(data) - set(_PAPER) - {"motors"}
         if unknown:
             raise DesignError(f"unknown design section(s) {sorted(unknown)}; known: {sorted([*_PAPER, 'motors'])}")
-        motor_model, slew_rate = _check_motors(data.get("motors"))
+        motor_model, slew_rate, start_skew, clock_offset = _check_motors(data.get("motors"))
         sec: dict[str, dict[str, Any]] = {}
         for s, defaults in _PAPER.items():
             given = data.get(s, {})
@@ -440,6 +465,8 @@ class TailDesign:
             name=name,
             motor_model=motor_model,
             slew_rate=slew_rate,
+            start_skew_s=start_skew,
+            clock_offset_s=clock_offset,
         )
 
     @classmethod
@@ -488,6 +515,22 @@ class TailDesign:
     def assumed_motor_model(self) -> str:
         """The motor model the guard and certify assume: the declared one, else :data:`ASSUMED_MOTOR_MODEL`."""
         return self.motor_model if self.motor_model is not None else ASSUMED_MOTOR_MODEL
+
+    def motor_summary(self, model: str | None = None) -> str:
+        """The motor model in words with its tolerances, for every output that names it.
+
+        Examples
+        --------
+        >>> TailDesign.modboat().motor_summary()
+        'phase-locked (slew 10.47 rad/s, start skew <= 10 ms, clock offset <= 10 ms)'
+        """
+        m = self.assumed_motor_model if model is None else check_motor_model(model, "model")
+        if m == "phase-locked" and self.motor_model == "phase-locked":
+            return (f"phase-locked (slew {self.slew_rate:.2f} rad/s, start skew <= {self.start_skew_s * 1e3:g} ms, "
+                    f"clock offset <= {self.clock_offset_s * 1e3:g} ms)")
+        if m == "equal-speed" and self.slew_rate is not None:
+            return f"equal-speed (slew {self.slew_rate:.2f} rad/s, no skew)"
+        return m
 
     @property
     def r_min(self) -> float:
@@ -565,6 +608,10 @@ class TailDesign:
             out["motors"] = {"model": self.motor_model}
             if self.slew_rate is not None:
                 out["motors"]["slew_rate_rad_per_s"] = self.slew_rate
+            if self.start_skew_s is not None:
+                out["motors"]["start_skew_s"] = self.start_skew_s
+            if self.clock_offset_s is not None:
+                out["motors"]["clock_offset_s"] = self.clock_offset_s
         return out
 
     def to_dict(self) -> dict[str, Any]:

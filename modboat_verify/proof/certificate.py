@@ -59,6 +59,9 @@ class Certificate:
     gamma_max : dict
         ``uncapped`` and ``capped`` (None: no contact up to the search limit).
     timings_s : dict
+    tolerances : dict or None
+        ``start_skew_s`` and ``clock_offset_s``, each with ``safe_up_to``,
+        ``unsafe_at`` and ``binding`` (s; docs/certify.md).
     """
 
     verdict: str
@@ -72,6 +75,8 @@ class Certificate:
     rigour: dict
     timings_s: dict
     hints: tuple = ()
+    #: the timing tolerances (:func:`~modboat_verify.proof.tolerances.timing_tolerances`), None without a slew rate
+    tolerances: dict | None = None
 
     @property
     def safe(self) -> bool:
@@ -125,6 +130,11 @@ class Certificate:
             "configurations": self.configurations,
             "hints": list(self.hints),
         }
+        if self.tolerances is not None:
+            tol = dict(self.tolerances)
+            if not timings:
+                tol.pop("seconds", None)
+            out["tolerances"] = tol
         if timings:
             out["timings_s"] = {k: round(v, 3) for k, v in self.timings_s.items()}
         return _jsonable(out)
@@ -176,7 +186,7 @@ def format_summary(cert: Certificate) -> str:
     d = cert.design
     lines = [
         f"modboat-verify {__version__} certificate for design {d.name!r} (sha256 {d.content_hash()[:12]})",
-        f"verdict: {cert.verdict.upper()} with {cert.transition} motors at cycle changes "
+        f"verdict: {cert.verdict.upper()} with {d.motor_summary(cert.transition)} motors at cycle changes "
         f"({_SOURCE[cert.motor_model_source]})   margin {cert.margin_m * 1000:g} mm",
         f"rigour: Lipschitz {d.r_max * 1000:.1f} mm/rad per angle, kernel error <= "
         f"{kernel_error_bound(d) * 1e6:.3f} um; region checks are proofs over the continuum, the configuration "
@@ -206,6 +216,7 @@ def format_summary(cert: Certificate) -> str:
                 mark = " (verdict)" if m == cert.transition else ""
                 lines.append(f"       {m + mark:<26} {'holds' if r['holds'] else 'FAILS':<6} "
                              f"min clearance {_mm(r['lower_bound_m'])} ({r['pair']})")
+    lines += tolerance_lines(cert.tolerances)
     conf = cert.configurations
     lines += ["", f"configurations: {conf['certified']} swept ({conf['commands']} commands, sampled), "
                   f"{conf['one_column']} one-column skipped; by size {conf['by_size']}"]
@@ -230,5 +241,36 @@ def _hint_lines(cert: Certificate) -> list[str]:
     """The hints section of the text summary (empty when nothing fails or runs close)."""
     if not cert.hints:
         return []
+    tol = [f"  {m}" for m in (cert.tolerances or {}).get("hints", [])]
     return ["", f"hints ({len(cert.hints)}): what to change, checked with the same rigorous checker"] + \
-        [f"  {h['message']}" for h in cert.hints]
+        [f"  {h['message']}" for h in cert.hints] + tol
+
+
+def _ms(v) -> str:
+    return "n/a" if v is None else f"{v * 1e3:.1f} ms"
+
+
+def tolerance_lines(tol: dict | None, *, bullet: str = "  ") -> list[str]:
+    """The timing tolerances in words (text summary and Markdown report); empty without them."""
+    if not tol:
+        return []
+    out = ["", f"timing tolerances ({tol['model']}, slew {tol['slew_rate_rad_per_s']:.2f} rad/s; bisection to "
+               f"{tol['precision_s'] * 1e3:g} ms whose safe end is a proof):"]
+    for key, what, held in (("start_skew_s", "start skew   X holds", "clock offset"),
+                            ("clock_offset_s", "clock offset H, V, D, X hold", "start skew")):
+        t = tol[key]
+        other = t["clock_offset_s"] if key == "start_skew_s" else t["start_skew_s"]
+        dec = tol["declared"][key]
+        line = (f"{bullet}{what} up to {_ms(t['safe_up_to'])}"
+                + (f" at periods >= {tol['period_min_s']:g} s" if key == "clock_offset_s" else "")
+                + f" ({held} {_ms(other)}); declared {_ms(dec)}: "
+                + ("within" if t["declared_within"] else "NOT within"))
+        b = t.get("binding")
+        if t["unsafe_at"] is None:
+            line += f"; no contact up to the search limit {_ms(t['search_up_to'])}"
+        elif b:
+            line += (f"; not provable at {_ms(t['unsafe_at'])}: {b['case']}, {b['region']}, clearance "
+                     f"{b['witness_clearance_m'] * 1e3:.3f} mm at ({b['witness_rad'][0]:.3f}, "
+                     f"{b['witness_rad'][1]:.3f}) rad")
+        out.append(line)
+    return out

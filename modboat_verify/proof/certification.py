@@ -46,6 +46,7 @@ from .executor import Executor
 from .gamma import obligation_b
 from .obligations import _other_model, obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
 from .results import Finding, OBLIGATION_IDS, PAPER_GAMMA_MAX, _reference
+from .tolerances import timing_tolerances
 
 if TYPE_CHECKING:  # annotations only
     from .executor import Executor
@@ -124,6 +125,7 @@ def certify(
     hint_margin: float = 1e-3,
     hint_seconds: float | None = None,
     executor: Executor | None = None,
+    tolerance_precision_s: float = 1e-3,
 ) -> Certificate:
     """Check every claim of docs/conventions.md §5 for a design and return a :class:`Certificate`.
 
@@ -140,10 +142,17 @@ def certify(
     max_boats : int, optional
         Also sweep every fixed polyomino of 1..max_boats cells (those at least
         two columns wide; all are counted in ``by_size``).
-    transition : {"synchronized", "equal-speed", "independent"} or None
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
         Motor model of the verdict for cycle-boundary jumps; None (default):
         the design's declaration, ``independent`` where it declares none.
-        Claim X is checked under every model either way.
+        Claim X is checked under every model either way.  Under
+        ``phase-locked`` the verdict also needs H and V to hold at the
+        declared clock offset (the tolerances below).
+    tolerance_precision_s : float, s
+        Bracket width of the timing-tolerance bisections
+        (:func:`~modboat_verify.proof.tolerances.timing_tolerances`), run for
+        every design that declares a slew rate; ``tolerances`` is None for
+        the others.
     tol : float, m
         Refinement tolerance of the H, V, D, R region checks.
     precision : float
@@ -304,8 +313,22 @@ def certify(
         timings[oid] = time.perf_counter() - t
         step()
 
+    tolerances = None
+    if design.slew_rate is not None:
+        say("timing tolerances")
+        t = time.perf_counter()
+        tolerances = timing_tolerances(design, margin=margin, precision_s=tolerance_precision_s)
+        timings["tolerances"] = time.perf_counter() - t
     obligations = tuple(results[o] for o in OBLIGATION_IDS)
     findings = [f for o in obligations for f in o.findings]
+    tolerance_ok = True
+    if transition == "phase-locked":
+        # X at the declared skews is obligation X; H and V at the declared clock offset are the tolerance's
+        tolerance_ok = bool(tolerances and tolerances["clock_offset_s"]["declared_within"]
+                            and tolerances["start_skew_s"]["declared_within"])
+        if not tolerance_ok:
+            findings.append(Finding("tolerances", "the declared start skew or clock offset exceeds what the design "
+                                                  "is proven to tolerate", tolerances))
     worst = _worst(sweeps, design, margin)
     sweep_unsafe = sum(s["unsafe"]["cycle"] + s["unsafe"]["jump"] for s in sweeps)
     if sweep_unsafe:
@@ -313,7 +336,7 @@ def certify(
                 key=lambda e: e["least_found_m"])
         findings.append(Finding("sweep", f"{sweep_unsafe} sampled pair motions reach clearance <= margin under "
                                              f"the declared model; least {w['least_found_m'] * 1000:.3f} mm", w))
-    verdict_ok = all(o.holds for o in obligations if o.safety) and sweep_unsafe == 0
+    verdict_ok = all(o.holds for o in obligations if o.safety) and sweep_unsafe == 0 and tolerance_ok
     conf = {
         "by_size": by_size,
         "enumerated_polyominoes_up_to": max_boats,
@@ -366,6 +389,7 @@ def certify(
         rigour=rigour,
         timings_s=timings,
         hints=tuple(hint_rows),
+        tolerances=_jsonable(tolerances) if tolerances is not None else None,
     )
 
 

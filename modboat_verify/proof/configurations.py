@@ -361,6 +361,8 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     if "equal-speed" in (transition, other):
         # two triangles per jump (transition_path), stacked as rows 2 r and 2 r + 1 of jump r
         jump_regions["equal-speed"] = _equal_speed_triangles(pa, pb, qa, qb)
+    if "phase-locked" in (transition, other):
+        jump_regions["phase-locked"] = _phase_locked_bands(design, pa, pb, qa, qb)
 
     def describe_cmd(src, idx):
         if src == "stop":
@@ -373,7 +375,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     for motion, model in (("cycle", None), ("jump", transition), ("jump_other", other)):
         regions = cyc if model is None else jump_regions[model]
         nrep = regions.shape[0]
-        per_jump = 2 if model == "equal-speed" else 1
+        per_jump = 2 if model in ("equal-speed", "phase-locked") else 1
         kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
         reg = regions.reshape(nrep * npair, regions.shape[2], 2)
         br, inv = _batch(checker, kk, reg, settings.report_tol, memo)
@@ -430,6 +432,36 @@ def _equal_speed_triangles(pa, pb, qa, qb) -> np.ndarray:
     out[:, 0] = np.stack([p, lo, hi], axis=2)
     out[:, 1] = np.stack([lo, hi, q], axis=2)
     return out.reshape(2 * nj, npair, 3, 2)
+
+
+def _phase_locked_bands(design: TailDesign, pa, pb, qa, qb) -> np.ndarray:
+    """:func:`~modboat_verify.kernel.checker.transition_path` ('phase-locked') for arrays of jumps.
+
+    Returns (2 nj, npair, 8, 2) like :func:`_equal_speed_triangles` (each
+    band padded to 8 vertices by repeating its last one; the hull is the same).
+    Jumps that repeat are built once.
+    """
+    from ..kernel.bands import skew_widths
+    from ..kernel.checker import transition_path
+
+    band = skew_widths(design, design.start_skew_s or 0.0, design.clock_offset_s or 0.0)
+    nj, npair = pa.shape
+    out = np.empty((nj, 2, npair, 8, 2))
+    seen: dict = {}
+    for r in range(nj):
+        for k in range(npair):
+            key = (pa[r, k], pb[r, k], qa[r, k], qb[r, k])
+            got = seen.get(key)
+            if got is None:
+                got = []
+                for poly in transition_path((key[0], key[1]), (key[2], key[3]), "phase-locked", band=band):
+                    pad = np.empty((8, 2))
+                    pad[: len(poly)] = poly
+                    pad[len(poly):] = poly[-1]
+                    got.append(pad)
+                seen[key] = got
+            out[r, 0, k], out[r, 1, k] = got
+    return out.reshape(2 * nj, npair, 8, 2)
 
 
 def refine_entry(design: TailDesign, entry: dict, margin: float, tol: float = 1e-6) -> dict:

@@ -445,8 +445,9 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
     ----------
     design : TailDesign or None
     margin, tol : float, m
-    transition : {"synchronized", "equal-speed", "independent"} or None
-        The model assumed for the verdict; None: the design's declaration
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
+        The model assumed for the verdict (``phase-locked`` at the design's
+        declared skews); None: the design's declaration
         (``independent`` where it declares none).
     counterexample : callable or None
         ``counterexample(model) -> dict or None``: a concrete reachable jump
@@ -473,12 +474,17 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
         transition = design.assumed_motor_model
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
-    per = {m: _x_cases(design, m, margin, tol) for m in TRANSITIONS}
+    if transition == "phase-locked" and design.start_skew_s is None:
+        raise ValueError("transition='phase-locked' needs a design that declares [motors] start_skew_s and "
+                         "clock_offset_s")
+    # phase-locked is checked at the design's declared skews, so only where the design declares them
+    models_checked = [m for m in TRANSITIONS if m != "phase-locked" or design.start_skew_s is not None]
+    per = {m: _x_cases(design, m, margin, tol) for m in models_checked}
     holds, lb, worst, rows = per[transition]
     kind, reg, res, case = worst
     findings = []
     models = {}
-    for m in TRANSITIONS:
+    for m in models_checked:
         m_holds, m_lb, (mk, mreg, mres, _), m_rows = per[m]
         models[m] = {"holds": m_holds, "lower_bound_m": _num(m_lb), "least_found_m": _num(mres.least_found),
                      "pair": mk, "region": mreg["label"],
@@ -497,7 +503,7 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
                 concrete = (f" Reached by the controller: configuration {ce['configuration']!r}, pair "
                             f"{ce['pair'][0]} {ce['pair'][1]}-{ce['pair'][2]}, jump '{ce.get('jump')}', clearance "
                             f"{ce['clearance_m'] * 1000:.2f} mm at ({ce['phi_a_rad']:.3f}, {ce['phi_b_rad']:.3f}) rad.")
-        where = ("a point of a region that covers the paths" if m == "equal-speed" else "angles")
+        where = ("a point of a region that covers the paths" if m in ("equal-speed", "phase-locked") else "angles")
         findings.append(
             Finding(
                 "X",
@@ -528,9 +534,10 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
         holds=holds, safety=True, proven=True,
         min_clearance_m=lb, least_found_m=res.least_found,
         witness=_witness(design, kind, res, reg["label"], {"transition": transition}),
-        method=("region_min over convex hulls (synchronized), the two segment hulls of each piece (equal-speed) "
-                "or bounding boxes (independent) of pairs of cycle-boundary sets, horizontal and column pairs, "
-                "every ratio in use, under every motor model"),
+        method=("region_min over convex hulls (synchronized), the two segment hulls of each piece (equal-speed), "
+                "those hulls widened into bands by the declared skews (phase-locked) or bounding boxes "
+                "(independent) of pairs of cycle-boundary sets, horizontal and column pairs, every ratio in use, "
+                "under every motor model"),
         bound=_bound(design, margin, tol, lb),
         details={"transition": transition, "cases": rows, "models": models,
                  "other_model": {"transition": other, "holds": o_holds, "lower_bound_m": _num(o_lb), "cases": o_rows}},

@@ -224,8 +224,13 @@ def boundary_sets(design=None, *, kind: str = "horizontal", ratio: float = 1.0, 
 
 def transition_regions(design=None, *, kind: str = "horizontal", transition: str = "synchronized",
                        ratio: float = 1.0, a_max: float | None = None,
-                       front_larger_reverse: bool = False) -> list[dict]:
+                       front_larger_reverse: bool = False, start_skew_s: float | None = None,
+                       clock_offset_s: float | None = None) -> list[dict]:
     """Every angle a cycle-boundary jump of one pair can pass through, as convex regions.
+
+    ``phase-locked`` jumps (equal-speed with a start skew and a clock offset,
+    default the design's declared ones) are the equal-speed regions widened
+    into bands: :func:`~modboat_verify.proof.band_regions.phase_locked_transition_regions`.
 
     Between boundary sets ``S_i`` and ``S_j`` (see :func:`boundary_sets`),
     ``synchronized`` jumps (both motors slew linearly over the same interval)
@@ -262,6 +267,11 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     """
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
+    if transition == "phase-locked":
+        from .band_regions import phase_locked_transition_regions
+        return phase_locked_transition_regions(design, kind=kind, ratio=ratio, a_max=a_max,
+                                               front_larger_reverse=front_larger_reverse,
+                                               start_skew_s=start_skew_s, clock_offset_s=clock_offset_s)
     sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
     out = []
     if transition == "equal-speed":

@@ -55,7 +55,7 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         f"no contact under `{cert.transition}` motors)" if cert.safe
         else f"- verdict: **{cert.verdict}** with `{cert.transition}` motors at cycle changes",
         f"- design sha256 `{d.content_hash()}`",
-        f"- margin {cert.margin_m * 1000:g} mm; motors at cycle changes: `{cert.transition}` "
+        f"- margin {cert.margin_m * 1000:g} mm; motors at cycle changes: `{d.motor_summary(cert.transition)}` "
         f"({ {'declared': 'declared by the design file', 'assumed': 'assumed: the design declares none', 'given': 'given on the command line'}[cert.motor_model_source] })",
         "- claim X under every motor model: " + "; ".join(
             f"`{m}` {'holds' if r['holds'] else 'FAILS'} (least clearance "
@@ -89,6 +89,11 @@ def markdown_report(cert, figures: dict | None = None) -> str:
         out.append("None.")
     for f in cert.findings:
         out.append(f"- **[{f.id}]** {f.message}")
+    if cert.tolerances:
+        from .certificate import tolerance_lines
+        lines = tolerance_lines(cert.tolerances, bullet="- ")
+        out += ["", "## Timing tolerances", "", lines[1].rstrip(":") + ".", "", *lines[2:],
+                "", f"{cert.tolerances['statement']}."]
     out += _hint_section(cert)
     conf = cert.configurations
     out += [
