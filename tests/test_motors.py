@@ -27,7 +27,8 @@ from modboat_verify.proof.regions import boundary_sets, transition_regions
 from modboat_verify.runtime.guard import Guard
 
 PI = math.pi
-DESIGN = TailDesign.modboat()
+PAPER = TailDesign.modboat()  # declares phase-locked motors (tests/test_tolerances.py)
+DESIGN = PAPER.replace(motors={"model": "independent"})  # the tests below judge the independent special case
 REF_N = 720
 REF_ERR = reference_error_bound(DESIGN, n=REF_N)
 ROOT = Path(__file__).resolve().parents[1]
@@ -81,13 +82,15 @@ def judge(lattice, released, prev_boundary, model, k=9):
 
 
 # ---------------------------------------------------------------------------------- declaration
-def test_paper_design_file_and_packaged_copy_declare_independent():
+def test_paper_design_file_and_packaged_copy_declare_phase_locked():
     text = (ROOT / "geometry" / "modboat.toml").read_text()
     packaged = (ROOT / "modboat_verify" / "data" / "modboat.toml").read_text()
     assert text == packaged
-    assert "[motors]" in text and 'model = "independent"' in text and "coordinated" in text
+    assert "[motors]" in text and 'model = "phase-locked"' in text and "OUR ASSUMPTION" in text
+    assert "Assumption 1" in text
     d = TailDesign.from_toml(ROOT / "geometry" / "modboat.toml")
-    assert d == DESIGN and d.motor_model == "independent" and d.assumed_motor_model == "independent"
+    assert d == PAPER and d.motor_model == "phase-locked" and d.assumed_motor_model == "phase-locked"
+    assert Guard(COLUMN).transition == "phase-locked"
 
 
 def test_undeclared_model_is_assumed_independent_and_the_guard_follows_the_design():
@@ -104,7 +107,8 @@ def test_undeclared_model_is_assumed_independent_and_the_guard_follows_the_desig
 def test_motors_section_round_trips_through_sections_and_toml(tmp_path, model):
     from tests.test_design import toml_text
 
-    d = DESIGN.replace(motors={"model": model, "slew_rate_rad_per_s": 6.5})
+    skews = {"start_skew_s": 0.02, "clock_offset_s": 0.005} if model == "phase-locked" else {}
+    d = DESIGN.replace(motors={"model": model, "slew_rate_rad_per_s": 6.5, **skews})
     assert d.motor_model == model and d.slew_rate == 6.5
     assert TailDesign.from_dict(d.to_sections(), name=d.name) == d
     p = tmp_path / "m.toml"
@@ -217,7 +221,7 @@ def test_synchronized_guard_passes_the_issue_example_as_before():
 
 def test_column_reversal_under_independent_timing_is_staged_front_first(tmp_path):
     log = tmp_path / "audit.jsonl"
-    g = Guard(COLUMN, mode="repair", audit_log=log, initial=cmd([0.5, 0.7]))
+    g = Guard(COLUMN, DESIGN, mode="repair", audit_log=log, initial=cmd([0.5, 0.7]))
     target = cmd([0.5, 0.7], [PI, PI])  # swim forward, then reverse: both tails turn through the gap
     direct = judge(COLUMN, target, g.previous_boundary, "independent", k=17)[0]
     assert direct < -REF_ERR, "the direct reversal must collide for some timing (the reference says so)"
@@ -236,7 +240,7 @@ def test_column_reversal_under_independent_timing_is_staged_front_first(tmp_path
     records = [json.loads(line) for line in log.read_text().splitlines()]
     staged = [r for r in records if r.get("verdict") == "repaired"]
     assert staged and all(any(str(x).startswith("staged ") for x in r["reasons"]) for r in staged)
-    first = Guard(COLUMN, mode="repair", initial=cmd([0.5, 0.7])).check(target)
+    first = Guard(COLUMN, DESIGN, mode="repair", initial=cmd([0.5, 0.7])).check(target)
     boats = {b["id"]: b for b in first.command["boats"]}
     assert boats[1]["phi0"] == PI and boats[2]["phi0"] == 0.0  # the front boat turns first
 
@@ -289,7 +293,7 @@ def test_staged_transitions_reach_the_command_count():
         first = cmd([a, min(2.5, a * rng.uniform(1.0, 1.49))], [p_from] * 2)
         c = rng.uniform(0.0, 2.5)
         target = cmd([c, min(2.5, c * rng.uniform(1.0, 1.49))], [p_to] * 2)
-        g = Guard(COLUMN, mode="repair", initial=first)
+        g = Guard(COLUMN, DESIGN, mode="repair", initial=first)
         d = g.check(target)
         if d.verdict == "pass":
             continue
@@ -308,7 +312,7 @@ def test_staged_transitions_reach_the_command_count():
 
 
 def test_max_stages_one_disables_staging():
-    g = Guard(COLUMN, mode="repair", max_stages=1, initial=cmd([0.5, 0.7]))
+    g = Guard(COLUMN, DESIGN, mode="repair", max_stages=1, initial=cmd([0.5, 0.7]))
     d = g.check(cmd([0.5, 0.7], [PI, PI]))
     assert not any(r.startswith("staged") for r in d.reasons)
     with pytest.raises(ValueError, match="max_stages=0"):
@@ -319,9 +323,9 @@ def test_max_stages_one_disables_staging():
 def test_obligation_x_reports_every_model():
     from modboat_verify.proof.obligations import obligation_x
 
-    r = obligation_x(tol=1e-3)
+    r = obligation_x(DESIGN, tol=1e-3)
     models = r.details["models"]
-    assert set(models) == set(MOTOR_MODELS) and r.details["transition"] == "independent"
+    assert set(models) == set(MOTOR_MODELS) - {"phase-locked"} and r.details["transition"] == "independent"
     assert models["synchronized"]["holds"] and models["equal-speed"]["holds"]
     assert not models["independent"]["holds"] and not r.holds
     # the independent witness collides by the reference too

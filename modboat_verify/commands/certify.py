@@ -39,9 +39,12 @@ def register(subparsers) -> None:
     p.add_argument("--config", action="append", metavar="FILE_OR_NAME",
                    help="configuration to sweep (repeatable); default the paper's configurations")
     p.add_argument("--max-boats", type=int, metavar="N", help="also sweep every fixed polyomino of up to N boats")
-    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default=None,
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent", "phase-locked"),
+                   default=None,
                    help="motor model of the verdict at cycle changes (default: the design's [motors] model, "
                         "independent where it declares none); claim X is reported under every model")
+    p.add_argument("--tolerance-precision-ms", type=float, default=1.0, metavar="MS",
+                   help="bracket width of the timing-tolerance bisections, ms (default 1; designs with a slew rate)")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
     p.add_argument("--out", metavar="DIR",
                    help="also write certificate.json, its proof (certificate.proof.npz, for check-proof), a Markdown "
@@ -139,6 +142,7 @@ def run(args) -> int:
             configurations=args.config,
             max_boats=args.max_boats,
             transition=args.transition,
+            tolerance_precision_s=args.tolerance_precision_ms / 1000.0,
             progress=_progress(args.quiet, bar),
             on_step=on_step,
             hints=not args.no_hints,

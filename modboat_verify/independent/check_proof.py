@@ -79,6 +79,8 @@ class DesignReading:
     alpha: tuple
     gamma: tuple
     sha256: str
+    #: phase-locked motors: (slew rate rad/s, start skew s, clock offset s, shortest period s); None otherwise
+    skews: tuple | None = None
 
     @property
     def pitch(self) -> float:
@@ -161,10 +163,19 @@ def read_design(sections: dict) -> DesignReading:
             _num("wake", f"{name}[{i}]", v)
     if wake.get("beyond_table", "hold-last") != "hold-last":
         raise ProofError(f"design [wake] beyond_table={wake.get('beyond_table')!r} is unknown to the checker")
+    skews = None
+    motors = sections.get("motors")
+    if isinstance(motors, dict) and motors.get("model") == "phase-locked":
+        skews = (_num("motors", "slew_rate_rad_per_s", motors.get("slew_rate_rad_per_s")),
+                 _num("motors", "start_skew_s", motors.get("start_skew_s"), positive=False),
+                 _num("motors", "clock_offset_s", motors.get("clock_offset_s"), positive=False),
+                 _num("waveform", "period_min_s", wave.get("period_min_s")))
+        if min(skews[1], skews[2]) < 0:
+            raise ProofError(f"design [motors] skews {skews[1:3]!r} must be >= 0 s")
     blob = json.dumps(sections, sort_keys=True, separators=(",", ":")).encode()
     return DesignReading(knots=knots, r_t=r_t, r_max=max(r for _, r in knots), a_max=a_max,
                          alpha=tuple(float(v) for v in alpha), gamma=tuple(float(v) for v in gamma),
-                         sha256=hashlib.sha256(blob).hexdigest())
+                         sha256=hashlib.sha256(blob).hexdigest(), skews=skews)
 
 
 # ---------------------------------------------------------------------- the regions, built here
@@ -298,13 +309,50 @@ def _equal_speed(si, sj) -> list:
     return out
 
 
+def _band_widths(d: DesignReading) -> tuple[float, float]:
+    """Half-widths (long, short) of the phase-locked band, rad: ``s sigma + d`` and ``d``.
+
+    A motor that starts up to ``sigma`` later has moved up to ``s sigma`` less
+    than on the equal-speed path; a boat whose cycle ends up to ``delta``
+    later is within ``A_max (1 - cos(2 pi delta / T_min))`` of its boundary
+    angle while the other moves.
+    """
+    rate, sigma, delta, t_min = d.skews
+    wd = 2.0 * _PI / t_min * delta
+    if wd > _PI / 2:
+        raise ProofError(f"design [motors] clock_offset_s={delta!r} is more than a quarter of the shortest period")
+    dd = d.a_max * (1.0 - math.cos(wd))
+    return rate * sigma + dd, dd
+
+
+def _band(leg, wa: float, wb: float, box):
+    """A leg's hull swept by the box ``[-wa, wa] x [-wb, wb]`` (widths grown by 1e-12 rad), cut to ``box``."""
+    pts = shapely.get_coordinates(leg)
+    wa, wb = wa + 1e-12, wb + 1e-12
+    swept = _poly([(x + i * wa, y + j * wb) for x, y in pts for i in (-1.0, 1.0) for j in (-1.0, 1.0)])
+    return swept.intersection(shapely.box(*box))
+
+
 def _jumps(d: DesignReading, transition: str, reverse: bool = False):
     """X's regions: every two cycle-boundary sets joined as the motor model allows (None: a model unknown here)."""
-    if transition not in ("synchronized", "independent", "equal-speed"):
+    if transition not in ("synchronized", "independent", "equal-speed", "phase-locked"):
+        return None
+    if transition == "phase-locked" and d.skews is None:
         return None
     out = []
     for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
         sets = _boundary_sets(d, kind, ratio, reverse)
+        if transition == "phase-locked":  # equal-speed legs widened into bands (docs/model.md)
+            long_w, short_w = _band_widths(d)
+            for li, si in sets:
+                for lj, sj in sets:
+                    both = np.array(list(si) + list(sj), dtype=float)
+                    box = (*both.min(axis=0), *both.max(axis=0))
+                    lab = f"{kind}{'' if kind == 'horizontal' else f' ratio {ratio:.6g}'}: {li} -> {lj}"
+                    for piece, g in _equal_speed(si, sj):
+                        wa, wb = (short_w, long_w) if "a first" in piece else (long_w, short_w)
+                        out.append((kind, f"{lab}, {piece} band", _band(g, wa, wb, box)))
+            continue
         if transition == "equal-speed":  # the path depends on the direction: every ordered choice
             for li, si in sets:
                 for lj, sj in sets:
@@ -730,7 +778,8 @@ def _check_obligations(cert, d, arr, meta, problems, margin, transition, kerr, l
             continue
         if oid == "X" and need["X"] is None:
             problems.append(f"X: the motor model {transition!r} is unknown to the checker (it rebuilds X's regions "
-                            "for 'synchronized', 'equal-speed' and 'independent'); the claim is not verified")
+                            "for 'synchronized', 'equal-speed', 'independent' and 'phase-locked' with declared "
+                            "skews); the claim is not verified")
             summary[oid] = {"status": "failed", "leaves": 0}
             continue
         if oid == "D" and not need["D"]:

@@ -121,12 +121,13 @@ def horizontal_band_regions(design=None, *, clock_offset_s: float, a_max: float 
         sa, sb = (1.0 if p0a == 0.0 else -1.0), (1.0 if p0b == 0.0 else -1.0)
         h = reg["half"]
         # signed offsets (u, v) = (A_a c, A_b c'), c in h [0, 1], |c - c'| <= e: the square, and where c' has
-        # the other sign (so |c| < e), |v| <= A (e - |c|) <= A e - |u|: the triangle below the u axis
-        uv = [(0.0, -amax * e), (amax * e, 0.0), (amax, 0.0), (amax, amax), (0.0, amax)]
-        verts = [(p0a + sa * h * u, p0b + sb * h * v) for u, v in uv]
-        verts = minkowski_box(verts, 0.0, 0.0)
-        out.append({**reg, "label": reg["label"] + f", clock offset {clock_offset_s * 1e3:.4g} ms",
-                    "vertices": verts, "slack_rad": _VERTEX_SLACK, "group": reg["label"]})
+        # the other sign (so |c| < e), |v| <= A (e - |c|) <= A e - |u|: the triangle below the u axis. Their
+        # union is not convex, so they are two regions.
+        for part, uv in (("square", [(0.0, 0.0), (amax, 0.0), (amax, amax), (0.0, amax)]),
+                         ("past the centreline", [(0.0, 0.0), (amax * e, 0.0), (0.0, -amax * e)])):
+            verts = minkowski_box([(p0a + sa * h * u, p0b + sb * h * v) for u, v in uv], 0.0, 0.0)
+            out.append({**reg, "label": reg["label"] + f", {part}, clock offset {clock_offset_s * 1e3:.4g} ms",
+                        "vertices": verts, "slack_rad": _VERTEX_SLACK, "group": reg["label"] + f", {part}"})
     return out
 
 

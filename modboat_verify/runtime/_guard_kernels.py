@@ -20,7 +20,7 @@ from ..kernel._region import SAFE, UNSAFE, batch_region_min
 __all__ = ['cell_regions', 'assess', 'boundary', 'MODEL_CODES']
 
 #: motor models as the kernel takes them (names as in :data:`modboat_verify.model.design.MOTOR_MODELS`)
-MODEL_CODES = {"synchronized": 0, "equal-speed": 1, "independent": 2}
+MODEL_CODES = {"synchronized": 0, "equal-speed": 1, "independent": 2, "phase-locked": 3}
 
 
 @njit(cache=True)
@@ -71,8 +71,17 @@ def cell_regions(kinds, q, h, rxs, rys, kind_out):
 
 @njit(cache=True)
 def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, model,
-           margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr):
+           margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr, band):
     """Decide every pair's cycle and cycle change; True when all are safe.
+
+    ``band = (long, short, e)`` (rad, rad, -) is used by ``phase-locked``
+    (model 3, :mod:`modboat_verify.kernel.bands`): a cycle is the hexagon
+    ``{(phi0_a + s_a A_a c, phi0_b + s_b A_b c') : |c - c'| <= e}`` (the
+    cell table, built for ``e = 0``, is not used when ``e > 0``), a cycle
+    change the two equal-speed triangles' legs swept by the box
+    ``(long, short)`` (long along the longer move), grown by the corner
+    slack, not cut to the jump's box (a superset of the certificate's bands).
+    Buffers are 8 vertices wide.
 
     ``model`` is a :data:`MODEL_CODES` value; the cycle change is checked on
     the regions of :func:`modboat_verify.kernel.checker.transition_path` (one
@@ -107,7 +116,8 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         ea = pa + sa * amp[a]
         eb = pb + sb * amp[b]
         from_table = False
-        if q > 0 and amp[a] >= 0.0 and amp[b] >= 0.0:
+        banded = model == 3 and band[2] > 0.0
+        if q > 0 and amp[a] >= 0.0 and amp[b] >= 0.0 and not banded:
             # exact: inv_h is a power of two, so q h <= A < (q + 1) h (int() truncates: A >= 0 only)
             qa = int(amp[a] * inv_h)
             qb = int(amp[b] * inv_h)
@@ -123,7 +133,19 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
                     cyc[j, 2] = np.nan
                     cyc[j, 3] = np.nan
                     from_table = True
-        if not from_table:
+        if not from_table and banded:
+            # (c, c') in [-1, 1]^2 with |c - c'| <= e: a hexagon, mapped affinely to the angles
+            e = min(band[2], 2.0)
+            cs = (-1.0, -1.0, 1.0 - e, 1.0, 1.0, -1.0 + e)
+            cps = (-1.0, -1.0 + e, 1.0, 1.0, 1.0 - e, -1.0)
+            for v in range(6):
+                rxbuf[m, v] = pa + sa * amp[a] * cs[v]
+                rybuf[m, v] = pb + sb * amp[b] * max(-1.0, min(1.0, cps[v]))
+            kbuf[m] = k
+            nvbuf[m] = 6
+            rowmap[m] = j
+            m += 1
+        elif not from_table:
             kbuf[m] = k
             rxbuf[m, 0] = pa - sa * amp[a]
             rxbuf[m, 1] = ea
@@ -159,6 +181,10 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
             nvbuf[m] = 4
         elif model == 1:
             m = _equal_speed_rows(a0, b0, ea, eb, k, len(codes) + j, m, kbuf, rxbuf, rybuf, nvbuf, rowmap)
+            continue
+        elif model == 3:
+            m = _phase_locked_rows(a0, b0, ea, eb, k, len(codes) + j, m, kbuf, rxbuf, rybuf, nvbuf, rowmap,
+                                   band[0], band[1])
             continue
         else:
             rxbuf[m, 0] = a0
@@ -226,6 +252,51 @@ def _equal_speed_rows(a0, b0, a1, b1, k, tag, m, kbuf, rxbuf, rybuf, nvbuf, rowm
             rxbuf[m, v] = xs[src]
             rybuf[m, v] = ys[src]
         nvbuf[m] = 3
+        kbuf[m] = k
+        rowmap[m] = tag
+        m += 1
+    return m
+
+
+@njit(cache=True)
+def _phase_locked_rows(a0, b0, a1, b1, k, tag, m, kbuf, rxbuf, rybuf, nvbuf, rowmap, wl, ws):
+    """Two regions per jump: each leg of the equal-speed path (start -> corner -> end) swept by the band box.
+
+    The leg is a segment; the box's half-widths grow by the corner slack
+    (the rounded corner is within it of the exact one) and by 1e-12 rad (so
+    that rounding ``v +- w`` never moves a vertex inwards).  Eight points
+    per leg: both ends at the four corners of the box (their hull is the
+    swept set).
+    """
+    da = a1 - a0
+    db = b1 - b0
+    a_first = abs(da) <= abs(db)
+    if a_first:
+        ca = a1
+        cb = b0 + math.copysign(abs(da), db)
+        wa, wb = ws, wl
+    else:
+        ca = a0 + math.copysign(abs(db), da)
+        cb = b1
+        wa, wb = wl, ws
+    e = 4.0 * max(abs(ca), abs(cb), 8.0) * 2.0**-52
+    wa = wa + e + 1e-12
+    wb = wb + e + 1e-12
+    for piece in range(2):
+        if piece == 0:
+            xs = (a0, ca)
+            ys = (b0, cb)
+        else:
+            xs = (ca, a1)
+            ys = (cb, b1)
+        v = 0
+        for end in range(2):
+            for sx in (-1.0, 1.0):
+                for sy in (-1.0, 1.0):
+                    rxbuf[m, v] = xs[end] + sx * wa
+                    rybuf[m, v] = ys[end] + sy * wb
+                    v += 1
+        nvbuf[m] = 8
         kbuf[m] = k
         rowmap[m] = tag
         m += 1

@@ -105,6 +105,18 @@ from .remedies import Remedies
 __all__ = ['Guard']
 
 
+def _guard_band(design: TailDesign, transition: str) -> np.ndarray:
+    """``(long, short, e)`` of the phase-locked bands (:mod:`modboat_verify.kernel.bands`); zeros otherwise."""
+    if transition != "phase-locked":
+        return np.zeros(3)
+    if design.start_skew_s is None or design.slew_rate is None:
+        raise ValueError("transition='phase-locked' needs a design that declares [motors] slew_rate_rad_per_s, "
+                         "start_skew_s and clock_offset_s")
+    from ..kernel.bands import phase_deviation, skew_widths
+    long_w, short_w = skew_widths(design, design.start_skew_s, design.clock_offset_s)
+    return np.array([long_w, short_w, phase_deviation(design, design.clock_offset_s)])
+
+
 class Guard(Remedies):
     """Check every cycle command of one configuration before it is released (docs/conventions.md §6).
 
@@ -116,7 +128,7 @@ class Guard(Remedies):
         Default: the paper's Modboat.
     margin : float, m
         Safe means clearance > margin for every pair, at every instant.
-    transition : {"synchronized", "equal-speed", "independent"} or None
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
         Motor model of the cycle-boundary jump.  None (default): the model
         the design declares, ``independent`` where it declares none
         (:attr:`TailDesign.assumed_motor_model`).  Giving a model overrides
@@ -263,12 +275,17 @@ class Guard(Remedies):
             self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
             self._inv_h = 1.0 / cell_rad
         self._kbuf = np.zeros(3 * p, dtype=np.int64)
-        self._rxbuf = np.zeros((3 * p, 4))
-        self._rybuf = np.zeros((3 * p, 4))
+        self._rxbuf = np.zeros((3 * p, 8))
+        self._rybuf = np.zeros((3 * p, 8))
         self._nvbuf = np.zeros(3 * p, dtype=np.int64)
         self._rbuf = np.zeros((3 * p, 7))
         self._rowmap = np.zeros(3 * p, dtype=np.int64)
         self._model = _guard_kernels.MODEL_CODES[transition]
+        self._band = _guard_band(design, transition)
+        if transition == "phase-locked" and proofs:
+            raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
+                             "'equal-speed' and 'independent' only; give transition= one of those for evidence")
+        self._motors = design.motor_summary(transition)  # logged with every decision
         # front boats first when staging (row grows forward), then left to right
         self._stage_order = sorted(range(n), key=lambda k: (-float(lattice.y[k]), float(lattice.x[k])))
         self._plan = None  # (target phi0 array, stages released so far) of a staged transition in progress
@@ -332,6 +349,7 @@ class Guard(Remedies):
             "design_hash": self.design.content_hash(),
             "margin_m": self.margin,
             "transition": self.transition,
+            "motors": self.design.motor_summary(self.transition),
             "mode": self.mode,
             "observe": self.observe,
             "fsync": self.audit_log.fsync,
@@ -364,7 +382,7 @@ class Guard(Remedies):
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
             self._diag_value, phi0, amp, prevb, self._model, self.margin, self.report_tol,
             self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
-            cyc, tr,
+            cyc, tr, self._band,
         )
         return _Assessment(cyc, tr, bool(safe))
 
@@ -527,6 +545,7 @@ class Guard(Remedies):
         if self.audit_log is not None:
             try:
                 rec = d.to_record(latency_s=time.perf_counter() - t0)
+                rec["motors"] = self._motors
                 if self.proofs and d._rel is not None:
                     rec["proof"] = guard_evidence(self, d._rel)
                 self.audit_log.write(rec)
