@@ -61,15 +61,26 @@ def test_paper_design_is_safe_with_findings(small_cert):
     assert "verdict: SAFE" in text and "gamma_max" in text
 
 
-def test_default_verdict_names_the_declared_model_and_x_is_reported_under_every_model():
-    cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2)
-    assert cert.transition == "independent" and cert.motor_model_source == "declared"
-    assert cert.verdict == "unsafe" and not cert.obligation("X").holds
+def test_default_verdict_names_the_declared_model_and_its_tolerances_and_x_is_reported_under_every_model():
+    cert = certify(configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2,
+                   tolerance_precision_s=4e-3)
+    assert cert.transition == "phase-locked" and cert.motor_model_source == "declared"
+    assert cert.verdict == "safe" and cert.obligation("X").holds
     d = cert.to_dict()
-    assert d["transition"] == "independent" and d["transition_source"] == "declared"
+    assert d["transition"] == "phase-locked" and d["transition_source"] == "declared"
     assert {m: r["holds"] for m, r in d["x_by_model"].items()} == {
-        "synchronized": True, "equal-speed": True, "independent": False}
-    assert "verdict: UNSAFE with independent motors at cycle changes (declared by the design file)" in cert.summary()
+        "synchronized": True, "equal-speed": True, "independent": False, "phase-locked": True}
+    text = cert.summary()
+    assert "verdict: SAFE with phase-locked (slew 10.47 rad/s, start skew <= 10 ms, clock offset <= 10 ms)" in text
+    tol = d["tolerances"]
+    for key in ("start_skew_s", "clock_offset_s"):
+        t = tol[key]
+        assert 0.01 < t["safe_up_to"] < t["unsafe_at"] <= t["safe_up_to"] + 4e-3 and t["declared_within"]
+        assert t["binding"]["witness_clearance_m"] <= 0.0 and t["binding"]["region"]
+    assert "start skew   X holds up to" in text and "ms at 10.5 rad/s" in " ".join(tol["hints"])
+    ind = certify(configurations=["square"], named_sweep=COARSE, tol=1e-4, precision=1e-2,
+                  transition="independent")
+    assert ind.verdict == "unsafe" and ind.motor_model_source == "given" and ind.tolerances is None
     bare = certify(TailDesign.from_dict({"tail": {"r_t": 0.0762}}), configurations=["square"], named_sweep=COARSE,
                    tol=1e-4, precision=1e-2)
     assert bare.transition == "independent" and bare.motor_model_source == "assumed"

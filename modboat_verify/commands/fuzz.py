@@ -71,8 +71,9 @@ def register(subparsers) -> None:
     p.add_argument("--db", metavar="DIR", help="Hypothesis example database directory (keep it in a CI cache)")
     p.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
     add_margin_mm(p, what="required clearance", metres_alias=True)
-    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
-                   help="motor model of the cycle-boundary jump (default synchronized)")
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent", "phase-locked"),
+                   default=None,
+                   help="motor model of the cycle-boundary jump (default: the design's [motors] model)")
     p.add_argument("--plugin", action="append", default=[], metavar="MODULE",
                    help="import MODULE first (it may call modboat_verify.testing.fuzz.register_target); repeatable")
     p.add_argument("--json", action="store_true", help="print the result as JSON on stdout")

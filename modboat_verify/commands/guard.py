@@ -40,7 +40,7 @@ def register(subparsers) -> None:
     s.add_argument("--no-fsync", action="store_true",
                    help="do not fsync each audit record (survives a killed process, not a power cut)")
     s.add_argument("--mode", choices=("reject", "repair"), default="reject")
-    s.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default=None,
+    s.add_argument("--transition", choices=("synchronized", "equal-speed", "independent", "phase-locked"), default=None,
                    help="motor model of the cycle-boundary jump (default: the design's [motors] model, "
                         "independent where it declares none)")
     add_margin_mm(s, what="required clearance")

@@ -38,9 +38,10 @@ def register(subparsers) -> None:
     p.add_argument("--margin-mm", type=float, default=0.0, metavar="M", help="clearance that counts as safe, mm (default 0)")
     p.add_argument("--obligations", default="H,V,D,X", metavar="IDS",
                    help="obligations checked at each point, from H V D X B (default H,V,D,X)")
-    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
-                   help="motor model of claim X at cycle changes (default synchronized, whatever the design declares; "
-                        "certify's verdict uses the declared one)")
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent", "phase-locked"),
+                   default=None,
+                   help="motor model of claim X at cycle changes (default: the design's [motors] model, as for "
+                        "certify)")
     p.add_argument("--tol-mm", type=float, default=0.1, metavar="T",
                    help="region-check tolerance, mm: how far a reported bound may sit below the least clearance "
                         "(default 0.1; verdicts are exact against the margin)")

@@ -252,7 +252,7 @@ def _unsafe_text(p: dict) -> str:
 
 def run_sweep(design: TailDesign | None = None, axes: Sequence[Axis | str] = (), *, margin: float = 0.0,
               obligations: Sequence[str] | None = None, tol: float = 1e-4,
-              transition: str = "synchronized", boundary_tol: float | None = None,
+              transition: str | None = None, boundary_tol: float | None = None,
               out: str | os.PathLike[str] | None = None,
               executor: Executor | None = None, progress: bool | str = False, fresh: bool = False,
               max_evaluations: int = POINT_EVALUATIONS) -> SweepResult:
@@ -271,7 +271,8 @@ def run_sweep(design: TailDesign | None = None, axes: Sequence[Axis | str] = (),
         Refinement tolerance of the region checks (the verdict is decided
         against the margin exactly; ``tol`` bounds how far the reported lower
         bound may sit below the least clearance found).
-    transition : {"synchronized", "equal-speed", "independent"}
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
+        Motor model of X; None: the design's declaration (as certify).
     boundary_tol : float, optional
         Bisection tolerance of 1-D boundaries, in the parameter's unit
         (default :data:`DEFAULT_BOUNDARY_TOL` for its unit).
@@ -314,6 +315,8 @@ def run_sweep(design: TailDesign | None = None, axes: Sequence[Axis | str] = (),
         raise ValueError(f"tol={tol!r} must be a length in (0, 1) m")
     from ..kernel.checker import TRANSITIONS
 
+    if transition is None:
+        transition = design.assumed_motor_model  # one default everywhere: the design's declaration
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     if len(axes) == 1:

@@ -150,9 +150,9 @@ def certify(
         declared clock offset (the tolerances below).
     tolerance_precision_s : float, s
         Bracket width of the timing-tolerance bisections
-        (:func:`~modboat_verify.proof.tolerances.timing_tolerances`), run for
-        every design that declares a slew rate; ``tolerances`` is None for
-        the others.
+        (:func:`~modboat_verify.proof.tolerances.timing_tolerances`), run when
+        the verdict's model is ``phase-locked``; ``tolerances`` is None
+        otherwise.
     tol : float, m
         Refinement tolerance of the H, V, D, R region checks.
     precision : float
@@ -314,7 +314,7 @@ def certify(
         step()
 
     tolerances = None
-    if design.slew_rate is not None:
+    if transition == "phase-locked":
         say("timing tolerances")
         t = time.perf_counter()
         tolerances = timing_tolerances(design, margin=margin, precision_s=tolerance_precision_s)

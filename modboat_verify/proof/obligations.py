@@ -464,7 +464,7 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
     --------
     >>> r = obligation_x(tol=1e-3)
     >>> r.holds, r.details["transition"], {m: v["holds"] for m, v in r.details["models"].items()}
-    (False, 'independent', {'synchronized': True, 'equal-speed': True, 'independent': False})
+    (True, 'phase-locked', {'synchronized': True, 'equal-speed': True, 'independent': False, 'phase-locked': True})
     """
     t0 = time.perf_counter()
     design = _check_design(design)

@@ -181,7 +181,7 @@ def run_campaign(
     db: str | Path | None = None,
     design: TailDesign | None = None,
     margin: float = 0.0,
-    transition: str = "synchronized",
+    transition: str | None = None,
     hooks: dict | None = None,
     progress: Callable[[dict], None] | None = None,
     hypothesis_share: float = 0.15,
@@ -259,14 +259,16 @@ def run_campaign(
     from ..kernel.checker import TRANSITIONS
     from ..kernel.clearance import _check_margin
 
+    design = TailDesign.modboat() if design is None else design
+    if not isinstance(design, TailDesign):
+        raise ValueError(f"design={design!r} must be a TailDesign")
+    if transition is None:
+        transition = design.assumed_motor_model  # one default everywhere: the design's declaration
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     margin = _check_margin(margin)
     if not (0.0 <= hypothesis_share < 1.0):
         raise ValueError(f"hypothesis_share={hypothesis_share!r} must be in [0, 1)")
-    design = TailDesign.modboat() if design is None else design
-    if not isinstance(design, TailDesign):
-        raise ValueError(f"design={design!r} must be a TailDesign")
     ctx = Context(design=design, seed=int(seed), max_boats=int(max_boats), margin=margin,
                   transition=transition, hooks=dict(hooks or {}))
     shrink_cap = max(2.0, seconds / 2.0) if shrink_seconds is None else float(shrink_seconds)
