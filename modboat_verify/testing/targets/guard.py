@@ -328,6 +328,9 @@ class GuardTarget(Target):
                 seg = cycle_region(ph[ia], am[ia], ph[ib], am[ib])
                 pts = seg[0] + s[:, None] * (seg[1] - seg[0])
                 samples.append((j, verdict, "cycle", kind, pts, (ia, ib)))
+                if self.ctx.transition == "phase-locked":
+                    samples += self._phase_locked_samples(j, verdict, kind, ph, am, prev, bnd, ia, ib, s)
+                    continue
                 if self.ctx.transition == "equal-speed":
                     # the path itself, stepped in time (both motors at one rate from the same instant)
                     p0 = np.array([prev[ia], prev[ib]])
@@ -345,6 +348,29 @@ class GuardTarget(Target):
                 samples.append((j, verdict, "transition", kind, pts, (ia, ib)))
             prev = bnd
         return samples
+
+    def _phase_locked_samples(self, j, verdict, kind, ph, am, prev, bnd, ia, ib, s):
+        """Phase-locked paths simulated in time: the change with motor b up to the start skew early or late
+        (both at the slew rate), and the cycle with b's clock up to the clock offset off a's."""
+        d = self.ctx.design
+        rate, sigma, delta = d.slew_rate, d.start_skew_s or 0.0, d.clock_offset_s or 0.0
+        out = []
+        p0 = np.array([prev[ia], prev[ib]])
+        dv = np.array([bnd[ia], bnd[ib]]) - p0
+        for tb in (-sigma, 0.0, sigma):
+            t_end = max(0.0, tb) + float(np.max(np.abs(dv))) / rate
+            tt = min(0.0, tb) + s * (t_end - min(0.0, tb))
+            u = np.clip(rate * tt, 0.0, abs(dv[0]))
+            v = np.clip(rate * (tt - tb), 0.0, abs(dv[1]))
+            out.append((j, verdict, "transition", kind,
+                        np.column_stack([p0[0] + np.sign(dv[0]) * u, p0[1] + np.sign(dv[1]) * v]), (ia, ib)))
+        w = 2.0 * math.pi / d.period_min_s
+        th = np.pi * s
+        for off in (-delta, delta):
+            pa = ph[ia] + am[ia] * np.cos(th) * math.cos(ph[ia])
+            pb = ph[ib] + am[ib] * np.cos(th - w * off) * math.cos(ph[ib])
+            out.append((j, verdict, "cycle", kind, np.column_stack([pa, pb]), (ia, ib)))
+        return out
 
     def _geometry(self, work, out):
         from ...kernel.reference import reference_clearance, reference_error_bound
