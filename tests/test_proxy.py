@@ -328,3 +328,24 @@ def test_resume_from_log_starts_from_the_last_released_command(tmp_path):
     assert last == cmd([0.0, 0.0, 0.0, 0.0], [PI] * 4)
     g2 = Guard(LAT, initial=last)
     assert g2.previous == last and list(g2.previous_boundary) == [PI] * 4
+
+
+def test_send_spread_is_measured_per_cycle_and_warned_above_a_tenth_of_the_declared_skew(boats, controller, tmp_path,
+                                                                                         caplog):
+    """The proxy logs the time between its first and last send of a cycle; a formatter that stalls makes it warn."""
+    import logging
+    import time as _time
+
+    def slow(boat, **kw):  # each send 2 ms late: 6 ms from the first to the fourth boat > 10 ms / 10
+        _time.sleep(0.002)
+        return json.dumps({"id": boat["id"], "cycle": kw["cycle"], "amplitude": boat["amplitude"]}).encode()
+
+    design = TailDesign.modboat()  # declares start_skew_s = 10 ms
+    with caplog.at_level(logging.WARNING, logger="modboat_verify.runtime.proxy"):
+        px, t = start(boats, tmp_path, design=design, transition="phase-locked", formatter=slow)
+        controller.sendto(json.dumps(cmd([0.5, 0.6, 0.7, 0.8])).encode(), px.address)
+        assert wait_for(lambda: all(b.got for b in boats.values()))
+        stop(px, t)
+    assert px.stats["send_spread_max_s"] >= 0.004
+    assert px.stats["send_spread_warnings"] >= 1
+    assert any("more than a tenth of the declared start skew" in r.getMessage() for r in caplog.records)

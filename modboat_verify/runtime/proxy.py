@@ -253,15 +253,35 @@ class GuardProxy:
         if rel is None:
             return
         period = rel["period_s"]
+        first = last = None
         for boat in rel["boats"]:
             addr = self.boats[boat["id"]]
             try:
                 msg = self.formatter(boat, period_s=period, cycle=decision.cycle, session=self.session)
+                t = time.perf_counter()
                 self.out.sendto(msg, addr)
+                first = t if first is None else first
+                last = t
                 self.stats["sent"] += 1
             except Exception as exc:  # noqa: BLE001 — one unreachable boat must not stop the others
                 self.stats["send_errors"] += 1
                 log.error("send to boat %s at %s:%s failed: %s", boat["id"], addr[0], addr[1], exc)
+        if first is not None:
+            self._send_spread(decision.cycle, last - first)
+
+    def _send_spread(self, cycle: int, spread: float) -> None:
+        """Log the time between the first and the last send of a cycle (a lower bound of the start skew it causes).
+
+        Warns when it exceeds a tenth of the design's declared ``[motors] start_skew_s``.
+        """
+        self.stats["send_spread_max_s"] = max(self.stats.get("send_spread_max_s", 0.0), spread)
+        self.stats["send_spread_last_s"] = spread
+        bound = self.guard.design.start_skew_s
+        log.debug("cycle %d: sends to the boats spread over %.3f ms", cycle, spread * 1e3)
+        if bound is not None and spread > bound / 10.0:
+            self.stats["send_spread_warnings"] = self.stats.get("send_spread_warnings", 0) + 1
+            log.warning("cycle %d: sends to the boats spread over %.3f ms, more than a tenth of the declared start "
+                        "skew %.3f ms", cycle, spread * 1e3, bound * 1e3)
 
     def _plain_stop(self, why: str) -> None:
         """The unchecked stop, straight to the boats: for when even the guard's stop failed."""
