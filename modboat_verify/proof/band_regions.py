@@ -18,31 +18,16 @@ With zero skew they are the equal-speed, H and V regions themselves.
 
 from __future__ import annotations
 
-import functools
-import itertools
 import math
 
 import numpy as np
 
 from ..kernel.bands import clip_to_box, minkowski_box, phase_deviation, skew_widths
 from ..kernel.clearance import _check_design
-from .regions import (
-    _VERTEX_SLACK,
-    _at_most_8,
-    _equal_speed_pieces,
-    boundary_sets,
-    column_regions,
-    horizontal_regions,
-)
+from .regions import _VERTEX_SLACK, _phase_locked_regions, column_regions, horizontal_regions
 from .results import _check_amax
 
 __all__ = ["phase_locked_transition_regions", "horizontal_band_regions", "column_band_regions"]
-
-
-def _triangles(verts: np.ndarray) -> list[np.ndarray]:
-    if len(verts) <= 4:
-        return [verts]
-    return [np.array([verts[0], verts[k], verts[k + 1]]) for k in range(1, len(verts) - 1)]
 
 
 def phase_locked_transition_regions(design=None, *, kind: str = "horizontal", ratio: float = 1.0,
@@ -70,36 +55,8 @@ def phase_locked_transition_regions(design=None, *, kind: str = "horizontal", ra
     if sigma is None or delta is None:
         raise ValueError("transition='phase-locked' needs start_skew_s and clock_offset_s (the design declares "
                          "none: give them, or declare them in [motors])")
-    long_w, short_w = skew_widths(design, sigma, delta)
-    out = []
-    for li, lj, box, piece, legs in _equal_speed_legs(design, kind, float(ratio), a_max, bool(front_larger_reverse)):
-        a_first = "a arrives first" in piece  # then b has the longer move
-        wa, wb = (short_w, long_w) if a_first else (long_w, short_w)
-        for part, verts in legs:
-            t = 0
-            for g, tri in enumerate(_triangles(verts)):
-                band = clip_to_box(minkowski_box(tri, wa, wb), box)
-                if len(band) == 0:
-                    continue
-                for piece_verts in _at_most_8(band):
-                    out.append({"label": f"{li} -> {lj}, {piece}, {part} band" + (f" #{t}" if t else ""),
-                                "vertices": piece_verts, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK,
-                                "group": f"{li} -> {lj}, {piece}, {part} #{g}"})
-                    t += 1
-    return out
-
-
-@functools.lru_cache(maxsize=64)
-def _equal_speed_legs(design, kind, ratio, a_max, front_larger_reverse):
-    """The equal-speed pieces of every ordered pair of boundary sets, with the box the two sets span (cached)."""
-    sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
-    out = []
-    for (li, si), (lj, sj) in itertools.product(sets, sets):
-        both = np.vstack([si, sj])
-        box = (*both.min(axis=0), *both.max(axis=0))
-        for piece, (first, second) in _equal_speed_pieces(si, sj):
-            out.append((li, lj, box, piece, (("diagonal", first), ("axis", second))))
-    return tuple(out)
+    return _phase_locked_regions(design, kind, float(ratio), a_max, bool(front_larger_reverse),
+                                 *skew_widths(design, sigma, delta))
 
 
 def horizontal_band_regions(design=None, *, clock_offset_s: float, a_max: float | None = None) -> list[dict]:

@@ -479,7 +479,8 @@ def obligation_x(design=None, *, margin: float = 0.0, transition: str | None = N
                          "clock_offset_s")
     # phase-locked is checked at the design's declared skews, so only where the design declares them
     models_checked = [m for m in TRANSITIONS if m != "phase-locked" or design.start_skew_s is not None]
-    per = {m: _x_cases(design, m, margin, tol) for m in models_checked}
+    # the models the verdict does not rest on are contrasts: their bounds to within 0.1 mm are enough
+    per = {m: _x_cases(design, m, margin, tol if m == transition else max(tol, 1e-4)) for m in models_checked}
     holds, lb, worst, rows = per[transition]
     kind, reg, res, case = worst
     findings = []

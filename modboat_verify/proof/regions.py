@@ -3,11 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import functools
 import itertools
 import math
 
 import numpy as np
 
+from ..kernel.bands import clip_to_box, minkowski_box, skew_widths
 from ..kernel.checker import TRANSITIONS, UNDECIDED, RegionResult, clearance_field, region_min
 from ..kernel.clearance import _check_design
 from ..model.design import TailDesign
@@ -268,19 +270,23 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     if transition == "phase-locked":
-        from .band_regions import phase_locked_transition_regions
-        return phase_locked_transition_regions(design, kind=kind, ratio=ratio, a_max=a_max,
-                                               front_larger_reverse=front_larger_reverse,
-                                               start_skew_s=start_skew_s, clock_offset_s=clock_offset_s)
+        design = _check_design(design)
+        sigma = design.start_skew_s if start_skew_s is None else start_skew_s
+        delta = design.clock_offset_s if clock_offset_s is None else clock_offset_s
+        if sigma is None or delta is None:
+            raise ValueError("transition='phase-locked' needs start_skew_s and clock_offset_s (the design declares "
+                             "none: give them, or declare them in [motors])")
+        return _phase_locked_regions(design, kind, float(ratio), a_max, bool(front_larger_reverse),
+                                     *skew_widths(design, sigma, delta))
     sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
     out = []
     if transition == "equal-speed":
-        for (li, si), (lj, sj) in itertools.product(sets, sets):
-            for piece, (first, second) in _equal_speed_pieces(si, sj):
-                for part, verts in (("diagonal", first), ("axis", second)):
-                    for t, tri in enumerate(_at_most_8(verts)):
-                        out.append({"label": f"{li} -> {lj}, {piece}, {part} segment" + (f" #{t}" if t else ""),
-                                    "vertices": tri, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK})
+        for li, lj, _box, piece, legs in _equal_speed_legs(_check_design(design), kind, float(ratio), a_max,
+                                                           bool(front_larger_reverse)):
+            for part, verts in legs:
+                for t, tri in enumerate(_at_most_8(verts)):
+                    out.append({"label": f"{li} -> {lj}, {piece}, {part} segment" + (f" #{t}" if t else ""),
+                                "vertices": tri, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK})
         return out
     for i in range(len(sets)):
         for j in range(i, len(sets)):
@@ -289,6 +295,48 @@ def transition_regions(design=None, *, kind: str = "horizontal", transition: str
             verts = _hull(pts) if transition == "synchronized" else _bbox(pts)
             out.append({"label": f"{li} -> {lj}", "vertices": verts, "from": li, "to": lj})
     return out
+
+
+def _phase_locked_regions(design, kind, ratio, a_max, front_larger_reverse, long_w, short_w) -> list[dict]:
+    """The equal-speed legs of every ordered pair of boundary sets swept by the band box, cut to the sets' box.
+
+    See :mod:`.band_regions` and :mod:`modboat_verify.kernel.bands` for why this covers every phase-locked path.
+    """
+    out = []
+    for li, lj, box, piece, legs in _equal_speed_legs(design, kind, float(ratio), a_max, bool(front_larger_reverse)):
+        a_first = "a arrives first" in piece  # then b has the longer move
+        wa, wb = (short_w, long_w) if a_first else (long_w, short_w)
+        for part, verts in legs:
+            t = 0
+            for g, tri in enumerate(_triangles(verts)):
+                band = clip_to_box(minkowski_box(tri, wa, wb), box)
+                if len(band) == 0:
+                    continue
+                for piece_verts in _at_most_8(band):
+                    out.append({"label": f"{li} -> {lj}, {piece}, {part} band" + (f" #{t}" if t else ""),
+                                "vertices": piece_verts, "from": li, "to": lj, "slack_rad": _VERTEX_SLACK,
+                                "group": f"{li} -> {lj}, {piece}, {part} #{g}"})
+                    t += 1
+    return out
+
+
+def _triangles(verts: np.ndarray) -> list[np.ndarray]:
+    if len(verts) <= 4:
+        return [verts]
+    return [np.array([verts[0], verts[k], verts[k + 1]]) for k in range(1, len(verts) - 1)]
+
+
+@functools.lru_cache(maxsize=64)
+def _equal_speed_legs(design, kind, ratio, a_max, front_larger_reverse):
+    """The equal-speed pieces of every ordered pair of boundary sets, with the box the two sets span (cached)."""
+    sets = boundary_sets(design, kind=kind, ratio=ratio, a_max=a_max, front_larger_reverse=front_larger_reverse)
+    out = []
+    for (li, si), (lj, sj) in itertools.product(sets, sets):
+        both = np.vstack([si, sj])
+        box = (*both.min(axis=0), *both.max(axis=0))
+        for piece, (first, second) in _equal_speed_pieces(si, sj):
+            out.append((li, lj, box, piece, (("diagonal", first), ("axis", second))))
+    return tuple(out)
 
 
 _VERTEX_SLACK = 1e-9  # rad: how far a computed polytope vertex may be from its exact position (see transition_regions)
