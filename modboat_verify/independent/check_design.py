@@ -36,9 +36,9 @@ PAPER_SECTIONS = {
     "gains": {"k_pv": 0.6, "k_dv": 0.1, "k_ptheta": 1.0, "k_dtheta": 0.2},
     "drag": {"c_l_kg_per_m": [2.48, 4.67, 7.00, 9.75, 13.7], "c_r_kg_m2": [0.00040, 0.00650, 0.0320, 0.107, 0.307]},
 }
-MOTOR_MODELS = ("synchronized", "equal-speed", "independent")
+MOTOR_MODELS = ("synchronized", "equal-speed", "independent", "phase-locked")
 _TAIL_KEYS = {"tent": ("profile", "r_t", "r_p", "theta_w"), "piecewise-linear": ("profile", "r_t", "knots")}
-_MOTOR_KEYS = ("model", "slew_rate_rad_per_s")
+_MOTOR_KEYS = ("model", "slew_rate_rad_per_s", "start_skew_s", "clock_offset_s")
 _PI = math.pi
 _SNAP = 1e-9
 
@@ -128,12 +128,14 @@ def normalise_sections(data: dict, *, fill: bool) -> dict:
     motors = data.get("motors")
     if motors is not None:
         if not isinstance(motors, dict) or set(motors) - set(_MOTOR_KEYS) or "model" not in motors:
-            raise ProofError(f"design [motors]={motors!r} must declare model (and optionally slew_rate_rad_per_s)")
+            raise ProofError(f"design [motors]={motors!r} must declare model (and optionally "
+                             f"{', '.join(_MOTOR_KEYS[1:])})")
         if motors["model"] not in MOTOR_MODELS:
             raise ProofError(f"design [motors] model={motors['model']!r} is unknown; known: {list(MOTOR_MODELS)}")
         m = {"model": motors["model"]}
-        if motors.get("slew_rate_rad_per_s") is not None:
-            m["slew_rate_rad_per_s"] = _number("motors", "slew_rate_rad_per_s", motors["slew_rate_rad_per_s"])
+        for key in _MOTOR_KEYS[1:]:  # in the order the package writes them, so the hashes agree
+            if motors.get(key) is not None:
+                m[key] = _number("motors", key, motors[key])
         out["motors"] = m
     return out
 
