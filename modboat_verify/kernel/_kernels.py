@@ -52,17 +52,18 @@ def pseudo_angle(x, y):
 
 
 @njit(cache=True)
-def _support(pq, bk, s, n0c, n0s, o, e, ux, uy):
-    """Index of the vertex of sector polygon ``s`` ([o, e)) farthest along tip-frame direction (ux, uy).
+def _support(pq, bk, s, o, e, x, y):
+    """Index of the vertex of sector polygon ``s`` ([o, e)) farthest along (x, y) in the sector's normal frame.
 
-    ``pq[i]`` is the pseudo-angle of edge i's outward normal relative to the
-    sector's first normal (cosine, sine ``n0c``, ``n0s``); it is non-decreasing.
-    The answer follows the last edge with ``pq[i] <= t``; the bucket table
-    ``bk`` gives a start at or before it, and a short forward scan finishes.
+    ``(x, y)`` is the direction rotated so that the sector's first edge
+    normal lies along +x.  ``pq[i]`` is the pseudo-angle of edge i's outward
+    normal in that frame; it is non-decreasing.  The answer follows the last
+    edge with ``pq[i] <= t``; the bucket table ``bk`` gives a start at or
+    before it, and a short forward scan finishes.
     """
-    t = pseudo_angle(n0c * ux + n0s * uy, n0c * uy - n0s * ux)
+    t = pseudo_angle(x, y)
     nb = bk.shape[1]
-    b = int(t * (nb / 4.0))
+    b = int(t * (nb * 0.25))
     if b >= nb:
         b = nb - 1
     i = bk[s, b]
@@ -73,19 +74,22 @@ def _support(pq, bk, s, n0c, n0s, o, e, ux, uy):
 
 
 @njit(cache=True)
-def _supp_k(vx, vy, pq, bk, sc, sec, i, j, pose, ux, uy, out):
-    """Support point of K = A_i - B_j in world direction (ux, uy), written to out[0:2].
+def _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, ux, uy):
+    """Support point of K = A_i - B_j in world direction (ux, uy), as two scalars.
 
-    ``pose`` = (ax, ay, cos psi_a, sin psi_a, bx, by, cos psi_b, sin psi_b).
+    Boat A sits at the origin with tip-frame rotation (ca, sa), boat B at
+    (dx, dy) with (cb, sb).  ``(ci, si)`` is the cosine and sine of psi_a plus
+    sector i's first normal angle (``(cj, sj)`` likewise for B's sector j), so
+    one rotation takes a world direction into the sector's normal frame.
+    Scalars in, scalars out: no array is written, so nothing is reloaded.
     """
-    ca = pose[2]
-    sa = pose[3]
-    cb = pose[6]
-    sb = pose[7]
-    ia = _support(pq, bk, i, sc[i, 0], sc[i, 1], sec[i], sec[i + 1], ca * ux + sa * uy, ca * uy - sa * ux)
-    ib = _support(pq, bk, j, sc[j, 0], sc[j, 1], sec[j], sec[j + 1], -(cb * ux + sb * uy), -(cb * uy - sb * ux))
-    out[0] = (pose[0] + ca * vx[ia] - sa * vy[ia]) - (pose[4] + cb * vx[ib] - sb * vy[ib])
-    out[1] = (pose[1] + sa * vx[ia] + ca * vy[ia]) - (pose[5] + sb * vx[ib] + cb * vy[ib])
+    ia = _support(pq, bk, i, oi, ei, ci * ux + si * uy, ci * uy - si * ux)
+    ib = _support(pq, bk, j, oj, ej, -(cj * ux + sj * uy), -(cj * uy - sj * ux))
+    xa = vx[ia]
+    ya = vy[ia]
+    xb = vx[ib]
+    yb = vy[ib]
+    return (ca * xa - sa * ya) - (dx + cb * xb - sb * yb), (sa * xa + ca * ya) - (dy + sb * xb + cb * yb)
 
 
 @njit(cache=True)
@@ -105,33 +109,44 @@ def _closest_on_segment(px, py, qx, qy):
 
 
 @njit(cache=True)
-def _epa(vx, vy, pq, bk, sc, sec, i, j, pose, tri, w):
+def _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+         has_tri, t0x, t0y, t1x, t1y, t2x, t2y, eb):
     """Penetration depth of two overlapping convex polygons.
 
-    Starts from the GJK triangle ``tri`` when ``tri[6] > 0`` (it contains the
-    origin), else from the supports of K in eight directions; edges the origin
-    lies outside of are expanded like any other, so either start converges.
+    Starts from the GJK triangle ``t0 t1 t2`` when ``has_tri`` (it contains
+    the origin), else from the supports of K in eight directions; edges the
+    origin lies outside of are expanded like any other, so either start
+    converges.  ``eb`` is scratch of at least ``5 * _EPA_CAP`` floats.
     """
-    px = np.empty(_EPA_CAP)
-    py = np.empty(_EPA_CAP)
-    if tri[6] > 0.0:
-        cross = (tri[2] - tri[0]) * (tri[5] - tri[1]) - (tri[3] - tri[1]) * (tri[4] - tri[0])
-        for k in range(3):
-            m = k if cross >= 0 else 2 - k  # counter-clockwise
-            px[k] = tri[2 * m]
-            py[k] = tri[2 * m + 1]
+    px = eb[0:_EPA_CAP]
+    py = eb[_EPA_CAP : 2 * _EPA_CAP]
+    enx = eb[2 * _EPA_CAP : 3 * _EPA_CAP]
+    eny = eb[3 * _EPA_CAP : 4 * _EPA_CAP]
+    ed = eb[4 * _EPA_CAP : 5 * _EPA_CAP]
+    if has_tri:
+        cross = (t1x - t0x) * (t2y - t0y) - (t1y - t0y) * (t2x - t0x)
+        px[0] = t0x
+        py[0] = t0y
+        if cross >= 0:  # counter-clockwise
+            px[1] = t1x
+            py[1] = t1y
+            px[2] = t2x
+            py[2] = t2y
+        else:
+            px[1] = t2x
+            py[1] = t2y
+            px[2] = t1x
+            py[2] = t1y
         n = 3
     else:
         for k in range(8):
             a = k * (math.pi / 4.0)
-            _supp_k(vx, vy, pq, bk, sc, sec, i, j, pose, math.cos(a), math.sin(a), w)
-            px[k] = w[0]
-            py[k] = w[1]
+            wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                             math.cos(a), math.sin(a))
+            px[k] = wx
+            py[k] = wy
         n = 8
     # per edge k (px[k] -> px[k+1]): outward unit normal and its distance from the origin
-    enx = np.empty(_EPA_CAP)
-    eny = np.empty(_EPA_CAP)
-    ed = np.empty(_EPA_CAP)
     for k in range(n):
         _epa_edge(px, py, n, k, enx, eny, ed)
     best = 0.0
@@ -145,8 +160,10 @@ def _epa(vx, vy, pq, bk, sc, sec, i, j, pose, tri, w):
         if bi < 0:
             return 0.0
         best = bd
-        _supp_k(vx, vy, pq, bk, sc, sec, i, j, pose, enx[bi], eny[bi], w)
-        dw = enx[bi] * w[0] + eny[bi] * w[1]
+        nx = enx[bi]
+        ny = eny[bi]
+        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, nx, ny)
+        dw = nx * wx + ny * wy
         if dw - bd <= _EPA_TOL or n >= _EPA_CAP:
             return max(bd, 0.0)
         for k in range(n, bi + 1, -1):
@@ -155,8 +172,8 @@ def _epa(vx, vy, pq, bk, sc, sec, i, j, pose, tri, w):
             enx[k] = enx[k - 1]
             eny[k] = eny[k - 1]
             ed[k] = ed[k - 1]
-        px[bi + 1] = w[0]
-        py[bi + 1] = w[1]
+        px[bi + 1] = wx
+        py[bi + 1] = wy
         n += 1
         _epa_edge(px, py, n, bi, enx, eny, ed)
         _epa_edge(px, py, n, bi + 1, enx, eny, ed)
@@ -181,47 +198,53 @@ def _epa_edge(px, py, n, k, enx, eny, ed):
 
 
 @njit(cache=True)
-def _gjk(vx, vy, pq, bk, sc, sec, i, j, pose, v0x, v0y, mode, margin, cutoff, ws):
-    """Distance or penetration of sector i of A and sector j of B.
+def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+         v0x, v0y, mode, margin, cutoff, eb):
+    """Distance or penetration of sector i of A and sector j of B (arguments as for :func:`_supp_k`).
 
-    mode 0: full answer; ws[0] = distance (APART) or depth (OVERLAP).  Stops
-    early, with ws[0] >= cutoff, once the distance is proven >= cutoff.
-    mode 1: decide against ``margin`` only (CLEAR or HIT), stopping early.
-    ``ws`` is scratch space of at least 12 floats.  Returns the status.
+    Returns ``(status, value, vx, vy)``.  mode 0: full answer; ``value`` is
+    the distance (APART) or depth (OVERLAP).  Stops early, with
+    ``value >= cutoff``, once the distance is proven >= cutoff.  mode 1:
+    decide against ``margin`` only (CLEAR or HIT), stopping early.
+    ``(vx, vy)`` is the last search vector (a warm start for the next call;
+    any value is safe).  The first support, in direction ``-v0``, is already
+    a bound: every point k of K has ``|k| >= v0 . k / |v0| >= v0 . s0 / |v0|``,
+    so a sector pair that lies beyond the cutoff (or the margin) along ``v0``
+    costs one support evaluation.  ``eb``: EPA scratch.
     """
-    w = ws[1:5]
-    tri = ws[5:12]
-    tri[6] = 0.0
-    _supp_k(vx, vy, pq, bk, sc, sec, i, j, pose, -v0x, -v0y, w)
-    s0x = w[0]
-    s0y = w[1]
+    s0x, s0y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -v0x, -v0y)
+    lb = 0.0
+    n0 = math.sqrt(v0x * v0x + v0y * v0y)
+    if n0 > 0.0:
+        sep = (v0x * s0x + v0y * s0y) / n0
+        if sep > lb:
+            lb = sep
+        if mode == 1:
+            if lb > margin:
+                return _CLEAR, lb, v0x, v0y
+        elif lb >= cutoff and lb > 0.0:
+            return _APART, lb, v0x, v0y
     s1x = 0.0
     s1y = 0.0
     ns = 1
     vx_ = s0x
     vy_ = s0y
-    lb = 0.0
     for _ in range(_GJK_MAXIT):
         vv = vx_ * vx_ + vy_ * vy_
         if vv <= 1e-30:
             break  # touching: the origin is on the simplex
-        _supp_k(vx, vy, pq, bk, sc, sec, i, j, pose, -vx_, -vy_, w)
+        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -vx_, -vy_)
         vn = math.sqrt(vv)
-        sep = (vx_ * w[0] + vy_ * w[1]) / vn  # every point of K is at least this far along v/|v|
+        sep = (vx_ * wx + vy_ * wy) / vn  # every point of K is at least this far along v/|v|
         if sep > lb:
             lb = sep
         if mode == 1:
             if lb > margin:
-                return _CLEAR
+                return _CLEAR, lb, vx_, vy_
             if vn <= margin:
-                return _HIT
+                return _HIT, lb, vx_, vy_
         elif (lb >= cutoff and lb > 0.0) or vn - lb <= _GJK_TOL:
-            ws[0] = lb
-            ws[5] = vx_
-            ws[6] = vy_
-            return _APART
-        wx = w[0]
-        wy = w[1]
+            return _APART, lb, vx_, vy_
         if ns == 1:
             cx, cy, t = _closest_on_segment(s0x, s0y, wx, wy)
             if t <= 0.0:
@@ -242,16 +265,10 @@ def _gjk(vx, vy, pq, bk, sc, sec, i, j, pose, v0x, v0y, mode, margin, cutoff, ws
             d3 = (s0x - wx) * (-wy) - (s0y - wy) * (-wx)
             if (d1 >= 0 and d2 >= 0 and d3 >= 0) or (d1 <= 0 and d2 <= 0 and d3 <= 0):
                 if mode == 1:
-                    return _HIT
-                tri[0] = s0x
-                tri[1] = s0y
-                tri[2] = s1x
-                tri[3] = s1y
-                tri[4] = wx
-                tri[5] = wy
-                tri[6] = 1.0
-                ws[0] = _epa(vx, vy, pq, bk, sc, sec, i, j, pose, tri, w)
-                return _OVERLAP
+                    return _HIT, 0.0, vx_, vy_
+                dep = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                           True, s0x, s0y, s1x, s1y, wx, wy, eb)
+                return _OVERLAP, dep, vx_, vy_
             ax1, ay1, ta = _closest_on_segment(s0x, s0y, wx, wy)
             bx1, by1, tb = _closest_on_segment(s1x, s1y, wx, wy)
             na_ = ax1 * ax1 + ay1 * ay1
@@ -290,23 +307,36 @@ def _gjk(vx, vy, pq, bk, sc, sec, i, j, pose, v0x, v0y, mode, margin, cutoff, ws
                 break  # no progress: converged up to rounding
     # converged by stalling, touching, or out of iterations
     if mode == 1:
-        return _HIT if lb <= margin else _CLEAR
+        return (_HIT if lb <= margin else _CLEAR), lb, vx_, vy_
     if lb > 0.0:
-        ws[0] = lb
-        ws[5] = vx_
-        ws[6] = vy_
-        return _APART
-    ws[0] = _epa(vx, vy, pq, bk, sc, sec, i, j, pose, tri, w)
-    return _OVERLAP
+        return _APART, lb, vx_, vy_
+    dep = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+               False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, eb)
+    return _OVERLAP, dep, vx_, vy_
 
 
 @njit(cache=True)
 def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, ws, wi):
     """Signed clearance (mode 0) or collision decision (mode 1: 1.0 hit, 0.0 clear) of one pair.
 
-    Sector pairs are examined in order of a lower bound on their distance:
-    the better of the bounding-circle gap and the gap along the line of
-    centres from the sampled support functions ``sup`` (upper bounds).
+    The call form for one pair of any offset; batches hoist the offset's
+    length and direction with :func:`_pair_pre`.  ``ws``, ``wi``: scratch
+    from :func:`_scratch`.
+    """
+    return _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, math.sqrt(dx * dx + dy * dy), math.atan2(dy, dx),
+                     phi_a, phi_b, mode, margin, ws, wi)
+
+
+@njit(cache=True)
+def _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b, mode, margin, ws, wi):
+    """:func:`_pair` with the offset's length ``dist`` and direction ``th = atan2(dy, dx)`` given.
+
+    Sector pairs are examined in order of the gap along the line of centres
+    from the sampled support functions ``sup`` (upper bounds); a pair is
+    skipped when that gap, or its bounding-circle gap (computed only for the
+    pairs that reach it), already rules it out.  GJK on a later pair starts
+    along the best pair's separating direction, so a pair that lies beyond
+    the best distance along it costs one support evaluation.
     ``ws``: float scratch from :func:`_scratch`; its last three slots carry a
     warm start between calls (the best sector pair and its closest-point
     vector), which only chooses GJK's first search direction: any value is safe.
@@ -317,8 +347,6 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
     ns = len(sec) - 1
     # support-function samples along the line of centres u (A) and -u (B), in each tip frame
     nt = sup.shape[1]
-    dist = math.sqrt(dx * dx + dy * dy)
-    th = math.atan2(dy, dx)
     scale = nt / (2.0 * math.pi)
     ta = int(math.floor(((th - psi_a) % (2.0 * math.pi)) * scale + 0.5)) % nt
     tb = int(math.floor(((th + math.pi - psi_b) % (2.0 * math.pi)) * scale + 0.5)) % nt
@@ -331,37 +359,20 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
             hb = max(hb, sup[s, tb])
         if dist - ha - hb > margin:
             return 0.0
-    pose = ws[12:20]  # after _gjk's scratch ws[0:12]
-    pose[0] = 0.0
-    pose[1] = 0.0
-    pose[2] = math.cos(psi_a)
-    pose[3] = math.sin(psi_a)
-    pose[4] = dx
-    pose[5] = dy
-    pose[6] = math.cos(psi_b)
-    pose[7] = math.sin(psi_b)
-    ca = pose[2]
-    sa = pose[3]
-    cb = pose[6]
-    sb = pose[7]
+    ca = math.cos(psi_a)
+    sa = math.sin(psi_a)
+    cb = math.cos(psi_b)
+    sb = math.sin(psi_b)
     npair = ns * ns
-    lbs = ws[20 : 20 + npair]
-    wcx = ws[20 + npair : 20 + npair + 2 * ns]
-    wcy = ws[20 + npair + 2 * ns : 20 + npair + 4 * ns]
+    lbs = ws[:npair]
     idx = wi[:npair]
-    for s in range(ns):
-        wcx[s] = ca * bc[s, 0] - sa * bc[s, 1]
-        wcy[s] = sa * bc[s, 0] + ca * bc[s, 1]
-        wcx[ns + s] = dx + cb * bc[s, 0] - sb * bc[s, 1]
-        wcy[ns + s] = dy + sb * bc[s, 0] + cb * bc[s, 1]
+    nws = len(ws)
+    eb = ws[npair : npair + 5 * _EPA_CAP]
     for i in range(ns):
+        ha = dist - sup[i, ta]
         for j in range(ns):
             k = i * ns + j
-            ddx = wcx[ns + j] - wcx[i]
-            ddy = wcy[ns + j] - wcy[i]
-            lc = math.sqrt(ddx * ddx + ddy * ddy) - bc[i, 2] - bc[j, 2]
-            ls = dist - sup[i, ta] - sup[j, tb]
-            lbs[k] = lc if lc > ls else ls
+            lbs[k] = ha - sup[j, tb]
             idx[k] = k
     for a in range(1, npair):  # insertion sort by lower bound (few pairs)
         key = idx[a]
@@ -374,10 +385,10 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
     best = np.inf
     depth = 0.0
     overlap = False
-    nws = len(ws)
     hk = -1
     hx = 0.0
     hy = 0.0
+    wk = int(ws[nws - 3])
     for a in range(npair):
         k = idx[a]
         lb = lbs[k]
@@ -391,28 +402,55 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
             break
         i = k // ns
         j = k - i * ns
+        # bounding-circle gap, only for the pairs that get this far
+        ddx = (dx + cb * bc[j, 0] - sb * bc[j, 1]) - (ca * bc[i, 0] - sa * bc[i, 1])
+        ddy = (dy + sb * bc[j, 0] + cb * bc[j, 1]) - (sa * bc[i, 0] + ca * bc[i, 1])
+        lc = math.sqrt(ddx * ddx + ddy * ddy) - bc[i, 2] - bc[j, 2]
+        if mode == 1:
+            if lc > margin:
+                continue
+        elif overlap:
+            if lc >= 0.0:
+                continue
+        elif lc >= best:
+            continue
         cut = 0.0 if overlap else best
-        # GJK's first search direction: along the line of centres (A - B), where the closest
-        # points of far pairs lie; a warm start from the previous pair of a batch overrides it
-        v0x = -dx
-        v0y = -dy
-        if ws[nws - 3] == k:
+        # GJK's first search direction: a warm start from the previous pair of a batch, else the
+        # best pair's separating direction found so far, else the line of centres (A - B)
+        if wk == k:
             v0x = ws[nws - 2]
             v0y = ws[nws - 1]
-        st = _gjk(vx, vy, pq, bk, sc, sec, i, j, pose, v0x, v0y, mode, margin, cut, ws)
+        elif hk >= 0:
+            v0x = hx
+            v0y = hy
+        else:
+            v0x = -dx
+            v0y = -dy
+        oi = sec[i]
+        oj = sec[j]
+        n0c = sc[i, 0]
+        n0s = sc[i, 1]
+        ci = ca * n0c - sa * n0s
+        si = sa * n0c + ca * n0s
+        n0c = sc[j, 0]
+        n0s = sc[j, 1]
+        cj = cb * n0c - sb * n0s
+        sj = sb * n0c + cb * n0s
+        st, val, gx, gy = _gjk(vx, vy, pq, bk, i, oi, sec[i + 1], ci, si, j, oj, sec[j + 1], cj, sj,
+                               ca, sa, cb, sb, dx, dy, v0x, v0y, mode, margin, cut, eb)
         if mode == 1:
             if st == _HIT:
                 return 1.0
             continue
         if st == _OVERLAP:
             overlap = True
-            if ws[0] > depth:
-                depth = ws[0]
-        elif ws[0] < best:
-            best = ws[0]
+            if val > depth:
+                depth = val
+        elif val < best:
+            best = val
             hk = k
-            hx = ws[5]
-            hy = ws[6]
+            hx = gx
+            hy = gy
     if mode == 1:
         return 0.0
     if overlap:
@@ -426,37 +464,79 @@ def _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, phi_a, phi_b, mode, margin, 
 
 @njit(cache=True)
 def _scratch(sec):
+    """Float and int scratch for :func:`_pair` (sector-pair bounds, EPA buffers, the warm start)."""
     ns = len(sec) - 1
-    ws = np.zeros(20 + ns * ns + 4 * ns + 8 + 3)
+    ws = np.zeros(ns * ns + 5 * _EPA_CAP + 3)
     ws[len(ws) - 3] = -1.0  # no warm start yet
     return ws, np.empty(ns * ns, dtype=np.int64)
 
 
+#: pairs per independent run of a batch: each starts from fresh scratch (no warm start), so a
+#: batch's results do not depend on how many threads share its chunks
+_CHUNK = 512
+
+
 @njit(cache=True)
-def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
-    """Signed clearance for flat arrays of angles (same offset for all); NaN for non-finite angles."""
+def _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, out, lo, hi):
     ws, wi = _scratch(sec)
-    for k in range(len(pa)):
+    for k in range(lo, hi):
         a = pa[k]
         b = pb[k]
         if math.isfinite(a) and math.isfinite(b):
-            out[k] = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, a, b, 0, 0.0, ws, wi)
+            out[k] = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, a, b, 0, 0.0, ws, wi)
         else:
             out[k] = np.nan
 
 
 @njit(cache=True)
-def collides_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, margin, out):
-    """Collision decision (clearance <= margin) for flat arrays of angles."""
+def _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, lo, hi):
     ws, wi = _scratch(sec)
-    for k in range(len(pa)):
-        out[k] = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa[k], pb[k], 1, margin, ws, wi) > 0.5
+    for k in range(lo, hi):
+        out[k] = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa[k], pb[k], 1, margin, ws, wi) > 0.5
+
+
+@njit(cache=True, parallel=True)
+def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
+    """Signed clearance for flat arrays of angles (same offset for all); NaN for non-finite angles.
+
+    Chunks of ``_CHUNK`` pairs run in parallel, each from fresh scratch, so
+    the results are bit-identical whatever the number of threads.
+    """
+    n = len(pa)
+    dist = math.sqrt(dx * dx + dy * dy)
+    th = math.atan2(dy, dx)
+    nch = (n + _CHUNK - 1) // _CHUNK
+    if nch <= 1:
+        _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, out, 0, n)
+        return
+    for c in prange(nch):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, out, lo, hi)
+
+
+@njit(cache=True, parallel=True)
+def collides_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, margin, out):
+    """Collision decision (clearance <= margin) for flat arrays of angles, chunks in parallel."""
+    n = len(pa)
+    dist = math.sqrt(dx * dx + dy * dy)
+    th = math.atan2(dy, dx)
+    nch = (n + _CHUNK - 1) // _CHUNK
+    if nch <= 1:
+        _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, 0, n)
+        return
+    for c in prange(nch):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, lo, hi)
 
 
 @njit(cache=True, parallel=True)
 def clearance_grid(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, ga, gb, out):
     """Signed clearance on the grid ga x gb (out[i, j] at ga[i], gb[j]), rows in parallel."""
+    dist = math.sqrt(dx * dx + dy * dy)
+    th = math.atan2(dy, dx)
     for i in prange(len(ga)):
         ws, wi = _scratch(sec)
         for j in range(len(gb)):
-            out[i, j] = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, ga[i], gb[j], 0, 0.0, ws, wi)
+            out[i, j] = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, ga[i], gb[j], 0, 0.0, ws, wi)
