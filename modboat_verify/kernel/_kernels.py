@@ -6,11 +6,19 @@ are the wrappers in :mod:`modboat_verify.kernel.clearance`; users never call the
 Geometry: boat A's centre is at the origin, boat B's at ``(dx, dy)``; a boat
 with motor angle ``phi`` has its tail tip along ``psi = phi - pi/2``.  Each
 outline is a union of convex sector polygons (see :mod:`modboat_verify.kernel.outline`).
-For every pair of sectors whose bounding circles are close enough, GJK on the
-Minkowski difference gives their distance (with a lower and an upper bound
-that agree to ``_GJK_TOL``); overlapping pairs go to EPA for the penetration
-depth.  The clearance is the least sector-pair distance when every pair is
-apart, and minus the largest sector-pair penetration depth otherwise.
+For every pair of sectors that its support-sample and bounding-circle bounds
+do not rule out, GJK on the Minkowski difference gives their distance (with a
+lower and an upper bound that agree to ``_GJK_TOL``); overlapping pairs go to
+EPA for the penetration depth.  The clearance is the least sector-pair
+distance when every pair is apart, and minus the largest sector-pair
+penetration depth otherwise.  See docs/kernel.md ("How it computes it") for
+the order of the pairs, the pruning, GJK's secant steps and the parallel
+batches.
+
+The inner loop works in scalars: the poses and supports are passed and
+returned as floats, never through array views, so nothing is reloaded after a
+store.  Batches run fixed chunks of ``_CHUNK`` pairs in parallel, each from
+fresh scratch, so their results do not depend on the number of threads.
 
 No fastmath: a verifier needs IEEE semantics, NaN must stay NaN.
 """
@@ -27,6 +35,7 @@ __all__: list[str] = []
 _TWO_PI = 2.0 * math.pi
 _GJK_TOL = 1e-12  # m, gap between GJK's upper and lower bound at convergence
 _GJK_MAXIT = 96
+_SECANT_MIN_SIN = 4e-3  # GJK takes secant steps while its segment's two queries are farther apart than this (rad)
 _EPA_TOL = 1e-11  # m
 _EPA_MAXIT = 80
 _EPA_CAP = 96
@@ -226,16 +235,38 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
             return _APART, lb, v0x, v0y
     s1x = 0.0
     s1y = 0.0
+    # unit query direction that found each simplex point (s_k minimises q_k . k over K)
+    q0x = v0x / n0 if n0 > 0.0 else 0.0
+    q0y = v0y / n0 if n0 > 0.0 else 0.0
+    q1x = 0.0
+    q1y = 0.0
     ns = 1
     vx_ = s0x
     vy_ = s0y
+    secant_ok = True
     for _ in range(_GJK_MAXIT):
         vv = vx_ * vx_ + vy_ * vy_
         if vv <= 1e-30:
             break  # touching: the origin is on the simplex
-        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -vx_, -vy_)
         vn = math.sqrt(vv)
-        sep = (vx_ * wx + vy_ * wy) / vn  # every point of K is at least this far along v/|v|
+        # the query: GJK's -v, or a secant step on f(q) = q x s(q) between the segment's two queries
+        qx = vx_ / vn
+        qy = vy_ / vn
+        secant = False
+        if ns == 2 and secant_ok and abs(q0x * q1y - q0y * q1x) > _SECANT_MIN_SIN:
+            f0 = q0x * s0y - q0y * s0x
+            f1 = q1x * s1y - q1y * s1x
+            if (f0 > 0.0 and f1 < 0.0) or (f0 < 0.0 and f1 > 0.0):
+                t = f0 / (f0 - f1)
+                mx = q0x + t * (q1x - q0x)
+                my = q0y + t * (q1y - q0y)
+                mn = math.sqrt(mx * mx + my * my)
+                if mn > 0.5:
+                    qx = mx / mn
+                    qy = my / mn
+                    secant = True
+        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -qx, -qy)
+        sep = qx * wx + qy * wy  # every point of K is at least this far along q
         if sep > lb:
             lb = sep
         if mode == 1:
@@ -252,9 +283,13 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
             if t >= 1.0:
                 s0x = wx
                 s0y = wy
+                q0x = qx
+                q0y = qy
             else:
                 s1x = wx
                 s1y = wy
+                q1x = qx
+                q1y = qy
                 ns = 2
             vx_ = cx
             vy_ = cy
@@ -273,38 +308,53 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
             bx1, by1, tb = _closest_on_segment(s1x, s1y, wx, wy)
             na_ = ax1 * ax1 + ay1 * ay1
             nb_ = bx1 * bx1 + by1 * by1
+            newv = na_ if na_ <= nb_ else nb_
+            if newv >= vv:
+                if secant:
+                    secant_ok = False  # the secant point did not help: GJK's own step next
+                    continue
+                break  # no progress: converged up to rounding
+            secant_ok = True
             if na_ <= nb_:
-                newv = na_
                 vx_ = ax1
                 vy_ = ay1
                 if ta >= 1.0:
                     s0x = wx
                     s0y = wy
+                    q0x = qx
+                    q0y = qy
                     ns = 1
                 elif ta <= 0.0:
                     ns = 1
                 else:
                     s1x = wx
                     s1y = wy
+                    q1x = qx
+                    q1y = qy
             else:
-                newv = nb_
                 vx_ = bx1
                 vy_ = by1
                 if tb >= 1.0:
                     s0x = wx
                     s0y = wy
+                    q0x = qx
+                    q0y = qy
                     ns = 1
                 elif tb <= 0.0:
                     s0x = s1x
                     s0y = s1y
+                    q0x = q1x
+                    q0y = q1y
                     ns = 1
                 else:
                     s0x = s1x
                     s0y = s1y
+                    q0x = q1x
+                    q0y = q1y
                     s1x = wx
                     s1y = wy
-            if newv >= vv:
-                break  # no progress: converged up to rounding
+                    q1x = qx
+                    q1y = qy
     # converged by stalling, touching, or out of iterations
     if mode == 1:
         return (_HIT if lb <= margin else _CLEAR), lb, vx_, vy_
