@@ -249,11 +249,12 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
         if vv <= 1e-30:
             break  # touching: the origin is on the simplex
         vn = math.sqrt(vv)
-        # the query: GJK's -v, or a secant step on f(q) = q x s(q) between the segment's two queries
+        # the query: GJK's -v, or a secant step on f(q) = q x s(q) between the segment's two queries;
+        # only once the pair is proven apart (lb > 0), so an overlapping pair follows GJK's own path to EPA
         qx = vx_ / vn
         qy = vy_ / vn
         secant = False
-        if ns == 2 and secant_ok and abs(q0x * q1y - q0y * q1x) > _SECANT_MIN_SIN:
+        if ns == 2 and secant_ok and lb > 0.0 and abs(q0x * q1y - q0y * q1x) > _SECANT_MIN_SIN:
             f0 = q0x * s0y - q0y * s0x
             f1 = q1x * s1y - q1y * s1x
             if (f0 > 0.0 and f1 < 0.0) or (f0 < 0.0 and f1 > 0.0):
