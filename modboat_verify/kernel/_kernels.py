@@ -541,8 +541,26 @@ def _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb,
 
 @njit(cache=True)
 def _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, lo, hi):
+    """``_pair_pre`` in mode 1 over pairs lo..hi, with its fast exit (the whole outlines separated along
+    the line of centres by more than the margin) read from the per-sample maximum over sectors, built once."""
     ws, wi = _scratch(sec)
+    ns = len(sec) - 1
+    nt = sup.shape[1]
+    hmax = np.empty(nt)
+    for t in range(nt):
+        h = sup[0, t]
+        for s in range(1, ns):
+            h = max(h, sup[s, t])
+        hmax[t] = h
+    scale = nt / (2.0 * math.pi)
     for k in range(lo, hi):
+        psi_a = pa[k] - 0.5 * math.pi
+        psi_b = pb[k] - 0.5 * math.pi
+        ta = int(math.floor(((th - psi_a) % (2.0 * math.pi)) * scale + 0.5)) % nt
+        tb = int(math.floor(((th + math.pi - psi_b) % (2.0 * math.pi)) * scale + 0.5)) % nt
+        if dist - hmax[ta] - hmax[tb] > margin:
+            out[k] = False
+            continue
         out[k] = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa[k], pb[k], 1, margin, ws, wi) > 0.5
 
 
