@@ -336,7 +336,7 @@ def test_observe_mode_releases_input_but_reports():
 # ---------------------------------------------------------------------------------------------- repair
 def test_repair_scales_offending_amplitudes_and_result_is_safe():
     lat = Lattice.from_ascii("##\n##")
-    g = Guard(lat, mode="repair")
+    g = Guard(lat, mode="repair", transition="independent")  # the motors this case was written for
     c = cmd([0.6, 1.0, 2.5, 1.0])  # boat 3 behind boat 1, about 4x its amplitude
     d = g.check(c)
     assert d.verdict == "repaired", d.reasons

@@ -17,7 +17,7 @@ from modboat_verify.independent.check_audit import check_audit, pairs_from_ascii
 def session(tmp_path_factory):
     path = tmp_path_factory.mktemp("audit") / "session.jsonl"
     lat = Lattice.from_file("L")
-    g = Guard(lat, audit_log=str(path), proofs=True)
+    g = Guard(lat, audit_log=str(path), proofs=True, transition="independent")
     rng = np.random.default_rng(3)
     verdicts = []
     for _ in range(8):
@@ -92,7 +92,7 @@ def test_a_changed_command_no_longer_matches_its_leaves(session, tmp_path):
 
 def test_a_log_without_proofs_is_an_input_error(tmp_path):
     path = tmp_path / "plain.jsonl"
-    g = Guard(Lattice.from_file("L"), audit_log=str(path))
+    g = Guard(Lattice.from_file("L"), audit_log=str(path), transition="independent")
     g.check({"period_s": 1.5, "boats": [{"id": i, "phi0": 0.0, "amplitude": 0.0} for i in range(1, 6)]})
     g.close()
     assert main(["audit", str(path), "--check"]) == 2

@@ -243,6 +243,10 @@ def capped_only(tmp_path):
     for o in cj["obligations"]:
         if o["id"] not in ("B",):
             o["holds"] = False
+    # the statements that follow from the claims follow them (the checker re-derives each)
+    cj["verdict"] = "unsafe"
+    if cj.get("x_by_model", {}).get(cj.get("transition")):
+        cj["x_by_model"][cj["transition"]]["holds"] = False
     dst = tmp_path / "c.json"
     dst.write_text(json.dumps(cj))
     meta, arr = load_proof(COMMITTED.with_name("modboat.proof.npz"))

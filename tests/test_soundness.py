@@ -142,12 +142,14 @@ def test_the_checker_reads_a_design_file_as_the_package_does(name, tmp_path):
 
 def test_the_checkers_paper_values_are_the_packages():
     """Catches: an edit of the paper's values in one copy only."""
-    assert sections_hash({**PAPER_SECTIONS, "motors": {"model": "independent"}}) == TailDesign.modboat().content_hash()
+    motors = TailDesign.modboat().to_sections()["motors"]  # the paper's design file declares its motors
+    assert sections_hash({**PAPER_SECTIONS, "motors": motors}) == TailDesign.modboat().content_hash()
 
 
 def test_motor_model_source_is_derived_from_the_design():
     s = normalise_sections(TailDesign.modboat().to_sections(), fill=False)
-    assert motor_model_source(s, "independent") == "declared"
+    assert motor_model_source(s, "phase-locked") == "declared"
+    assert motor_model_source(s, "independent") == "given"
     assert motor_model_source(s, "synchronized") == "given"
     s.pop("motors")
     assert motor_model_source(s, "independent") == "assumed"
@@ -197,6 +199,7 @@ def test_the_committed_certificates_statements_hold(committed):
 
 def test_a_verdict_set_to_safe_fails(committed):
     cert = copy.deepcopy(committed)
+    next(o for o in cert["obligations"] if o["id"] == "H")["holds"] = False  # H fails, yet the verdict says safe
     cert["verdict"] = "safe"
     problems, _ = _statements(cert)
     assert any("does not follow from the obligations" in p for p in problems), problems
@@ -288,7 +291,7 @@ def test_check_proof_refuses_each_tamper_of_the_committed_certificate(tmp_path):
 def audit_session(tmp_path_factory):
     path = tmp_path_factory.mktemp("audit") / "session.jsonl"
     lat = Lattice.from_file("L")
-    g = Guard(lat, audit_log=str(path), proofs=True)
+    g = Guard(lat, audit_log=str(path), proofs=True, transition="independent")
     rng = np.random.default_rng(3)
     for _ in range(6):
         cmd = {"period_s": 1.5, "boats": [{"id": i, "phi0": float(rng.choice([0.0, math.pi])),

@@ -34,6 +34,8 @@ PI = math.pi
 DESIGN = TailDesign.modboat()
 REF_N = 720
 REF_ERR = reference_error_bound(DESIGN, n=REF_N)
+#: the motors the fault campaign ran under (any relative timing): state C's one-step stop collides there
+MOTORS = "independent"
 L = Lattice.from_file("L")
 C_AMPS = [0.157, 2.283, 2.425, 2.424, 0.278]
 
@@ -90,7 +92,7 @@ def test_state_c_one_step_stop_collides_by_the_oracle():
 
 
 def test_state_c_passes_with_a_plan_the_oracle_confirms():
-    g = Guard(L)
+    g = Guard(L, transition=MOTORS)
     d = g.check(C)
     assert d.verdict == "pass"
     assert_plan_is_safe(L, C, g.stop_plan)
@@ -104,7 +106,7 @@ def test_a_planner_that_returns_the_one_step_stop_is_caught(monkeypatch):
     import modboat_verify.runtime.guard as guard_module
 
     monkeypatch.setattr(guard_module, "plan_stop", stop_plan_module.plan_stop)
-    g = Guard(L)
+    g = Guard(L, transition=MOTORS)
     assert g.check(C).verdict == "pass"
     with pytest.raises(AssertionError):
         assert_plan_is_safe(L, C, g.stop_plan)
@@ -112,7 +114,7 @@ def test_a_planner_that_returns_the_one_step_stop_is_caught(monkeypatch):
 
 def test_state_c_every_guard_stop_path_executes_the_plan():
     for trigger in ("rejection", "safe_stop", "internal error"):
-        g = Guard(L)
+        g = Guard(L, transition=MOTORS)
         assert g.check(C).verdict == "pass"
         plan = g.stop_plan
         sent = []
@@ -133,14 +135,14 @@ def test_state_c_every_guard_stop_path_executes_the_plan():
 
 
 def test_no_plan_within_k_rejects_with_the_reason():
-    g = Guard(L, stop_steps=1)  # one command: C's one-step stop collides, so C has no plan
+    g = Guard(L, transition=MOTORS, stop_steps=1)  # one command: C's one-step stop collides, so C has no plan
     d = g.check(C)
     assert d.verdict == "rejected" and d.reasons[0].startswith("no stop plan")
     assert g.at_rest
 
 
 def test_no_plan_in_repair_mode_is_repaired_to_a_command_with_a_plan():
-    g = Guard(L, stop_steps=1, mode="repair")
+    g = Guard(L, transition=MOTORS, stop_steps=1, mode="repair")
     d = g.check(C)
     assert d.verdict == "repaired" and d.reasons[0].startswith("no stop plan")
     assert_plan_is_safe(L, d.command, g.stop_plan)
@@ -169,13 +171,13 @@ def test_whatever_is_released_has_a_plan_the_oracle_confirms(amps, phis):
         assert_plan_is_safe(L, d.command, g.stop_plan)
 
 
-_GUARD_L = Guard(L, mode="repair")
+_GUARD_L = Guard(L, transition=MOTORS, mode="repair")
 
 
 # ------------------------------------------------------------------------------------------------ audit
 def test_audit_check_re_proves_the_plans_and_catches_a_tampered_one(tmp_path):
     log = tmp_path / "c.jsonl"
-    g = Guard(L, audit_log=log, proofs=True)
+    g = Guard(L, transition=MOTORS, audit_log=log, proofs=True)
     assert g.check(C).verdict == "pass"
     g.check({"period_s": 1.5})
     while not g.at_rest:
@@ -218,7 +220,7 @@ def test_audit_summary_keeps_every_reason_whole(tmp_path):
     from modboat_verify.runtime.audit import format_summary, summarize
 
     log = tmp_path / "s.jsonl"
-    g = Guard(L, audit_log=log)
+    g = Guard(L, transition=MOTORS, audit_log=log)
     g.check(C)
     g.check({"period_s": 1.5, "boats": "x" * 400})
     g.close()
@@ -267,7 +269,7 @@ def c_cycle(boats):
 
 @pytest.mark.parametrize("path", ["watchdog", "rejection", "shutdown"])
 def test_state_c_over_loopback_every_stop_path_sends_the_plan(l_boats, tmp_path, path):
-    g = Guard(L, audit_log=tmp_path / "p.jsonl")
+    g = Guard(L, transition=MOTORS, audit_log=tmp_path / "p.jsonl")
     px = GuardProxy(g, {i: b.address for i, b in l_boats.items()}, watchdog_periods=0.2)
     plan_holder = {}
     t = px.run_in_thread()
@@ -309,7 +311,7 @@ def _serve(tmp_path, boats, *extra, log):
 
     bt = tmp_path / "boats.toml"
     bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{b.address[1]}"\n' for i, b in boats.items()))
-    p = subprocess.Popen([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", "L", "--boats",
+    p = subprocess.Popen([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", "L", "--transition", MOTORS, "--boats",
                           str(bt), "--listen", "127.0.0.1:0", "--audit-log", str(log), *extra],
                          stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
     port, lines = None, []
@@ -327,7 +329,7 @@ def _serve(tmp_path, boats, *extra, log):
 def test_state_c_sigterm_and_restart_send_the_plan(l_boats, tmp_path):
     import signal
 
-    g = Guard(L)
+    g = Guard(L, transition=MOTORS)
     plan = [cmd(t[2].tolist(), t[1].tolist()) for t in g._plan_from(g._parse(C))]
     for how in ("SIGTERM", "SIGKILL then restart"):
         log = tmp_path / f"{how.split()[0]}.jsonl"
@@ -367,7 +369,7 @@ def test_state_c_sigterm_and_restart_send_the_plan(l_boats, tmp_path):
 def test_a_stop_proven_by_containment_is_safe_by_the_oracle(big, frac):
     # Under independent motors a one-step stop dominated by a proven one is taken without a kernel call;
     # would catch a containment argument that does not hold (e.g. a region that is not the rectangle).
-    g = Guard(L, cell_rad=None) if not hasattr(test_a_stop_proven_by_containment_is_safe_by_the_oracle, "g") \
+    g = Guard(L, transition=MOTORS, cell_rad=None) if not hasattr(test_a_stop_proven_by_containment_is_safe_by_the_oracle, "g") \
         else test_a_stop_proven_by_containment_is_safe_by_the_oracle.g
     test_a_stop_proven_by_containment_is_safe_by_the_oracle.g = g
     phi0 = np.full(5, PI)
