@@ -83,6 +83,22 @@ def _floats_differ(a: float, b: float) -> bool:
     return not math.isclose(a, b, rel_tol=REL_TOL, abs_tol=ABS_TOL)
 
 
+#: where a certificate names the point of a least clearance; two runs may pick either of two tied points
+WITNESS_KEYS = ("witness_rad", "witness")
+
+
+def _same_least(a: dict, b: dict, key: str) -> bool:
+    """Whether the least clearance the witness attains is the same in both (then any witness of it will do)."""
+    if key == "witness_rad":
+        x, y = a.get("least_found_m"), b.get("least_found_m")
+    else:
+        wa, wb = a.get(key), b.get(key)
+        x = wa.get("clearance_m") if isinstance(wa, dict) else None
+        y = wb.get("clearance_m") if isinstance(wb, dict) else None
+    return (isinstance(x, float) and isinstance(y, float) and not _floats_differ(x, y)
+            and isinstance(a.get(key), (list, dict)) and isinstance(b.get(key), (list, dict)))
+
+
 def differences(a, b, path: str = "", obligation: str | None = None) -> Iterator[str]:
     """Where two JSON values differ, one message a difference: ``obligation ID: PATH: what``."""
     where = f"obligation {obligation}: {path}" if obligation else (path or "/")
@@ -96,6 +112,8 @@ def differences(a, b, path: str = "", obligation: str | None = None) -> Iterator
                 if not d <= POLYGON_TOL_RAD:
                     yield (f"{'obligation ' + obligation + ': ' if obligation else ''}{sub}: polygons differ by "
                            f"{d:.3g} rad (Hausdorff; tolerance {POLYGON_TOL_RAD:g}): {a[k]!r} vs {b[k]!r}")
+            elif k in WITNESS_KEYS and _same_least(a, b, k):
+                continue  # a tie: another point attaining the same least clearance (a mirror image, say)
             elif k == "obligations" and path == "" and isinstance(a[k], list) and isinstance(b[k], list):
                 yield from _obligations(a[k], b[k])
             else:

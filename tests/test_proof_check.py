@@ -324,6 +324,9 @@ def test_dropping_r_leaves_is_found(small, tmp_path):
     b = next(o for o in cj["obligations"] if o["id"] == "B")
     b["details"] = {}
     cj["gamma_max"] = {}  # B states no bracket now: no figure of it either
+    cj["verdict"] = "unsafe"  # the verdict follows the claims
+    if cj.get("x_by_model", {}).get(cj.get("transition")):
+        cj["x_by_model"][cj["transition"]]["holds"] = False
     dst = tmp_path / "r.json"
     dst.write_text(json.dumps(cj))
     shutil.copy(small.with_name("small.proof.npz"), tmp_path / "r.proof.npz")

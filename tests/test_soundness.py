@@ -263,7 +263,7 @@ def test_check_proof_refuses_each_tamper_of_the_committed_certificate(tmp_path):
     from modboat_verify.independent.check_proof import check_proof
 
     def verdict(c):
-        c["verdict"] = "safe"
+        c["verdict"] = "unsafe" if c["verdict"] == "safe" else "safe"  # the other verdict, whichever it is
 
     def design(c):
         c["design"]["tail"]["r_p"] *= 1.1  # (x 1.3 is no valid tent: an input error that names the hash too)

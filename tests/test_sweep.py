@@ -374,10 +374,11 @@ def test_motor_model_hint_and_values_the_budget_does_not_decide():
     from modboat_verify.design_tools.hints import design_hints
     from modboat_verify.proof.obligations import obligation_x
 
-    x = obligation_x(PAPER, tol=1e-3)
+    x = obligation_x(PAPER, transition="independent", tol=1e-3)
     hints = design_hints(PAPER, {"X": x}, transition="independent", parameters=["r_p"])
     (motor,) = [h for h in hints if h["parameter"] == "motors"]
-    assert motor["holds_with"] == [m for m in ("synchronized", "equal-speed") if x.details["models"][m]["holds"]]
+    assert motor["holds_with"] == [m for m in ("synchronized", "equal-speed", "phase-locked")
+                                   if x.details["models"][m]["holds"]]
     assert motor["holds_with"] and "[motors] model" in motor["message"]
     (rp,) = [h for h in hints if h["parameter"] == "r_p"]
     assert "holds_at" not in rp and "not decided" in rp["message"]
