@@ -466,3 +466,45 @@ def test_thrust_fit_recovers_a_known_map_from_simulated_swims():
     f = fit_thrust(logs, lat, design=d)
     assert f.slope_interval[0] <= 0.03 * 0.6 <= f.slope_interval[1]
     assert f.deadzone_interval[0] <= 0.9 <= f.deadzone_interval[1]
+
+
+@settings(max_examples=30, deadline=None)
+@given(st.integers(0, 2**32 - 1), st.integers(10, 400), st.floats(0.0, 0.95), st.sampled_from(["surge", "yaw", "auto"]))
+def test_any_log_gives_a_sound_fit_or_a_data_error(seed, rows, rho, motion):
+    # Attack: random walks, rest, parts of pushes, correlated noise. Either an estimate with a finite positive
+    # interval around it, or DataError; never another exception, never a degenerate interval.
+    rng = np.random.default_rng(seed)
+    kind = seed % 3
+    if kind == 0:  # a random walk: no coast in it
+        t = np.arange(rows) / 120.0
+        log = _Log(t, np.cumsum(rng.normal(0, 1e-3, rows)), np.cumsum(rng.normal(0, 1e-3, rows)),
+                   np.cumsum(rng.normal(0, 1e-2, rows)))
+    else:  # a simulated impulse cut anywhere
+        full = simulate_impulse(Lattice.from_file("parallel-2"), motion="surge" if kind == 1 else "yaw",
+                                seed=seed % 1000, seconds=3.0, noise_rho=rho)
+        a = int(rng.integers(0, max(1, len(full) - rows)))
+        sl = slice(a, a + rows)
+        if full.t[sl].size < 10:
+            return
+        log = _Log(full.t[sl], full.x[sl], full.y[sl], full.yaw[sl])
+    try:
+        f = fit_drag(log, Lattice.from_file("parallel-2"), motion=motion)
+    except DataError as exc:
+        assert "np." not in str(exc)
+        return
+    lo, hi = f.interval
+    assert 0 < lo < f.value < hi and math.isfinite(hi) and f.std > 0
+
+
+@given(st.one_of(st.floats(allow_nan=True), st.integers(-2**70, 2**70)),
+       st.sampled_from([np.float64, np.float32, np.float16, np.int64, np.int8, np.uint16]))
+def test_show_value_shows_numpy_numbers_plainly(v, kind):
+    from modboat_verify.errors import show_value
+
+    try:
+        with np.errstate(over="ignore", invalid="ignore"):
+            x = kind(v)
+    except (OverflowError, ValueError):
+        return
+    text = show_value(x)
+    assert "np." not in text and "float64" not in text and len(text) <= 80
