@@ -255,3 +255,16 @@ def progress_bar(total=None, *, desc: str = "", unit: str = "it", quiet: bool = 
         fmt = "{desc}: {percentage:3.0f}%|{bar}| {n:.1f}/{total:.1f} s [{elapsed}<{remaining}{postfix}]"
     return tqdm(total=total, desc=desc, unit=unit, file=stream or sys.stderr, dynamic_ncols=True, disable=None,
                 leave=True, mininterval=0.2, smoothing=0.1, bar_format=fmt)
+
+
+def _jsonable(v):
+    """JSON-ready: non-finite floats as null, numpy values as Python ones."""
+    if isinstance(v, float):
+        return v if math.isfinite(v) else None
+    if isinstance(v, dict):
+        return {str(k): _jsonable(x) for k, x in v.items()}
+    if isinstance(v, (list, tuple)):
+        return [_jsonable(x) for x in v]
+    if hasattr(v, "item") and callable(v.item):
+        return _jsonable(v.item())
+    return v

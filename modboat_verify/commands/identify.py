@@ -18,6 +18,8 @@ import json
 import math
 import sys
 
+from ._options import _jsonable
+
 __all__ = ["register", "run_drag", "run_alpha", "run_thrust", "run_impulse", "run_calibrate", "alpha_table_lines",
            "design_with_thrust"]
 
@@ -145,19 +147,6 @@ def register(subparsers) -> None:
     c.set_defaults(func=run_calibrate)
 
     p.set_defaults(func=lambda args: (p.print_help(), 2)[1])
-
-
-def _jsonable(v):
-    """JSON-ready: non-finite floats as null, numpy values as Python ones."""
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if hasattr(v, "item") and callable(v.item):
-        return _jsonable(v.item())
-    return v
 
 
 def run_drag(args) -> int:

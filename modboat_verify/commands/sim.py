@@ -7,7 +7,7 @@ import math
 import sys
 from pathlib import Path
 
-from ._options import add_figure_options, add_margin_mm, add_quiet, progress_bar
+from ._options import _jsonable, add_figure_options, add_margin_mm, add_quiet, progress_bar
 
 __all__ = ["register", "run_sim", "run_experiments_cmd", "parse_step", "write_plots"]
 
@@ -113,18 +113,6 @@ def _design(path):
     from ..model.design import TailDesign
 
     return TailDesign.from_toml(path) if path else TailDesign.modboat()
-
-
-def _jsonable(v):
-    if isinstance(v, float):
-        return v if math.isfinite(v) else None
-    if isinstance(v, dict):
-        return {str(k): _jsonable(x) for k, x in v.items()}
-    if isinstance(v, (list, tuple)):
-        return [_jsonable(x) for x in v]
-    if hasattr(v, "item") and callable(v.item):
-        return _jsonable(v.item())
-    return v
 
 
 def write_plots(result, out_dir: Path, *, title: str = "", fmt: str = "png", dpi: int = 120) -> list[Path]:

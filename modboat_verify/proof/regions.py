@@ -9,38 +9,13 @@ import math
 
 import numpy as np
 
-from ..kernel.bands import clip_to_box, minkowski_box, skew_widths
+from ..kernel.bands import _hull, clip_to_box, minkowski_box, skew_widths
 from ..kernel.checker import TRANSITIONS, UNDECIDED, RegionResult, clearance_field, region_min
 from ..kernel.clearance import _check_design
 from ..model.design import TailDesign
 from .results import _PI, _check_amax, _check_ratio, _num
 
 __all__ = ['wake_ratios', 'horizontal_regions', 'column_regions', 'wedge_region', 'boundary_sets', 'transition_regions']
-
-
-def _hull(points) -> np.ndarray:
-    """Convex hull (counter-clockwise, no repeated points) of a few 2-D points; degenerate hulls allowed."""
-    pts = sorted({(float(x), float(y)) for x, y in np.asarray(points, dtype=float).reshape(-1, 2)})
-    if len(pts) <= 2:
-        return np.array(pts, dtype=float)
-
-    def cross(o, a, b):
-        return (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
-
-    lower: list = []
-    for p in pts:
-        while len(lower) >= 2 and cross(lower[-2], lower[-1], p) <= 0:
-            lower.pop()
-        lower.append(p)
-    upper: list = []
-    for p in reversed(pts):
-        while len(upper) >= 2 and cross(upper[-2], upper[-1], p) <= 0:
-            upper.pop()
-        upper.append(p)
-    hull = lower[:-1] + upper[:-1]
-    if len(hull) < 2:  # all points equal after dedup cannot happen here; keep the segment case
-        hull = [pts[0], pts[-1]]
-    return np.array(hull, dtype=float)
 
 
 #: decimals of region vertices (rad) that are computed (the equal-speed polytope vertices and corners), and of
