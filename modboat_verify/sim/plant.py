@@ -12,12 +12,16 @@ from ..model.allocation import drag_at_width, drag_coefficients
 from ..model.design import TailDesign
 from ..model.lattice import Lattice
 
-__all__ = ['WAKE_MODELS', 'PLANT_MOTORS', 'Plant', 'MotionCapture', 'Tank']
+__all__ = ['WAKE_MODELS', 'PLANT_MOTORS', 'TIMING_DISTRIBUTIONS', 'Plant', 'MotionCapture', 'Tank', 'draw_timing']
 
 #: How the wake is ordered: by the raft's forward axis, by the direction of travel, or not at all.
 WAKE_MODELS = ("forward", "travel", "none")
 #: what simulated motors do between cycles (see :class:`Plant`)
-PLANT_MOTORS = ("synchronized", "equal-speed", "random-timing")
+PLANT_MOTORS = ("synchronized", "equal-speed", "phase-locked", "random-timing")
+#: how the phase-locked plant draws each boat's start delay and clock offset within their bounds
+TIMING_DISTRIBUTIONS = ("uniform", "extremes")
+#: when the phase-locked plant draws each boat's clock offset: at every cycle change, or once per run
+CLOCK_OFFSET_DRAWS = ("cycle", "run")
 
 
 def _num(name: str, v, *, lo: float | None = None, hi: float | None = None, lo_open: bool = False) -> float:
@@ -62,13 +66,31 @@ class Plant:
         along each boat's direction of travel), ``"none"``.
     motor_speed : float, rad/s
         Slew speed of a motor between cycles.
-    motors : {"synchronized", "equal-speed", "random-timing"} or None
+    motors : {"synchronized", "equal-speed", "phase-locked", "random-timing"} or None
         What the simulated motors do between cycles: all slew over one
         common interval (the largest jump at ``motor_speed``); each slews at
-        ``motor_speed``, all starting together; or each starts after its own
-        random delay and slews at its own random speed in
+        ``motor_speed``, all starting together; ``phase-locked``: the
+        design's motor model with drawn timing errors (below); or each starts
+        after its own random delay and slews at its own random speed in
         ``[0.5, 1] motor_speed`` (seeded).  None (default): what the guard's
         motor model says (``independent`` is simulated as ``random-timing``).
+    start_skew_s, clock_offset_s : float or None, s
+        ``phase-locked`` only: the bounds within which each boat's start delay
+        at a cycle change and its waveform clock offset are drawn (two boats
+        then differ by at most the bound).  None (default): the design's
+        declared ``[motors]`` values (0 where it declares none).
+    slew_rate_rad_per_s : float or None, rad/s
+        ``phase-locked`` only: every motor's slew rate; None (default): the
+        design's declared rate, else ``motor_speed``.
+    timing_distribution : {"uniform", "extremes"}
+        ``phase-locked`` only: how each delay and offset is drawn in
+        ``[0, bound]``: uniformly (default), or at 0 or the bound with
+        probability 1/2 each (the largest pairwise differences, as often as
+        possible: the sweep's choice).
+    clock_offset_draw : {"cycle", "run"}
+        ``phase-locked`` only: draw each boat's clock offset anew for every
+        cycle (default: each cycle's command restarts the waveform with its own
+        latency) or once per run (a clock that runs steadily off).
     added_mass, added_inertia : float
         Hydrodynamic added mass and yaw inertia as fractions of ``m`` and
         ``I`` (the water the raft drags along; the controller's model has
@@ -100,6 +122,11 @@ class Plant:
     wake: str = "forward"
     motor_speed: float = 10.0
     motors: str | None = None
+    start_skew_s: float | None = None
+    clock_offset_s: float | None = None
+    slew_rate_rad_per_s: float | None = None
+    timing_distribution: str = "uniform"
+    clock_offset_draw: str = "cycle"
     added_mass: float = 0.0
     added_inertia: float = 0.0
     yaw_drag_scale: float = 1.0
@@ -130,6 +157,23 @@ class Plant:
             raise ValueError(f"motors={show_value(self.motors)} is unknown; choose one of {', '.join(PLANT_MOTORS)} or None")
         if self.wake not in WAKE_MODELS:
             raise ValueError(f"wake={show_value(self.wake)} is unknown; choose one of {', '.join(WAKE_MODELS)}")
+        for f in ("start_skew_s", "clock_offset_s"):
+            v = getattr(self, f)
+            if v is not None:
+                object.__setattr__(self, f, _num(f, v, lo=0.0, hi=1.0))
+        if self.slew_rate_rad_per_s is not None:
+            object.__setattr__(self, "slew_rate_rad_per_s",
+                               _num("slew_rate_rad_per_s", self.slew_rate_rad_per_s, lo=0.0, lo_open=True, hi=1e4))
+        if self.timing_distribution not in TIMING_DISTRIBUTIONS:
+            raise ValueError(f"timing_distribution={show_value(self.timing_distribution)} is unknown; choose one of "
+                             f"{', '.join(TIMING_DISTRIBUTIONS)}")
+        if self.clock_offset_draw not in CLOCK_OFFSET_DRAWS:
+            raise ValueError(f"clock_offset_draw={show_value(self.clock_offset_draw)} is unknown; choose one of "
+                             f"{', '.join(CLOCK_OFFSET_DRAWS)}")
+        timing = (self.start_skew_s, self.clock_offset_s, self.slew_rate_rad_per_s)
+        if self.motors not in (None, "phase-locked") and any(v is not None for v in timing):
+            raise ValueError(f"start_skew_s, clock_offset_s and slew_rate_rad_per_s={show_value(timing)} apply only "
+                             f"to motors='phase-locked' (or None, following the guard), not motors={show_value(self.motors)}")
 
     @classmethod
     def ideal(cls) -> "Plant":
@@ -158,8 +202,81 @@ class Plant:
         c_s = self.c_s if self.c_s is not None else drag_at_width(design.drag_c_l, lattice.width_y, degree=1)[0]
         return c_l * self.drag_scale, c_r * self.drag_scale * self.yaw_drag_scale, c_s * self.drag_scale
 
+    def timing(self, design: TailDesign) -> tuple[float, float, float]:
+        """``(slew rate rad/s, start skew bound s, clock offset bound s)`` of the phase-locked plant for a design.
+
+        The plant's own values where it gives them, else the design's
+        declared ``[motors]`` values (0 s where it declares no skew; the slew
+        rate falls back to ``motor_speed``).
+
+        Raises
+        ------
+        ValueError
+            A clock offset bound above a quarter of the design's shortest
+            period (the phase-locked model's bands hold up to there only).
+        """
+        if not isinstance(design, TailDesign):
+            raise ValueError(f"design={show_value(design)} must be a TailDesign")
+        rate = self.slew_rate_rad_per_s
+        if rate is None:
+            rate = design.slew_rate if design.slew_rate is not None else self.motor_speed
+        sigma = self.start_skew_s if self.start_skew_s is not None else (design.start_skew_s or 0.0)
+        delta = self.clock_offset_s if self.clock_offset_s is not None else (design.clock_offset_s or 0.0)
+        if delta > design.period_min_s / 4.0:
+            raise ValueError(f"clock_offset_s={show_value(delta)} s is more than a quarter of the design's shortest "
+                             f"period ({design.period_min_s / 4:g} s)")
+        return float(rate), float(sigma), float(delta)
+
     def to_dict(self) -> dict:
         return dataclasses.asdict(self)
+
+
+def draw_timing(rng: np.random.Generator, n: int, bound_s: float, distribution: str = "uniform") -> np.ndarray:
+    """``n`` start delays or clock offsets in ``[0, bound_s]`` (s), drawn from ``rng``.
+
+    Two draws then differ by at most ``bound_s``: the bound of the
+    phase-locked model is on the difference of two boats.  A zero bound
+    returns zeros and draws nothing (the run is then the zero-skew plant's,
+    random numbers included).
+
+    Parameters
+    ----------
+    rng : numpy.random.Generator
+    n : int
+        How many (one per boat).
+    bound_s : float, s
+        Finite, >= 0.
+    distribution : {"uniform", "extremes"}
+        Uniform in ``[0, bound_s]``, or ``0`` / ``bound_s`` with probability 1/2 each.
+
+    Returns
+    -------
+    ndarray (n,), s
+
+    Raises
+    ------
+    ValueError
+        A bad count, bound or distribution.
+
+    Examples
+    --------
+    >>> d = draw_timing(np.random.default_rng(0), 5, 0.01)
+    >>> bool(((d >= 0) & (d <= 0.01)).all()), draw_timing(np.random.default_rng(0), 2, 0.0).tolist()
+    (True, [0.0, 0.0])
+    """
+    if not isinstance(rng, np.random.Generator):
+        raise ValueError(f"rng={show_value(rng)} must be a numpy.random.Generator")
+    if isinstance(n, bool) or not isinstance(n, (int, np.integer)) or n < 0:
+        raise ValueError(f"n={show_value(n)} must be a non-negative integer")
+    bound = _num("bound_s", bound_s, lo=0.0)
+    if distribution not in TIMING_DISTRIBUTIONS:
+        raise ValueError(f"distribution={show_value(distribution)} is unknown; choose one of "
+                         f"{', '.join(TIMING_DISTRIBUTIONS)}")
+    if bound == 0.0 or n == 0:
+        return np.zeros(int(n))
+    if distribution == "uniform":
+        return np.minimum(rng.uniform(0.0, bound, int(n)), bound)
+    return np.where(rng.random(int(n)) < 0.5, 0.0, bound)
 
 
 @dataclasses.dataclass(frozen=True)

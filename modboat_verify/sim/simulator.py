@@ -14,15 +14,41 @@ The loop (one decision per waveform cycle, as in the paper's Sec. V)
 3. The motors move from the previous cycle's end angles to the new cycle's
    start angles (:func:`~modboat_verify.model.waveform.boundary_angles`) under the
    plant's motor option (:attr:`Plant.motors`; by default the guard's motor
-   model): ``synchronized``, every moving motor slews linearly over one
-   common interval, as long as the largest jump needs at ``motor_speed``;
-   ``equal-speed``, every motor slews at ``motor_speed``, all starting
-   together; ``random-timing`` (the guard's ``independent``), each motor
-   starts after its own seeded random delay and slews at its own random
-   speed in ``[0.5, 1] motor_speed``.  No thrust is produced while the
-   tails slew; this is where the centreline-change disturbance acts.
+   model, which by default is the design's declared one): ``synchronized``,
+   every moving motor slews linearly over one common interval, as long as
+   the largest jump needs at ``motor_speed``; ``equal-speed``, every motor
+   slews at ``motor_speed``, all starting together; ``phase-locked`` (the
+   paper's Assumption 1 with timing errors, below); ``random-timing`` (the
+   guard's ``independent``), each motor starts after its own seeded random
+   delay and slews at its own random speed in ``[0.5, 1] motor_speed``.  No
+   thrust is produced while the tails slew; this is where the
+   centreline-change disturbance acts.
 4. The motors then follow the waveform ``phi_i(t) = phi0_i + A_i cos(wt) cos(phi0_i)``
    for one period ``T`` while the boats produce thrust.
+
+Phase-locked motors (docs/model.md, :mod:`modboat_verify.kernel.bands`)
+--------------------------------------------------------------------
+Slew rate ``s``, start-skew bound ``sigma``, clock-offset bound ``delta``
+(:meth:`Plant.timing`).  At every cycle change each boat draws a start
+delay ``s_i`` in ``[0, sigma]``, and (every cycle, or once per run) a clock
+offset ``delta_i`` in ``[0, delta]`` (:func:`~modboat_verify.sim.plant.draw_timing`).
+With the change due at ``t_c``:
+
+- boat ``i`` runs its cycle on its own clock: ``phi0 + A cos(w (t - t_k -
+  delta_i)) cos(phi0)`` from ``t_k + delta_i``, and holds its cycle-boundary
+  angle once its cycle is over;
+- it starts the change at ``t_c + s_i`` from wherever it is then (still on
+  its old cycle when its clock runs later than its start delay: within
+  ``A (1 - cos(w delta))`` of its boundary angle), slews straight to the next
+  cycle's start angle at ``s``, and holds it;
+- the next cycle begins when the last motor has arrived (``t_c + max_i(s_i +
+  |jump_i| / s)``, rounded up to a whole step), each boat's waveform
+  ``delta_i`` after it.
+
+So two boats start a change at most ``sigma`` apart and their waveforms run
+at most ``delta`` apart, as the design's model states; with ``sigma = delta
+= 0`` the motors are the equal-speed ones at the slew rate (arriving motors
+hold until the step ends instead of being slowed to fill it).
 
 Dynamics (docs/conventions.md §4, paper eqs. eom-y, eom-yaw, plus sway)
 -------------------------------------------------------
@@ -95,7 +121,7 @@ from ..model.design import TailDesign, wrap_angle
 from ..model.lattice import Lattice
 from ..model.waveform import boundary_angles
 from .monitor import ContactMonitor
-from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num, _rk4_segment
+from .plant import WAKE_MODELS, MotionCapture, Plant, Tank, _num, _rk4_segment, draw_timing
 from .result import SimResult
 
 __all__ = ['Simulator', 'SimResult', 'Decision', 'CommandGuard', 'setpoint_schedule', 'simulate', 'DEFAULT_DT',
@@ -103,8 +129,9 @@ __all__ = ['Simulator', 'SimResult', 'Decision', 'CommandGuard', 'setpoint_sched
 
 #: The integrator's default fixed step (s): one motion-capture frame at 120 Hz.
 DEFAULT_DT = 1.0 / 120.0
-_TRANSITIONS = ("synchronized", "equal-speed", "independent")
-_PLANT_OF_GUARD = {"synchronized": "synchronized", "equal-speed": "equal-speed", "independent": "random-timing"}
+_TRANSITIONS = ("synchronized", "equal-speed", "independent", "phase-locked")
+_PLANT_OF_GUARD = {"synchronized": "synchronized", "equal-speed": "equal-speed", "independent": "random-timing",
+                   "phase-locked": "phase-locked"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -200,7 +227,7 @@ class Simulator:
     guard : object with ``check(command) -> decision`` (:class:`CommandGuard`), optional
         Default ``Guard(lattice, design, margin=margin, transition=transition,
         mode="reject")``.  Its ``transition`` attribute, when present, is the
-        motor model the simulator follows.
+        motor model the simulator follows (a guard without one: ``transition``).
     plant : Plant, optional
         Default :meth:`Plant.ideal`.
     mocap : MotionCapture, optional
@@ -215,8 +242,9 @@ class Simulator:
         independent slew delays): equal seeds give equal runs.
     margin : float, m
         Clearance margin of the default guard and of the monitor.
-    transition : {"synchronized", "equal-speed", "independent"}
-        Motor model of the default guard.
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
+        Motor model of the default guard; None (default): the design's
+        declared model (:attr:`TailDesign.assumed_motor_model`).
     guard_mode : {"reject", "repair"}
         Mode of the default guard (``repair`` stages cycle changes it cannot
         prove in one jump, see docs/guard.md).
@@ -244,7 +272,7 @@ class Simulator:
         dt: float = DEFAULT_DT,
         seed: int = 0,
         margin: float = 0.0,
-        transition: str = "synchronized",
+        transition: str | None = None,
         guard_mode: str = "reject",
         monitor: bool = True,
     ) -> None:
@@ -257,6 +285,8 @@ class Simulator:
         if controller is not None and not isinstance(controller, CollectiveController):
             raise ValueError(f"controller={show_value(controller)} must be a CollectiveController")
         self.controller = controller if controller is not None else CollectiveController(lattice, self.design)
+        if transition is None:
+            transition = self.design.assumed_motor_model
         if transition not in _TRANSITIONS:
             raise ValueError(f"transition={show_value(transition)} is unknown; choose one of {', '.join(_TRANSITIONS)}")
         self.margin = _num("margin", margin, lo=0.0)
@@ -270,11 +300,17 @@ class Simulator:
         if self.transition not in _TRANSITIONS:
             raise ValueError(f"the guard's transition={show_value(self.transition)} is not a known motor model")
         self.plant = plant if plant is not None else Plant.ideal()
-        self.motors = (self.plant.motors if isinstance(self.plant, Plant) and self.plant.motors is not None
-                       else _PLANT_OF_GUARD[self.transition])
-        self.mocap = mocap if mocap is not None else MotionCapture.ideal()
         if not isinstance(self.plant, Plant):
             raise ValueError(f"plant={show_value(plant)} must be a Plant")
+        self.motors = self.plant.motors if self.plant.motors is not None else _PLANT_OF_GUARD[self.transition]
+        given = {f: getattr(self.plant, f) for f in ("start_skew_s", "clock_offset_s", "slew_rate_rad_per_s")
+                 if getattr(self.plant, f) is not None}
+        if given and self.motors != "phase-locked":
+            raise ValueError(f"the plant's {show_value(given)} apply to phase-locked motors only; these follow "
+                             f"motors={show_value(self.motors)} (give Plant(motors='phase-locked'))")
+        #: (slew rate rad/s, start skew bound s, clock offset bound s) of phase-locked motors, else None
+        self.timing = self.plant.timing(self.design) if self.motors == "phase-locked" else None
+        self.mocap = mocap if mocap is not None else MotionCapture.ideal()
         if not isinstance(self.mocap, MotionCapture):
             raise ValueError(f"mocap={show_value(mocap)} must be a MotionCapture")
         if tank is not None and not isinstance(tank, Tank):
@@ -411,6 +447,14 @@ class Simulator:
         prev_cmd = None
         end_angles = np.zeros(n_boats)  # before the first cycle every motor rests at 0 (the stop on phi0 = 0)
         ended_by = "time"
+        locked = self.motors == "phase-locked"
+        timing_draws: list[dict] = []
+        prev_offsets, run_offsets = np.zeros(n_boats), None
+        if locked:
+            _, sigma_b, delta_b = self.timing
+            dist = self.plant.timing_distribution
+            if self.plant.clock_offset_draw == "run":
+                run_offsets = draw_timing(rng, n_boats, delta_b, dist)
         last_obs = self._observe(s, rng)
         meas_t.append(0.0)
         meas.append(last_obs)
@@ -438,7 +482,15 @@ class Simulator:
             start_angles = boundary_angles(cmd)
             jump = start_angles - end_angles
             segments = []
-            if np.any(jump != 0.0):
+            if locked:
+                delays = draw_timing(rng, n_boats, sigma_b, dist)
+                offsets = run_offsets if run_offsets is not None else draw_timing(rng, n_boats, delta_b, dist)
+                plan = self._phase_locked_plan(end_angles, start_angles, prev_cmd, prev_offsets, cmd, delays, rng, t)
+                if plan is not None:
+                    segments.append(("slew", plan))
+                timing_draws.append({"t_s": t, "start_delay_s": delays.tolist(), "clock_offset_s": offsets.tolist(),
+                                     "change_s": 0.0 if plan is None else plan[0] * dt})
+            elif np.any(jump != 0.0):
                 segments.append(("slew", self._slew_plan(jump, end_angles, start_angles, prev_cmd, cmd, rng, t)))
             segments.append(("cycle", cmd))
             thrust = self._thrust(cmd, rng)
@@ -452,7 +504,7 @@ class Simulator:
                 else:
                     n_seg = int(round(cmd.period_s / dt))
                     w = cmd.omega
-                    angles_fn = self._cycle_angles(cmd, t)
+                    angles_fn = self._cycle_angles(cmd, t, offsets if locked else None)
                     rates_fn = self._cycle_rates(cmd)
                     p = (m, inertia, c_l, c_s, c_r, float(thrust.sum()), float((bx * thrust).sum()), 0.0, 0.0,
                          self.plant.thrust_oscillation, 2.0 * w, t)
@@ -481,6 +533,8 @@ class Simulator:
                 break
             end_angles = start_angles  # cos(wT) = 1: the cycle ends where it started
             prev_cmd = cmd
+            if locked:
+                prev_offsets = offsets
 
         contacts = monitor.finish() if monitor is not None else []
         info = {
@@ -491,6 +545,12 @@ class Simulator:
             "seconds": seconds,
             "transition": self.transition,
             "plant_motors": self.motors,
+            "motors": d.motor_summary(self.transition),
+            "plant_timing": None if self.timing is None else {
+                "slew_rate_rad_per_s": self.timing[0], "start_skew_s": self.timing[1],
+                "clock_offset_s": self.timing[2], "distribution": self.plant.timing_distribution,
+                "clock_offset_draw": self.plant.clock_offset_draw},
+            "timing_draws": timing_draws if locked else None,
             "margin_m": self.margin,
             "plant": self.plant.to_dict(),
             "true_drag": {"c_l_kg_per_m": c_l, "c_r_kg_m2": c_r, "c_s_kg_per_m": c_s},
@@ -512,16 +572,87 @@ class Simulator:
 
     # -------------------------------------------------------------- motor models
     @staticmethod
-    def _cycle_angles(cmd: CycleCommand, t0: float):
+    def _cycle_angles(cmd: CycleCommand, t0: float, offsets: np.ndarray | None = None):
+        """Angles of one cycle begun at ``t0``; boat ``i``'s clock ``offsets[i]`` (s) late, holding its start until then."""
         phi0 = cmd.phi0
         amp_s = cmd.amplitudes * np.where(phi0 == 0.0, 1.0, -1.0)
         w = cmd.omega
+        if offsets is None or not np.any(offsets):
+            def angles(times):
+                tt = np.asarray(times, dtype=float) - t0
+                return phi0[None, :] + amp_s[None, :] * np.cos(w * tt)[:, None]
+            return angles
+        off = np.asarray(offsets, dtype=float)
+
+        def angles_late(times):
+            tt = np.asarray(times, dtype=float)[:, None] - t0 - off[None, :]
+            return phi0[None, :] + amp_s[None, :] * np.where(tt > 0.0, np.cos(w * tt), 1.0)
+
+        return angles_late
+
+    @staticmethod
+    def _old_cycle_angles(prev_cmd: CycleCommand | None, t_end: float, offsets: np.ndarray, boundary: np.ndarray):
+        """Angles after the previous cycle's nominal end ``t_end``: boat ``i`` on its own clock until
+        ``t_end + offsets[i]``, then at its boundary angle (exactly)."""
+        if prev_cmd is None:
+            return lambda times: np.broadcast_to(boundary, (np.asarray(times).size, boundary.size)).copy()
+        phi0 = prev_cmd.phi0
+        amp_s = prev_cmd.amplitudes * np.where(phi0 == 0.0, 1.0, -1.0)
+        w = prev_cmd.omega
+        off = np.asarray(offsets, dtype=float)
 
         def angles(times):
-            tt = np.asarray(times, dtype=float) - t0
-            return phi0[None, :] + amp_s[None, :] * np.cos(w * tt)[:, None]
+            rho = np.asarray(times, dtype=float)[:, None] - t_end - off[None, :]  # < 0: still on the old cycle
+            return np.where(rho < 0.0, phi0[None, :] + amp_s[None, :] * np.cos(w * rho), boundary[None, :])
 
         return angles
+
+    def _phase_locked_plan(self, a0, a1, prev_cmd, prev_offsets, cmd, delays, rng, t0):
+        """One phase-locked change (see the module docstring); None when no motor moves and no boat waits.
+
+        Returns the steps, angle and rate functions and per-boat lateral force / torque, as :meth:`_slew_plan`.
+        """
+        dt = self.dt
+        rate = self.timing[0]
+        old = self._old_cycle_angles(prev_cmd, t0, prev_offsets, a0)
+        p = np.diagonal(old(t0 + delays)).copy()  # each boat where it is when its own change starts
+        move = a1 - p
+        span = np.abs(move) / rate
+        total = float((delays + span).max()) if move.size else 0.0
+        if total <= 0.0:
+            return None
+        n = max(1, int(math.ceil(total / dt - 1e-9)))
+        t_end = t0 + n * dt
+        w_old = 0.0 if prev_cmd is None else prev_cmd.omega
+        a_old = np.zeros(move.size) if prev_cmd is None else prev_cmd.amplitudes
+
+        def angles(times):
+            tt = np.asarray(times, dtype=float)
+            local = tt[:, None] - t0 - delays[None, :]
+            moving = p[None, :] + np.sign(move)[None, :] * np.minimum(rate * np.maximum(local, 0.0), np.abs(move)[None, :])
+            out = np.where(local >= 0.0, moving, old(tt))
+            return np.where((tt >= t_end - 1e-12)[:, None], a1[None, :], out)
+
+        bound = np.maximum(np.where(span > 0, rate, 0.0), a_old * w_old)  # the old cycle's speed before the start
+
+        def rates(times):
+            return np.broadcast_to(bound, (max(np.asarray(times).size - 1, 0), bound.size))
+
+        fx = np.zeros(move.size)
+        tq = np.zeros(move.size)
+        pl = self.plant
+        if pl.switch_force_n or pl.switch_torque_nm:
+            old_phi0 = prev_cmd.phi0 if prev_cmd is not None else np.zeros(move.size)
+            flip = old_phi0 != cmd.phi0
+            if flip.any():
+                mid = 0.5 * (p + a1)
+                noise = (1.0 + pl.switch_noise * rng.standard_normal(move.size) if pl.switch_noise
+                         else np.ones(move.size))
+                noise = np.maximum(noise, 0.0)
+                share = span / (n * dt)
+                fx = np.where(flip, -pl.switch_force_n * np.sign(np.sin(mid)) * noise * share, 0.0)
+                tq = np.where(flip, -pl.switch_torque_nm * np.sign(move) * noise * share, 0.0)
+        return n, angles, rates, fx, tq
 
     @staticmethod
     def _cycle_rates(cmd: CycleCommand):
