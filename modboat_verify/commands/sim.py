@@ -9,7 +9,8 @@ from pathlib import Path
 
 from ._options import _jsonable, add_figure_options, add_margin_mm, add_quiet, progress_bar
 
-__all__ = ["register", "run_sim", "run_experiments_cmd", "parse_step", "write_plots"]
+__all__ = ["register", "run_sim", "run_experiments_cmd", "run_skew_cmd", "parse_step", "write_plots",
+           "add_timing_options"]
 
 
 def parse_step(text: str) -> float:
@@ -67,12 +68,14 @@ def register(subparsers) -> None:
                    help="the simulated water without --ideal: 'tank' (uncalibrated, default) or 'calibrated' "
                         "(see 'identify calibrate')")
     p.add_argument("--walls", action="store_true", help="the 4.5 m x 3.0 m tank's walls end the run")
-    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent"), default="synchronized",
-                   help="the guard's motor model for cycle-boundary jumps")
+    p.add_argument("--transition", choices=("synchronized", "equal-speed", "independent", "phase-locked"),
+                   default=None,
+                   help="the guard's motor model for cycle-boundary jumps (default: the design's [motors] model)")
     p.add_argument("--guard-mode", choices=("reject", "repair"), default="reject",
                    help="the guard's mode (repair stages cycle changes it cannot prove in one jump)")
-    p.add_argument("--motors", choices=("synchronized", "equal-speed", "random-timing"), default=None,
+    p.add_argument("--motors", choices=("synchronized", "equal-speed", "phase-locked", "random-timing"), default=None,
                    help="what the simulated motors do between cycles (default: as the guard's model says)")
+    add_timing_options(p)
     add_margin_mm(p, what="clearance margin of guard and monitor", metres_alias=True)
     p.add_argument("--out", metavar="DIR", help="write trajectory, plots and metrics.json here")
     p.add_argument("--format", choices=("csv", "npz"), default="csv", help="trajectory file format (default csv)")
@@ -89,6 +92,9 @@ def register(subparsers) -> None:
             "to the paper's values, the mismatched-drag variant, a sensitivity study and the loop's findings."
         ),
     )
+    e.add_argument("which", nargs="?", choices=("paper", "skew"), default="paper",
+                   help="'paper' (default): the paper's tables; 'skew': simulated rafts over a grid of start-skew "
+                        "and clock-offset bounds, contacts against the certified tolerances (docs/sim.md)")
     e.add_argument("--repeats", type=int, default=5, help="runs per configuration, protocol and step (default 5)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--configs", nargs="+", metavar="NAME", help="a subset of the paper's configurations")
@@ -103,10 +109,63 @@ def register(subparsers) -> None:
     e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
     e.add_argument("--thrust-from", metavar="FIT.json",
                    help="the thrust map fitted by 'identify thrust --out' replaces the design's (controller and water)")
-    e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here")
+    e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here (skew: timing-sweep.json, "
+                                                "timing-sweep.txt and the figures sim-start-skew and sim-clock-offset)")
     e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
+    k = e.add_argument_group("skew", "options of 'experiments skew'")
+    k.add_argument("--axis", choices=("start-skew", "clock-offset", "both"), default="both",
+                   help="the bound swept (default both; the other is held where the certified tolerance holds it)")
+    k.add_argument("--values-ms", type=float, nargs="+", metavar="MS",
+                   help="the grid of bounds, ms (default: 0 to 400 ms start skew, 0 to 150 ms clock offset)")
+    k.add_argument("--rafts", nargs="+", metavar="NAME", default=None,
+                   help="configurations (names, files, or RxC rectangles; default L 3x3)")
+    k.add_argument("--runs", type=int, default=6, help="seeded runs per raft and bound (default 6)")
+    k.add_argument("--seconds", type=float, default=30.0, help="simulated seconds per run (default 30)")
+    k.add_argument("--commands", choices=("wrench", "controller"), default="wrench",
+                   help="random wrenches through the paper's allocation each cycle (default) or the paper's "
+                        "controller on random set points")
+    k.add_argument("--period", type=float, metavar="S",
+                   help="period of wrench commands, s (default the design's shortest admissible period)")
+    k.add_argument("--certificate", metavar="CERT.json",
+                   help="take the certified tolerances from this certify JSON of the same design (default: computed "
+                        "as certify computes them)")
+    k.add_argument("--timing-distribution", choices=("extremes", "uniform"), default="extremes",
+                   help="how each delay and offset is drawn within its bound (default extremes: 0 or the bound)")
+    add_figure_options(k, flag="--figure-format")
     add_quiet(e)
     e.set_defaults(func=run_experiments_cmd)
+
+
+def add_timing_options(p) -> None:
+    """``--start-skew-ms``, ``--clock-offset-ms``, ``--timing-distribution``: the phase-locked plant's draws."""
+    p.add_argument("--start-skew-ms", type=float, metavar="MS",
+                   help="phase-locked motors: each boat's start delay at a cycle change is drawn in [0, MS] ms "
+                        "(default: the design's declared start skew)")
+    p.add_argument("--clock-offset-ms", type=float, metavar="MS",
+                   help="phase-locked motors: each boat's waveform clock offset is drawn in [0, MS] ms "
+                        "(default: the design's declared clock offset)")
+    p.add_argument("--timing-distribution", choices=("uniform", "extremes"), default="uniform",
+                   help="how delays and offsets are drawn within their bounds: uniformly (default) or at 0 or "
+                        "the bound")
+
+
+def _timing_plant(plant, args):
+    """The plant with the command line's phase-locked timing (an error when the motors are not phase-locked)."""
+    import dataclasses
+
+
+    changes = {}
+    for flag, field in (("start_skew_ms", "start_skew_s"), ("clock_offset_ms", "clock_offset_s")):
+        v = getattr(args, flag, None)
+        if v is not None:
+            if not (math.isfinite(v) and 0.0 <= v <= 1000.0):
+                raise ValueError(f"--{flag.replace('_', '-')}={v!r} must be a time in [0, 1000] ms")
+            changes[field] = v / 1e3
+    if args.timing_distribution != "uniform":
+        changes["timing_distribution"] = args.timing_distribution
+    if changes and plant.motors is None:
+        changes["motors"] = "phase-locked"
+    return dataclasses.replace(plant, **changes) if changes else plant
 
 
 def _design(path):
@@ -201,6 +260,7 @@ def run_sim(args) -> int:
         import dataclasses
 
         plant = dataclasses.replace(plant, motors=args.motors)
+    plant = _timing_plant(plant, args)
     mocap = MotionCapture.ideal() if args.ideal else MotionCapture.optitrack()
     sim = Simulator(lat, design, plant=plant, mocap=mocap, tank=Tank() if args.walls else None, seed=args.seed,
                     margin=args.margin_mm / 1e3, transition=args.transition, guard_mode=args.guard_mode)
@@ -222,7 +282,8 @@ def run_sim(args) -> int:
         (res.to_csv if args.format == "csv" else res.to_npz)(traj)
         files.append(traj)
         shown_step = f"{step:.4g} rad" if args.protocol == "yaw-step" else f"{100 * step:.4g} cm/s"
-        files += write_plots(res, out, title=f"{lat.name}: {args.protocol}, step {shown_step} ({plant.name} plant)",
+        files += write_plots(res, out, title=f"{lat.name}: {args.protocol}, step {shown_step} ({plant.name} plant)\n"
+                                             f"guard: {res.info['motors']}; plant motors: {_plant_motors(res.info)}",
                              fmt=args.fig_format, dpi=args.dpi)
         mpath = out / "metrics.json"
         mpath.write_text(json.dumps(_jsonable(report), indent=2) + "\n", encoding="utf-8")
@@ -235,6 +296,7 @@ def run_sim(args) -> int:
         shown = step if args.protocol == "yaw-step" else 100 * step
         print(f"{lat.name}: {args.protocol}, step {shown:.4g} {unit}, {res.t[-1]:.1f} s simulated "
               f"(ended by {res.ended_by}), seed {args.seed}, plant {plant.name}")
+        print(f"  motors                guard: {res.info['motors']}; plant: {_plant_motors(res.info)}")
 
         def f(v, fmt, unit):
             return "n/a (never reached 0.9 of the step)" if v is None or not math.isfinite(v) else f"{v:{fmt}} {unit}"
@@ -261,7 +323,18 @@ def run_sim(args) -> int:
     return 1 if res.contacts else 0
 
 
+def _plant_motors(info: dict) -> str:
+    pt = info.get("plant_timing")
+    if not pt:
+        return str(info.get("plant_motors"))
+    return (f"phase-locked (slew {pt['slew_rate_rad_per_s']:.2f} rad/s, start delays in [0, "
+            f"{pt['start_skew_s'] * 1e3:g}] ms, clock offsets in [0, {pt['clock_offset_s'] * 1e3:g}] ms, "
+            f"{pt['distribution']})")
+
+
 def run_experiments_cmd(args) -> int:
+    if args.which == "skew":
+        return run_skew_cmd(args)
     from ..sim.experiments import PAPER_CONFIGS, format_tables, run_experiments
 
     design = _design(args.design)
@@ -313,3 +386,80 @@ def run_experiments_cmd(args) -> int:
     else:
         print(text)
     return 1 if out["findings"]["contacts"] else 0
+
+
+def _sweep_tolerances(design, certificate):
+    """``(tolerances, source)``: from a certify JSON of the same design and margin 0, or computed as certify does."""
+    from ..proof.tolerances import timing_tolerances
+
+    if certificate is None:
+        return timing_tolerances(design, precision_s=1e-3), "computed (timing_tolerances, precision 1 ms)"
+    try:
+        cert = json.loads(Path(certificate).read_text(encoding="utf-8"))
+    except (OSError, UnicodeDecodeError, json.JSONDecodeError) as exc:
+        raise ValueError(f"--certificate {certificate}: not a readable JSON file ({exc})") from None
+    tol = cert.get("tolerances") if isinstance(cert, dict) else None
+    if not isinstance(tol, dict) or not all(isinstance(tol.get(k), dict) and "safe_up_to" in tol[k]
+                                            for k in ("start_skew_s", "clock_offset_s")):
+        raise ValueError(f"--certificate {certificate}: holds no certify 'tolerances' (start_skew_s, clock_offset_s)")
+    got = (cert.get("design") or {}).get("sha256") if isinstance(cert.get("design"), dict) else None
+    if got != design.content_hash():
+        raise ValueError(f"--certificate {certificate} certifies another design (sha256 {str(got)[:16]}..., "
+                         f"this one {design.content_hash()[:16]}...)")
+    if cert.get("margin_m", 0.0) != 0.0:
+        raise ValueError(f"--certificate {certificate} has margin_m={cert.get('margin_m')!r}; the sweep's monitor "
+                         f"judges contact at margin 0")
+    return tol, str(certificate)
+
+
+def run_skew_cmd(args) -> int:
+    """``experiments skew``: :func:`~modboat_verify.sim.timing_sweep.timing_sweep` over one or both bounds."""
+    from ..sim.timing_sweep import DEFAULT_RAFTS, format_timing_sweep, plot_timing_sweep, timing_sweep
+
+    design = _design(args.design)
+    if design.slew_rate is None:
+        raise ValueError(f"design {design.name!r} declares no [motors] slew_rate_rad_per_s: no timing to sweep")
+    if args.runs < 1 or args.runs > 10_000:
+        raise ValueError(f"--runs={args.runs} must be in [1, 10000]")
+    if not (math.isfinite(args.seconds) and 0 < args.seconds <= 3600):
+        raise ValueError(f"--seconds={args.seconds!r} must be in (0, 3600]")
+    axes = ("start-skew", "clock-offset") if args.axis == "both" else (args.axis,)
+    if args.values_ms is not None and len(axes) > 1:
+        raise ValueError("--values-ms needs --axis start-skew or --axis clock-offset (one grid, one bound)")
+    values = None if args.values_ms is None else [v / 1e3 for v in args.values_ms]
+    rafts = tuple(args.rafts) if args.rafts else DEFAULT_RAFTS
+
+    def say(msg):
+        if not args.quiet and not args.json:
+            print(msg, file=sys.stderr)
+
+    from ..sim.timing_sweep import DEFAULT_VALUES_S, _check_values
+
+    for axis in axes:  # the grid is checked before the tolerances are computed
+        _check_values(DEFAULT_VALUES_S[axis] if values is None else values, axis, design)
+    tol, source = _sweep_tolerances(design, args.certificate)
+    outs = {}
+    for axis in axes:
+        try:
+            outs[axis] = timing_sweep(axis, values, rafts=rafts, runs=args.runs, seconds=args.seconds,
+                                      seed=args.seed, design=design, commands=args.commands, period_s=args.period,
+                                      distribution=args.timing_distribution, tolerances=tol, progress=say)
+        except ValueError as exc:
+            raise ValueError(str(exc)) from None
+    text = "\n\n".join("\n".join(format_timing_sweep(o)) for o in outs.values())
+    report = {"model": design.motor_summary(), "tolerances_from": source, "tolerances_hints": tol.get("hints", []),
+              "sweeps": outs}
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        (d / "timing-sweep.json").write_text(json.dumps(_jsonable(report), indent=1) + "\n", encoding="utf-8")
+        (d / "timing-sweep.txt").write_text(text + "\n", encoding="utf-8")
+        files = [d / "timing-sweep.json", d / "timing-sweep.txt"]
+        for axis, o in outs.items():
+            files.append(plot_timing_sweep(o, d / f"sim-{axis}.{args.fig_format}", fmt=args.fig_format, dpi=args.dpi))
+        text += "\n" + "\n".join(f"wrote {f}" for f in files)
+    if args.json:
+        print(json.dumps(_jsonable(report), indent=1))
+    else:
+        print(text)
+    return 1 if any(o["contacts_below_tolerance"] for o in outs.values()) else 0

@@ -329,7 +329,7 @@ def format_timing_sweep(out: dict) -> list[str]:
     """The sweep as text lines (every number with its unit)."""
     axis = out["axis"]
     cert = out["certified"]
-    held = ", ".join(f"{k.replace('_s', '').replace('_', ' ')} {v * 1e3:g} ms" for k, v in out["held"].items())
+    held = ", ".join(f"{k[:-2].replace('_', ' ')} {v * 1e3:g} ms" for k, v in out["held"].items())
     st = out["settings"]
     lines = [f"{out['design']}: {axis} sweep under {out['model']}",
              f"  {len(st['rafts'])} rafts ({', '.join(st['rafts'])}) x {st['runs_per_raft']} runs of "
@@ -355,7 +355,7 @@ def format_timing_sweep(out: dict) -> list[str]:
         lines.append("  no run touched on this grid")
     else:
         r = next(r for r in out["rows"] if r["value_s"] == fc)["first_contact"]
-        lines.append(f"  first contact at {axis} {fc * 1e3:g} ms: {r['raft']} run seed {r['run_seed']}, {r['kind']} "
+        lines.append(f"  first contact at {axis} {fc * 1e3:g} ms (the deepest of the first run that touched): {r['raft']} run seed {r['run_seed']}, {r['kind']} "
                      f"boats {r['boat_a']}-{r['boat_b']} at t = {r['t_deepest_s']:.3f} s, depth "
                      f"{r['depth_m'] * 1e3:.2f} mm, phi = ({r['phi_a_rad']:.4f}, {r['phi_b_rad']:.4f}) rad "
                      f"(shapely {r['shapely_clearance_m'] * 1e3:.2f} mm)")
@@ -395,7 +395,7 @@ def plot_timing_sweep(out: dict, path, *, fmt: str = "png", dpi: int = 150):
     if safe is not None:
         ax.axvline(safe * 1e3, color="tab:red", ls="--", label=f"certified tolerance {safe * 1e3:.1f} ms")
     st = out["settings"]
-    held = ", ".join(f"{k.replace('_s', '').replace('_', ' ')} {v * 1e3:g} ms" for k, v in out["held"].items())
+    held = ", ".join(f"{k[:-2].replace('_', ' ')} {v * 1e3:g} ms" for k, v in out["held"].items())
     ax.set_xlabel(f"{out['axis'].replace('-', ' ')} bound [ms]")
     ax.set_ylabel("least clearance over the runs [mm]")
     ax.set_title(f"{out['design']}: {out['model']}\nsimulated {', '.join(st['rafts'])}, {st['runs_per_raft']} runs "
