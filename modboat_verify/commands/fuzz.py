@@ -164,7 +164,9 @@ def run_fuzz(args) -> int:
                          f"{', '.join(names)} or all")
     seed = args.seed if args.seed is not None else int.from_bytes(os.urandom(4), "little")
     # The seed first, before any work, so a crash or a kill still leaves it in the log.
-    print(f"fuzz: target {args.target}, seed {seed}, budget {args.seconds:g} s", file=sys.stderr, flush=True)
+    shown = design if design is not None else TailDesign.modboat()
+    print(f"fuzz: target {args.target}, seed {seed}, budget {args.seconds:g} s, motors "
+          f"{shown.motor_summary(args.transition)}", file=sys.stderr, flush=True)
     progress = _Progress(args.seconds, args.quiet)
     try:
         res = run_campaign(

@@ -70,8 +70,9 @@ class Context:
     max_boats : int
     margin : float, m
         Clearance required by the guard and by the guard oracle.
-    transition : {"synchronized", "equal-speed", "independent"}
-        Motor model of the cycle-boundary jump (docs/conventions.md §5 X).
+    transition : {"synchronized", "equal-speed", "independent", "phase-locked"} or None
+        Motor model of the cycle-boundary jump (docs/conventions.md §5 X);
+        None (default): the design's declared model.
     hooks : dict
         Substitute implementations by name (see the module docstring).
     """
@@ -80,8 +81,12 @@ class Context:
     seed: int
     max_boats: int = 6
     margin: float = 0.0
-    transition: str = "synchronized"
+    transition: str | None = None
     hooks: dict = dataclasses.field(default_factory=dict)
+
+    def __post_init__(self):
+        if self.transition is None:
+            self.transition = self.design.assumed_motor_model  # one default everywhere: the design's declaration
 
     def hook(self, name: str, default):
         return self.hooks.get(name, default)
@@ -94,6 +99,7 @@ class Context:
             "max_boats": self.max_boats,
             "margin_m": self.margin,
             "transition": self.transition,
+            "motors": self.design.motor_summary(self.transition),
             "hooks": {k: _qualname(v) for k, v in sorted(self.hooks.items())},
         }
 

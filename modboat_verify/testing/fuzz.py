@@ -546,7 +546,7 @@ def replay(path_or_record: str | Path | dict, *, hooks: dict | None = None) -> R
     c = rec["context"]
     design = TailDesign.from_dict(c["design"], name=c.get("design_name", "replay"))
     ctx = Context(design=design, seed=int(rec.get("seed", c.get("seed", 0))), max_boats=int(c.get("max_boats", 6)),
-                  margin=float(c.get("margin_m", 0.0)), transition=c.get("transition", "synchronized"),
+                  margin=float(c.get("margin_m", 0.0)), transition=c.get("transition"),
                   hooks=dict(hooks or {}))
     tgt = _REGISTRY[name][0](ctx)
     v = _safe_check(tgt, rec["input"])
