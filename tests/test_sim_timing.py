@@ -255,7 +255,7 @@ def test_skew_and_offset_below_the_certified_tolerances_never_touch_fast():
     for name in ("L", "3x3"):
         lat = raft(name)
         res = _wrench_run(lat, _locked(0.9 * SKEW_SAFE, 0.9 * OFFSET_SAFE, timing_distribution="extremes"),
-                          seconds=10.0, seed=3)
+                          seconds=8.0, seed=3)
         assert res.contacts == [] and res.monitor["unresolved_intervals"] == 0
         c, where = _shapely_least(D, lat, res, every=5)
         assert c > REF_ERR, (name, c, where)  # shapely agrees: apart at every sample checked

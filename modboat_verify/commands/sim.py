@@ -107,6 +107,9 @@ def register(subparsers) -> None:
                    help="the simulated water: 'tank' (uncalibrated, default) or 'calibrated' (fitted to the paper's "
                         "parallel rows by 'identify calibrate')")
     e.add_argument("--design", metavar="D", help="design file (TOML); default the paper's Modboat")
+    e.add_argument("--motors", choices=("synchronized", "equal-speed", "phase-locked", "random-timing"), default=None,
+                   help="paper: what the simulated motors do between cycles (default: the guard's model, which is the "
+                        "design's declared one)")
     e.add_argument("--thrust-from", metavar="FIT.json",
                    help="the thrust map fitted by 'identify thrust --out' replaces the design's (controller and water)")
     e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here (skew: timing-sweep.json, "
@@ -359,6 +362,12 @@ def run_experiments_cmd(args) -> int:
         from ..identification.calibrate import calibrated_plant
 
         plant = calibrated_plant()
+    if args.motors is not None:
+        import dataclasses
+
+        from ..sim.plant import Plant
+
+        plant = dataclasses.replace(plant if plant is not None else Plant.tank(), motors=args.motors)
     try:
         out = run_experiments(repeats=args.repeats, seed=args.seed, configs=configs, design=design, plant=plant,
                               variants=not args.no_variants, progress=say, on_run=on_run,

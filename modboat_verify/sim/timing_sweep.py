@@ -58,8 +58,8 @@ TIMING_COMMANDS = ("wrench", "controller")
 DEFAULT_RAFTS = ("L", "3x3")
 #: the default grids, s
 DEFAULT_VALUES_S = {
-    "start-skew": tuple(v / 1000 for v in (0, 10, 20, 40, 60, 70, 80, 90, 100, 120, 150, 200, 300, 400)),
-    "clock-offset": tuple(v / 1000 for v in (0, 10, 20, 40, 60, 70, 80, 90, 100, 110, 120, 135, 150)),
+    "start-skew": tuple(v / 1000 for v in (0, 10, 20, 40, 60, 70, 80, 85, 90, 100, 120, 150, 200, 300, 400)),
+    "clock-offset": tuple(v / 1000 for v in (0, 10, 20, 40, 60, 70, 80, 90, 100, 105, 110, 120, 135, 150)),
 }
 _KINDS = ("vertical", "horizontal", "diagonal-right", "diagonal-left")
 
@@ -394,6 +394,9 @@ def plot_timing_sweep(out: dict, path, *, fmt: str = "png", dpi: int = 150):
     safe = out["certified"]["safe_up_to_s"]
     if safe is not None:
         ax.axvline(safe * 1e3, color="tab:red", ls="--", label=f"certified tolerance {safe * 1e3:.1f} ms")
+    fc = out.get("first_contact_s")
+    if fc is not None:
+        ax.axvline(fc * 1e3, color="0.4", ls=":", label=f"first sampled contact {fc * 1e3:g} ms")
     st = out["settings"]
     held = ", ".join(f"{k[:-2].replace('_', ' ')} {v * 1e3:g} ms" for k, v in out["held"].items())
     ax.set_xlabel(f"{out['axis'].replace('-', ' ')} bound [ms]")
