@@ -333,3 +333,14 @@ def test_sim_command_names_the_model_and_takes_timing_bounds(capsys):
     assert main(["sim", "square", "--protocol", "yaw-step", "--seconds", "2", "--motors", "equal-speed",
                  "--clock-offset-ms", "5"]) == 2
     assert "phase-locked" in capsys.readouterr().err
+
+
+def test_raft_names_rectangles_and_refuses_bad_ones():
+    sq = raft("3x3")
+    assert sq.n == 9 and sq.name == "3x3" and sq.width_x == 3 and sq.width_y == 3
+    assert raft("L").n == 5
+    for bad in ("0x3", "9x9"):
+        with pytest.raises(ValueError, match=bad):
+            raft(bad)
+    with pytest.raises(ValueError):
+        raft("no-such-raft")
