@@ -344,3 +344,9 @@ def test_raft_names_rectangles_and_refuses_bad_ones():
             raft(bad)
     with pytest.raises(ValueError):
         raft("no-such-raft")
+
+
+def test_paper_experiments_name_the_motor_model(capsys):
+    assert main(["experiments", "--repeats", "1", "--configs", "parallel-2", "--no-variants"]) == 0
+    out = capsys.readouterr().out
+    assert f"motors: guard {D.motor_summary()}; simulated motors as the guard's model" in out

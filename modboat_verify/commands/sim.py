@@ -374,7 +374,9 @@ def run_experiments_cmd(args) -> int:
                               vary=not args.no_variation)
     finally:
         bar.close()
-    text = format_tables(out)
+    motors = plant.motors if plant is not None and plant.motors is not None else "as the guard's model"
+    out["motors"] = {"guard": design.motor_summary(), "plant": motors}
+    text = format_tables(out) + f"\nmotors: guard {design.motor_summary()}; simulated motors {motors}"
     if not args.no_variants:
         from ..sim.plant import Plant
         from ..sim.supplement import format_supplement, run_supplement
