@@ -15,7 +15,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from hypothesis import given
+from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from modboat_verify import Lattice, Setpoint, TailDesign
@@ -147,23 +147,16 @@ def test_zero_bounds_are_the_equal_speed_plant_and_the_same_run_as_synchronized_
     assert np.array_equal(pl.phi[cycle], es.phi[cycle]) and np.array_equal(pl.phi[cycle], sy.phi[cycle])
 
 
-@pytest.mark.parametrize("draw", ["cycle", "run"])
-def test_motor_paths_follow_the_model_with_their_drawn_delays_and_offsets(draw):
-    # Each boat re-derived from the model: on its own clock (delta_i late) within a cycle, at its boundary once its
-    # cycle is over, starting the change at t_c + s_i from where it is, straight at the slew rate, then holding.
-    # Catches: delays or offsets outside their bounds, a late boat that waits for its cycle end before starting,
-    # a clock offset applied with the wrong sign, a slew faster or slower than the rate, a boat moving before its
-    # start.  dt = 1 ms so that the checks see inside a 50 ms skew.
-    lat = Lattice.from_file("L")
-    sigma, delta = 0.05, 0.03
-    r = _wrench_run(lat, _locked(sigma, delta, clock_offset_draw=draw), seconds=6.0, dt=1e-3, mocap_rate=100.0)
+def _check_motor_paths(lat, r, sigma, delta):
+    """Every sample of every boat against the model re-derived from docs/model.md; returns the samples checked.
+
+    Each boat on its own clock (delta_i late) within a cycle, at its boundary once its cycle is over, starting the
+    change at t_c + s_i from where it is, straight at the slew rate, then holding until the last motor arrives.
+    """
     rate = D.slew_rate
     draws = r.info["timing_draws"]
-    assert len(draws) == len(r.decisions) >= 4
-    offs = np.array([d["clock_offset_s"] for d in draws])
-    if draw == "run":
-        assert np.all(offs == offs[0])
-    prev = None  # (phi0, A, w, cycle start, offsets) of the previous cycle
+    assert len(draws) == len(r.decisions)
+    prev = None  # (phi0, A, w, offsets) of the previous cycle
     checked = 0
     for k, (dec, d) in enumerate(zip(r.decisions, draws)):
         s_i, o_i = np.array(d["start_delay_s"]), np.array(d["clock_offset_s"])
@@ -181,15 +174,17 @@ def test_motor_paths_follow_the_model_with_their_drawn_delays_and_offsets(draw):
         def old(t, i):
             if prev is None:
                 return 0.0
-            p0, a, w0, tp, op = prev
+            p0, a, w0, op = prev
             rho = t - t_c - op[i]
             return p0[i] + a[i] * (1.0 if p0[i] == 0.0 else -1.0) * (math.cos(w0 * rho) if rho < 0 else 1.0)
 
-        for j, t in enumerate(r.t):
-            if t < t_c - 1e-9 or t > t_next + 1e-9:
-                continue
+        # the change lasts until the last motor has arrived, rounded up to a whole step
+        if d["change_s"] > 0:
+            need = max(s_i[i] + abs(target[i] - old(t_c + s_i[i], i)) / rate for i in range(lat.n))
+            assert need - 1e-9 <= d["change_s"] < need + r.info["dt_s"] + 1e-9
+        for j in np.nonzero((r.t >= t_c - 1e-9) & (r.t <= t_next + 1e-9))[0]:
+            t = r.t[j]
             for i in range(lat.n):
-                got = r.phi[j, i]
                 if t <= t_cycle + 1e-9 and d["change_s"] > 0:
                     start = t_c + s_i[i]
                     if t < start - 1e-9:
@@ -202,14 +197,41 @@ def test_motor_paths_follow_the_model_with_their_drawn_delays_and_offsets(draw):
                 else:
                     tt = t - t_cycle - o_i[i]
                     want = phi0[i] + amp[i] * sgn[i] * (math.cos(w * tt) if tt > 0 else 1.0)
-                assert got == pytest.approx(want, abs=1e-9), (k, t, i)
+                assert r.phi[j, i] == pytest.approx(want, abs=1e-9), (k, t, i)
                 checked += 1
-        prev = (phi0, amp, w, t_cycle, o_i)
-    assert checked > 1000
-    # The change lasts until the last motor has arrived, and two boats start at most sigma apart.
-    assert any(d["change_s"] > 0 for d in draws)
+        prev = (phi0, amp, w, o_i)
     speeds = np.abs(np.diff(r.phi, axis=0)) / np.diff(r.t)[:, None]
-    assert speeds.max() <= max(rate, float(np.max(amp)) * 2 * math.pi / D.period_min_s) * (1 + 1e-9) + 1e-9
+    assert speeds.max() <= max(rate, D.amplitude_max * 2 * math.pi / D.period_min_s) * (1 + 1e-9)
+    return checked
+
+
+@pytest.mark.parametrize("draw", ["cycle", "run"])
+def test_motor_paths_follow_the_model_with_their_drawn_delays_and_offsets(draw):
+    # Catches: delays or offsets outside their bounds, a late boat that waits for its cycle end before starting,
+    # a clock offset applied with the wrong sign, a slew faster or slower than the rate, a boat moving before its
+    # start, a change that ends before the last motor arrives.  dt = 1 ms so that the checks see inside a skew.
+    lat = Lattice.from_file("L")
+    sigma, delta = 0.05, 0.03
+    r = _wrench_run(lat, _locked(sigma, delta, clock_offset_draw=draw), seconds=6.0, dt=1e-3, mocap_rate=100.0)
+    offs = np.array([d["clock_offset_s"] for d in r.info["timing_draws"]])
+    if draw == "run":
+        assert np.all(offs == offs[0])
+    else:
+        assert len({tuple(o) for o in offs}) > 1
+    assert any(d["change_s"] > 0 for d in r.info["timing_draws"]) and len(r.decisions) >= 4
+    assert _check_motor_paths(lat, r, sigma, delta) > 1000
+
+
+@pytest.mark.slow
+@settings(max_examples=12, deadline=None)
+@given(sigma=st.floats(0.0, 0.3), delta=st.floats(0.0, 0.15), seed=st.integers(0, 2**16),
+       dist=st.sampled_from(["uniform", "extremes"]), draw=st.sampled_from(["cycle", "run"]),
+       name=st.sampled_from(["L", "3x3", "parallel-2"]))
+def test_motor_paths_follow_the_model_for_any_bounds(sigma, delta, seed, dist, draw, name):
+    lat = raft(name)
+    r = _wrench_run(lat, _locked(sigma, delta, timing_distribution=dist, clock_offset_draw=draw), seconds=4.0,
+                    seed=seed, dt=1e-3, mocap_rate=100.0)
+    assert _check_motor_paths(lat, r, sigma, delta) > 0
 
 
 def test_clock_offsets_shift_each_waveform_and_keep_its_shape():
