@@ -41,9 +41,11 @@ With the change due at ``t_c``:
   its old cycle when its clock runs later than its start delay: within
   ``A (1 - cos(w delta))`` of its boundary angle), slews straight to the next
   cycle's start angle at ``s``, and holds it;
-- the next cycle begins when the last motor has arrived (``t_c + max_i(s_i +
-  |jump_i| / s)``, rounded up to a whole step), each boat's waveform
-  ``delta_i`` after it.
+- the next cycle begins when every boat has started its change and the
+  last motor has arrived (``t_c + max_i(s_i + |q_i - p_i| / s)`` with
+  ``p_i`` where boat ``i`` starts and ``q_i`` its next start angle, rounded
+  up to a whole step), each boat's waveform ``delta_i`` after it (it holds
+  ``q_i`` until then).
 
 So two boats start a change at most ``sigma`` apart and their waveforms run
 at most ``delta`` apart, as the design's model states; with ``sigma = delta
