@@ -89,7 +89,9 @@ def register(subparsers) -> None:
         description=(
             "Velocity steps of 4 and 6 cm/s, yaw steps of pi/2 and pi, and velocity with a yaw step of pi, on the "
             "paper's nine configurations with seeded noise and repeats; prints IQR tables in the paper's layout next "
-            "to the paper's values, the mismatched-drag variant, a sensitivity study and the loop's findings."
+            "to the paper's values, the mismatched-drag variant, a sensitivity study and the loop's findings. "
+            "'experiments skew' instead runs simulated rafts over a grid of start-skew and clock-offset bounds "
+            "(phase-locked motors) and reports contacts against the certified tolerances."
         ),
     )
     e.add_argument("which", nargs="?", choices=("paper", "skew"), default="paper",
@@ -427,6 +429,8 @@ def run_skew_cmd(args) -> int:
     """``experiments skew``: :func:`~modboat_verify.sim.timing_sweep.timing_sweep` over one or both bounds."""
     from ..sim.timing_sweep import DEFAULT_RAFTS, format_timing_sweep, plot_timing_sweep, timing_sweep
 
+    if args.motors not in (None, "phase-locked"):
+        raise ValueError(f"--motors {args.motors}: 'experiments skew' simulates phase-locked motors (the swept model)")
     design = _design(args.design)
     if design.slew_rate is None:
         raise ValueError(f"design {design.name!r} declares no [motors] slew_rate_rad_per_s: no timing to sweep")
