@@ -9,7 +9,8 @@ bound on a grid it runs a set of seeded closed-loop runs whose plant draws
 every boat's start delay and clock offset within that bound
 (:class:`~modboat_verify.sim.plant.Plant`, ``motors="phase-locked"``), with
 the real guard under the design's declared model, and counts what the
-independent contact monitor sees.  Every contact is re-measured with shapely
+independent contact monitor sees.  The contact each bound reports (the
+deepest of the first run that touched) is re-measured with shapely
 (:func:`~modboat_verify.kernel.reference.reference_clearance`).
 
 Commands.  ``"wrench"`` (default): each cycle the paper's allocation and
