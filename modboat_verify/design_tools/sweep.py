@@ -228,12 +228,19 @@ class SweepResult:
             c[p["verdict"]] += 1
         return c
 
+    def motors(self) -> str:
+        """The motor model of claim X in words, with the base design's tolerances (``TailDesign.motor_summary``)."""
+        try:
+            return TailDesign.from_dict(self.spec["design"]).motor_summary(self.spec["transition"])
+        except (KeyError, TypeError, ValueError, DesignError):
+            return str(self.spec.get("transition"))
+
     def summary(self) -> str:
         """Plain-text summary: counts, least margin, boundaries (mm and the parameters' own units)."""
         c = self.counts()
         names = " x ".join(f"{a.parameter} {a.lo:g}..{a.hi:g} {a.parameter.unit} ({a.n})" for a in self.axes)
         lines = [f"sweep of {names}: {len(self.points)} points, obligations {' '.join(self.spec['obligations'])}, "
-                 f"margin {self.spec['margin_m'] * 1000:g} mm",
+                 f"margin {self.spec['margin_m'] * 1000:g} mm, motors {self.motors()}",
                  f"  safe {c['safe']}, unsafe {c['unsafe']}, undecided {c['undecided']} (budget "
                  f"{self.spec['max_evaluations']:,} kernel evaluations per point), invalid design {c['invalid']}"]
         invalid = [p for p in self.points if p["verdict"] == "invalid"]
