@@ -187,6 +187,14 @@ class _Store:
 
 
 # ---------------------------------------------------------------------- sweep
+def _motors_of(spec: dict) -> str:
+    """A sweep spec's motor model in words with the base design's tolerances; the bare name without a design."""
+    try:
+        return TailDesign.from_dict(spec["design"]).motor_summary(spec["transition"])
+    except (KeyError, TypeError, ValueError, DesignError):
+        return repr(spec.get("transition"))
+
+
 @dataclasses.dataclass(frozen=True)
 class SweepResult:
     """A finished sweep: its settings, every point (grid order), and the 1-D boundaries.
@@ -230,10 +238,7 @@ class SweepResult:
 
     def motors(self) -> str:
         """The motor model of claim X in words, with the base design's tolerances (``TailDesign.motor_summary``)."""
-        try:
-            return TailDesign.from_dict(self.spec["design"]).motor_summary(self.spec["transition"])
-        except (KeyError, TypeError, ValueError, DesignError):
-            return str(self.spec.get("transition"))
+        return _motors_of(self.spec)
 
     def summary(self) -> str:
         """Plain-text summary: counts, least margin, boundaries (mm and the parameters' own units)."""

@@ -6,6 +6,8 @@ from pathlib import Path
 
 import numpy as np
 
+from .sweep import _motors_of
+
 __all__ = ["sweep_figure", "FIGURE_FORMATS"]
 
 FIGURE_FORMATS = ("png", "svg", "pdf")
@@ -57,7 +59,7 @@ def sweep_figure(result, path, *, formats=("png",), dpi: int = 120) -> list[Path
     margin_mm = np.array([np.nan if p["least_margin_m"] is None else p["least_margin_m"] * 1000.0 for p in pts])
     verdict = [p["verdict"] for p in pts]
     title = (f"{result.spec['design_name']}: obligations {' '.join(result.spec['obligations'])}, margin "
-             f"{result.spec['margin_m'] * 1000:g} mm,\nmotors {result.motors()}")
+             f"{result.spec['margin_m'] * 1000:g} mm,\nmotors {_motors_of(result.spec)}")
     fig, ax = plt.subplots(figsize=(7.2, 6.0) if len(axes) == 2 else (7.2, 4.6), dpi=dpi)
     if len(axes) == 2:
         ny, nx = axes[0].n, axes[1].n  # first axis on y, second on x
