@@ -154,6 +154,64 @@ def test_per_jump_band_contains_the_skewed_path(a0, b0, a1, b1, sigma, frac):
             assert cover.contains(shapely.Point(x, y))
 
 
+def late_clock_path(p, q, old_phi0, t_a, t_b, late_a, late_b, rate, w, k=61):
+    """Both motors change ``p -> q`` at ``rate``, motor ``i`` from ``t_i >= 0`` (s after the nominal cycle end),
+    its old cycle (centreline ``old_phi0[i]``, boundary angle ``p[i]``) ending ``late_i`` s late: until its change
+    starts a late boat is still on its old cycle, short of its boundary angle, and its change starts from there.
+    Sampled from the nominal cycle end."""
+    p, q = np.asarray(p, float), np.asarray(q, float)
+    starts, lates = (t_a, t_b), (late_a, late_b)
+    amp = [abs(p[i] - old_phi0[i]) for i in range(2)]
+    sgn = [math.cos(old_phi0[i]) for i in range(2)]
+
+    def old(i, t):  # the old cycle's angle at time t <= its own end (late_i)
+        return old_phi0[i] + sgn[i] * amp[i] * math.cos(w * min(0.0, t - lates[i]))
+
+    begin = [old(i, starts[i]) for i in range(2)]
+    t_end = max(starts) + float(np.max(np.abs(q - np.asarray(begin)))) / rate
+    out = []
+    for t in np.linspace(0.0, t_end, k):
+        xy = []
+        for i in range(2):
+            if t < starts[i]:
+                xy.append(old(i, t))
+            else:
+                move = q[i] - begin[i]
+                xy.append(begin[i] + math.copysign(min(rate * (t - starts[i]), abs(move)), move))
+        out.append(xy)
+    return np.asarray(out)
+
+
+@given(st.sampled_from([0.0, PI]), st.sampled_from([0.0, PI]), st.floats(0.0, 2.5), st.floats(0.0, 2.5),
+       st.floats(-2.5, 2.5), st.floats(0.6, 3.2), st.floats(0.0, 0.08), st.floats(0.0, 0.1),
+       st.floats(0.0, 1.0), st.floats(0.0, 1.0), st.floats(0.0, 1.0))
+@settings(max_examples=80, deadline=None)
+def test_per_jump_band_contains_the_path_of_a_boat_on_a_late_clock(pa, pb, aa, ab, a1, b1, sigma, delta,
+                                                                   fs, fa, fb):
+    """transition_path('phase-locked') holds the path when a boat's old cycle runs late: it starts its change
+    short of its boundary angle, which can lie outside the box the jump's ends span (amplitude growing)."""
+    p = (pa + math.cos(pa) * aa, pb + math.cos(pb) * ab)
+    band = bands.skew_widths(DESIGN, sigma, delta)
+    cover = _union(transition_path(p, (a1, b1), "phase-locked", band=band))
+    for starts in ((0.0, sigma * fs), (sigma * fs, 0.0)):
+        for lates in ((delta * fa, 0.0), (0.0, delta * fb), (delta * fa, delta * fb)):
+            for x, y in late_clock_path(p, (a1, b1), (pa, pb), *starts, *lates, RATE, W_MAX):
+                assert cover.contains(shapely.Point(x, y)), (p, (a1, b1), starts, lates, (x, y))
+
+
+def test_a_per_jump_cover_cut_to_the_jumps_own_box_misses_a_late_clock():
+    """Planted bug: the cover cut to the box of the jump's ends misses the late boat's start (amplitude 1 -> 2)."""
+    p, q, delta = (1.0, 1.0), (2.0, 2.0), 0.04
+    band = bands.skew_widths(DESIGN, 0.0, delta)
+    path = late_clock_path(p, q, (0.0, 0.0), 0.0, 0.0, 0.0, delta, RATE, W_MAX)
+    assert path[:, 1].min() < 1.0 - 1e-4  # the late boat is short of its boundary angle when the other starts
+    cover = _union(transition_path(p, q, "phase-locked", band=band))
+    assert all(cover.contains(shapely.Point(x, y)) for x, y in path)
+    from modboat_verify.kernel.bands import clip_to_box
+    tight = _union([clip_to_box(r, (1.0, 1.0, 2.0, 2.0)) for r in transition_path(p, q, "phase-locked", band=band)])
+    assert not all(tight.contains(shapely.Point(x, y)) for x, y in path)
+
+
 @pytest.mark.parametrize("delta", [0.0, 0.01, 0.04])
 def test_cycle_bands_cover_waveforms_on_offset_clocks(delta):
     """H's and V's bands hold every pair of waveforms whose clocks differ by up to delta."""

@@ -30,9 +30,13 @@ move: a shift of that size along each axis (needs ``w delta <= pi / 2``).
 so with boat ``a`` as the reference clock, boat ``b``'s angle is within
 ``A_b w delta`` of the one it would have in phase.
 
-Every jump stays in the box its start and end span (each motor moves
-monotonically), so the covers are clipped to that box.  Angles are unwrapped
-motor angles, rad.
+Each motor moves monotonically from where its change starts, so a jump stays
+in the box its start and end span, grown by ``d`` on every side for a boat on
+a late clock (still on its old cycle, up to ``d`` short of its boundary angle,
+when its change starts): the per-jump covers are clipped to that grown box.
+The obligations' covers are clipped to the box of the two boundary sets,
+which holds those points already (a cycle's angles lie between its
+centreline and its boundary angle).  Angles are unwrapped motor angles, rad.
 """
 
 from __future__ import annotations

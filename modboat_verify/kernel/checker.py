@@ -455,8 +455,10 @@ def transition_path(start: Iterable[float], end: Iterable[float], transition: st
         corner (a point or a segment when the jump is along one axis or
         diagonal).  ``phase-locked``: the two equal-speed triangles swept by
         the box of half-widths ``band`` (long along the motor with the longer
-        move), cut to the box the jump spans (:mod:`modboat_verify.kernel.bands`);
-        at most 7 vertices each.
+        move), cut to the box the jump spans grown by ``band[1]`` on every side
+        (a boat on a late clock starts its change up to that far short of its
+        boundary angle; :mod:`modboat_verify.kernel.bands`); at most 7 vertices
+        each.
 
     Examples
     --------
@@ -470,7 +472,10 @@ def transition_path(start: Iterable[float], end: Iterable[float], transition: st
         from .bands import clip_to_box, minkowski_box
         long_w, short_w = (float(v) for v in band)
         wa, wb = (short_w, long_w) if abs(a1 - a0) <= abs(b1 - b0) else (long_w, short_w)
-        e = _corner_slack(max(abs(a0), abs(a1), abs(b0), abs(b1)))
+        # A boat whose clock runs late is still on its old cycle, up to ``short_w`` short of its boundary angle,
+        # when the others start; its own change then starts from there. That point can lie outside the box the
+        # jump spans (a growing amplitude), so the box is widened by ``short_w`` on every side.
+        e = _corner_slack(max(abs(a0), abs(a1), abs(b0), abs(b1)) + short_w) + short_w
         box = (min(a0, a1) - e, min(b0, b1) - e, max(a0, a1) + e, max(b0, b1) + e)
         return [clip_to_box(minkowski_box(t, wa, wb), box) for t in transition_path((a0, b0), (a1, b1), "equal-speed")]
     if transition != "equal-speed":
