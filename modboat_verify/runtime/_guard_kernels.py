@@ -15,12 +15,18 @@ import math
 import numpy as np
 from numba import njit
 
-from ..kernel._region import SAFE, UNSAFE, batch_region_min
+from ..kernel._region import SAFE, UNSAFE, _hull, batch_region_min
 
-__all__ = ['cell_regions', 'assess', 'boundary', 'MODEL_CODES']
+__all__ = ['cell_regions', 'banded_cell_regions', 'leg_cells', 'leg_cell_regions', 'jump_bound', 'assess', 'boundary',
+           'MODEL_CODES', 'LEG_GROW']
 
 #: motor models as the kernel takes them (names as in :data:`modboat_verify.model.design.MOTOR_MODELS`)
 MODEL_CODES = {"synchronized": 0, "equal-speed": 1, "independent": 2, "phase-locked": 3}
+
+#: rad: every cell of the leg table (:func:`leg_cell_regions`) is grown by this much on every side beyond the
+#: motor model's band box; it covers the slack the exact rows add (corner rounding plus 1e-12 rad) and the
+#: rounding of the angles interpolated along a leg (:func:`leg_cells`)
+LEG_GROW = 2.0**-30
 
 
 @njit(cache=True)
@@ -70,14 +76,65 @@ def cell_regions(kinds, q, h, rxs, rys, kind_out):
 
 
 @njit(cache=True)
+def banded_cell_regions(kinds, q, h, e, rxs, rys, nvs, kind_out, hx, hy, ix):
+    """Polygons covering every phase-locked cycle (band ``e``, ``0 <= e <= 2``) whose amplitudes lie in one cell.
+
+    A phase-locked cycle of amplitudes ``(A_a, A_b)`` is the hexagon
+    ``{(p_a + s_a A_a c, p_b + s_b A_b c') : c, c' in [-1, 1], |c - c'| <= e}``
+    (as :func:`assess` builds it).  The line ``c + c' = 0`` cuts it into two
+    pentagons; the ``c + c' >= 0`` half has the vertices ``(-e/2, e/2)``,
+    ``(e/2, -e/2)``, ``(1, 1 - e)``, ``(1, 1)``, ``(1 - e, 1)`` (in ``(c, c')``),
+    the other half their negatives.  The image of one vertex ``(c, c')`` over
+    the cell ``[a0, a1] x [b0, b1]`` is the box spanned by its images under the
+    cell's four corner amplitude pairs (the map is linear in each amplitude),
+    so every half-pentagon of the cell lies in the convex hull of those 20
+    points.  Rows as for :func:`cell_regions`; ``nvs[r]`` receives the hull's
+    vertex count, 0 when it has more than 8 (the cell is then not certified).
+    Scratch ``hx``, ``hy`` hold at least 41 floats, ``ix`` 20 integers.
+    """
+    cu = (-0.5 * e, 0.5 * e, 1.0, 1.0, 1.0 - e)
+    cv = (0.5 * e, -0.5 * e, 1.0 - e, 1.0, 1.0)
+    px = np.empty(20)
+    py = np.empty(20)
+    r = 0
+    for ki in range(len(kinds)):
+        for c in range(4):
+            pa = math.pi if c >= 2 else 0.0
+            pb = math.pi if c % 2 == 1 else 0.0
+            sa = 1.0 if c < 2 else -1.0
+            sb = 1.0 if c % 2 == 0 else -1.0
+            for qa in range(q):
+                for qb in range(q):
+                    for half in range(2):
+                        m = 1.0 if half == 0 else -1.0
+                        k = 0
+                        for v in range(5):
+                            for al in (qa * h, (qa + 1) * h):
+                                for be in (qb * h, (qb + 1) * h):
+                                    px[k] = pa + sa * (m * cu[v] * al)
+                                    py[k] = pb + sb * (m * cv[v] * be)
+                                    k += 1
+                        nh = _hull(px, py, 20, hx, hy, ix)
+                        if nh <= 8:
+                            for v in range(nh):
+                                rxs[r, v] = hx[v]
+                                rys[r, v] = hy[v]
+                            nvs[r] = nh
+                        else:
+                            nvs[r] = 0
+                        kind_out[r] = kinds[ki]
+                        r += 1
+    return r
+
+
+@njit(cache=True)
 def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, model,
-           margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr, band):
+           margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr, band, ltab, lgeo):
     """Decide every pair's cycle and cycle change; True when all are safe.
 
     ``band = (long, short, e)`` (rad, rad, -) is used by ``phase-locked``
     (model 3, :mod:`modboat_verify.kernel.bands`): a cycle is the hexagon
-    ``{(phi0_a + s_a A_a c, phi0_b + s_b A_b c') : |c - c'| <= e}`` (the
-    cell table, built for ``e = 0``, is not used when ``e > 0``), a cycle
+    ``{(phi0_a + s_a A_a c, phi0_b + s_b A_b c') : |c - c'| <= e}``, a cycle
     change the two equal-speed triangles' legs swept by the box
     ``(long, short)`` (long along the longer move), grown by the corner
     slack, not cut to the jump's box (a superset of the certificate's bands).
@@ -94,7 +151,14 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
     when safe, the clearance at the witness when unsafe.  ``settled[j]``
     pairs (diagonal and farther pairs under their disc bound) get ``settled_value[j]``.
     ``table[kind, c, q_a, q_b]`` holds certified lower bounds of cells
-    (``-inf`` when not certified); ``q == 0`` disables it.
+    (``-inf`` when not certified), built for this ``model`` and ``band``
+    (:func:`cell_regions`, :func:`banded_cell_regions`); ``q == 0`` disables it.
+
+    ``ltab`` is the leg table of this model and band (:func:`leg_cell_regions`,
+    ``lgeo`` its geometry, see :func:`leg_cells`; ``q == 0`` disables it): a
+    pair's cycle change is settled by it when every cell its legs pass
+    through is certified above the margin (:func:`jump_bound`; the reported
+    bound is the least of them).  Anything else is checked exactly.
     """
     m = 0
     for j in range(len(codes)):
@@ -117,7 +181,7 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         eb = pb + sb * amp[b]
         from_table = False
         banded = model == 3 and band[2] > 0.0
-        if q > 0 and amp[a] >= 0.0 and amp[b] >= 0.0 and not banded:
+        if q > 0 and amp[a] >= 0.0 and amp[b] >= 0.0:  # the table is built for this model's cycles
             # exact: inv_h is a power of two, so q h <= A < (q + 1) h (int() truncates: A >= 0 only)
             qa = int(amp[a] * inv_h)
             qb = int(amp[b] * inv_h)
@@ -156,13 +220,22 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
             m += 1
         a0 = prevb[a]
         b0 = prevb[b]
-        if a0 == ea and b0 == eb and from_table:
+        if a0 == ea and b0 == eb and from_table and model != 3:
             # no jump: the pair stays at this cycle's boundary point, which the certified cycle covers
+            # (not so for phase-locked motors: their start skew sweeps a box around it)
             tr[j, 0] = SAFE
             tr[j, 1] = cyc[j, 1]
             tr[j, 2] = np.nan
             tr[j, 3] = np.nan
             continue
+        if q > 0:
+            lb = jump_bound(ltab, lgeo, k, model, a0, b0, ea, eb, margin)
+            if lb > margin:
+                tr[j, 0] = SAFE
+                tr[j, 1] = lb
+                tr[j, 2] = np.nan
+                tr[j, 3] = np.nan
+                continue
         kbuf[m] = k
         rowmap[m] = len(codes) + j
         if model == 2:
@@ -220,6 +293,146 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         if cyc[j, 0] != SAFE or tr[j, 0] != SAFE:
             return False
     return True
+
+
+@njit(cache=True)
+def leg_cell_regions(model, band, orient, origin, h, i, j):
+    """The box ``(x0, x1, y0, y1)`` (rad) of leg-table cell ``(i, j)`` of orientation ``orient``.
+
+    The cell ``[origin + i h, origin + (i + 1) h] x [origin + j h, origin + (j + 1) h]``
+    of boundary-angle space, grown by the half-widths the model sweeps a leg
+    with (``phase-locked``: ``(short, long)`` for orientation 0, motor a
+    arriving first, and ``(long, short)`` for 1; the other models: none),
+    plus :data:`LEG_GROW`.  A leg (a segment of the motors' path, swept by that
+    box) lies in the union of the grown cells its segment passes through.
+    """
+    wa = 0.0
+    wb = 0.0
+    if model == 3:
+        wa = band[1] if orient == 0 else band[0]
+        wb = band[0] if orient == 0 else band[1]
+    wa += LEG_GROW
+    wb += LEG_GROW
+    return (origin + i * h - wa, origin + (i + 1) * h + wa, origin + j * h - wb, origin + (j + 1) * h + wb)
+
+
+@njit(cache=True)
+def leg_cells(lgeo, x0, y0, x1, y1, out):
+    """Cells ``(i, j)`` of the leg grid whose union holds the segment ``(x0, y0) - (x1, y1)`` (rad).
+
+    ``lgeo = (origin, h, 1/h, n, ...)``: cells of side ``h`` (a power of two)
+    from ``origin``, ``n`` per axis.  Column by column the segment's angle
+    range over the column is interpolated and widened by :data:`LEG_GROW`,
+    far more than the interpolation's rounding (a few float steps of the
+    segment's own angle range; a segment steeper than 1e5 takes its whole
+    bounding range in every column, so ``dy / dx`` never overflows).  Writes ``(i, j)`` rows into
+    ``out`` and returns their count, or -1 when the segment leaves the grid
+    or ``out`` is too short.
+    """
+    o = lgeo[0]
+    h = lgeo[1]
+    inv_h = lgeo[2]
+    n = int(lgeo[3])
+    d = LEG_GROW
+    xlo = min(x0, x1)
+    xhi = max(x0, x1)
+    ylo = min(y0, y1)
+    yhi = max(y0, y1)
+    if not (xlo - d - o >= 0.0 and ylo - d - o >= 0.0 and xhi + d - o < n * h and yhi + d - o < n * h):
+        return -1
+    i0 = int(math.floor((xlo - d - o) * inv_h))
+    i1 = min(n - 1, int(math.floor((xhi + d - o) * inv_h)))
+    dx = x1 - x0
+    dy = y1 - y0
+    steep = dx == 0.0 or not abs(dy) <= 1e5 * abs(dx)  # (no overflow of dy / dx)
+    c = 0
+    for i in range(i0, i1 + 1):
+        if steep:
+            ya = ylo
+            yb = yhi
+        else:
+            cx0 = min(max(o + i * h, xlo), xhi)
+            cx1 = min(max(o + (i + 1) * h, xlo), xhi)
+            ya = y0 + (cx0 - x0) * (dy / dx)
+            yb = y0 + (cx1 - x0) * (dy / dx)
+            if ya > yb:
+                ya, yb = yb, ya
+        j0 = max(0, int(math.floor((ya - d - o) * inv_h)))
+        j1 = min(n - 1, int(math.floor((yb + d - o) * inv_h)))
+        for jj in range(j0, j1 + 1):
+            if c >= len(out):
+                return -1
+            out[c, 0] = i
+            out[c, 1] = jj
+            c += 1
+    return c
+
+
+@njit(cache=True)
+def _segment_bound(ltab, lgeo, k, orient, x0, y0, x1, y1, margin):
+    """Least leg-table bound over the cells of one segment; -inf at the first cell not above the margin."""
+    cells = np.empty((4 * int(lgeo[3]) + 8, 2), dtype=np.int64)
+    c = leg_cells(lgeo, x0, y0, x1, y1, cells)
+    if c < 0:
+        return -np.inf
+    best = np.inf
+    for r in range(c):
+        v = ltab[k, orient, cells[r, 0], cells[r, 1]]
+        if not v > margin:  # not proven (or not computed: NaN)
+            return -np.inf
+        best = min(best, v)
+    return best
+
+
+@njit(cache=True)
+def _box_bound(ltab, lgeo, k, x0, y0, x1, y1, margin):
+    """Least leg-table bound over every cell of a box (an ``independent`` jump's rectangle), or -inf."""
+    o = lgeo[0]
+    inv_h = lgeo[2]
+    n = int(lgeo[3])
+    d = LEG_GROW
+    if not (x0 - d - o >= 0.0 and y0 - d - o >= 0.0 and x1 + d - o < n * lgeo[1] and y1 + d - o < n * lgeo[1]):
+        return -np.inf
+    best = np.inf
+    for i in range(int(math.floor((x0 - d - o) * inv_h)), int(math.floor((x1 + d - o) * inv_h)) + 1):
+        for jj in range(int(math.floor((y0 - d - o) * inv_h)), int(math.floor((y1 + d - o) * inv_h)) + 1):
+            v = ltab[k, 0, i, jj]
+            if not v > margin:
+                return -np.inf
+            best = min(best, v)
+    return best
+
+
+@njit(cache=True)
+def jump_bound(ltab, lgeo, k, model, a0, b0, a1, b1, margin):
+    """The leg table's bound (m) for a pair's jump from ``(a0, b0)`` to ``(a1, b1)`` (rad) under ``model``.
+
+    The path is the one the exact rows check: one segment (``synchronized``),
+    start -> corner -> end (``equal-speed``, ``phase-locked``; the corner as
+    :func:`_equal_speed_rows` and :func:`_phase_locked_rows` compute it, the
+    band box's orientation by which motor arrives first), or the rectangle
+    (``independent``).  The least bound of the cells the path passes
+    through when all are proven above ``margin``; -inf otherwise, or when the
+    path leaves the grid.
+    """
+    if model == 2:
+        return _box_bound(ltab, lgeo, k, min(a0, a1), min(b0, b1), max(a0, a1), max(b0, b1), margin)
+    if model == 0:
+        return _segment_bound(ltab, lgeo, k, 0, a0, b0, a1, b1, margin)
+    da = a1 - a0
+    db = b1 - b0
+    a_first = abs(da) <= abs(db)
+    if a_first:
+        ca = a1
+        cb = b0 + math.copysign(abs(da), db)
+    else:
+        ca = a0 + math.copysign(abs(db), da)
+        cb = b1
+    orient = 0 if (a_first or model != 3) else 1
+    v = _segment_bound(ltab, lgeo, k, orient, a0, b0, ca, cb, margin)
+    if not v > margin:
+        return v
+    return min(v, _segment_bound(ltab, lgeo, k, orient, ca, cb, a1, b1, margin))
 
 
 @njit(cache=True)

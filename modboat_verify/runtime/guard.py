@@ -105,7 +105,7 @@ from ..runtime import _guard_kernels
 from ._parse import CommandParser, OutsideDomain
 from .audit import AuditError, AuditLog, jsonable
 from .evidence import check_proofs_flag, guard_evidence, open_evidence, plan_evidence
-from .cells import _Assessment, _cell_table
+from .cells import _Assessment, _cell_table, _legs
 from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
@@ -118,6 +118,9 @@ REJECTED_FULL_RECORDS_PER_S = 10
 #: kernel budget per region for the checks of a stop plan's commands (a plan not found within it is looked for
 #: with more commands; undecided is never safe)
 _PLAN_EVALUATIONS = 100
+
+#: kernel budget per cell of the leg table (:mod:`.cells`; a cell not proven within it is checked exactly)
+_LEG_EVALUATIONS = 2000
 
 _COMPUTE = object()  # "find the stop plan from the released command" (see Guard._finish)
 
@@ -295,20 +298,16 @@ class Guard(Remedies):
         # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
         self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
                        self.design.r_max, self.checker._pyr, self.checker._pyr_offs, self.checker._pyr_ns)
-        if cell_rad is None:
-            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
-        else:
-            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
-            self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
-            self._inv_h = 1.0 / cell_rad
+        self._model = _guard_kernels.MODEL_CODES[transition]
+        self._band = _guard_band(design, transition)
+        self._tables(cell_rad)
         self._kbuf = np.zeros(3 * p, dtype=np.int64)
         self._rxbuf = np.zeros((3 * p, 8))
         self._rybuf = np.zeros((3 * p, 8))
         self._nvbuf = np.zeros(3 * p, dtype=np.int64)
         self._rbuf = np.zeros((3 * p, 7))
         self._rowmap = np.zeros(3 * p, dtype=np.int64)
-        self._model = _guard_kernels.MODEL_CODES[transition]
-        self._band = _guard_band(design, transition)
+        self._dcyc, self._dtr = np.empty((p, 4)), np.empty((p, 4))  # scratch of decision-only checks
         if transition == "phase-locked" and proofs:
             raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
                              "'equal-speed' and 'independent' only; give transition= one of those for evidence")
@@ -353,6 +352,19 @@ class Guard(Remedies):
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
         self._assess(self._prev[1], self._prev[2])
+
+    def _tables(self, cell_rad) -> None:
+        """The certified-cell tables (:mod:`.cells`): the cycles' (built now) and the legs' (filled as used)."""
+        if cell_rad is None:
+            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
+            self._ltab, self._lgeo = np.full((4, 2, 1, 1), -math.inf), np.array([0.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+            return
+        kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
+        band_e = float(self._band[2]) if self.transition == "phase-locked" else 0.0
+        self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations, band_e)
+        self._inv_h = 1.0 / cell_rad
+        self._ltab, self._lgeo = _legs(self.checker, kinds, cell_rad, 1e-3, _LEG_EVALUATIONS, self._model,
+                                       self._band)
 
     # ------------------------------------------------------------------ state
     @property
@@ -438,8 +450,8 @@ class Guard(Remedies):
     # ------------------------------------------------------------------ the check
     def _decides_safe(self, phi0, amp, prev_boundary) -> bool:
         """The full check (cycle and jump, every pair) from ``prev_boundary``, decision only."""
-        return self._assess(phi0, amp, prev_boundary, report_tol=math.inf,
-                            max_evaluations=min(self.max_evaluations, _PLAN_EVALUATIONS)).safe
+        return self._run(phi0, amp, prev_boundary, math.inf, min(self.max_evaluations, _PLAN_EVALUATIONS),
+                         self._dcyc, self._dtr)
 
     def _plan_from(self, triple):
         """The proven stop plan from the state ``triple`` leads to (memoised), or None."""
@@ -485,15 +497,19 @@ class Guard(Remedies):
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
-        prevb = self._prev_boundary if prev_boundary is None else prev_boundary
-        safe = _guard_kernels.assess(
+        safe = self._run(phi0, amp, self._prev_boundary if prev_boundary is None else prev_boundary,
+                         self.report_tol if report_tol is None else report_tol,
+                         self.max_evaluations if max_evaluations is None else max_evaluations, cyc, tr)
+        return _Assessment(cyc, tr, safe)
+
+    def _run(self, phi0, amp, prevb, report_tol, max_evaluations, cyc, tr) -> bool:
+        """One call of the guard's kernel (:func:`_guard_kernels.assess`) into ``cyc``, ``tr``; True when safe."""
+        return bool(_guard_kernels.assess(
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
-            self._diag_value, phi0, amp, prevb, self._model, self.margin,
-            self.report_tol if report_tol is None else report_tol,
-            self.max_evaluations if max_evaluations is None else max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
-            cyc, tr, self._band,
-        )
-        return _Assessment(cyc, tr, bool(safe))
+            self._diag_value, phi0, amp, prevb, self._model, self.margin, report_tol, max_evaluations,
+            self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap, cyc, tr, self._band,
+            self._ltab, self._lgeo,
+        ))
 
     def check(self, command: CycleCommand | Mapping, *, received: str | None = None) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
@@ -574,10 +590,10 @@ class Guard(Remedies):
         return d
 
     def _decide(self, command, record_input, t0) -> Decision:
-        nanp = np.full(len(self.pairs), math.nan)
         try:
             cmd = self._parse(command)
         except CommandError as exc:
+            nanp = np.full(len(self.pairs), math.nan)
             if isinstance(exc, OutsideDomain):
                 record_input = f"<input not recorded: {exc}>"
             reasons = [f"malformed command: {exc}"]
@@ -677,7 +693,7 @@ class Guard(Remedies):
         if plan is _COMPUTE:
             plan = self._plan_from(rel)
         self._stop_plan = plan
-        self._stop_done = stop_done if np.any(rel[2]) else 0
+        self._stop_done = stop_done if rel[2].any() else 0
 
     def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0,
                 origin="controller", plan=None, stop_done=0) -> Decision:

@@ -42,7 +42,10 @@ _LEVELS = (0.0, 0.25, 0.5, 0.75)
 
 
 def _proven(safe, phi0, amp, starts) -> bool:
-    return all(safe(phi0, amp, b) for b in starts)
+    for b in starts:
+        if not safe(phi0, amp, b):
+            return False
+    return True
 
 
 def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS, *, first: int = 1):
@@ -87,13 +90,18 @@ def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS
     starts = list(starts)
     if not starts:
         raise ValueError("starts must hold at least one boundary-angle vector")
-    zero = np.zeros_like(amp)
-    if not np.any(amp):
-        return [(period, phi0.copy(), zero)] if _proven(safe, phi0, zero, starts) else None
+    zero = np.zeros(amp.shape)
+    moving = bool(amp.any())
+    if (first == 1 or not moving) and _proven(safe, phi0, zero, starts):
+        return [(period, phi0.copy(), zero)]  # the one-step stop (at rest: the hold), the common case
+    if not moving:
+        return None
     # 1. uniform ramps, fewest commands first
     ramps = [first] + [k for k in range(1, max_steps + 1) if k != first] if 1 <= first <= max_steps else \
         list(range(1, max_steps + 1))
     for k in ramps:
+        if k == 1 and first == 1:
+            continue  # tried above
         plan, cur = [], starts
         for j in range(1, k + 1):
             a = zero.copy() if j == k else amp * (1.0 - j / k)
