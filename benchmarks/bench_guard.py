@@ -13,7 +13,8 @@ lacks a stop plan; the watchdog fires within K T + 100 ms and SIGTERM's first st
 sent within 100 ms, under 20k/s foreign garbage, 20k/s allowed-host garbage and 300/s 64 kB arrays;
 the last released commands of a 100,000-record log are read in well under 1 s with flat memory.
 
-Run: ``python benchmarks/bench_guard.py [--quick] [--goals-only]``.
+Run: ``python benchmarks/bench_guard.py [--quick] [--goals-only | --assurance | --decision]``
+(``--decision``: only the decision time with the stop plan, 3 x 3 and L).
 
 Prints tables; timings are wall clock on
 this machine, so other load shows up in the tails.
@@ -441,6 +442,59 @@ def bench_goals(quick: bool, only=None) -> list[tuple[str, str, str]]:
     return rows
 
 
+def bench_decision(quick: bool) -> list[tuple[str, str, str]]:
+    """Decision time with the stop plan (goal: p99 <= 200 us for 3 x 3), 3 x 3 and the paper's L.
+
+    The controller's random walk, every command new (the plan memo never hits); the first 50 decisions
+    are not counted.  Wall clock, and the calling thread's CPU time, which leaves out time slices lost to
+    other processes; the stop plan's own share is timed around ``Guard._plan_from``.
+    """
+    rows = []
+    for lat in (square(3), Lattice.from_file("L")):
+        t0 = time.perf_counter()
+        g = Guard(lat)
+        built = time.perf_counter() - t0
+        cmds = controller_commands(lat, 400 if quick else 2000, seed=5)
+        for c in cmds[:50]:
+            g.check(c)
+        plan_from, spent = g._plan_from, [0.0]
+
+        def timed(triple, plan_from=plan_from, spent=spent):
+            t = time.perf_counter()
+            try:
+                return plan_from(triple)
+            finally:
+                spent[0] += time.perf_counter() - t
+
+        g._plan_from = timed
+        ts, tp, tc, verdicts = [], [], [], {}
+        for c in cmds[50:]:
+            spent[0] = 0.0
+            c0 = time.thread_time()
+            t0 = time.perf_counter()
+            d = g.check(c)
+            ts.append(time.perf_counter() - t0)
+            tc.append(time.thread_time() - c0)
+            tp.append(spent[0])
+            verdicts[d.verdict] = verdicts.get(d.verdict, 0) + 1
+        p50, p99, _ = pct(ts)
+        c50, c99, _ = pct(tc)
+        q50, q99, _ = pct(tp)
+        goal = "p99 <= 200 us" if lat.n == 9 else "(the 3 x 3 goal, for comparison)"
+        rows.append((f"decision with the stop plan, {lat.name}, controller walk", goal,
+                     f"CPU p50 {c50:.1f} us, p99 {c99:.1f} us; wall p50 {p50:.1f} us, p99 {p99:.1f} us (of which "
+                     f"the stop plan p50 {q50:.1f} us, p99 {q99:.1f} us); {len(ts)} commands {verdicts}, design's "
+                     f"{g.transition} motors; guard built in {built:.1f} s"))
+    return rows
+
+
+def _print_rows(title: str, rows) -> None:
+    print(f"\n{title} (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):")
+    w = max(len(r[0]) for r in rows)
+    for what, goal, got in rows:
+        print(f"  {what:<{w}} | goal: {goal}\n  {'':<{w}} | measured: {got}")
+
+
 def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
     """The run-time assurance goals of the stop plans (see the module docstring); returns the rows."""
     import resource
@@ -450,39 +504,8 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
 
     from modboat_verify.runtime.audit import last_released
 
-    rows = []
-    # 1. decision time with the stop plan, 3 x 3, the controller's random walk (every command new)
+    rows = bench_decision(quick)
     lat = square(3)
-    g = Guard(lat)
-    cmds = controller_commands(lat, 400 if quick else 2000, seed=5)
-    for c in cmds[:50]:
-        g.check(c)
-    plan_from, spent = g._plan_from, [0.0]
-
-    def timed(triple):
-        t = time.perf_counter()
-        try:
-            return plan_from(triple)
-        finally:
-            spent[0] += time.perf_counter() - t
-
-    g._plan_from = timed
-    ts, tp, tc = [], [], []
-    for c in cmds[50:]:
-        spent[0] = 0.0
-        c0 = time.thread_time()
-        t0 = time.perf_counter()
-        g.check(c)
-        ts.append(time.perf_counter() - t0)
-        tc.append(time.thread_time() - c0)
-        tp.append(spent[0])
-    p50, p99, mx = pct(ts)
-    c50, c99, _ = pct(tc)
-    q50, q99, qmx = pct(tp)
-    rows.append(("decision with the stop plan, 3 x 3, controller walk", "p99 <= 200 us",
-                 f"wall p50 {p50:.1f} us, p99 {p99:.1f} us (of which the stop plan p50 {q50:.1f} us, p99 "
-                 f"{q99:.1f} us); CPU p50 {c50:.1f} us, p99 {c99:.1f} us ({len(ts)} commands, design's "
-                 f"{g.transition} motors)"))
     # 2. random commands: nothing released without a stop plan
     n = 2000 if quick else 10_000
     rng = np.random.default_rng(7)
@@ -583,10 +606,7 @@ def bench_assurance(quick: bool) -> list[tuple[str, str, str]]:
                      "< 1 s, flat memory",
                      f"{t * 1e3:.1f} ms ({path.stat().st_size / 1e6:.0f} MB file, {len(got)} commands found; peak "
                      f"RSS grew {max(0, rss1 - rss0)} kB)"))
-    print(f"\nrun-time assurance goals (load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores):")
-    w = max(len(r[0]) for r in rows)
-    for what, goal, got in rows:
-        print(f"  {what:<{w}} | goal: {goal}\n  {'':<{w}} | measured: {got}")
+    _print_rows("run-time assurance goals", rows)
     return rows
 
 
@@ -598,8 +618,13 @@ def main() -> None:
     ap.add_argument("--proxy-nice", type=int, default=0, metavar="N",
                     help="run the proxy at niceness N (negative: priority over other load; needs root)")
     ap.add_argument("--assurance", action="store_true", help="only the run-time assurance goals (stop plans)")
+    ap.add_argument("--decision", action="store_true",
+                    help="only the decision time with the stop plan (3 x 3 and L; a short form of --assurance)")
     args = ap.parse_args()
     _Rig.NICE = args.proxy_nice
+    if args.decision:
+        _print_rows("decision time with the stop plan", bench_decision(args.quick))
+        return
     if args.assurance:
         bench_assurance(args.quick)
         return

@@ -318,16 +318,18 @@ def leg_cell_regions(model, band, orient, origin, h, i, j):
 
 @njit(cache=True)
 def leg_cells(lgeo, x0, y0, x1, y1, out):
-    """Cells ``(i, j)`` of the leg grid whose union holds the segment ``(x0, y0) - (x1, y1)`` (rad).
+    """Cells of the leg grid whose union holds the segment ``(x0, y0) - (x1, y1)`` (rad), column by column.
 
-    ``lgeo = (origin, h, 1/h, n, ...)``: cells of side ``h`` (a power of two)
-    from ``origin``, ``n`` per axis.  Column by column the segment's angle
-    range over the column is interpolated and widened by :data:`LEG_GROW`,
-    far more than the interpolation's rounding (a few float steps of the
-    segment's own angle range; a segment steeper than 1e5 takes its whole
-    bounding range in every column, so ``dy / dx`` never overflows).  Writes ``(i, j)`` rows into
-    ``out`` and returns their count, or -1 when the segment leaves the grid
-    or ``out`` is too short.
+    ``lgeo = (origin, h, 1/h, n)``: cells of side ``h`` (a power of two) from
+    ``origin``, ``n`` per axis.  Row ``c`` of ``out`` receives ``(i, j0, j1)``:
+    the cells ``(i, j)``, ``j0 <= j <= j1``.  The columns are those the
+    segment's angle range meets, and in each the segment's range of the other
+    angle is interpolated at the column's ends; both are widened by
+    :data:`LEG_GROW`, far more than the interpolation's rounding (a few float
+    steps of the segment's own extent).  A segment steeper than 1e5 takes its
+    whole bounding range in every column (so ``dy / dx`` never overflows).
+    Returns the number of rows, or -1 when the segment leaves the grid or
+    ``out`` is too short.
     """
     o = lgeo[0]
     h = lgeo[1]
@@ -342,9 +344,11 @@ def leg_cells(lgeo, x0, y0, x1, y1, out):
         return -1
     i0 = int(math.floor((xlo - d - o) * inv_h))
     i1 = min(n - 1, int(math.floor((xhi + d - o) * inv_h)))
+    if i1 - i0 + 1 > len(out):
+        return -1
     dx = x1 - x0
     dy = y1 - y0
-    steep = dx == 0.0 or not abs(dy) <= 1e5 * abs(dx)  # (no overflow of dy / dx)
+    steep = dx == 0.0 or not abs(dy) <= 1e5 * abs(dx)
     c = 0
     for i in range(i0, i1 + 1):
         if steep:
@@ -357,30 +361,28 @@ def leg_cells(lgeo, x0, y0, x1, y1, out):
             yb = y0 + (cx1 - x0) * (dy / dx)
             if ya > yb:
                 ya, yb = yb, ya
-        j0 = max(0, int(math.floor((ya - d - o) * inv_h)))
-        j1 = min(n - 1, int(math.floor((yb + d - o) * inv_h)))
-        for jj in range(j0, j1 + 1):
-            if c >= len(out):
-                return -1
-            out[c, 0] = i
-            out[c, 1] = jj
-            c += 1
+        out[c, 0] = i
+        out[c, 1] = max(0, int(math.floor((ya - d - o) * inv_h)))
+        out[c, 2] = min(n - 1, int(math.floor((yb + d - o) * inv_h)))
+        c += 1
     return c
 
 
 @njit(cache=True)
-def _segment_bound(ltab, lgeo, k, orient, x0, y0, x1, y1, margin):
+def _segment_bound(ltab, lgeo, k, orient, x0, y0, x1, y1, margin, cols):
     """Least leg-table bound over the cells of one segment; -inf at the first cell not above the margin."""
-    cells = np.empty((4 * int(lgeo[3]) + 8, 2), dtype=np.int64)
-    c = leg_cells(lgeo, x0, y0, x1, y1, cells)
+    c = leg_cells(lgeo, x0, y0, x1, y1, cols)
     if c < 0:
         return -np.inf
     best = np.inf
     for r in range(c):
-        v = ltab[k, orient, cells[r, 0], cells[r, 1]]
-        if not v > margin:  # not proven (or not computed: NaN)
-            return -np.inf
-        best = min(best, v)
+        i = cols[r, 0]
+        for jj in range(cols[r, 1], cols[r, 2] + 1):
+            v = ltab[k, orient, i, jj]
+            if not v > margin:  # not proven (or not built: NaN)
+                return -np.inf
+            if v < best:
+                best = v
     return best
 
 
@@ -417,8 +419,9 @@ def jump_bound(ltab, lgeo, k, model, a0, b0, a1, b1, margin):
     """
     if model == 2:
         return _box_bound(ltab, lgeo, k, min(a0, a1), min(b0, b1), max(a0, a1), max(b0, b1), margin)
+    cols = np.empty((int(lgeo[3]), 3), dtype=np.int64)
     if model == 0:
-        return _segment_bound(ltab, lgeo, k, 0, a0, b0, a1, b1, margin)
+        return _segment_bound(ltab, lgeo, k, 0, a0, b0, a1, b1, margin, cols)
     da = a1 - a0
     db = b1 - b0
     a_first = abs(da) <= abs(db)
@@ -429,10 +432,10 @@ def jump_bound(ltab, lgeo, k, model, a0, b0, a1, b1, margin):
         ca = a0 + math.copysign(abs(db), da)
         cb = b1
     orient = 0 if (a_first or model != 3) else 1
-    v = _segment_bound(ltab, lgeo, k, orient, a0, b0, ca, cb, margin)
+    v = _segment_bound(ltab, lgeo, k, orient, a0, b0, ca, cb, margin, cols)
     if not v > margin:
         return v
-    return min(v, _segment_bound(ltab, lgeo, k, orient, ca, cb, a1, b1, margin))
+    return min(v, _segment_bound(ltab, lgeo, k, orient, ca, cb, a1, b1, margin, cols))
 
 
 @njit(cache=True)
