@@ -3,9 +3,13 @@
 The regions are those of :func:`modboat_verify.kernel.checker.cycle_region` and
 :func:`modboat_verify.kernel.checker.transition_region`; every exact decision is made
 by the shared checker's batched kernel (:func:`modboat_verify.kernel._region.batch_region_min`).
-The only shortcut is a table of *certified cells* (see :func:`cell_regions`):
-a cycle whose amplitudes fall in a cell the checker has proven safe is safe,
-because its segment lies inside the cell's certified polygons.
+The only shortcuts are two tables of *certified cells* the checker has proven
+(:mod:`modboat_verify.runtime.cells`): a cycle whose amplitudes fall in a
+proven amplitude cell is safe, because it lies inside the cell's polygons
+(:func:`cell_regions`, :func:`banded_cell_regions`); a cycle change whose path
+passes only through proven leg cells is safe, because the path swept by the
+motor model's band lies inside their union (:func:`leg_cells`,
+:func:`leg_cell_regions`, :func:`jump_bound`).
 """
 
 from __future__ import annotations

@@ -1,10 +1,18 @@
-"""The guard's certified amplitude cells: a table that settles most cycles by inclusion (internal).
+"""The guard's certified cells: tables that settle most cycles and cycle changes by inclusion (internal).
 
-The shared checker proves, once per design, margin and pair kind, a lower
-bound of the clearance over the polygons that contain every cycle whose two
-amplitudes lie in one cell of side ``cell_rad``; :class:`~.guard.Guard` then
-settles a cycle inside a certified cell without a region check, and checks
-any other exactly.  The verdicts are those of the checker without the table.
+The shared checker proves, once per design, margin and pair kind, lower bounds
+of the clearance over regions that contain what the guard checks:
+
+- *cycle cells* (:func:`_cell_table`): the polygons that contain every cycle
+  whose two amplitudes lie in one cell of side ``cell_rad`` (the segments of
+  in-phase motors, or the hexagons of phase-locked ones);
+- *leg cells* (:func:`_legs`): cells of side ``cell_rad`` of boundary-angle
+  space, grown by the box the motor model sweeps a leg with; a cycle change
+  is settled when every cell its path passes through is proven.
+
+:class:`~.guard.Guard` settles what a table proves without a region check,
+and checks anything else exactly.  The verdicts are those of the checker
+without the tables (docs/guard.md, "Speed").
 """
 
 from __future__ import annotations

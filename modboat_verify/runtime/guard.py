@@ -77,8 +77,12 @@ the decision becomes the safe stop (``logged=False``): no motion command is
 ever released without its record.
 
 Speed: the checker's fields are built (or loaded from the disk cache) once at
-construction, with a table of certified amplitude cells (:mod:`.cells`); each
-check is then one numba call of the shared batched region kernel.
+construction, with two tables of certified bounds (:mod:`.cells`): amplitude
+cells that hold every cycle of a cell (the hexagons of phase-locked motors
+included), and cells of boundary-angle space, grown by the motor model's band,
+that every cycle change runs through (a stop plan's long jumps to the
+centrelines among them).  Each check is then one numba call: table lookups,
+and the shared batched region kernel for whatever no table settles.
 """
 
 from __future__ import annotations
