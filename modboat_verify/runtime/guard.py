@@ -198,9 +198,12 @@ class Guard(Remedies):
     field_n : int
         Grid of the checker's clearance fields (built once, cached on disk).
     cell_rad : float or None, rad
-        Amplitude cell of the certified-cell table (a power of two; None: no
-        table, every cycle is checked exactly).  The table is built once per
-        design, margin and cell size (in memory, shared by guards).
+        Cell of the certified-cell tables (a power of two; None: no tables,
+        every cycle and cycle change is checked exactly): amplitude cells for
+        the cycles, and cells of boundary-angle space for the cycle changes
+        (the stop plans' among them; :mod:`.cells`).  The tables are built
+        once per design, margin, motor model and cell size (a few seconds; in
+        memory, shared by guards).
 
     Raises
     ------
