@@ -361,10 +361,10 @@ class Guard(Remedies):
         self._assess(self._prev[1], self._prev[2])
 
     def _tables(self, cell_rad) -> None:
-        """The certified-cell tables (:mod:`.cells`): the cycles' (built now) and the legs' (filled as used)."""
-        if cell_rad is None:
+        """The certified-cell tables (:mod:`.cells`): the cycles' amplitude cells and the cycle changes' leg cells."""
+        if cell_rad is None:  # q == 0 turns both off in the kernel
             self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
-            self._ltab, self._lgeo = np.full((4, 2, 1, 1), -math.inf), np.array([0.0, 1.0, 1.0, 1.0, 1.0, 1.0])
+            self._ltab, self._lgeo = np.full((4, 2, 1, 1), -math.inf), np.array([0.0, 1.0, 1.0, 1.0])
             return
         kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
         band_e = float(self._band[2]) if self.transition == "phase-locked" else 0.0
