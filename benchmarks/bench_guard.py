@@ -447,7 +447,8 @@ def bench_decision(quick: bool) -> list[tuple[str, str, str]]:
 
     The controller's random walk, every command new (the plan memo never hits); the first 50 decisions
     are not counted.  Wall clock, and the calling thread's CPU time, which leaves out time slices lost to
-    other processes; the stop plan's own share is timed around ``Guard._plan_from``.
+    other processes.  The plan's search is timed around ``Guard._plan_from``; the one-step stop it tries
+    first is checked in the same kernel call as the command itself, so that share is not in it.
     """
     rows = []
     for lat in (square(3), Lattice.from_file("L")):
@@ -483,7 +484,8 @@ def bench_decision(quick: bool) -> list[tuple[str, str, str]]:
         goal = "p99 <= 200 us" if lat.n == 9 else "(the 3 x 3 goal, for comparison)"
         rows.append((f"decision with the stop plan, {lat.name}, controller walk", goal,
                      f"CPU p50 {c50:.1f} us, p99 {c99:.1f} us; wall p50 {p50:.1f} us, p99 {p99:.1f} us (of which "
-                     f"the stop plan p50 {q50:.1f} us, p99 {q99:.1f} us); {len(ts)} commands {verdicts}, design's "
+                     f"the plan's search past the one-step stop p50 {q50:.1f} us, p99 {q99:.1f} us); {len(ts)} "
+                     f"commands {verdicts}, design's "
                      f"{g.transition} motors; guard built in {built:.1f} s"))
     return rows
 

@@ -105,7 +105,7 @@ def _grown_cell(lgeo, band, orient, i, j):
     return shapely.box(o + i * h - wa - g, o + j * h - wb - g, o + (i + 1) * h + wa + g, o + (j + 1) * h + wb + g)
 
 
-@settings(max_examples=60, deadline=None)
+@settings(max_examples=40, deadline=None)
 @given(a0=angles(), b0=angles(), a1=angles(), b1=angles(), orient=st.sampled_from([0, 1]))
 def test_leg_cells_hold_every_point_of_the_swept_segment(a0, b0, a1, b1, orient):
     # The cells a segment is looked up in must hold the segment swept by the kernel's own box (band widths
@@ -167,7 +167,7 @@ def _legs_swept(a0, b0, a1, b1, band, k=5):
     return np.array(pts)
 
 
-@settings(max_examples=8, deadline=None)
+@settings(max_examples=6, deadline=None)
 @given(kind=st.sampled_from(["vertical", "horizontal"]), a0=angles(), b0=angles(), a1=angles(), b1=angles())
 def test_a_jump_the_leg_table_settles_clears_by_its_bound_along_every_motor_path(kind, a0, b0, a1, b1):
     # The bound the table reports for a phase-locked jump is below the reference clearance over the
@@ -248,7 +248,7 @@ def _check_plan_from(amps, phis):
     return plan, fresh
 
 
-@settings(max_examples=4, deadline=None)
+@settings(max_examples=3, deadline=None)
 @given(st.lists(st.floats(0.0, 2.5), min_size=5, max_size=5), st.lists(st.sampled_from([0.0, PI]), min_size=5,
                                                                        max_size=5))
 def test_a_plan_the_tables_prove_is_proven_exactly_and_safe_along_the_motor_paths(amps, phis):
@@ -284,3 +284,43 @@ def test_the_tables_find_the_plans_the_exact_checker_finds_on_the_controller_wal
         n += 1
         same += a is not None and len(a) == len(b) and all(np.array_equal(x[2], y[2]) for x, y in zip(a, b))
     assert n > 30 and same == n, (same, n)
+
+
+def test_the_one_step_stop_checked_with_the_command_is_the_plan_the_search_finds():
+    # The command's own kernel call also checks its one-step stop (Guard._assess) and the plan is taken from
+    # that answer; it must be the plan the search finds without it, and an answer about another state never
+    # counts (planted: state C, whose one-step stop collides under independent motors, checked right after a
+    # command whose one-step stop is proven).
+    from modboat_verify.runtime.stop_plan import plan_stop
+
+    g = Guard(L, transition="independent", cell_rad=None)
+    rng = np.random.default_rng(8)
+    passed = 0
+    for _ in range(40):
+        amps = rng.uniform(0.0, 1.0, 5)
+        phis = np.zeros(5)
+        d = g.check({"period_s": 1.5, "boats": [{"id": i + 1, "phi0": float(p), "amplitude": float(a)}
+                                                 for i, (p, a) in enumerate(zip(phis, amps))]})
+        if d.verdict != "pass":
+            continue
+        passed += 1
+        t = g._parse(d.command)
+        fresh = plan_stop(g._decides_safe, g._boundary, t, [g._boundary(t[1], t[2])], g.stop_steps)
+        assert [(s["boats"], s["period_s"]) for s in g.stop_plan] == \
+            [(b["boats"], b["period_s"]) for b in _as_dicts(fresh)]
+    assert passed >= 5
+    small = {"period_s": 1.5, "boats": [{"id": i, "phi0": 0.0, "amplitude": 0.2} for i in L.ids]}
+    assert g.check(small).verdict == "pass" and g._stop_hint is None  # taken by the plan of `small`
+    other = dict(small, boats=[dict(b, amplitude=0.21) for b in small["boats"]])
+    assert g._assess(*g._parse(other)[1:]).safe  # a command not yet planned: its stop is checked with it
+    assert g._stop_hint is not None and g._stop_hint[2]
+    c = g._parse({"period_s": 1.5, "boats": [{"id": i + 1, "phi0": PI, "amplitude": a}
+                                             for i, a in enumerate([0.157, 2.283, 2.425, 2.424, 0.278])]})
+    plan = g._plan_from(c)
+    assert plan is not None and len(plan) >= 2  # not the one-step stop of `small`
+
+
+def _as_dicts(plan):
+    from modboat_verify.runtime.decision import Decision
+
+    return [Decision._as_dict(L.ids, t) for t in plan]

@@ -21,7 +21,8 @@ from numba import njit
 
 from ..kernel._region import SAFE, UNSAFE, _hull, batch_region_min
 
-__all__ = ['cell_regions', 'banded_cell_regions', 'leg_cells', 'leg_cell_regions', 'jump_bound', 'assess', 'boundary',
+__all__ = ['cell_regions', 'banded_cell_regions', 'leg_cells', 'leg_cell_regions', 'jump_bound', 'assess',
+           'assess_and_stop', 'boundary',
            'MODEL_CODES', 'LEG_GROW']
 
 #: motor models as the kernel takes them (names as in :data:`modboat_verify.model.design.MOTOR_MODELS`)
@@ -297,6 +298,31 @@ def assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, 
         if cyc[j, 0] != SAFE or tr[j, 0] != SAFE:
             return False
     return True
+
+
+@njit(cache=True)
+def assess_and_stop(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, model,
+                    margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr, band, ltab, lgeo,
+                    stop_evals, stop_b, stop_cyc, stop_tr):
+    """:func:`assess`, and when the command is safe, the one-step stop from the state it leads to, in one call.
+
+    The stop is the command's centrelines at amplitude 0, checked exactly as
+    :func:`assess` checks any command (report tolerance inf, budget
+    ``stop_evals``) from the command's boundary angles, which are written to
+    ``stop_b``; its results go to ``stop_cyc``, ``stop_tr``.  Returns 0 (the
+    command is not safe; the stop is not checked), 1 (safe, its one-step stop
+    is not proven) or 2 (both proven).
+    """
+    if not assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, amp, prevb, model,
+                  margin, ptol, max_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, cyc, tr, band, ltab, lgeo):
+        return 0
+    boundary(phi0, amp, stop_b)
+    zero = np.zeros(len(amp))
+    if assess(kargs, table, q, inv_h, codes, ia, ib, settled, settled_value, phi0, zero, stop_b, model,
+              margin, np.inf, stop_evals, kbuf, rxbuf, rybuf, nvbuf, rbuf, rowmap, stop_cyc, stop_tr, band, ltab,
+              lgeo):
+        return 2
+    return 1
 
 
 @njit(cache=True)

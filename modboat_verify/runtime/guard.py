@@ -315,6 +315,8 @@ class Guard(Remedies):
         self._rbuf = np.zeros((3 * p, 7))
         self._rowmap = np.zeros(3 * p, dtype=np.int64)
         self._dcyc, self._dtr = np.empty((p, 4)), np.empty((p, 4))  # scratch of decision-only checks
+        self._stop_b = np.empty(len(lattice.ids))
+        self._stop_hint = None  # (phi0 bytes, amplitude bytes, one-step stop proven) of the last command checked
         if transition == "phase-locked" and proofs:
             raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
                              "'equal-speed' and 'independent' only; give transition= one of those for evidence")
@@ -343,6 +345,7 @@ class Guard(Remedies):
             self._prev_boundary = self._boundary(cmd[1], cmd[2])
         self._uncertain = self._uncertain_boundaries(uncertain)
         self._plan_memo: dict = {}
+        self._planned: set = set()  # (phi0 bytes, amplitude bytes) of the memo's states
         self._proven_stops: dict = {}  # centrelines -> amplitude vectors whose one-step stop is proven
         # The stop plan from the present state (proven from every state the boats may be in), and how much
         # of it has been released: every stop the guard releases is the next command of this plan.
@@ -466,14 +469,21 @@ class Guard(Remedies):
         hit = self._plan_memo.get(key, False)
         if hit is False:
             hit = self._dominated_stop(triple)
-            if hit is None:
+            hint, self._stop_hint = self._stop_hint, None
+            if hit is None and hint is not None and hint[2] and hint[0] == key[1] and hint[1] == key[2]:
+                # the one-step stop from this state, proven with the command's own check (see _assess): the plan
+                # plan_stop returns when its first check, the same one, holds
+                hit = [(triple[0], triple[1].copy(), np.zeros(self._n))]
+            elif hit is None:
                 hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
                                 self.stop_steps)
                 if hit is not None and len(hit) == 1 and self.transition == "independent":
                     self._remember_stop(triple)
             if len(self._plan_memo) >= 4096:
                 self._plan_memo.clear()
+                self._planned.clear()
             self._plan_memo[key] = hit
+            self._planned.add(key[1:])
         return hit
 
     def _dominated_stop(self, triple):
@@ -504,6 +514,18 @@ class Guard(Remedies):
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
+        state = (phi0.tobytes(), amp.tobytes())
+        if prev_boundary is None and report_tol is None and max_evaluations is None and state not in self._planned:
+            # A command checked from the present state: when it is safe, the same kernel call checks its one-step
+            # stop as the stop plan's search checks it first (see _plan_from, which takes the answer).
+            r = _guard_kernels.assess_and_stop(
+                self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
+                self._diag_value, phi0, amp, self._prev_boundary, self._model, self.margin, self.report_tol,
+                self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
+                cyc, tr, self._band, self._ltab, self._lgeo, min(self.max_evaluations, _PLAN_EVALUATIONS),
+                self._stop_b, self._dcyc, self._dtr)
+            self._stop_hint = (*state, r == 2)
+            return _Assessment(cyc, tr, r > 0)
         safe = self._run(phi0, amp, self._prev_boundary if prev_boundary is None else prev_boundary,
                          self.report_tol if report_tol is None else report_tol,
                          self.max_evaluations if max_evaluations is None else max_evaluations, cyc, tr)
