@@ -96,6 +96,24 @@ def test_banded_cell_polygons_cover_every_hexagon_of_their_cell(e):
                 assert all(polys.covers(shapely.Point(p)) for p in pts), (c, qa, qb, aa, ab)
 
 
+def test_in_phase_cell_polygons_miss_the_phase_locked_hexagons():
+    # Planted bug: the in-phase table (segments' polygons) used for phase-locked cycles.  The judge of the
+    # test above must see the hexagon's band points outside it.
+    q = 80
+    rows = 4 * q * q * 2
+    rx, ry = np.zeros((rows, 4)), np.zeros((rows, 4))
+    _guard_kernels.cell_regions(np.array([0], dtype=np.int64), q, H, rx, ry, np.zeros(rows, dtype=np.int64))
+    e = DESIGN.clock_offset_s * 2 * PI / DESIGN.period_min_s
+    qa, qb = 40, 41
+    r0 = (qa * q + qb) * 2
+    polys = shapely.union_all([shapely.Polygon(np.c_[rx[r], ry[r]]).buffer(PAD) for r in (r0, r0 + 1)])
+    aa, ab = (qa + 0.5) * H, (qb + 0.5) * H
+    cs = np.r_[-1, 1 - e, 1, -1 + e]
+    cps = np.r_[-1 + e, 1, 1 - e, -1]
+    pts = np.c_[aa * cs, ab * cps]
+    assert not all(polys.covers(shapely.Point(p)) for p in pts)
+
+
 # --------------------------------------------------------------------------------------------- leg cells
 def _grown_cell(lgeo, band, orient, i, j):
     """The cell's box as the docs define it: the cell, grown by the band box of its orientation and LEG_GROW."""
