@@ -342,3 +342,23 @@ def _as_dicts(plan):
     from modboat_verify.runtime.decision import Decision
 
     return [Decision._as_dict(L.ids, t) for t in plan]
+
+
+def test_plan_stop_takes_a_known_one_step_answer_and_checks_everything_else():
+    from modboat_verify.runtime.stop_plan import plan_stop
+
+    calls = []
+
+    def safe(phi0, amp, start):
+        calls.append((amp.tolist(), start.tolist()))
+        return True
+
+    bnd = lambda p, a: p + a * np.cos(p)  # noqa: E731
+    state = (1.5, np.zeros(2), np.ones(2))
+    plan = plan_stop(safe, bnd, state, [np.ones(2)], one_step=True)
+    assert [s[2].tolist() for s in plan] == [[0.0, 0.0]] and calls == []  # not checked again
+    plan = plan_stop(safe, bnd, state, [np.ones(2)], one_step=False)
+    # the ramp of two commands, each checked from where the one before leaves the boats
+    assert [s[2].tolist() for s in plan] == [[0.5, 0.5], [0.0, 0.0]]
+    assert calls == [([0.5, 0.5], [1.0, 1.0]), ([0.0, 0.0], [0.5, 0.5])]
+    assert plan_stop(safe, bnd, (1.5, np.zeros(2), np.zeros(2)), [np.zeros(2)], one_step=False) is None

@@ -101,8 +101,8 @@ def test_state_c_passes_with_a_plan_the_oracle_confirms():
 def test_a_planner_that_returns_the_one_step_stop_is_caught(monkeypatch):
     # Planted bug: the unchecked one-step stop as the "plan".  The oracle above catches it.
     monkeypatch.setattr(stop_plan_module, "plan_stop",
-                        lambda safe, boundary, state, starts, k=4: [(state[0], state[1].copy(),
-                                                                     np.zeros_like(state[2]))])
+                        lambda safe, boundary, state, starts, k=4, **kw: [(state[0], state[1].copy(),
+                                                                           np.zeros_like(state[2]))])
     import modboat_verify.runtime.guard as guard_module
 
     monkeypatch.setattr(guard_module, "plan_stop", stop_plan_module.plan_stop)

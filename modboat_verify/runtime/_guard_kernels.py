@@ -32,6 +32,8 @@ MODEL_CODES = {"synchronized": 0, "equal-speed": 1, "independent": 2, "phase-loc
 #: motor model's band box; it covers the slack the exact rows add (corner rounding plus 1e-12 rad) and the
 #: rounding of the angles interpolated along a leg (:func:`leg_cells`)
 LEG_GROW = 2.0**-30
+#: most leg cells an ``independent`` jump's rectangle is looked up in (beyond, the exact check is faster)
+_BOX_CELLS = 64
 
 
 @njit(cache=True)
@@ -418,16 +420,23 @@ def _segment_bound(ltab, lgeo, k, orient, x0, y0, x1, y1, margin, cols):
 
 @njit(cache=True)
 def _box_bound(ltab, lgeo, k, x0, y0, x1, y1, margin):
-    """Least leg-table bound over every cell of a box (an ``independent`` jump's rectangle), or -inf."""
+    """Least leg-table bound over every cell of a box (an ``independent`` jump's rectangle), or -inf (also for
+    a box of more than ``_BOX_CELLS`` cells)."""
     o = lgeo[0]
     inv_h = lgeo[2]
     n = int(lgeo[3])
     d = LEG_GROW
     if not (x0 - d - o >= 0.0 and y0 - d - o >= 0.0 and x1 + d - o < n * lgeo[1] and y1 + d - o < n * lgeo[1]):
         return -np.inf
+    i0 = int(math.floor((x0 - d - o) * inv_h))
+    i1 = int(math.floor((x1 + d - o) * inv_h))
+    j0 = int(math.floor((y0 - d - o) * inv_h))
+    j1 = int(math.floor((y1 + d - o) * inv_h))
+    if (i1 - i0 + 1) * (j1 - j0 + 1) > _BOX_CELLS:
+        return -np.inf  # a large rectangle: the exact check's field pyramid decides it faster
     best = np.inf
-    for i in range(int(math.floor((x0 - d - o) * inv_h)), int(math.floor((x1 + d - o) * inv_h)) + 1):
-        for jj in range(int(math.floor((y0 - d - o) * inv_h)), int(math.floor((y1 + d - o) * inv_h)) + 1):
+    for i in range(i0, i1 + 1):
+        for jj in range(j0, j1 + 1):
             v = ltab[k, 0, i, jj]
             if not v > margin:
                 return -np.inf

@@ -470,13 +470,11 @@ class Guard(Remedies):
         if hit is False:
             hit = self._dominated_stop(triple)
             hint, self._stop_hint = self._stop_hint, None
-            if hit is None and hint is not None and hint[2] and hint[0] == key[1] and hint[1] == key[2]:
-                # the one-step stop from this state, proven with the command's own check (see _assess): the plan
-                # plan_stop returns when its first check, the same one, holds
-                hit = [(triple[0], triple[1].copy(), np.zeros(self._n))]
-            elif hit is None:
+            if hit is None:
+                # the one-step stop from this state may have been checked with the command itself (see _assess)
+                known = hint[2] if hint is not None and hint[0] == key[1] and hint[1] == key[2] else None
                 hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
-                                self.stop_steps)
+                                self.stop_steps, one_step=known)
                 if hit is not None and len(hit) == 1 and self.transition == "independent":
                     self._remember_stop(triple)
             if len(self._plan_memo) >= 4096:

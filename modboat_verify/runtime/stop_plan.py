@@ -48,7 +48,8 @@ def _proven(safe, phi0, amp, starts) -> bool:
     return True
 
 
-def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS, *, first: int = 1):
+def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS, *, first: int = 1,
+              one_step: bool | None = None):
     """A proven stop plan from ``state``; a list of ``(period_s, phi0, amplitude)`` triples, or None.
 
     Parameters
@@ -68,6 +69,10 @@ def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS
         K, the most commands in the plan (>= 1).
     first : int
         The ramp tried first (then the others, fewest commands first).
+    one_step : bool or None
+        Whether the one-step stop (every amplitude 0 at once; at rest, the
+        hold) is proven from ``starts``, when the caller has already checked
+        it with ``safe`` (None: check it here).
 
     Returns
     -------
@@ -92,16 +97,22 @@ def plan_stop(safe, boundary, state, starts, max_steps: int = DEFAULT_STOP_STEPS
         raise ValueError("starts must hold at least one boundary-angle vector")
     zero = np.zeros(amp.shape)
     moving = bool(amp.any())
-    if (first == 1 or not moving) and _proven(safe, phi0, zero, starts):
-        return [(period, phi0.copy(), zero)]  # the one-step stop (at rest: the hold), the common case
+
+    def stops_at_once() -> bool:  # the one-step stop (at rest: the hold)
+        return _proven(safe, phi0, zero, starts) if one_step is None else bool(one_step)
+
+    if (first == 1 or not moving) and stops_at_once():
+        return [(period, phi0.copy(), zero)]  # the common case
     if not moving:
         return None
     # 1. uniform ramps, fewest commands first
     ramps = [first] + [k for k in range(1, max_steps + 1) if k != first] if 1 <= first <= max_steps else \
         list(range(1, max_steps + 1))
     for k in ramps:
-        if k == 1 and first == 1:
-            continue  # tried above
+        if k == 1:
+            if first != 1 and stops_at_once():  # (with first == 1 it was tried above)
+                return [(period, phi0.copy(), zero)]
+            continue
         plan, cur = [], starts
         for j in range(1, k + 1):
             a = zero.copy() if j == k else amp * (1.0 - j / k)
