@@ -77,8 +77,12 @@ the decision becomes the safe stop (``logged=False``): no motion command is
 ever released without its record.
 
 Speed: the checker's fields are built (or loaded from the disk cache) once at
-construction, with a table of certified amplitude cells (:mod:`.cells`); each
-check is then one numba call of the shared batched region kernel.
+construction, with two tables of certified bounds (:mod:`.cells`): amplitude
+cells that hold every cycle of a cell (the hexagons of phase-locked motors
+included), and cells of boundary-angle space, grown by the motor model's band,
+that every cycle change runs through (a stop plan's long jumps to the
+centrelines among them).  Each check is then one numba call: table lookups,
+and the shared batched region kernel for whatever no table settles.
 """
 
 from __future__ import annotations
@@ -105,7 +109,7 @@ from ..runtime import _guard_kernels
 from ._parse import CommandParser, OutsideDomain
 from .audit import AuditError, AuditLog, jsonable
 from .evidence import check_proofs_flag, guard_evidence, open_evidence, plan_evidence
-from .cells import _Assessment, _cell_table
+from .cells import _Assessment, _cell_table, _legs
 from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
@@ -118,6 +122,9 @@ REJECTED_FULL_RECORDS_PER_S = 10
 #: kernel budget per region for the checks of a stop plan's commands (a plan not found within it is looked for
 #: with more commands; undecided is never safe)
 _PLAN_EVALUATIONS = 100
+
+#: kernel budget per cell of the leg table (:mod:`.cells`; a cell not proven within it is checked exactly)
+_LEG_EVALUATIONS = 2000
 
 _COMPUTE = object()  # "find the stop plan from the released command" (see Guard._finish)
 
@@ -191,9 +198,12 @@ class Guard(Remedies):
     field_n : int
         Grid of the checker's clearance fields (built once, cached on disk).
     cell_rad : float or None, rad
-        Amplitude cell of the certified-cell table (a power of two; None: no
-        table, every cycle is checked exactly).  The table is built once per
-        design, margin and cell size (in memory, shared by guards).
+        Cell of the certified-cell tables (a power of two; None: no tables,
+        every cycle and cycle change is checked exactly): amplitude cells for
+        the cycles, and cells of boundary-angle space for the cycle changes
+        (the stop plans' among them; :mod:`.cells`).  The tables are built
+        once per design, margin, motor model and cell size (a few seconds; in
+        memory, shared by guards).
 
     Raises
     ------
@@ -295,20 +305,18 @@ class Guard(Remedies):
         # tables in the kernel module's own order, then offsets, error bound, Lipschitz constant, fields).
         self._kargs = (*_table_args(design), self.checker.offsets, self.checker.eps,
                        self.design.r_max, self.checker._pyr, self.checker._pyr_offs, self.checker._pyr_ns)
-        if cell_rad is None:
-            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
-        else:
-            kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
-            self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations)
-            self._inv_h = 1.0 / cell_rad
+        self._model = _guard_kernels.MODEL_CODES[transition]
+        self._band = _guard_band(design, transition)
+        self._tables(cell_rad)
         self._kbuf = np.zeros(3 * p, dtype=np.int64)
         self._rxbuf = np.zeros((3 * p, 8))
         self._rybuf = np.zeros((3 * p, 8))
         self._nvbuf = np.zeros(3 * p, dtype=np.int64)
         self._rbuf = np.zeros((3 * p, 7))
         self._rowmap = np.zeros(3 * p, dtype=np.int64)
-        self._model = _guard_kernels.MODEL_CODES[transition]
-        self._band = _guard_band(design, transition)
+        self._dcyc, self._dtr = np.empty((p, 4)), np.empty((p, 4))  # scratch of decision-only checks
+        self._stop_b = np.empty(len(lattice.ids))
+        self._stop_hint = None  # (phi0 bytes, amplitude bytes, one-step stop proven) of the last command checked
         if transition == "phase-locked" and proofs:
             raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
                              "'equal-speed' and 'independent' only; give transition= one of those for evidence")
@@ -337,6 +345,7 @@ class Guard(Remedies):
             self._prev_boundary = self._boundary(cmd[1], cmd[2])
         self._uncertain = self._uncertain_boundaries(uncertain)
         self._plan_memo: dict = {}
+        self._planned: set = set()  # (phi0 bytes, amplitude bytes) of the memo's states
         self._proven_stops: dict = {}  # centrelines -> amplitude vectors whose one-step stop is proven
         # The stop plan from the present state (proven from every state the boats may be in), and how much
         # of it has been released: every stop the guard releases is the next command of this plan.
@@ -353,6 +362,19 @@ class Guard(Remedies):
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
         self._assess(self._prev[1], self._prev[2])
+
+    def _tables(self, cell_rad) -> None:
+        """The certified-cell tables (:mod:`.cells`): the cycles' amplitude cells and the cycle changes' leg cells."""
+        if cell_rad is None:  # q == 0 turns both off in the kernel
+            self._table, self._q, self._inv_h = np.full((4, 4, 1, 1), -math.inf), 0, 1.0
+            self._ltab, self._lgeo = np.full((4, 2, 1, 1), -math.inf), np.array([0.0, 1.0, 1.0, 1.0])
+            return
+        kinds = {int(c) for c, s in zip(self._codes, self._settled) if not s and c < len(KIND_CODES)}
+        band_e = float(self._band[2]) if self.transition == "phase-locked" else 0.0
+        self._table, self._q = _cell_table(self.checker, kinds, cell_rad, 1e-3, self.max_evaluations, band_e)
+        self._inv_h = 1.0 / cell_rad
+        self._ltab, self._lgeo = _legs(self.checker, kinds, cell_rad, 1e-3, _LEG_EVALUATIONS, self._model,
+                                       self._band)
 
     # ------------------------------------------------------------------ state
     @property
@@ -438,8 +460,8 @@ class Guard(Remedies):
     # ------------------------------------------------------------------ the check
     def _decides_safe(self, phi0, amp, prev_boundary) -> bool:
         """The full check (cycle and jump, every pair) from ``prev_boundary``, decision only."""
-        return self._assess(phi0, amp, prev_boundary, report_tol=math.inf,
-                            max_evaluations=min(self.max_evaluations, _PLAN_EVALUATIONS)).safe
+        return self._run(phi0, amp, prev_boundary, math.inf, min(self.max_evaluations, _PLAN_EVALUATIONS),
+                         self._dcyc, self._dtr)
 
     def _plan_from(self, triple):
         """The proven stop plan from the state ``triple`` leads to (memoised), or None."""
@@ -447,14 +469,19 @@ class Guard(Remedies):
         hit = self._plan_memo.get(key, False)
         if hit is False:
             hit = self._dominated_stop(triple)
+            hint, self._stop_hint = self._stop_hint, None
             if hit is None:
+                # the one-step stop from this state may have been checked with the command itself (see _assess)
+                known = hint[2] if hint is not None and hint[0] == key[1] and hint[1] == key[2] else None
                 hit = plan_stop(self._decides_safe, self._boundary, triple, [self._boundary(triple[1], triple[2])],
-                                self.stop_steps)
+                                self.stop_steps, one_step=known)
                 if hit is not None and len(hit) == 1 and self.transition == "independent":
                     self._remember_stop(triple)
             if len(self._plan_memo) >= 4096:
                 self._plan_memo.clear()
+                self._planned.clear()
             self._plan_memo[key] = hit
+            self._planned.add(key[1:])
         return hit
 
     def _dominated_stop(self, triple):
@@ -485,15 +512,31 @@ class Guard(Remedies):
         p = len(self.pairs)
         cyc = np.empty((p, 4))
         tr = np.empty((p, 4))
-        prevb = self._prev_boundary if prev_boundary is None else prev_boundary
-        safe = _guard_kernels.assess(
+        state = (phi0.tobytes(), amp.tobytes())
+        if prev_boundary is None and report_tol is None and max_evaluations is None and state not in self._planned:
+            # A command checked from the present state: when it is safe, the same kernel call checks its one-step
+            # stop as the stop plan's search checks it first (see _plan_from, which takes the answer).
+            r = _guard_kernels.assess_and_stop(
+                self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
+                self._diag_value, phi0, amp, self._prev_boundary, self._model, self.margin, self.report_tol,
+                self.max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
+                cyc, tr, self._band, self._ltab, self._lgeo, min(self.max_evaluations, _PLAN_EVALUATIONS),
+                self._stop_b, self._dcyc, self._dtr)
+            self._stop_hint = (*state, r == 2)
+            return _Assessment(cyc, tr, r > 0)
+        safe = self._run(phi0, amp, self._prev_boundary if prev_boundary is None else prev_boundary,
+                         self.report_tol if report_tol is None else report_tol,
+                         self.max_evaluations if max_evaluations is None else max_evaluations, cyc, tr)
+        return _Assessment(cyc, tr, safe)
+
+    def _run(self, phi0, amp, prevb, report_tol, max_evaluations, cyc, tr) -> bool:
+        """One call of the guard's kernel (:func:`_guard_kernels.assess`) into ``cyc``, ``tr``; True when safe."""
+        return bool(_guard_kernels.assess(
             self._kargs, self._table, self._q, self._inv_h, self._codes, self._ia, self._ib, self._settled,
-            self._diag_value, phi0, amp, prevb, self._model, self.margin,
-            self.report_tol if report_tol is None else report_tol,
-            self.max_evaluations if max_evaluations is None else max_evaluations, self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap,
-            cyc, tr, self._band,
-        )
-        return _Assessment(cyc, tr, bool(safe))
+            self._diag_value, phi0, amp, prevb, self._model, self.margin, report_tol, max_evaluations,
+            self._kbuf, self._rxbuf, self._rybuf, self._nvbuf, self._rbuf, self._rowmap, cyc, tr, self._band,
+            self._ltab, self._lgeo,
+        ))
 
     def check(self, command: CycleCommand | Mapping, *, received: str | None = None) -> Decision:
         """Decide one cycle's command: pass, repair or reject (releasing the safe stop).
@@ -574,10 +617,10 @@ class Guard(Remedies):
         return d
 
     def _decide(self, command, record_input, t0) -> Decision:
-        nanp = np.full(len(self.pairs), math.nan)
         try:
             cmd = self._parse(command)
         except CommandError as exc:
+            nanp = np.full(len(self.pairs), math.nan)
             if isinstance(exc, OutsideDomain):
                 record_input = f"<input not recorded: {exc}>"
             reasons = [f"malformed command: {exc}"]
@@ -677,7 +720,7 @@ class Guard(Remedies):
         if plan is _COMPUTE:
             plan = self._plan_from(rel)
         self._stop_plan = plan
-        self._stop_done = stop_done if np.any(rel[2]) else 0
+        self._stop_done = stop_done if rel[2].any() else 0
 
     def _finish(self, verdict, reasons, changes, out, rel, a, in_cyc, in_tr, record_input, t0,
                 origin="controller", plan=None, stop_done=0) -> Decision:
