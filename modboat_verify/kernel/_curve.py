@@ -1,0 +1,233 @@
+"""numba kernels: rigorous minimum of a pair's clearance along one cycle of general waveforms.
+
+Boat ``a`` follows ``phi_a(theta) = p_a + A_a cos(theta + f_a)`` with
+``theta = w t`` over one turn ``[0, 2 pi)``, and boat ``b`` likewise; the pair
+traces the closed curve ``(phi_a(theta), phi_b(theta))``.  The least clearance
+along it is bracketed by branch and bound over ``theta``:
+
+- an interval of half-width ``h`` about ``theta_m`` keeps each angle within
+  ``d_i = A_i min(h, |sin(theta_m + f_i)| h + h^2 / 2)`` of its value at
+  ``theta_m`` (``|cos(x + s) - cos(x)| <= |sin x| |s| + s^2 / 2``, and ``<= |s|``);
+- a boat's clock may run up to ``e`` (rad of ``theta``) off the other's
+  (the phase-locked motors' clock offset, ``w delta``): the point
+  ``(phi_a(s), phi_b(s + d))``, ``|d| <= e``, lies within ``A e`` of the curve
+  in the angle of the boat with the smaller amplitude ``A``;
+- so the clearance over the interval is at least the kernel's value at
+  ``theta_m`` minus the kernel's error bound ``eps``, minus ``r_max`` times
+  the sum of the two angle deviations (the clearance is Lipschitz with
+  constant ``r_max`` in each angle, docs/conventions.md §3), minus a
+  rounding allowance;
+- or at least the least cell bound of the clearance field's min-pyramid
+  over the box those deviations span (no kernel work);
+- a kernel value ``<= margin`` at a point of the curve is a witness.
+
+Intervals are split until decided, down to a half-width of ``_MIN_H`` rad or
+the evaluation budget (then ``undecided``, never ``safe``).
+
+Rounding.  The evaluated point differs from the exact curve point at the
+float ``theta_m`` by a few float steps of the angles, the interval ends and
+the closing of the turn (``2 pi`` as a float) by a few steps of ``theta``;
+each bound subtracts ``r_max (A_a + A_b + 2) 1e-12`` m (0.4 pm for the
+paper's design), far above those steps, plus the region kernel's own
+allowance for grid nodes (``_region``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+from ._kernels import _pair, _scratch
+from ._region import _ANGLE_LIMIT, _PI, _ROUND, SAFE, UNDECIDED, UNSAFE
+
+__all__: list[str] = []
+
+_TWO_PI = 2.0 * math.pi
+_MIN_H = 1e-10  # rad of theta: intervals narrower than this are not split
+_ROUND_ABS = 1e-12  # rad: rounding allowance of the curve's points (see the module docstring)
+_STACK = 512
+_SEEDS = 32  # initial intervals over one turn
+
+
+@njit(cache=True)
+def _field_bound(pyr, pyr_off, pyr_n, x0, x1, y0, y1):
+    """Least min-pyramid cell bound over the cells that may meet the box (``-inf`` without a field)."""
+    if pyr_n == 0:
+        return -np.inf
+    w = max(x1 - x0, y1 - y0)
+    nlev = len(pyr_off) - 1
+    lev = 0
+    while lev < nlev - 1 and 2.0 * _PI / (pyr_n >> lev) < w:
+        lev += 1
+    nk = pyr_n >> lev
+    hk = 2.0 * _PI / nk
+    if hk < w:
+        return -np.inf  # wider than a top cell: not worth a pyramid walk
+    # cell ranges widened by a millionth of a cell each way: the quotients' rounding never misses a cell
+    i0 = int(math.floor((x0 + _PI) / hk - 1e-6))
+    i1 = int(math.floor((x1 + _PI) / hk + 1e-6))
+    j0 = int(math.floor((y0 + _PI) / hk - 1e-6))
+    j1 = int(math.floor((y1 + _PI) / hk + 1e-6))
+    lb = np.inf
+    for i in range(i0, i1 + 1):
+        ii = i % nk
+        for j in range(j0, j1 + 1):
+            jj = j % nk
+            lb = min(lb, pyr[pyr_off[lev] + ii * nk + jj])
+    return lb
+
+
+@njit(cache=True)
+def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
+               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st):
+    """Bracket the least clearance along one general cycle of one pair.
+
+    ``out`` receives: status, lower bound (m), least value found (m), witness
+    theta (rad), witness phi_a, witness phi_b (rad), kernel evaluations,
+    intervals visited.
+    """
+    mag = max(abs(pa) + aa, abs(pb) + ab)
+    if not mag <= _ANGLE_LIMIT or not (aa >= 0.0 and ab >= 0.0 and e >= 0.0):
+        out[0] = UNDECIDED
+        out[1] = -np.inf
+        out[2] = np.inf
+        out[3] = np.nan
+        out[4] = np.nan
+        out[5] = np.nan
+        out[6] = 0
+        out[7] = 0
+        return
+    slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
+    amin = min(aa, ab)
+    ub = np.inf
+    wt = np.nan
+    wa = np.nan
+    wb = np.nan
+    evals = 0
+    visited = 0
+    lbg = np.inf
+    undecided = False
+    stopped = False
+    sp = 0
+    if aa == 0.0 and ab == 0.0:
+        nseed = 1  # a point: one evaluation decides what can be decided
+    else:
+        nseed = _SEEDS
+    hs = _TWO_PI / nseed
+    for k in range(nseed - 1, -1, -1):
+        st[sp, 0] = k * hs
+        st[sp, 1] = _TWO_PI if k + 1 == nseed else (k + 1) * hs
+        sp += 1
+    while sp > 0:
+        sp -= 1
+        t0 = st[sp, 0]
+        t1 = st[sp, 1]
+        tm = 0.5 * (t0 + t1)
+        h = max(t1 - tm, tm - t0)
+        visited += 1
+        xa = tm + fa
+        xb = tm + fb
+        ca = math.cos(xa)
+        cb = math.cos(xb)
+        qa = pa + aa * ca
+        qb = pb + ab * cb
+        da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
+        db = ab * min(h, abs(math.sin(xb)) * h + 0.5 * h * h)
+        # the clock offset moves the boat of the smaller amplitude along its own curve
+        if aa <= ab:
+            da += amin * e
+        else:
+            db += amin * e
+        lb = _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
+        if not lb > margin or lb < ub - tol:
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
+            evals += 1
+            if v < ub:
+                ub = v
+                wt = tm
+                wa = qa
+                wb = qb
+            lb = max(lb, v - eps - lip * (da + db) - slack)
+        if stop_at_witness and ub <= margin:
+            stopped = True
+            break
+        decide = lb <= margin and ub > margin
+        precise = lb < ub - tol and 2 * evals < max_evals
+        refine = decide or precise
+        small = h < _MIN_H or (aa == 0.0 and ab == 0.0 and e == 0.0)
+        if not refine or small or evals >= max_evals or visited >= 4 * max_evals or sp + 2 > _STACK:
+            if refine and decide:
+                undecided = True
+            lbg = min(lbg, lb)
+            continue
+        # the lower half on top: the curve is explored in the order of theta
+        st[sp, 0] = tm
+        st[sp, 1] = t1
+        sp += 1
+        st[sp, 0] = t0
+        st[sp, 1] = tm
+        sp += 1
+    if stopped:
+        lbg = -np.inf
+    if ub <= margin:
+        status = UNSAFE
+    elif lbg > margin and not undecided:
+        status = SAFE
+    else:
+        status = UNDECIDED
+    out[0] = status
+    out[1] = min(lbg, ub)
+    out[2] = ub
+    out[3] = wt
+    out[4] = wa
+    out[5] = wb
+    out[6] = evals
+    out[7] = visited
+
+
+@njit(cache=True)
+def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
+              pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out):
+    """One pair's general cycle (see :func:`_curve_min`)."""
+    ws, wi = _scratch(sec)
+    st = np.empty((_STACK, 2))
+    _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
+               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st)
+
+
+@njit(cache=True)
+def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, settled,
+                    settled_value, ia, ib, phi0, amp, phase, e, margin, tol, stop_at_witness, max_evals, out):
+    """Every pair of a raft in one call: pair ``r`` is boats ``ia[r], ib[r]`` of kind ``kind[r]``.
+
+    Pairs with ``settled[r]`` are settled by their disc bound ``settled_value[r]``
+    (no kernel work).  ``out[r, :8]`` as for one pair.  Returns whether every
+    pair is safe.
+    """
+    ws, wi = _scratch(sec)
+    st = np.empty((_STACK, 2))
+    res = np.empty(8)
+    ok = True
+    for r in range(len(kind)):
+        if settled[r]:
+            out[r, 0] = SAFE
+            out[r, 1] = settled_value[r]
+            out[r, 2] = np.nan
+            for q in range(3, 6):
+                out[r, q] = np.nan
+            out[r, 6] = 0
+            out[r, 7] = 0
+            continue
+        k = kind[r]
+        a = ia[r]
+        b = ib[r]
+        _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
+                   phi0[a], amp[a], phase[a], phi0[b], amp[b], phase[b], e, margin, tol, stop_at_witness,
+                   max_evals, res, ws, wi, st)
+        for q in range(8):
+            out[r, q] = res[q]
+        if res[0] != SAFE:
+            ok = False
+    return ok

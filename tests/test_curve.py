@@ -1,0 +1,208 @@
+"""The rigorous check of a general cycle, judged by dense shapely sampling of the true outlines.
+
+The judge never calls the code under test: the outlines are built here from
+the design's knots (docs/conventions.md §3), turned to the waveform's angles at
+dense instants, and measured by shapely.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import shapely
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from modboat_verify import TailDesign
+from modboat_verify.kernel.checker import region_min, cycle_region
+from modboat_verify.kernel.curve import CurveChecker, curve_min
+from modboat_verify.kernel.checker import PairChecker
+
+DESIGN = TailDesign.modboat()
+P = DESIGN.pitch
+OFFSETS = {"vertical": (0.0, -P), "horizontal": (P, 0.0)}  # the second boat's centre from the first's
+REF_TOL = 5e-6  # m: the dense polygons' chord error (inscribed outlines) and the sampling, with room
+N_VERTS = 720
+
+
+def _outline_xy(phi, centre):
+    """(m, n, 2) vertices of the true outline at each angle of ``phi``: r(delta) linear between knots."""
+    d = np.array([k[0] for k in DESIGN.knots] + [DESIGN.knots[0][0] + 2 * math.pi])
+    r = np.array([k[1] for k in DESIGN.knots] + [DESIGN.knots[0][1]])
+    delta = np.unique(np.r_[np.linspace(-math.pi, math.pi, N_VERTS, endpoint=False),
+                            [k[0] for k in DESIGN.knots if k[0] < math.pi]])
+    rr = np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
+    th = delta[None, :] + np.asarray(phi)[:, None] - math.pi / 2
+    return np.stack([centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)], axis=-1)
+
+
+def reference_distances(kind, phi_a, phi_b):
+    """Shapely distance (0 when touching or overlapping) of the pair at each ``(phi_a[k], phi_b[k])``."""
+    pa = shapely.polygons(_outline_xy(phi_a, (0.0, 0.0)))
+    pb = shapely.polygons(_outline_xy(phi_b, OFFSETS[kind]))
+    return shapely.distance(pa, pb)
+
+
+def reference_curve(kind, wa, wb, n=360, offsets=(0.0,)):
+    """Least shapely distance along the cycle (and per ``theta`` shift of boat b), and where."""
+    th = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
+    best = (math.inf, math.nan)
+    for s in offsets:
+        a = wa[0] + wa[1] * np.cos(th + wa[2])
+        b = wb[0] + wb[1] * np.cos(th + s + wb[2])
+        dist = reference_distances(kind, a, b)
+        k = int(np.argmin(dist))
+        if dist[k] < best[0]:
+            best = (float(dist[k]), float(th[k]))
+    return best
+
+
+def waveforms(max_amp=2.5):
+    return st.tuples(st.floats(-math.pi, math.pi), st.floats(0.0, max_amp), st.floats(-math.pi, math.pi))
+
+
+_FAST = settings(max_examples=3, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+_SLOW = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+
+
+def _no_false_pass(kind, wa, wb, margin):
+    """Catches a pass with contact between samples (a missing or too small bound), and invented witnesses."""
+    r = curve_min(DESIGN, kind, wa, wb, margin=margin)
+    ref_min, _ = reference_curve(kind, wa, wb)
+    if r.safe:
+        assert ref_min > margin - REF_TOL, (r, ref_min)
+    elif r.status == "unsafe":
+        # the witness is a point of the curve where shapely agrees the clearance is within the margin
+        phi_a = wa[0] + wa[1] * math.cos(2 * math.pi / 1.5 * r.witness_t + wa[2])
+        phi_b = wb[0] + wb[1] * math.cos(2 * math.pi / 1.5 * r.witness_t + wb[2])
+        assert r.witness == pytest.approx((phi_a, phi_b), abs=1e-9)
+        d = reference_distances(kind, np.array([phi_a]), np.array([phi_b]))[0]
+        assert d <= margin + REF_TOL, (r, d)
+
+
+def _lower_bound(kind, wa, wb):
+    """Catches a lower bound above the true least clearance (unsound) or far below it (a useless bound)."""
+    r = curve_min(DESIGN, kind, wa, wb, tol=1e-5, field=False)
+    ref_min, _ = reference_curve(kind, wa, wb, n=1000)
+    assert r.lower_bound <= max(ref_min, 0.0) + REF_TOL
+    if ref_min > 0.0:  # apart: the bound is within the tolerance of the sampled minimum
+        assert r.lower_bound >= ref_min - 1e-5 - 5e-4, (r, ref_min)  # 5e-4: the reference's own sampling in t
+
+
+def _clock_offset(kind, wa, wb):
+    """With a clock offset, boat b may run up to delta off: no pass with contact at any such offset."""
+    delta = 0.05  # s
+    r = curve_min(DESIGN, kind, wa, wb, clock_offset_s=delta)
+    if r.safe:
+        e = 2 * math.pi / 1.5 * delta
+        ref_min, _ = reference_curve(kind, wa, wb, offsets=(-e, 0.0, e))
+        assert ref_min > -REF_TOL
+
+
+@_FAST
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+def test_no_false_pass_and_witnesses_are_real(kind, wa, wb, margin):
+    """Catches a pass with contact between samples (a missing or too small bound), and invented witnesses."""
+    _no_false_pass(kind, wa, wb, margin)
+
+
+@pytest.mark.slow
+@_SLOW
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+def test_no_false_pass_and_witnesses_are_real_many(kind, wa, wb, margin):
+    _no_false_pass(kind, wa, wb, margin)
+
+
+@_FAST
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+def test_lower_bound_is_below_the_true_minimum_and_tight(kind, wa, wb):
+    """Catches a lower bound above the true least clearance (unsound) or far below it (a useless bound)."""
+    _lower_bound(kind, wa, wb)
+
+
+@pytest.mark.slow
+@_SLOW
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+def test_lower_bound_is_below_the_true_minimum_and_tight_many(kind, wa, wb):
+    _lower_bound(kind, wa, wb)
+
+
+@_FAST
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+def test_clock_offset_is_covered(kind, wa, wb):
+    """With a clock offset, boat b may run up to delta off: no pass with contact at any such offset."""
+    _clock_offset(kind, wa, wb)
+
+
+@pytest.mark.slow
+@_SLOW
+@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+def test_clock_offset_is_covered_many(kind, wa, wb):
+    _clock_offset(kind, wa, wb)
+
+
+@settings(max_examples=40, deadline=None)
+@given(kind=st.sampled_from(["vertical", "horizontal"]), p=st.sampled_from([(0.0, 0.0), (0.0, math.pi),
+                                                                         (math.pi, 0.0), (math.pi, math.pi)]),
+       aa=st.floats(0.0, 2.5), ab=st.floats(0.0, 2.5), margin=st.sampled_from([0.0, 0.001, 0.004]))
+def test_restricted_commands_get_the_existing_checkers_verdict(kind, p, aa, ab, margin):
+    """The paper's commands are a special case: where the segment checker is decisive, the same verdict."""
+    old = region_min(DESIGN, kind, cycle_region(p[0], aa, p[1], ab), margin=margin, tol=math.inf)
+    fa = 0.0 if p[0] == 0.0 else math.pi
+    fb = 0.0 if p[1] == 0.0 else math.pi
+    new = curve_min(DESIGN, kind, (p[0], aa, fa), (p[1], ab, fb), margin=margin)
+    if old.status != "undecided" and new.status != "undecided":
+        assert new.status == old.status, (old, new)
+
+
+def test_known_cases():
+    """Hand cases: in step the column pair is safe at full amplitude; opposed centrelines touch; a stopped
+    pair is one point (one evaluation)."""
+    assert curve_min(DESIGN, "vertical", (0.0, 2.5, 0.0), (0.0, 2.5, 0.0)).safe
+    r = curve_min(DESIGN, "horizontal", (1.2, 0.3, 0.0), (-1.2, 0.3, 0.0))
+    assert r.status == "unsafe" and 0.0 <= r.witness_t < 1.5
+    r = curve_min(DESIGN, "vertical", (0.3, 0.0, 0.0), (0.1, 0.0, 1.0), field=False)
+    assert r.safe and r.evaluations == 1
+    # a column pair with the rear boat's centreline turned to the front boat's side is hit
+    r = curve_min(DESIGN, "vertical", (0.0, 0.5, 0.0), (math.pi, 0.5, 0.0))
+    assert r.status == "unsafe" and reference_curve("vertical", (0.0, 0.5, 0.0), (math.pi, 0.5, 0.0))[0] == 0.0
+
+
+def test_input_is_checked():
+    with pytest.raises(ValueError, match="amplitude=-1.0 must be >= 0"):
+        curve_min(DESIGN, "vertical", (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
+    with pytest.raises(ValueError, match="phase=nan must be a finite"):
+        curve_min(DESIGN, "vertical", (0.0, 1.0, math.nan), (0.0, 1.0, 0.0))
+    with pytest.raises(ValueError, match="waveform_b"):
+        curve_min(DESIGN, "vertical", (0.0, 1.0, 0.0), (0.0, 1.0))
+    with pytest.raises(ValueError, match="period_s=0"):
+        curve_min(DESIGN, "vertical", (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), period_s=0)
+    with pytest.raises(ValueError, match="clock_offset_s=-1"):
+        curve_min(DESIGN, "vertical", (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), clock_offset_s=-1)
+    with pytest.raises(ValueError, match="exceeds"):
+        curve_min(DESIGN, "vertical", (0.0, 2000.0, 0.0), (0.0, 1.0, 0.0))
+
+
+def test_batched_checker_agrees_with_one_pair_calls():
+    """CurveChecker over a raft's pairs gives each pair's own verdict (catches swapped boats or kinds)."""
+    from modboat_verify import Lattice
+
+    lat = Lattice.from_ascii("##\n##")
+    idx = {b: i for i, b in enumerate(lat.ids)}
+    pairs = [(k, idx[a], idx[b]) for k, a, b in lat.pairs_within(2.0 * DESIGN.r_max * (1 + 1e-9))]
+    cc = CurveChecker(PairChecker(DESIGN), pairs)
+    rng = np.random.default_rng(5)
+    for _ in range(20):
+        phi0 = rng.uniform(-math.pi, math.pi, 4)
+        amp = rng.uniform(0, 2.5, 4)
+        ph = rng.uniform(-math.pi, math.pi, 4)
+        ok, rows = cc.check(phi0, amp, ph, 1.5)
+        for (k, a, b), row in zip(pairs, rows):
+            if k.startswith("diagonal"):
+                assert row[0] == 0
+                continue
+            one = curve_min(DESIGN, k, (phi0[a], amp[a], ph[a]), (phi0[b], amp[b], ph[b]))
+            assert {0: "safe", 1: "unsafe", 2: "undecided"}[int(row[0])] == one.status
+        assert ok == all(r[0] == 0 for r in rows)
