@@ -108,6 +108,7 @@ from .evidence import check_proofs_flag, guard_evidence, open_evidence, plan_evi
 from .cells import _Assessment, _cell_table
 from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
+from .general import WAVEFORMS, GeneralCycles
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
 
 __all__ = ['Guard']
@@ -184,6 +185,11 @@ class Guard(Remedies):
     max_stages : int
         Most commands in a staged transition, the controller's own included
         (``1`` disables staging).
+    waveform : {"paper", "general"}
+        ``"general"``: commands of any centreline, amplitude and phase offset
+        (:class:`~modboat_verify.model.general.GeneralCommand`), decided by
+        :mod:`modboat_verify.runtime.general` (docs/general.md); no repair, no
+        ``uncertain`` states, no proof evidence.
     stop_steps : int
         K, the most commands in a stop plan (>= 1; default 4): a command is
         passed or repaired only if a proven plan of at most K commands takes
@@ -232,7 +238,13 @@ class Guard(Remedies):
         cell_rad: float | None = 2.0**-5,
         proofs: bool = False,
         stop_steps: int = DEFAULT_STOP_STEPS,
+        waveform: str = "paper",
     ) -> None:
+        if waveform not in WAVEFORMS:
+            raise ValueError(f"waveform={waveform!r} is unknown; use one of {list(WAVEFORMS)}")
+        if waveform == "general" and (uncertain or proofs or mode != "reject"):
+            raise ValueError("waveform='general' takes no uncertain=, proofs= or mode='repair' (docs/general.md)")
+        initial_general, initial = (initial, None) if waveform == "general" else (None, initial)
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
         if design is None:
@@ -353,6 +365,8 @@ class Guard(Remedies):
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
         self._assess(self._prev[1], self._prev[2])
+        self.waveform = waveform
+        self._general = GeneralCycles(self, initial_general) if waveform == "general" else None
 
     # ------------------------------------------------------------------ state
     @property
@@ -523,6 +537,8 @@ class Guard(Remedies):
         ...                                     {"id": 2, "phi0": 0.5, "amplitude": 1.0}]}).reasons[0]
         'malformed command: boat 2: phi0=0.5 rad must be 0 or pi (within 1e-09 rad)'
         """
+        if self._general is not None:
+            return self._general.check(command, received=received)
         t0 = time.perf_counter()
         record_input = command
         self._received = received if isinstance(received, str) else None
@@ -660,6 +676,8 @@ class Guard(Remedies):
         >>> Guard(Lattice.from_ascii("##")).safe_stop("operator").command["boats"][0]["amplitude"]
         0.0
         """
+        if self._general is not None:
+            return self._general.safe_stop(reason, origin=origin)
         t0 = time.perf_counter()
         reasons = [str(reason)]
         stop, a, rest, done = self._next_stop(reasons)

@@ -1,0 +1,310 @@
+"""The guard's general waveform: commands of any centreline, amplitude and phase offset (docs/general.md).
+
+``Guard(..., waveform="general")`` hands every command to a
+:class:`GeneralCycles`, which decides it as follows; the paper's restricted
+commands (``waveform="paper"``, the default) are untouched.
+
+``pass``
+    For every pair within reach (:meth:`~modboat_verify.model.lattice.Lattice.pairs_within`,
+    as for the paper's commands):
+
+    1. the cycle: the closed curve ``(phi_a(t), phi_b(t))`` of the two
+       waveforms is proven to keep the clearance above the margin at every
+       instant (:class:`~modboat_verify.kernel.curve.CurveChecker`), with the
+       declared clock offset between boats when the motors are ``phase-locked``;
+    2. the cycle change: the jump from the previous cycle's boundary angles
+       (``phi0 + A cos(phase)`` of each boat) to this cycle's is proven under
+       the declared motor model, by the same regions as the paper's commands
+       (:func:`~modboat_verify.kernel.checker.transition_path`).  For
+       ``phase-locked`` motors the band about the equal-speed path is widened
+       for general phases: a boat whose clock runs ``delta`` off meets its
+       boundary up to ``A_max w_max delta`` away (first order: a general
+       waveform is not at a turning point at the boundary), where the paper's
+       commands, at ``cos(w t) = 1``, have only ``A_max (1 - cos(w_max delta))``;
+    3. recoverability: a stop plan exists from the new state: a ramp of at
+       most ``stop_steps`` commands with the same centrelines and phases and
+       amplitudes ``A (K - k) / K``, the last at amplitude 0, each cycle and
+       each jump proven as in 1 and 2.
+
+``rejected``
+    Malformed input (:class:`~modboat_verify.model.general.GeneralCommand`
+    names the field and the value), a pair that is not proven, or no stop
+    plan.  The next command of the stop plan proven from the present state
+    is released instead.  ``mode="repair"`` has no repair for general
+    commands: it rejects (the documented conservative rule).
+
+Every decision is written to the guard's audit log before it is returned;
+when the record cannot be written the next stop is released instead
+(``logged=False``).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+import traceback
+from collections.abc import Mapping
+
+import numpy as np
+
+from ..errors import CommandError
+from ..kernel.checker import SAFE, transition_path
+from ..kernel.curve import CurveChecker
+from ..model.command import CycleCommand
+from ..model.general import GeneralCommand
+from .audit import AuditError, jsonable
+from .decision import Decision
+
+__all__ = ["GeneralCycles", "GeneralDecision", "WAVEFORMS"]
+
+#: the waveforms a guard decides: the paper's restricted commands, or general ones
+WAVEFORMS = ("paper", "general")
+
+_STATUS = {0: "safe", 1: "unsafe", 2: "undecided"}
+
+
+class GeneralDecision(Decision):
+    """A :class:`~modboat_verify.runtime.decision.Decision` whose commands carry each boat's phase."""
+
+    __slots__ = ()
+
+    @staticmethod
+    def _as_dict(ids, state) -> dict:
+        period, phi0, amp, phase = state
+        return {"period_s": period, "boats": [
+            {"id": i, "phi0": p, "amplitude": a, "phase": f}
+            for i, p, a, f in zip(ids, phi0.tolist(), amp.tolist(), phase.tolist())]}
+
+    @property
+    def released_command(self) -> GeneralCommand | None:
+        """:attr:`released` as a :class:`~modboat_verify.model.general.GeneralCommand` (None if nothing)."""
+        if self._rel is None:
+            return None
+        period, phi0, amp, phase = self._rel
+        return GeneralCommand.from_arrays(self._ids, phi0.tolist(), amp.tolist(), phase.tolist(), period)
+
+
+def general_band(design, transition: str) -> tuple[float, float] | None:
+    """``(long, short)`` half-widths (rad) of the phase-locked band for general phases; None otherwise."""
+    if transition != "phase-locked":
+        return None
+    w_max = 2.0 * math.pi / design.period_min_s
+    d = design.amplitude_max * min(2.0, w_max * float(design.clock_offset_s))
+    return design.slew_rate * float(design.start_skew_s) + d, d
+
+
+class GeneralCycles:
+    """The general-waveform decisions of one :class:`~modboat_verify.runtime.guard.Guard` (see the module docstring).
+
+    Parameters
+    ----------
+    guard : Guard
+        Its lattice, design, margin, motor model, checker, pairs, budget and audit log are used.
+    initial : GeneralCommand, CycleCommand, dict or None
+        The command the boats are executing when the guard starts (None: at rest).
+    """
+
+    def __init__(self, guard, initial=None):
+        self.guard = guard
+        self.design = guard.design
+        self.ids = guard.lattice.ids
+        self.n = len(self.ids)
+        index = {b: i for i, b in enumerate(self.ids)}
+        self.pairs = guard.pairs
+        clock = float(self.design.clock_offset_s or 0.0) if guard.transition == "phase-locked" else 0.0
+        self.curves = CurveChecker(guard.checker, [(k, index[a], index[b]) for k, a, b in self.pairs],
+                                   clock_offset_s=clock)
+        self.band = general_band(self.design, guard.transition)
+        self._kinds = [k for k, _, _ in self.pairs]
+        self._ia = np.array([index[a] for _, a, _ in self.pairs], dtype=np.int64)
+        self._ib = np.array([index[b] for _, _, b in self.pairs], dtype=np.int64)
+        zeros = np.zeros(self.n)
+        self.state = (float(self.design.period_s), zeros, zeros.copy(), zeros.copy())
+        if initial is not None:
+            self.state = self.parse(initial)
+        self.plan = self._stop_plan(self.state)
+        if self.plan is None:
+            raise ValueError("no stop plan is proven from the initial state of the general waveform")
+
+    # ------------------------------------------------------------------ parsing
+    def parse(self, command) -> tuple:
+        """``(period_s, phi0, amp, phase)`` in lattice order; CommandError for anything malformed."""
+        if isinstance(command, CycleCommand):
+            command = GeneralCommand.from_cycle_command(command)
+        if isinstance(command, GeneralCommand):
+            from ..model.general import check_general_command
+            cmd = check_general_command(command, design=self.design, lattice=self.guard.lattice)
+        elif isinstance(command, Mapping):
+            cmd = GeneralCommand.from_dict(command, design=self.design, lattice=self.guard.lattice)
+        elif isinstance(command, (str, bytes, bytearray)):
+            cmd = GeneralCommand.from_json(command, design=self.design, lattice=self.guard.lattice)
+        else:
+            raise CommandError(f"command of type {type(command).__name__} must be a general command object")
+        cmd = cmd.ordered(self.ids)
+        return (cmd.period_s, cmd.phi0, cmd.amplitudes, cmd.phases)
+
+    @staticmethod
+    def boundary(state) -> np.ndarray:
+        _, phi0, amp, phase = state
+        return phi0 + amp * np.cos(phase)
+
+    # ------------------------------------------------------------------ the checks
+    def cycle(self, state, max_evaluations=None):
+        """Per-pair rows of the cycle check (:meth:`CurveChecker.check`)."""
+        period, phi0, amp, phase = state
+        return self.curves.check(phi0, amp, phase, period,
+                                 max_evaluations=max_evaluations or self.guard.max_evaluations)
+
+    def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None):
+        """Whether every pair's jump from boundary angles ``start`` to ``end`` is proven; least bound per pair."""
+        kinds, regions, nverts, owner = [], [], [], []
+        for r, k in enumerate(self._kinds):
+            a, b = self._ia[r], self._ib[r]
+            for reg in transition_path((start[a], start[b]), (end[a], end[b]), self.guard.transition,
+                                       band=self.band):
+                reg = np.asarray(reg, dtype=float).reshape(-1, 2)
+                kinds.append(k)
+                regions.append(reg)
+                nverts.append(len(reg))
+                owner.append(r)
+        lb = np.full(len(self._kinds), math.inf)
+        if not regions:
+            return True, lb
+        pad = np.zeros((len(regions), max(nverts), 2))
+        for i, reg in enumerate(regions):
+            pad[i, :len(reg)] = reg
+            pad[i, len(reg):] = reg[-1]
+        res = self.guard.checker.check(kinds, pad, np.array(nverts),
+                                       max_evaluations=max_evaluations or self.guard.max_evaluations)
+        ok = True
+        for i, r in enumerate(owner):
+            lb[r] = min(lb[r], float(res.lower_bound[i]))
+            ok = ok and res.status[i] == SAFE
+        return ok, lb
+
+    def _stop_plan(self, state):
+        """The shortest proven amplitude ramp to a stop from ``state`` (at most ``stop_steps`` commands), or None."""
+        period, phi0, amp, phase = state
+        for k in range(1, self.guard.stop_steps + 1):
+            plan, prev = [], self.boundary(state)
+            for j in range(1, k + 1):
+                step = (period, phi0.copy(), amp * ((k - j) / k), phase.copy())
+                nxt = self.boundary(step)
+                if not self.cycle(step)[0] or not self.jump(prev, nxt)[0]:
+                    break
+                plan.append(step)
+                prev = nxt
+            else:
+                return plan
+        return None
+
+    # ------------------------------------------------------------------ decisions
+    def check(self, command, *, received=None) -> GeneralDecision:
+        """Decide one general command (see the module docstring); never raises for bad input."""
+        t0 = time.perf_counter()
+        g = self.guard
+        record_input = command.to_dict() if isinstance(command, (GeneralCommand, CycleCommand)) else command
+        nanp = np.full(len(self.pairs), math.nan)
+        try:
+            try:
+                cmd = self.parse(command)
+            except CommandError as exc:
+                if not isinstance(record_input, (dict, list, str, int, float, type(None))):
+                    record_input = f"<input not recorded: {type(record_input).__name__}>"
+                return self._reject([f"malformed command: {exc}"], record_input, nanp, nanp, t0)
+            ok_c, rows = self.cycle(cmd)
+            ok_t, tr = self.jump(self.boundary(self.state), self.boundary(cmd))
+            cyc = rows[:, 1].copy()
+            reasons = self._failures(rows, tr, ok_t)
+            if not reasons:
+                plan = self._stop_plan(cmd)
+                if plan is None:
+                    reasons = [f"no stop plan: no amplitude ramp of at most {g.stop_steps} proven commands ends "
+                               f"at amplitude 0 from the state this command leads to (under {g.transition} motors)"]
+                else:
+                    return self._finish("pass", [], cmd, cmd, cyc, tr, cyc, tr, record_input, t0, plan)
+            if g.observe:
+                return self._finish("rejected", reasons, self._next_stop()[0], cmd, nanp, nanp, cyc, tr,
+                                    record_input, t0, None)
+            return self._reject(reasons, record_input, cyc, tr, t0)
+        except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
+            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()[:500]
+            return self._reject([f"internal error in the guard ({tb}); safe stop released"],
+                                "<input not recorded: internal error>", nanp, nanp, t0)
+
+    def safe_stop(self, reason: str, *, origin: str = "guard") -> GeneralDecision:
+        """Release the next command of the stop plan (verdict ``"stopped"``)."""
+        t0 = time.perf_counter()
+        nanp = np.full(len(self.pairs), math.nan)
+        stop, rest = self._next_stop()
+        rel = None if self.guard.observe else stop
+        return self._finish("stopped", [str(reason)], stop, rel, nanp, nanp, nanp, nanp, None, t0, rest,
+                            origin=str(origin))
+
+    def _failures(self, rows, tr, ok_t) -> list[str]:
+        out = []
+        for r, (k, a, b) in enumerate(self.pairs):
+            st = int(rows[r, 0])
+            if st != 0:
+                what = f"{k} pair ({a}, {b}): cycle {_STATUS[st]}"
+                if st == 1:
+                    what += (f" (clearance {rows[r, 2]:.6g} m at w t = {rows[r, 3]:.6g} rad, "
+                             f"angles ({rows[r, 4]:.6g}, {rows[r, 5]:.6g}) rad)")
+                out.append(what)
+        if not ok_t:
+            for r, (k, a, b) in enumerate(self.pairs):
+                if not tr[r] > self.guard.margin:
+                    out.append(f"{k} pair ({a}, {b}): the cycle change is not proven under "
+                               f"{self.guard.transition} motors (lower bound {tr[r]:.6g} m)")
+        return out
+
+    def _next_stop(self):
+        plan = self.plan
+        if plan:
+            return plan[0], (plan[1:] or [plan[0]])
+        period, phi0, _, phase = self.state  # no plan (observe mode only): the one-step stop
+        return (period, phi0.copy(), np.zeros(self.n), phase.copy()), None
+
+    def _reject(self, reasons, record_input, in_cyc, in_tr, t0) -> GeneralDecision:
+        stop, rest = self._next_stop()
+        reasons = list(reasons) + ["stop plan step released"]
+        nanp = np.full(len(self.pairs), math.nan)
+        rel = None if self.guard.observe else stop
+        return self._finish("rejected", reasons, stop, rel, nanp, nanp, in_cyc, in_tr, record_input, t0, rest)
+
+    def _finish(self, verdict, reasons, out, rel, cyc, tr, in_cyc, in_tr, record_input, t0, plan,
+                origin="controller") -> GeneralDecision:
+        g = self.guard
+        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=[], pairs=self.pairs, ids=self.ids, out=out,
+                            rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+                            check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
+                            input=record_input, origin=origin)
+        if g.audit_log is not None:
+            try:
+                rec = d.to_record()
+                rec["waveform"] = "general"
+                rec["motors"] = g._motors
+                if rel is not None:
+                    rec["stop_plan"] = None if plan is None else [GeneralDecision._as_dict(self.ids, s) for s in plan]
+                rec["latency_s"] = time.perf_counter() - t0
+                g.audit_log.write(jsonable(rec))
+                d.logged = True
+            except AuditError as exc:
+                if verdict == "pass" or rel is not None and rel is not out:
+                    # no motion command without its record: release the next stop instead, unlogged
+                    stop, plan = self._next_stop()
+                    d = GeneralDecision(verdict="rejected", reasons=list(reasons) + [
+                        f"the decision's record could not be written ({exc}); stop plan step released unlogged"],
+                        changes=[], pairs=self.pairs, ids=self.ids, out=stop, rel=stop, cycle_clear=cyc,
+                        trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+                        check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
+                        input=record_input, origin=origin)
+                    rel = stop
+                d.logged = False
+        g._cycle += 1
+        if d._rel is not None:
+            self.state = d._rel
+            if plan is None:
+                plan = self._stop_plan(d._rel)
+            self.plan = plan
+        return d
