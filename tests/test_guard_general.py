@@ -98,3 +98,48 @@ def test_unknown_waveform_and_unsupported_options():
         Guard(LAT, waveform="sine")
     with pytest.raises(ValueError, match="mode='repair'"):
         Guard(LAT, waveform="general", mode="repair")
+
+
+def _traj_guard():
+    return Guard(LAT, waveform="general")
+
+
+def test_trajectory_in_step_is_proven():
+    g = _traj_guard()
+    t = np.linspace(0.0, 1.5, 31)
+    w = 2 * math.pi / 1.5
+    ang = np.stack([np.cos(w * t + 0.2 * i) - math.cos(0.2 * i) for i in range(4)], axis=1)  # from rest
+    r = g.check_trajectory(t, ang, 1.05 * w)
+    assert r.status == "safe", r.reasons
+
+
+def test_trajectory_into_contact_is_not_passed_and_shapely_agrees():
+    """Boats 1 and 2 turn their tails towards each other; the last samples overlap (shapely)."""
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_curve import reference_distances
+
+    g = _traj_guard()
+    t = np.linspace(0.0, 1.0, 21)
+    ang = np.zeros((21, 4))
+    ang[:, 0] = np.linspace(0.0, 1.5, 21)
+    ang[:, 1] = np.linspace(0.0, -1.5, 21)
+    assert reference_distances("horizontal", ang[-1:, 0], ang[-1:, 1])[0] == 0.0
+    r = g.check_trajectory(t, ang, 1.6)
+    assert r.status == "unsafe" and any("horizontal pair (1, 2)" in x for x in r.reasons)
+
+
+@pytest.mark.parametrize("kw, match", [
+    (dict(times=[0.0, 0.0], angles=np.zeros((2, 4)), rate_bound=1.0), "must be later than"),
+    (dict(times=[0.0, 0.1], angles=np.zeros((2, 3)), rate_bound=1.0), r"must be \(2, 4\)"),
+    (dict(times=[0.0, 0.1], angles=[[0, 0, 0, 0], [1, 0, 0, 0]], rate_bound=1.0), "more than rate_bound"),
+    (dict(times=[0.0, 0.1], angles=[[0, 0, 0, math.nan], [0, 0, 0, 0]], rate_bound=1.0), "not finite"),
+    (dict(times=[0.0, 0.1], angles=np.zeros((2, 4)), rate_bound=math.inf), "rate_bound=inf"),
+])
+def test_trajectory_input_is_checked(kw, match):
+    from modboat_verify import CommandError
+
+    with pytest.raises(CommandError, match=match):
+        _traj_guard().check_trajectory(**kw)

@@ -661,6 +661,14 @@ class Guard(Remedies):
         return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0, plan=rest,
                             stop_done=done)
 
+    def check_trajectory(self, times, angles, rate_bound: float, *, depth: int = 8):
+        """Prove a sampled trajectory (angles per boat at ``times``, motors within ``rate_bound`` rad/s) safe.
+
+        See :func:`modboat_verify.runtime.trajectory.check_trajectory`; nothing is released.
+        """
+        from .trajectory import check_trajectory
+        return check_trajectory(self, times, angles, rate_bound, depth=depth)
+
     def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
         """Release the next command of the stop plan on the guard's own initiative; verdict ``"stopped"``.
 
