@@ -1,0 +1,145 @@
+"""General waveforms: the rigorous cycle check of a 3 x 3 raft, and its verdicts against a dense reference.
+
+Goals (issue "general waveforms"): a general 3 x 3 cycle check p99 <= 2 ms; over random general
+commands, zero false passes against a dense reference (shapely polygons of the true outline at dense
+instants of the cycle, built here, independent of the checker) and at least 90 % of the commands the
+reference finds safe by 1 mm or more passed.
+
+Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--json]``.
+Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft);
+the reference's commands are one pair each (a column or a side-by-side pair, uniform centrelines,
+amplitudes and phases), since the reference costs tens of milliseconds per command.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+import time
+
+import numpy as np
+import shapely
+
+from modboat_verify import Lattice, TailDesign
+from modboat_verify.kernel.checker import REACH_SLACK, PairChecker
+from modboat_verify.kernel.curve import CurveChecker, curve_min
+
+DESIGN = TailDesign.modboat()
+
+
+def _outline_xy(phi, centre, n_verts):
+    """(m, n, 2) vertices of the true outline (r linear in the polar angle between knots) at each angle."""
+    d = np.array([k[0] for k in DESIGN.knots] + [DESIGN.knots[0][0] + 2 * math.pi])
+    r = np.array([k[1] for k in DESIGN.knots] + [DESIGN.knots[0][1]])
+    delta = np.unique(np.r_[np.linspace(-math.pi, math.pi, n_verts, endpoint=False),
+                            [k[0] for k in DESIGN.knots if k[0] < math.pi]])
+    rr = np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
+    th = delta[None, :] + np.asarray(phi)[:, None] - math.pi / 2
+    return np.stack([centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)], axis=-1)
+
+
+def reference_min(kind, wa, wb, samples, n_verts=720):
+    p = DESIGN.pitch
+    off = {"vertical": (0.0, -p), "horizontal": (p, 0.0)}[kind]
+    th = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
+    a = wa[0] + wa[1] * np.cos(th + wa[2])
+    b = wb[0] + wb[1] * np.cos(th + wb[2])
+    dist = shapely.distance(shapely.polygons(_outline_xy(a, (0.0, 0.0), n_verts)),
+                            shapely.polygons(_outline_xy(b, off, n_verts)))
+    return float(np.min(dist))
+
+
+def _random_general(rng, n, *, near_step=False):
+    if near_step:  # a holonomic controller's typical command: centrelines and phases spread a little
+        phi0 = rng.uniform(-0.6, 0.6) + rng.normal(0.0, 0.25, n)
+        phase = rng.normal(0.0, 0.6, n)
+    else:
+        phi0 = rng.uniform(-math.pi, math.pi, n)
+        phase = rng.uniform(-math.pi, math.pi, n)
+    return np.clip(phi0, -math.pi, math.pi), rng.uniform(0.0, 2.5, n), phase
+
+
+def bench_timing(n_cmds, seed):
+    lat = Lattice.from_ascii("###\n###\n###")
+    idx = {b: i for i, b in enumerate(lat.ids)}
+    pairs = [(k, idx[a], idx[b]) for k, a, b in lat.pairs_within(2.0 * DESIGN.r_max * (1.0 + REACH_SLACK))]
+    cc = CurveChecker(PairChecker(DESIGN), pairs)
+    rng = np.random.default_rng(seed)
+    out = {}
+    for label, near, stop in (("uniform, every pair", False, False), ("uniform, stop at first witness", False, True),
+                              ("near step, every pair", True, False)):
+        times, safe = [], 0
+        cc.check(*_random_general(rng, 9), 1.5)  # warm
+        for _ in range(n_cmds):
+            phi0, amp, phase = _random_general(rng, 9, near_step=near)
+            t0 = time.perf_counter()
+            ok, _ = cc.check(phi0, amp, phase, 1.5, stop_at_witness=stop)
+            times.append(time.perf_counter() - t0)
+            safe += ok
+        t = np.array(times) * 1e3
+        out[label] = {"p50_ms": float(np.percentile(t, 50)), "p99_ms": float(np.percentile(t, 99)),
+                      "max_ms": float(t.max()), "proven_safe": safe, "commands": n_cmds}
+    return out
+
+
+def bench_reference(n_cmds, samples, seed):
+    rng = np.random.default_rng(seed + 1)
+    false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
+    worst = []
+    t_check = []
+    for i in range(n_cmds):
+        kind = ("vertical", "horizontal")[i % 2]
+        phi0, amp, phase = _random_general(rng, 2, near_step=(i % 4 >= 2))
+        wa, wb = (phi0[0], amp[0], phase[0]), (phi0[1], amp[1], phase[1])
+        t0 = time.perf_counter()
+        r = curve_min(DESIGN, kind, wa, wb)
+        t_check.append(time.perf_counter() - t0)
+        ref = reference_min(kind, wa, wb, samples)
+        passed += r.safe
+        if ref <= 0.0:
+            unsafe_ref += 1
+            if r.safe:
+                false_pass += 1
+                worst.append((kind, wa, wb, ref))
+        if ref >= 1e-3:
+            safe_1mm += 1
+            passed_1mm += r.safe
+    return {"commands": n_cmds, "reference_samples_per_cycle": samples, "passed": passed,
+            "reference_in_contact": unsafe_ref, "false_passes": false_pass,
+            "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
+            "pass_rate_safe_by_1mm": passed_1mm / safe_1mm if safe_1mm else math.nan,
+            "check_p50_ms": float(np.percentile(np.array(t_check) * 1e3, 50)),
+            "false_pass_examples": [str(w) for w in worst[:5]]}
+
+
+def main(argv=None):
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--timing", type=int, default=2000, help="random 3 x 3 commands timed per distribution")
+    ap.add_argument("--pairs", type=int, default=200, help="random one-pair commands judged by the reference")
+    ap.add_argument("--samples", type=int, default=720, help="reference instants per cycle")
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--json", action="store_true")
+    a = ap.parse_args(argv)
+    res = {"timing_3x3": bench_timing(a.timing, a.seed), "reference": bench_reference(a.pairs, a.samples, a.seed)}
+    if a.json:
+        print(json.dumps(res, indent=2))
+        return 0
+    print("general 3 x 3 cycle check (12 kernel pairs, 8 diagonal pairs settled by their bound), warm:")
+    for label, r in res["timing_3x3"].items():
+        print(f"  {label:32s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
+              f"proven safe {r['proven_safe']}/{r['commands']}   (goal p99 <= 2 ms)")
+    r = res["reference"]
+    print(f"dense reference ({r['reference_samples_per_cycle']} instants per cycle, 720-vertex shapely outlines), "
+          f"{r['commands']} one-pair commands:")
+    print(f"  passed {r['passed']}, reference in contact {r['reference_in_contact']}, "
+          f"false passes {r['false_passes']} (goal 0)")
+    print(f"  safe by >= 1 mm: {r['reference_safe_by_1mm']}, passed {r['of_those_passed']} "
+          f"({100 * r['pass_rate_safe_by_1mm']:.1f} %, goal >= 90 %); check p50 {r['check_p50_ms']:.3f} ms")
+    for w in r["false_pass_examples"]:
+        print("  false pass:", w)
+    return 0 if r["false_passes"] == 0 else 1
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
