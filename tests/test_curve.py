@@ -170,6 +170,34 @@ def test_known_cases():
     assert r.status == "unsafe" and reference_curve("vertical", (0.0, 0.5, 0.0), (math.pi, 0.5, 0.0))[0] == 0.0
 
 
+def test_a_planted_samples_only_check_is_caught():
+    """The judge has teeth: a check that trusts 32 samples (no error bound, no Lipschitz term) passes a
+    contact that shapely sees between them; the real check does not.
+
+    Boat b swings at full amplitude past a stopped boat a, placed just inside contact (found by bisection).
+    """
+    from modboat_verify.kernel import _curve
+    from modboat_verify.kernel.clearance import _table_args, pair_offset
+
+    wb = (0.0, 2.5, 0.0)
+    lo, hi = 0.0, 1.5
+    assert curve_min(DESIGN, "horizontal", (lo, 0.0, 0.0), wb).safe
+    for _ in range(40):
+        m = 0.5 * (lo + hi)
+        lo, hi = (m, hi) if curve_min(DESIGN, "horizontal", (m, 0.0, 0.0), wb).safe else (lo, m)
+    wa = (hi + 1e-4, 0.0, 0.0)
+    real = curve_min(DESIGN, "horizontal", wa, wb)
+    th = real.witness_t * 2 * math.pi / 1.5
+    window = np.linspace(th - 0.01, th + 0.01, 201)
+    assert reference_distances("horizontal", np.full(201, wa[0]), 2.5 * np.cos(window)).min() == 0.0  # contact
+    assert real.status == "unsafe"
+    dx, dy = pair_offset(DESIGN, "horizontal")
+    out = np.empty(8)
+    _curve.curve_min(*_table_args(DESIGN), dx, dy, 0.0, 0.0, np.zeros(1), np.zeros(2, dtype=np.int64), 0,
+                     *wa, *wb, 0.0, 0.0, math.inf, False, 1, out)  # eps = 0, r_max = 0, one pass of samples
+    assert out[0] == 0  # the planted bug passes it: the judge above is what catches it
+
+
 def test_input_is_checked():
     with pytest.raises(ValueError, match="amplitude=-1.0 must be >= 0"):
         curve_min(DESIGN, "vertical", (0.0, -1.0, 0.0), (0.0, 1.0, 0.0))
