@@ -143,3 +143,28 @@ def test_trajectory_input_is_checked(kw, match):
 
     with pytest.raises(CommandError, match=match):
         _traj_guard().check_trajectory(**kw)
+
+
+def test_proxy_forwards_general_commands_with_their_phase_and_stops_a_hazard(tmp_path):
+    """Real loopback sockets: each boat receives its phase; a command with touching tails never reaches them."""
+    from modboat_verify.runtime.proxy import GuardProxy
+    from _udp import controller_socket, fake_boats, wait_for
+
+    with fake_boats(LAT.ids) as boats, controller_socket() as ctl:
+        g = Guard(LAT, audit_log=tmp_path / "audit.jsonl", transition="synchronized", waveform="general")
+        px = GuardProxy(g, {i: b.address for i, b in boats.items()})
+        t = px.run_in_thread()
+        try:
+            good = _cmd([0.2] * 4, [0.8] * 4, [0.5, 0.6, 0.5, 0.6])
+            ctl.sendto(json.dumps(good).encode(), px.address)
+            assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()))
+            m = boats[2].got[0][1]
+            assert (m["phi0"], m["amplitude"], m["phase"]) == (0.2, 0.8, 0.6)
+            bad = _cmd([1.4, -1.4, 0.0, 0.0], [0.2, 0.2, 0.0, 0.0], [0.0] * 4)
+            ctl.sendto(json.dumps(bad).encode(), px.address)
+            assert wait_for(lambda: all(len(b.got) >= 2 for b in boats.values()))
+        finally:
+            px.shutdown("test over")
+            t.join(5)
+    assert all(m["phi0"] != 1.4 for b in boats.values() for _, m in b.got)
+    assert boats[1].got[1][1]["amplitude"] == 0.0

@@ -60,6 +60,9 @@ def register(subparsers) -> None:
                    help="start from the last command released in --audit-log instead of from rest and send the "
                         "stop plan proven from every combination of the last two released states first (a "
                         "missing log: a fresh install, at rest); without it nothing is sent at start-up")
+    s.add_argument("--waveform", choices=("paper", "general"), default="paper",
+                   help="paper: phi0 in {0, pi}, no phase (default); general: any phi0 in [-pi, pi], amplitude "
+                        "and phase per boat (docs/general.md; no --resume-from-log, --proofs or --mode repair)")
     s.add_argument("--stop-steps", type=int, default=4, metavar="K",
                    help="most commands in a stop plan: a command passes only if a proven plan of at most K "
                         "commands takes every boat to amplitude 0 from the state it leads to (default 4)")
@@ -142,6 +145,8 @@ def _serve(args, pending) -> int:
     session = secrets.token_hex(4)
     if args.resume_from_log and not args.audit_log:
         raise ValueError("--resume-from-log needs --audit-log")
+    if args.waveform == "general" and (args.resume_from_log or args.proofs or args.mode == "repair"):
+        raise ValueError("--waveform general takes no --resume-from-log, --proofs or --mode repair (docs/general.md)")
     # One writer: the log is locked before anything is read from it, written or sent (exit 2 otherwise).
     existed = bool(args.audit_log) and os.path.exists(args.audit_log)
     log = AuditLog(args.audit_log, fsync=not args.no_fsync) if args.audit_log else None
@@ -178,7 +183,7 @@ def _serve(args, pending) -> int:
         print("building the checker's fields (cached on disk after the first run) ...", file=sys.stderr, flush=True)
         guard = Guard(lattice, design, margin=args.margin_mm * 1e-3, transition=args.transition, mode=args.mode,
                       audit_log=log, observe=args.observe, initial=initial, uncertain=history[:-1],
-                      proofs=args.proofs, stop_steps=args.stop_steps)
+                      proofs=args.proofs, stop_steps=args.stop_steps, waveform=args.waveform)
         proxy = GuardProxy(guard, boats, listen=listen, allow=args.allow, watchdog_periods=args.watchdog_periods,
                            max_bytes=args.max_bytes if args.max_bytes is not None else DEFAULT_MAX_BYTES,
                            formatter=formatter, session=session, reply=args.reply,

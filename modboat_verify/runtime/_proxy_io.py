@@ -21,7 +21,8 @@ def format_boat_message(boat: dict, *, period_s: float, cycle: int, session: str
     Parameters
     ----------
     boat : dict
-        ``{"id": int, "phi0": float (rad, 0 or pi), "amplitude": float (rad)}``.
+        ``{"id": int, "phi0": float (rad, 0 or pi), "amplitude": float (rad)}``; under general
+        waveforms also ``"phase": float (rad)``, written after the amplitude.
     period_s : float, s
     cycle : int
         The guard's decision number.
@@ -36,7 +37,8 @@ def format_boat_message(boat: dict, *, period_s: float, cycle: int, session: str
     # repr of a finite float is valid JSON and round-trips exactly; the guard only releases finite values
     return (
         f'{{"id":{int(boat["id"])},"session":{json.dumps(str(session))},"cycle":{int(cycle)},'
-        f'"period_s":{float(period_s)!r},"phi0":{float(boat["phi0"])!r},"amplitude":{float(boat["amplitude"])!r}}}'
+        f'"period_s":{float(period_s)!r},"phi0":{float(boat["phi0"])!r},"amplitude":{float(boat["amplitude"])!r}'
+        + (f',"phase":{float(boat["phase"])!r}}}' if "phase" in boat else "}")  # general waveforms carry a phase
     ).encode("utf-8")
 
 
