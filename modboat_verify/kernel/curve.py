@@ -35,6 +35,7 @@ import numbers
 
 import numpy as np
 
+from ..model.design import TailDesign
 from . import _curve
 
 from .checker import ANGLE_LIMIT, SAFE, UNDECIDED, UNSAFE, ClearanceField, PairChecker, clearance_field
@@ -112,7 +113,8 @@ def _check_period(period_s) -> float:
     return float(period_s)
 
 
-def curve_min(design, pair, waveform_a, waveform_b, *, period_s: float = 1.5, margin: float = 0.0,
+def curve_min(design: TailDesign | None, pair: str | tuple[float, float], waveform_a: tuple[float, float, float],
+              waveform_b: tuple[float, float, float], *, period_s: float = 1.5, margin: float = 0.0,
               clock_offset_s: float = 0.0, tol: float = math.inf, stop_at_witness: bool = False,
               field: ClearanceField | bool | None = True, max_evaluations: int = 200_000) -> CurveResult:
     """Rigorously bracket the least clearance of a pair along one cycle of general waveforms.

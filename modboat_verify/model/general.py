@@ -207,7 +207,7 @@ class GeneralCommand:
         """Motor angles at the cycle boundary (``t = 0``), rad, in the command's boat order."""
         return self.phi0 + self.amplitudes * np.cos(self.phases)
 
-    def angles(self, t) -> np.ndarray:
+    def angles(self, t: float | np.ndarray) -> np.ndarray:
         """Motor angles ``phi0 + A cos(w t + phase)`` at time(s) ``t`` (s); shape ``(n_boats,) + shape(t)``."""
         t = np.asarray(t, dtype=float)
         ph = self.omega * t[..., None] + self.phases

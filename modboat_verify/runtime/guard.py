@@ -90,7 +90,7 @@ import os
 import time
 import traceback
 from collections.abc import Mapping, Sequence
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -110,6 +110,9 @@ from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
 from .general import WAVEFORMS, GeneralCycles
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
+
+if TYPE_CHECKING:  # annotations only
+    from .trajectory import TrajectoryResult
 
 __all__ = ['Guard']
 
@@ -661,7 +664,8 @@ class Guard(Remedies):
         return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0, plan=rest,
                             stop_done=done)
 
-    def check_trajectory(self, times, angles, rate_bound: float, *, depth: int = 8):
+    def check_trajectory(self, times: Sequence[float] | np.ndarray, angles: Sequence[Sequence[float]] | np.ndarray,
+                         rate_bound: float, *, depth: int = 8) -> "TrajectoryResult":
         """Prove a sampled trajectory (angles per boat at ``times``, motors within ``rate_bound`` rad/s) safe.
 
         See :func:`modboat_verify.runtime.trajectory.check_trajectory`; nothing is released.
