@@ -90,7 +90,7 @@ import os
 import time
 import traceback
 from collections.abc import Mapping, Sequence
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 
@@ -110,9 +110,7 @@ from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
 from .general import WAVEFORMS, GeneralCycles
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
-
-if TYPE_CHECKING:  # annotations only
-    from .trajectory import TrajectoryResult
+from .trajectory import TrajectoryResult, check_trajectory
 
 __all__ = ['Guard']
 
@@ -665,12 +663,11 @@ class Guard(Remedies):
                             stop_done=done)
 
     def check_trajectory(self, times: Sequence[float] | np.ndarray, angles: Sequence[Sequence[float]] | np.ndarray,
-                         rate_bound: float, *, depth: int = 8) -> "TrajectoryResult":
+                         rate_bound: float, *, depth: int = 8) -> TrajectoryResult:
         """Prove a sampled trajectory (angles per boat at ``times``, motors within ``rate_bound`` rad/s) safe.
 
         See :func:`modboat_verify.runtime.trajectory.check_trajectory`; nothing is released.
         """
-        from .trajectory import check_trajectory
         return check_trajectory(self, times, angles, rate_bound, depth=depth)
 
     def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
