@@ -168,3 +168,66 @@ def test_proxy_forwards_general_commands_with_their_phase_and_stops_a_hazard(tmp
             t.join(5)
     assert all(m["phi0"] != 1.4 for b in boats.values() for _, m in b.got)
     assert boats[1].got[1][1]["amplitude"] == 0.0
+
+
+def _proof_session(tmp_path):
+    log = tmp_path / "audit.jsonl"
+    g = Guard(LAT, waveform="general", proofs=True, transition="independent", audit_log=str(log))
+    for p, a, f in [(0.2, 0.8, 0.3), (0.2, 1.0, 0.3), (-0.3, 1.2, 0.0)]:
+        assert g.check(_cmd([p] * 4, [a] * 4, [f + 0.1 * i for i in range(4)])).verdict == "pass"
+    g.check({"period_s": 1.5})  # rejected: the stop plan's step
+    g.safe_stop("end")
+    g.close()
+    return log
+
+
+def test_general_session_with_proofs_is_verified_by_the_independent_checker(tmp_path):
+    from modboat_verify.independent.check_audit import check_audit
+
+    r = check_audit(_proof_session(tmp_path))
+    assert r.verified, r.problems
+    assert r.decisions == 5 and r.leaves > 0
+
+
+def _tamper(log, edit):
+    lines = log.read_text().splitlines()
+    out = []
+    done = False
+    for line in lines:
+        rec = json.loads(line)
+        if not done and rec.get("type") == "decision" and rec.get("verdict") == "pass" and rec["cycle"] == 2:
+            edit(rec)
+            done = True
+        out.append(json.dumps(rec))
+    log.write_text("\n".join(out) + "\n")
+
+
+@pytest.mark.parametrize("what", ["touching command", "a leaf dropped", "no proof"])
+def test_tampered_general_logs_fail_the_independent_check(tmp_path, what):
+    """Catches a checker that trusts the log: a released command edited into contact (shapely: the tails
+    overlap), a gap in the leaves, a pass without its proof."""
+    from modboat_verify.independent.check_audit import check_audit
+
+    log = _proof_session(tmp_path)
+
+    def edit(rec):
+        if what == "touching command":
+            rec["output"]["boats"][0].update(phi0=1.4, amplitude=0.2, phase=0.0)
+            rec["output"]["boats"][1].update(phi0=-1.4, amplitude=0.2, phase=0.0)
+        elif what == "a leaf dropped":
+            rec["proof"]["pairs"][0]["leaves"].pop(3)
+        else:
+            del rec["proof"]
+
+    _tamper(log, edit)
+    r = check_audit(log)
+    assert not r.verified
+    if what == "touching command":
+        import sys
+        from pathlib import Path
+
+        sys.path.insert(0, str(Path(__file__).parent))
+        from test_curve import reference_distances
+
+        assert reference_distances("horizontal", np.array([1.4 + 0.2]), np.array([-1.4 + 0.2]))[0] == 0.0
+        assert any("horizontal pair (1, 2)" in p for p in r.problems), r.problems

@@ -28,6 +28,7 @@ import numpy as np
 from ..errors import ProofError
 from .check_outline import own_outline
 from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, kind_cells, read_design
+from .check_general import check_general_decision
 from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii", "check_stop_plan"]
@@ -201,6 +202,12 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
         d, outline, pairs, ids, margin, transition, diag_ok = session
         decisions += 1
         cyc = rec.get("cycle")
+        if rec.get("waveform") == "general":  # general waveforms: re-proven by the checker's own curve search
+            found, prev, nl = check_general_decision(session, rec, prev)
+            problems += found
+            leaves += nl
+            proven += not found
+            continue
         released = rec.get("output") if rec.get("released") == "output" else rec.get("released")
         phi0, amp = _command(released, ids)
         proof = rec.get("proof")

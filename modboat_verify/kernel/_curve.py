@@ -81,12 +81,14 @@ def _field_bound(pyr, pyr_off, pyr_n, x0, x1, y0, y1):
 
 @njit(cache=True)
 def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st):
+               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves):
     """Bracket the least clearance along one general cycle of one pair.
 
     ``out`` receives: status, lower bound (m), least value found (m), witness
     theta (rad), witness phi_a, witness phi_b (rad), kernel evaluations,
-    intervals visited.
+    intervals visited, leaves recorded.  ``leaves`` (k, 2): when ``k > 0``,
+    the ``theta`` interval of every leaf, in the order visited (``-1``
+    recorded when more than ``k`` leaves: the record is incomplete).
     """
     mag = max(abs(pa) + aa, abs(pb) + ab)
     if not mag <= _ANGLE_LIMIT or not (aa >= 0.0 and ab >= 0.0 and e >= 0.0):
@@ -98,7 +100,9 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         out[5] = np.nan
         out[6] = 0
         out[7] = 0
+        out[8] = 0
         return
+    nleaf = 0
     slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
     amin = min(aa, ab)
     ub = np.inf
@@ -161,6 +165,13 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
             if refine and decide:
                 undecided = True
             lbg = min(lbg, lb)
+            if leaves.shape[0] > 0 and nleaf >= 0:
+                if nleaf < leaves.shape[0]:
+                    leaves[nleaf, 0] = t0
+                    leaves[nleaf, 1] = t1
+                    nleaf += 1
+                else:
+                    nleaf = -1
             continue
         # the lower half on top: the curve is explored in the order of theta
         st[sp, 0] = tm
@@ -185,16 +196,17 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
     out[5] = wb
     out[6] = evals
     out[7] = visited
+    out[8] = nleaf
 
 
 @njit(cache=True)
 def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-              pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out):
+              pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, leaves):
     """One pair's general cycle (see :func:`_curve_min`)."""
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 2))
     _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st)
+               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves)
 
 
 @njit(cache=True)
@@ -203,12 +215,13 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
     """Every pair of a raft in one call: pair ``r`` is boats ``ia[r], ib[r]`` of kind ``kind[r]``.
 
     Pairs with ``settled[r]`` are settled by their disc bound ``settled_value[r]``
-    (no kernel work).  ``out[r, :8]`` as for one pair.  Returns whether every
-    pair is safe.
+    (no kernel work).  ``out[r, :9]`` as for one pair (no leaves recorded).
+    Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 2))
-    res = np.empty(8)
+    res = np.empty(9)
+    noleaves = np.empty((0, 2))
     ok = True
     for r in range(len(kind)):
         if settled[r]:
@@ -219,14 +232,15 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
                 out[r, q] = np.nan
             out[r, 6] = 0
             out[r, 7] = 0
+            out[r, 8] = 0
             continue
         k = kind[r]
         a = ia[r]
         b = ib[r]
         _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
                    phi0[a], amp[a], phase[a], phi0[b], amp[b], phase[b], e, margin, tol, stop_at_witness,
-                   max_evals, res, ws, wi, st)
-        for q in range(8):
+                   max_evals, res, ws, wi, st, noleaves)
+        for q in range(9):
             out[r, q] = res[q]
         if res[0] != SAFE:
             ok = False

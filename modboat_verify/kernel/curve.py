@@ -185,9 +185,10 @@ def curve_min(design: TailDesign | None, pair: str | tuple[float, float], wavefo
         pyr, off, n = field.pyr, field.pyr_off, field.n
     w = 2.0 * math.pi / period_s
     e = min(w * delta, 2.0 * math.pi)
-    out = np.empty(8)
+    out = np.empty(9)
     _curve.curve_min(*_table_args(design), dx, dy, kernel_error_bound(design), design.r_max, pyr, off, n,
-                     pa, aa, fa, pb, ab, fb, e, margin, tol, bool(stop_at_witness), int(max_evaluations), out)
+                     pa, aa, fa, pb, ab, fb, e, margin, tol, bool(stop_at_witness), int(max_evaluations), out,
+                     np.empty((0, 2)))
     return _result(out, w)
 
 
@@ -237,12 +238,12 @@ class CurveChecker:
 
         Returns
         -------
-        (bool, ndarray (p, 8))
+        (bool, ndarray (p, 9))
             Rows: status code (0 safe, 1 unsafe, 2 undecided), lower bound (m),
             least found (m), witness ``w t`` (rad), witness angles (rad),
-            evaluations, intervals.
+            evaluations, intervals, 0.
         """
-        out = np.empty((len(self.pairs), 8))
+        out = np.empty((len(self.pairs), 9))
         w = 2.0 * math.pi / float(period_s)
         e = min(w * self.clock_offset_s, 2.0 * math.pi)
         ok = _curve.batch_curve_min(*self._kargs, self._codes, self._settled, self._value, self._ia, self._ib,
@@ -250,6 +251,38 @@ class CurveChecker:
                                     np.ascontiguousarray(phase, dtype=float), e, self.checker.margin, float(tol),
                                     bool(stop_at_witness), int(max_evaluations), out)
         return bool(ok), out
+
+    def leaves(self, phi0, amp, phase, period_s: float, *, max_leaves: int = 100_000,
+               max_evaluations: int = 200_000) -> tuple[bool, list]:
+        """A kernel-only proof of every pair's cycle (no field cells), with its leaves for the audit log.
+
+        Returns
+        -------
+        (bool, list)
+            Whether every pair is proven, and per pair ``None`` (settled by its
+            disc bound) or an array ``(k, 2)`` of the ``w t`` intervals (rad) of
+            its leaves, which together cover ``[0, 2 pi)``.  A pair whose leaves
+            did not fit in ``max_leaves`` is not proven.
+        """
+        c = self.checker
+        w = 2.0 * math.pi / float(period_s)
+        e = min(w * self.clock_offset_s, 2.0 * math.pi)
+        t = _table_args(c.design)
+        ok, out_leaves = True, []
+        for r, (k, a, b) in enumerate(self.pairs):
+            if self._settled[r]:
+                out_leaves.append(None)
+                continue
+            dx, dy = c.offsets[self._codes[r]]
+            row = np.empty(9)
+            buf = np.empty((max_leaves, 2))
+            _curve.curve_min(*t, float(dx), float(dy), c.eps, c.design.r_max, np.zeros(1), np.zeros(2, dtype=np.int64),
+                             0, float(phi0[a]), float(amp[a]), float(phase[a]), float(phi0[b]), float(amp[b]),
+                             float(phase[b]), e, c.margin, math.inf, False, int(max_evaluations), row, buf)
+            n = int(row[8])
+            ok = ok and row[0] == 0 and n >= 0
+            out_leaves.append(buf[:max(n, 0)].copy())
+        return ok, out_leaves
 
     def results(self, rows: np.ndarray, period_s: float) -> list[CurveResult]:
         """The rows of :meth:`check` as :class:`CurveResult` objects."""

@@ -55,7 +55,10 @@ from ..model.general import GeneralCommand
 from .audit import AuditError, jsonable
 from .decision import Decision
 
-__all__ = ["GeneralCycles", "GeneralDecision", "WAVEFORMS"]
+__all__ = ["GeneralCycles", "GeneralDecision", "WAVEFORMS", "GENERAL_PROOF_FORMAT"]
+
+#: the format of a general decision's ``"proof"`` entry (the independent checker names it too)
+GENERAL_PROOF_FORMAT = "modboat-verify.general-proof/1"
 
 #: the waveforms a guard decides: the paper's restricted commands, or general ones
 WAVEFORMS = ("paper", "general")
@@ -216,13 +219,21 @@ class GeneralCycles:
             ok_t, tr = self.jump(self.boundary(self.state), self.boundary(cmd))
             cyc = rows[:, 1].copy()
             reasons = self._failures(rows, tr, ok_t)
+            leaves = None
+            if not reasons and g.proofs:
+                # the evidence: a kernel-only proof (no field cells) whose leaves the independent checker re-checks
+                ok_l, leaves = self.curves.leaves(cmd[1], cmd[2], cmd[3], cmd[0])
+                if not ok_l:
+                    reasons = ["the cycle is proven with the clearance field, but no kernel-only proof with leaves "
+                               "for the audit log was found within the budget"]
             if not reasons:
                 plan = self._stop_plan(cmd)
                 if plan is None:
                     reasons = [f"no stop plan: no amplitude ramp of at most {g.stop_steps} proven commands ends "
                                f"at amplitude 0 from the state this command leads to (under {g.transition} motors)"]
                 else:
-                    return self._finish("pass", [], cmd, cmd, cyc, tr, cyc, tr, record_input, t0, plan)
+                    return self._finish("pass", [], cmd, cmd, cyc, tr, cyc, tr, record_input, t0, plan,
+                                        leaves=leaves)
             if g.observe:
                 return self._finish("rejected", reasons, self._next_stop()[0], cmd, nanp, nanp, cyc, tr,
                                     record_input, t0, None)
@@ -273,7 +284,7 @@ class GeneralCycles:
         return self._finish("rejected", reasons, stop, rel, nanp, nanp, in_cyc, in_tr, record_input, t0, rest)
 
     def _finish(self, verdict, reasons, out, rel, cyc, tr, in_cyc, in_tr, record_input, t0, plan,
-                origin="controller") -> GeneralDecision:
+                origin="controller", leaves=None) -> GeneralDecision:
         g = self.guard
         d = GeneralDecision(verdict=verdict, reasons=reasons, changes=[], pairs=self.pairs, ids=self.ids, out=out,
                             rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
@@ -286,6 +297,9 @@ class GeneralCycles:
                 rec["motors"] = g._motors
                 if rel is not None:
                     rec["stop_plan"] = None if plan is None else [GeneralDecision._as_dict(self.ids, s) for s in plan]
+                if leaves is not None:
+                    rec["proof"] = {"format": GENERAL_PROOF_FORMAT, "pairs": [
+                        {"pair": r, "leaves": lv.tolist()} for r, lv in enumerate(leaves) if lv is not None]}
                 rec["latency_s"] = time.perf_counter() - t0
                 g.audit_log.write(jsonable(rec))
                 d.logged = True
