@@ -231,3 +231,53 @@ def test_tampered_general_logs_fail_the_independent_check(tmp_path, what):
 
         assert reference_distances("horizontal", np.array([1.4 + 0.2]), np.array([-1.4 + 0.2]))[0] == 0.0
         assert any("horizontal pair (1, 2)" in p for p in r.problems), r.problems
+
+
+def _no_pass_with_contact(cmd):
+    import sys
+    from pathlib import Path
+
+    sys.path.insert(0, str(Path(__file__).parent))
+    from test_curve import reference_curve
+
+    g = _SHARED_GUARD
+    d = g.check(cmd)
+    if d.verdict != "pass":
+        return
+    c = cmd.ordered(LAT.ids)
+    for kind, a, b in g.pairs:
+        if kind.startswith("diagonal"):
+            continue
+        wa = (c.boat(a).phi0, c.boat(a).amplitude, c.boat(a).phase)
+        wb = (c.boat(b).phi0, c.boat(b).amplitude, c.boat(b).phase)
+        ref_min, th = reference_curve(kind, wa, wb, n=180)
+        assert ref_min > 0.0, (kind, a, b, wa, wb, ref_min, th)
+
+
+_SHARED_GUARD = Guard(LAT, waveform="general")
+
+
+from hypothesis import HealthCheck, given, settings  # noqa: E402
+
+from modboat_verify.testing.strategies import general_commands  # noqa: E402
+
+
+@settings(max_examples=4, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(general_commands(LAT))
+def test_the_guard_never_passes_a_general_command_in_contact(cmd):
+    """Judged by shapely on the true outlines at 180 instants per cycle, for every pair."""
+    _no_pass_with_contact(cmd)
+
+
+@pytest.mark.slow
+@settings(max_examples=100, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(general_commands(LAT))
+def test_the_guard_never_passes_a_general_command_in_contact_many(cmd):
+    _no_pass_with_contact(cmd)
+
+
+@given(general_commands(LAT))
+def test_general_strategy_values_parse(cmd):
+    from modboat_verify.model.general import GeneralCommand
+
+    assert GeneralCommand.from_json(cmd.to_json(), design=TailDesign.modboat(), lattice=LAT) == cmd

@@ -25,11 +25,12 @@ from hypothesis.errors import InvalidArgument
 
 from ..model.command import BoatCommand, CycleCommand
 from ..model.design import TailDesign
+from ..model.general import GeneralBoatCommand, GeneralCommand
 from ..model.lattice import Lattice
 
 __all__ = [
-    'lattices', 'wrenches', 'designs', 'commands', 'cycle_commands', 'setpoints', 'MALFORMATIONS',
-    'register_type_strategies',
+    'lattices', 'wrenches', 'designs', 'commands', 'cycle_commands', 'general_commands', 'setpoints',
+    'MALFORMATIONS', 'register_type_strategies',
 ]
 
 
@@ -616,6 +617,52 @@ def cycle_commands(lattice: Lattice | None = None, *, design=None) -> st.SearchS
     )
 
 
+@_reads_as_call
+def general_commands(lattice: Lattice | None = None, *, design=None) -> st.SearchStrategy:
+    """Valid :class:`~modboat_verify.model.general.GeneralCommand` values that shrink toward the paper's commands.
+
+    Each boat's centreline is drawn from ``{0, pi}`` first and from
+    ``[-pi, pi]`` otherwise, its phase from the paper's (``0`` for ``phi0 = 0``,
+    ``pi`` for ``phi0 = pi``) first and from ``[-pi, pi]`` otherwise, so a
+    failing example shrinks toward a restricted command where one fails too.
+
+    Parameters
+    ----------
+    lattice : Lattice, optional
+        The boats addressed; default a lattice drawn by :func:`lattices` (up to 6 boats).
+    design : TailDesign, optional
+        ``A_max`` and the admissible periods; default the paper's.
+
+    Examples
+    --------
+    >>> from hypothesis import given
+    >>> @given(general_commands(Lattice.from_file("L")))
+    ... def test_five_boats(c):
+    ...     assert len(c.boats) == 5
+    >>> test_five_boats()
+    """
+    if lattice is not None and not isinstance(lattice, Lattice):
+        raise InvalidArgument(f"lattice={lattice!r} must be a Lattice or None")
+    if design is not None and not isinstance(design, TailDesign):
+        raise InvalidArgument(f"design={design!r} must be a TailDesign or None")
+    d = design if design is not None else _paper()
+
+    @st.composite
+    def boat(draw, bid):
+        phi0 = draw(st.one_of(st.sampled_from([0.0, math.pi]), st.floats(-math.pi, math.pi)))
+        paper = 0.0 if phi0 == 0.0 else math.pi
+        phase = draw(st.one_of(st.just(paper), st.floats(-math.pi, math.pi)))
+        amp = draw(st.floats(0.0, d.amplitude_max))
+        return GeneralBoatCommand(bid, phi0, amp, phase)
+
+    def build(lat):
+        period = st.one_of(st.just(float(d.period_s)), st.floats(d.period_min_s, d.period_max_s))
+        return st.tuples(period, st.tuples(*(boat(b) for b in lat.ids))).map(lambda pb: GeneralCommand(*pb))
+
+    lats = st.just(lattice) if lattice is not None else lattices(max_boats=6, design=design)
+    return lats.flatmap(build)
+
+
 def register_type_strategies() -> None:
     """Register TailDesign, Lattice, CycleCommand and BoatCommand with ``st.register_type_strategy``.
 
@@ -627,6 +674,7 @@ def register_type_strategies() -> None:
     st.register_type_strategy(Lattice, lattices(max_boats=6))
     st.register_type_strategy(CycleCommand, cycle_commands())
     st.register_type_strategy(BoatCommand, cycle_commands().map(lambda c: c.boats[0]))
+    st.register_type_strategy(GeneralCommand, general_commands())
 
 
 register_type_strategies()
