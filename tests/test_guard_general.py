@@ -57,27 +57,24 @@ def test_malformed_general_input_is_rejected_with_the_field(guard_factory, boat,
     assert any(pytest.importorskip("re").search(match, r) for r in d.reasons), d.reasons
 
 
-def test_restricted_commands_get_the_paper_guards_verdict():
-    """The paper's commands as general ones: the same verdict as the paper's guard (a sequence of both kinds)."""
-    design = TailDesign.modboat()
+@pytest.mark.parametrize("transition", ["independent", "synchronized"])
+def test_restricted_commands_get_the_paper_guards_verdict(transition):
+    """The paper's commands as general ones, from rest: the same verdict as the paper's guard (catches a
+    general guard looser or stricter than the paper's on the special case)."""
     rng = np.random.default_rng(3)
-    old = Guard(LAT, design)
-    new = Guard(LAT, design, waveform="general")
-    agree = 0
-    for _ in range(12):
+    verdicts = []
+    for _ in range(15):
+        old = Guard(LAT, transition=transition)
+        new = Guard(LAT, transition=transition, waveform="general")
         phi0 = rng.choice([0.0, math.pi], 4)
         amp = rng.uniform(0.0, 2.5, 4)
         c = {"period_s": 1.5, "boats": [{"id": i, "phi0": float(p), "amplitude": float(a)}
                                         for i, p, a in zip(LAT.ids, phi0, amp)]}
         g = _cmd(phi0.tolist(), amp.tolist(), [0.0 if p == 0.0 else math.pi for p in phi0])
         a, b = old.check(c), new.check(g)
-        if a.verdict == "pass" or b.verdict == "pass":
-            # a pass of either is a proof; the general guard is allowed to be stricter, never looser
-            assert not (b.verdict == "pass" and a.verdict != "pass" and a.reasons and "unsafe" in a.reasons[0])
-        agree += a.verdict == b.verdict
-        if a.verdict != b.verdict:
-            break  # the two guards' states now differ; later comparisons would mean nothing
-    assert agree >= 1
+        assert a.verdict == b.verdict, (c, a.reasons, b.reasons)
+        verdicts.append(a.verdict)
+    assert {"pass", "rejected"} <= set(verdicts)  # both verdicts occur: the comparison means something
 
 
 def test_every_decision_is_logged_with_phases(tmp_path, guard_factory):
