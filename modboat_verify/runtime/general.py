@@ -14,8 +14,9 @@ commands (``waveform="paper"``, the default) are untouched.
        declared clock offset between boats when the motors are ``phase-locked``;
     2. the cycle change: the jump from the previous cycle's boundary angles
        (``phi0 + A cos(phase)`` of each boat) to this cycle's is proven under
-       the declared motor model, by the same regions as the paper's commands
-       (:func:`~modboat_verify.kernel.checker.transition_path`).  For
+       the declared motor model, by the paper guard's own regions (the
+       segment, rectangle, equal-speed triangles or their legs swept by the
+       band box, :mod:`._general_kernels`).  For
        ``phase-locked`` motors the band about the equal-speed path is widened
        for general phases: a boat whose clock runs ``delta`` off meets its
        boundary up to ``A_max w_max delta`` away (first order: a general
@@ -48,10 +49,10 @@ from collections.abc import Mapping
 import numpy as np
 
 from ..errors import CommandError
-from ..kernel.checker import SAFE, transition_path
 from ..kernel.curve import CurveChecker
 from ..model.command import CycleCommand
 from ..model.general import GeneralCommand
+from . import _general_kernels, _guard_kernels
 from .audit import AuditError, jsonable
 from .decision import Decision
 
@@ -118,9 +119,13 @@ class GeneralCycles:
         self.curves = CurveChecker(guard.checker, [(k, index[a], index[b]) for k, a, b in self.pairs],
                                    clock_offset_s=clock)
         self.band = general_band(self.design, guard.transition)
-        self._kinds = [k for k, _, _ in self.pairs]
-        self._ia = np.array([index[a] for _, a, _ in self.pairs], dtype=np.int64)
-        self._ib = np.array([index[b] for _, _, b in self.pairs], dtype=np.int64)
+        p = len(self.pairs)
+        self._kbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rxbuf = np.zeros((2 * p, 8))
+        self._rybuf = np.zeros((2 * p, 8))
+        self._nvbuf = np.zeros(2 * p, dtype=np.int64)
+        self._rowmap = np.zeros(2 * p, dtype=np.int64)
+        self._rbuf = np.zeros((2 * p, 7))
         zeros = np.zeros(self.n)
         self.state = (float(self.design.period_s), zeros, zeros.copy(), zeros.copy())
         if initial is not None:
@@ -160,30 +165,15 @@ class GeneralCycles:
 
     def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None):
         """Whether every pair's jump from boundary angles ``start`` to ``end`` is proven; least bound per pair."""
-        kinds, regions, nverts, owner = [], [], [], []
-        for r, k in enumerate(self._kinds):
-            a, b = self._ia[r], self._ib[r]
-            for reg in transition_path((start[a], start[b]), (end[a], end[b]), self.guard.transition,
-                                       band=self.band):
-                reg = np.asarray(reg, dtype=float).reshape(-1, 2)
-                kinds.append(k)
-                regions.append(reg)
-                nverts.append(len(reg))
-                owner.append(r)
-        lb = np.full(len(self._kinds), math.inf)
-        if not regions:
-            return True, lb
-        pad = np.zeros((len(regions), max(nverts), 2))
-        for i, reg in enumerate(regions):
-            pad[i, :len(reg)] = reg
-            pad[i, len(reg):] = reg[-1]
-        res = self.guard.checker.check(kinds, pad, np.array(nverts),
-                                       max_evaluations=max_evaluations or self.guard.max_evaluations)
-        ok = True
-        for i, r in enumerate(owner):
-            lb[r] = min(lb[r], float(res.lower_bound[i]))
-            ok = ok and res.status[i] == SAFE
-        return ok, lb
+        g = self.guard
+        lb = np.empty(len(self.pairs))
+        wl, ws = self.band if self.band is not None else (0.0, 0.0)
+        ok = _general_kernels.jumps(g._kargs, g._codes, g._ia, g._ib, g._settled,
+                                    np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float),
+                                    _guard_kernels.MODEL_CODES[g.transition], float(wl), float(ws), g.margin,
+                                    int(max_evaluations or g.max_evaluations), self._kbuf, self._rxbuf, self._rybuf,
+                                    self._nvbuf, self._rowmap, self._rbuf, lb)
+        return bool(ok), lb
 
     def _stop_plan(self, state):
         """The shortest proven amplitude ramp to a stop from ``state`` (at most ``stop_steps`` commands), or None."""
