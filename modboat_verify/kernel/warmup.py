@@ -20,3 +20,9 @@ def warmup() -> None:
 
     checker.region_min(d, "vertical", [(0.0, 0.0), (0.1, 0.1)], field=False, tol=1e-3)
     checker.PairChecker(d, field_n=None).check(["vertical"], [[(0.0, 0.0), (0.1, 0.1)]], tol=1e-3)
+    from ..kernel import curve
+
+    curve.curve_min(d, "vertical", (0.0, 0.1, 0.0), (0.0, 0.1, 0.5), field=False)
+    pc = checker.PairChecker(d, field_n=None)
+    curve.CurveChecker(pc, [("vertical", 0, 1)]).check(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5)
+    curve.CurveChecker(pc, [("vertical", 0, 1)]).leaves(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5, max_leaves=64)
