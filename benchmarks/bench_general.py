@@ -83,6 +83,30 @@ def bench_timing(n_cmds, seed):
     return out
 
 
+def bench_guard(n_cmds, seed):
+    """Warm ``Guard.check`` decisions (cycle, cycle change, stop plan, under the design's phase-locked motors)."""
+    from modboat_verify import Guard
+
+    lat = Lattice.from_ascii("###\n###\n###")
+    g = Guard(lat, DESIGN, waveform="general")
+    rng = np.random.default_rng(seed + 2)
+
+    def cmd():
+        phi0, amp, phase = _random_general(rng, 9, near_step=True)
+        return {"period_s": 1.5, "boats": [{"id": i, "phi0": float(p), "amplitude": float(a), "phase": float(f)}
+                                           for i, p, a, f in zip(lat.ids, phi0, amp, phase)]}
+
+    g.check(cmd())
+    times, verdicts = [], []
+    for _ in range(n_cmds):
+        d = g.check(cmd())
+        times.append(d.check_time_s)
+        verdicts.append(d.verdict)
+    t = np.array(times) * 1e3
+    return {"p50_ms": float(np.percentile(t, 50)), "p99_ms": float(np.percentile(t, 99)),
+            "passed": verdicts.count("pass"), "commands": n_cmds}
+
+
 def bench_reference(n_cmds, samples, seed):
     rng = np.random.default_rng(seed + 1)
     false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
@@ -121,7 +145,8 @@ def main(argv=None):
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    res = {"timing_3x3": bench_timing(a.timing, a.seed), "reference": bench_reference(a.pairs, a.samples, a.seed)}
+    res = {"timing_3x3": bench_timing(a.timing, a.seed), "guard_3x3": bench_guard(a.timing // 4, a.seed),
+           "reference": bench_reference(a.pairs, a.samples, a.seed)}
     if a.json:
         print(json.dumps(res, indent=2))
         return 0
@@ -129,6 +154,9 @@ def main(argv=None):
     for label, r in res["timing_3x3"].items():
         print(f"  {label:32s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
               f"proven safe {r['proven_safe']}/{r['commands']}   (goal p99 <= 2 ms)")
+    r = res["guard_3x3"]
+    print(f"general guard decision, 3 x 3, phase-locked motors (cycle, cycle change, stop plan), near-step commands: "
+          f"p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  passed {r['passed']}/{r['commands']}")
     r = res["reference"]
     print(f"dense reference ({r['reference_samples_per_cycle']} instants per cycle, 720-vertex shapely outlines), "
           f"{r['commands']} one-pair commands:")

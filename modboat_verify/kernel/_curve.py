@@ -9,9 +9,11 @@ along it is bracketed by branch and bound over ``theta``:
   ``d_i = A_i min(h, |sin(theta_m + f_i)| h + h^2 / 2)`` of its value at
   ``theta_m`` (``|cos(x + s) - cos(x)| <= |sin x| |s| + s^2 / 2``, and ``<= |s|``);
 - a boat's clock may run up to ``e`` (rad of ``theta``) off the other's
-  (the phase-locked motors' clock offset, ``w delta``): the point
-  ``(phi_a(s), phi_b(s + d))``, ``|d| <= e``, lies within ``A e`` of the curve
-  in the angle of the boat with the smaller amplitude ``A``;
+  (the phase-locked motors' clock offset, ``w delta``): the pair visits
+  ``(phi_a(theta), phi_b(theta + d))`` for ``|d| <= e``, so the search runs
+  over boxes of ``(theta, d)``; over a box of half-widths ``(h, h_d)`` boat
+  ``b``'s argument moves at most ``h + h_d`` (``d`` is split when it is the
+  wider side);
 - so the clearance over the interval is at least the kernel's value at
   ``theta_m`` minus the kernel's error bound ``eps``, minus ``r_max`` times
   the sum of the two angle deviations (the clearance is Lipschitz with
@@ -22,7 +24,9 @@ along it is bracketed by branch and bound over ``theta``:
 - a kernel value ``<= margin`` at a point of the curve is a witness.
 
 Intervals are split until decided, down to a half-width of ``_MIN_H`` rad or
-the evaluation budget (then ``undecided``, never ``safe``).
+the evaluation budget (then ``undecided``, never ``safe``).  A point whose
+kernel value is above the margin by less than ``eps`` is never proven: its
+interval is not split further (``undecided`` unless a witness turns up).
 
 Rounding.  The evaluated point differs from the exact curve point at the
 float ``theta_m`` by a few float steps of the angles, the interval ends and
@@ -104,7 +108,6 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         return
     nleaf = 0
     slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
-    amin = min(aa, ab)
     ub = np.inf
     wt = np.nan
     wa = np.nan
@@ -123,28 +126,29 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
     for k in range(nseed - 1, -1, -1):
         st[sp, 0] = k * hs
         st[sp, 1] = _TWO_PI if k + 1 == nseed else (k + 1) * hs
+        st[sp, 2] = -e
+        st[sp, 3] = e
         sp += 1
     while sp > 0:
         sp -= 1
         t0 = st[sp, 0]
         t1 = st[sp, 1]
+        s0 = st[sp, 2]
+        s1 = st[sp, 3]
         tm = 0.5 * (t0 + t1)
         h = max(t1 - tm, tm - t0)
+        sm = 0.5 * (s0 + s1)
+        hd = max(s1 - sm, sm - s0)
         visited += 1
         xa = tm + fa
-        xb = tm + fb
-        ca = math.cos(xa)
-        cb = math.cos(xb)
-        qa = pa + aa * ca
-        qb = pb + ab * cb
+        xb = tm + sm + fb  # boat b's clock runs sm (rad of w t) off boat a's
+        qa = pa + aa * math.cos(xa)
+        qb = pb + ab * math.cos(xb)
+        hb = h + hd
         da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
-        db = ab * min(h, abs(math.sin(xb)) * h + 0.5 * h * h)
-        # the clock offset moves the boat of the smaller amplitude along its own curve
-        if aa <= ab:
-            da += amin * e
-        else:
-            db += amin * e
+        db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
         lb = _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
+        hopeless = False
         if not lb > margin or lb < ub - tol:
             v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
             evals += 1
@@ -154,15 +158,17 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
                 wa = qa
                 wb = qb
             lb = max(lb, v - eps - lip * (da + db) - slack)
+            # no box around this point is ever proven: splitting cannot decide it
+            hopeless = v - eps - slack <= margin
         if stop_at_witness and ub <= margin:
             stopped = True
             break
         decide = lb <= margin and ub > margin
         precise = lb < ub - tol and 2 * evals < max_evals
-        refine = decide or precise
-        small = h < _MIN_H or (aa == 0.0 and ab == 0.0 and e == 0.0)
+        refine = (decide and not hopeless) or precise
+        small = max(h, hd) < _MIN_H or (aa == 0.0 and ab == 0.0)
         if not refine or small or evals >= max_evals or visited >= 4 * max_evals or sp + 2 > _STACK:
-            if refine and decide:
+            if decide:
                 undecided = True
             lbg = min(lbg, lb)
             if leaves.shape[0] > 0 and nleaf >= 0:
@@ -173,12 +179,28 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
                 else:
                     nleaf = -1
             continue
+        if hd > h:  # split the clock offset
+            st[sp, 0] = t0
+            st[sp, 1] = t1
+            st[sp, 2] = sm
+            st[sp, 3] = s1
+            sp += 1
+            st[sp, 0] = t0
+            st[sp, 1] = t1
+            st[sp, 2] = s0
+            st[sp, 3] = sm
+            sp += 1
+            continue
         # the lower half on top: the curve is explored in the order of theta
         st[sp, 0] = tm
         st[sp, 1] = t1
+        st[sp, 2] = s0
+        st[sp, 3] = s1
         sp += 1
         st[sp, 0] = t0
         st[sp, 1] = tm
+        st[sp, 2] = s0
+        st[sp, 3] = s1
         sp += 1
     if stopped:
         lbg = -np.inf
@@ -204,7 +226,7 @@ def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, 
               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, leaves):
     """One pair's general cycle (see :func:`_curve_min`)."""
     ws, wi = _scratch(sec)
-    st = np.empty((_STACK, 2))
+    st = np.empty((_STACK, 4))
     _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
                pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves)
 
@@ -219,7 +241,7 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
     Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
-    st = np.empty((_STACK, 2))
+    st = np.empty((_STACK, 4))
     res = np.empty(9)
     noleaves = np.empty((0, 2))
     ok = True

@@ -20,8 +20,9 @@ width; a sample with kernel clearance ``<= margin`` is a witness, with its
 time.
 
 A bounded clock offset between the two boats (the phase-locked motor model's
-``clock_offset_s``, docs/model.md) is covered too: a boat running ``delta``
-late is within ``A w delta`` of its own curve.
+``clock_offset_s``, docs/model.md) is covered too: the pair then visits
+``(phi_a(t), phi_b(t + d))`` for every ``|d| <= delta``, and the search runs
+over boxes of ``(t, d)``.
 
 :class:`CurveChecker` checks every pair of a raft in one numba call (the
 guard's general waveform, :mod:`modboat_verify.runtime.general`).
@@ -265,8 +266,9 @@ class CurveChecker:
             did not fit in ``max_leaves`` is not proven.
         """
         c = self.checker
-        w = 2.0 * math.pi / float(period_s)
-        e = min(w * self.clock_offset_s, 2.0 * math.pi)
+        if self.clock_offset_s:
+            raise ValueError("leaves are recorded for clock_offset_s = 0 only (one parameter, w t)")
+        e = 0.0
         t = _table_args(c.design)
         ok, out_leaves = True, []
         for r, (k, a, b) in enumerate(self.pairs):
