@@ -278,3 +278,55 @@ def test_general_strategy_values_parse(cmd):
     from modboat_verify.model.general import GeneralCommand
 
     assert GeneralCommand.from_json(cmd.to_json(), design=TailDesign.modboat(), lattice=LAT) == cmd
+
+
+@pytest.mark.slow
+def test_guard_serve_waveform_general_in_a_real_process(tmp_path):
+    """``modboat-verify guard serve --waveform general``: boats receive the phase; SIGTERM sends the stop."""
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    from _udp import controller_socket, fake_boats, wait_for
+
+    with fake_boats(LAT.ids) as boats, controller_socket() as ctl:
+        bt = tmp_path / "boats.toml"
+        bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{b.address[1]}"\n' for i, b in boats.items()))
+        cfg = tmp_path / "square.txt"
+        cfg.write_text("##\n##\n")
+        p = subprocess.Popen([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg),
+                              "--boats", str(bt), "--listen", "127.0.0.1:0", "--audit-log", str(tmp_path / "a.jsonl"),
+                              "--waveform", "general"], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL, text=True)
+        port, lines, end = None, [], time.monotonic() + 120
+        while time.monotonic() < end and port is None:
+            line = p.stderr.readline()
+            if not line:
+                break
+            lines.append(line)
+            if "listening on" in line:
+                port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+        assert port, "".join(lines)
+        threading.Thread(target=lambda: [lines.append(x) for x in p.stderr], daemon=True).start()
+        ctl.sendto(json.dumps(_cmd([0.2] * 4, [0.8] * 4, [0.5, 0.6, 0.5, 0.6])).encode(), ("127.0.0.1", port))
+        assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()), timeout=20), "".join(lines)
+        assert boats[2].got[0][1]["phase"] == 0.6
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(30) == 0, "".join(lines)
+        assert all(b.got[-1][1]["amplitude"] == 0.0 for b in boats.values())
+
+
+@pytest.mark.slow
+def test_guard_serve_refuses_general_with_repair(tmp_path):
+    import subprocess
+    import sys
+
+    cfg = tmp_path / "square.txt"
+    cfg.write_text("##\n##\n")
+    bt = tmp_path / "boats.toml"
+    bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{9000 + i}"\n' for i in LAT.ids))
+    r = subprocess.run([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg), "--boats",
+                        str(bt), "--listen", "127.0.0.1:0", "--waveform", "general", "--mode", "repair"],
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "--waveform general takes no" in r.stderr, r.stderr
