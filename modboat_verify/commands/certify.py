@@ -46,6 +46,14 @@ def register(subparsers) -> None:
                         "independent where it declares none); claim X is reported under every model")
     p.add_argument("--tolerance-precision-ms", type=float, default=1.0, metavar="MS",
                    help="bracket width of the timing-tolerance bisections, ms (default 1; designs with a slew rate)")
+    p.add_argument("--waveform", choices=("paper", "general"), default="paper",
+                   help="general: instead of the paper's claims, the admissible sets of general waveforms per pair "
+                        "kind (docs/general.md): tables (JSON, with --out) and a figure of the centreline cells safe "
+                        "at every phase offset, in step, at rest only, in contact at rest")
+    p.add_argument("--amplitudes", type=float, nargs="+", default=None, metavar="RAD",
+                   help="with --waveform general: the amplitude bounds of the tables (default 1, 2 and A_max)")
+    p.add_argument("--cells", type=int, default=32, metavar="N",
+                   help="with --waveform general: centreline cells per axis (default 32)")
     p.add_argument("--json", action="store_true", help="print the certificate as JSON (SI units)")
     p.add_argument("--out", metavar="DIR",
                    help="also write certificate.json, its proof (certificate.proof.npz, for check-proof), a Markdown "
@@ -121,6 +129,8 @@ def run(args) -> int:
     m = args.margin_mm
     if not (math.isfinite(m) and m >= 0):
         raise ValueError(f"--margin-mm={m!r} must be a finite length >= 0 (mm)")
+    if args.waveform == "general":
+        return _run_general(args, design)
     hs = args.hints_seconds
     if not hs >= 0:  # inf allowed: no budget
         raise ValueError(f"--hints-seconds={hs!r} must be a time budget >= 0 (s), or inf for none")
@@ -174,4 +184,41 @@ def run(args) -> int:
         return 1
     if args.strict and cert.findings:
         return 1
+    return 0
+
+
+def _run_general(args, design) -> int:
+    """``certify --waveform general``: the admissible-set tables and their figure (docs/general.md)."""
+    import json
+
+    from ..model.design import TailDesign
+    from ..proof.admissible import ADMISSIBLE_CLASSES, admissible_figure, admissible_sets
+
+    d = design if design is not None else TailDesign.modboat()
+    amps = args.amplitudes if args.amplitudes else [1.0, 2.0, d.amplitude_max]
+    from ..kernel.checker import diagonal_bound
+
+    kinds = ["vertical", "horizontal"]
+    if not diagonal_bound(d, margin=args.margin_mm * 1e-3)["holds"]:  # else the disc bound settles every cell
+        kinds += ["diagonal-right", "diagonal-left"]
+    tables = []
+    for kind in kinds:
+        for a in amps:
+            tables.append(admissible_sets(d, kind, a, n=args.cells, margin=args.margin_mm * 1e-3))
+    rows = [{"kind": t.kind, "amplitude_rad": t.amplitude_rad, **t.counts()} for t in tables]
+    if args.json:
+        print(json.dumps({"margin_m": args.margin_mm * 1e-3, "cells_per_axis": args.cells, "counts": rows}))
+    else:
+        print(f"admissible sets of general waveforms, {args.cells} x {args.cells} centreline cells, "
+              f"margin {args.margin_mm:g} mm (cells per class)")
+        print("kind        A (rad)  " + "  ".join(f"{c:>15s}" for c in ADMISSIBLE_CLASSES))
+        for r in rows:
+            print(f"{r['kind']:11s} {r['amplitude_rad']:7.3f}  " + "  ".join(f"{r[c]:15d}" for c in ADMISSIBLE_CLASSES))
+    if args.out:
+        out = Path(args.out)
+        out.mkdir(parents=True, exist_ok=True)
+        for t in tables:
+            (out / f"admissible-{t.kind}-A{t.amplitude_rad:g}.json").write_text(t.to_json() + "\n")
+        admissible_figure(tables, out / "admissible.png")
+        print(f"wrote {len(tables) + 1} files to {out}", file=sys.stderr)
     return 0
