@@ -330,3 +330,20 @@ def test_guard_serve_refuses_general_with_repair(tmp_path):
                         str(bt), "--listen", "127.0.0.1:0", "--waveform", "general", "--mode", "repair"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--waveform general takes no" in r.stderr, r.stderr
+
+
+def test_the_guards_view_follows_the_general_state():
+    """period_s, previous_boundary, stopping and stop_plan describe the general state (the proxy paces
+    stop plans and sends its last-resort stop from them)."""
+    g = Guard(LAT, waveform="general", stop_steps=3)
+    c = _cmd([0.2] * 4, [2.0] * 4, [0.5] * 4, period=2.0)
+    d = g.check(c)
+    assert d.verdict == "pass", d.reasons
+    assert g.period_s == 2.0
+    assert np.allclose(g.previous_boundary, 0.2 + 2.0 * math.cos(0.5))
+    plan = g.stop_plan
+    assert plan[-1]["boats"][0]["amplitude"] == 0.0 and "phase" in plan[0]["boats"][0]
+    g.safe_stop("test")
+    assert g.stopping == (len(plan) > 1)
+    last = g._plain_stop(["test"], 0.0)
+    assert last.logged is None and last.released["boats"][0]["phi0"] == 0.2

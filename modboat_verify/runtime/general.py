@@ -130,9 +130,10 @@ class GeneralCycles:
         self.state = (float(self.design.period_s), zeros, zeros.copy(), zeros.copy())
         if initial is not None:
             self.state = self.parse(initial)
-        self.plan = self._stop_plan(self.state)
-        if self.plan is None:
+        plan = self._stop_plan(self.state)
+        if plan is None:
             raise ValueError("no stop plan is proven from the initial state of the general waveform")
+        self._advance(self.state, plan, stop_step=False)
 
     # ------------------------------------------------------------------ parsing
     def parse(self, command) -> tuple:
@@ -307,8 +308,34 @@ class GeneralCycles:
                 d.logged = False
         g._cycle += 1
         if d._rel is not None:
-            self.state = d._rel
-            if plan is None:
-                plan = self._stop_plan(d._rel)
-            self.plan = plan
+            self._advance(d._rel, plan, stop_step=verdict in ("rejected", "stopped"))
+        return d
+
+    def _advance(self, state, plan, *, stop_step: bool) -> None:
+        """The state becomes ``state``; the guard's own view of it (period, boundary, stopping) follows."""
+        self.state = state
+        self.plan = plan if plan is not None else self._stop_plan(state)
+        g = self.guard
+        g._prev = (state[0], state[1], state[2])  # the paper view: period, centrelines, amplitudes
+        g._prev_boundary = self.boundary(state)
+        g._stop_done = g._stop_done + 1 if stop_step and np.any(state[2]) else 0
+
+    def stop_plan(self) -> list | None:
+        """The proven stop plan from the present state, dict form with phases (None: none proven)."""
+        return None if self.plan is None else [GeneralDecision._as_dict(self.ids, s) for s in self.plan]
+
+    def plain_stop(self, reasons, t0) -> GeneralDecision:
+        """Last resort: the stored plan's next command, unlogged and not re-checked (it was proven when stored)."""
+        g = self.guard
+        stop, rest = self._next_stop()
+        nanp = np.full(len(self.pairs), math.nan)
+        d = GeneralDecision(verdict="rejected", reasons=list(reasons) + ["stop plan step released unlogged"],
+                            changes=[], pairs=self.pairs, ids=self.ids, out=stop, rel=None if g.observe else stop,
+                            cycle_clear=nanp, trans_clear=nanp, in_cycle=nanp, in_trans=nanp,
+                            check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
+                            input="<input not recorded: internal error>")
+        d.logged = False if g.audit_log is not None else None
+        g._cycle += 1
+        if not g.observe:
+            self._advance(stop, rest, stop_step=True)
         return d

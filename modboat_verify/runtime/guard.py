@@ -247,6 +247,7 @@ class Guard(Remedies):
             raise ValueError("waveform='general' takes no uncertain=, mode='repair', or initial= with proofs=True "
                              "(docs/general.md)")
         initial_general, initial = (initial, None) if waveform == "general" else (None, initial)
+        self._general = None
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
         if design is None:
@@ -393,6 +394,8 @@ class Guard(Remedies):
         Its commands are what the next stops release, one per cycle; the
         last has every amplitude 0.  At rest it is one command: hold.
         """
+        if self._general is not None:
+            return self._general.stop_plan()
         if self._stop_plan is None:
             return None
         return [Decision._as_dict(self._ids, t) for t in self._stop_plan]
@@ -568,6 +571,8 @@ class Guard(Remedies):
         The plan was proven when it was stored; only without one (observe
         mode) is it the one-step stop on the previous centrelines.
         """
+        if self._general is not None:
+            return self._general.plain_stop(reasons, t0)
         plan = self._stop_plan
         if plan:
             stop, rest, done = plan[0], (plan[1:] or [plan[0]]), self._stop_done + 1
