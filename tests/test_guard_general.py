@@ -347,3 +347,15 @@ def test_the_guards_view_follows_the_general_state():
     assert g.stopping == (len(plan) > 1)
     last = g._plain_stop(["test"], 0.0)
     assert last.logged is None and last.released["boats"][0]["phi0"] == 0.2
+
+
+def test_a_flood_of_rejected_general_commands_is_logged_by_size(tmp_path):
+    log = tmp_path / "audit.jsonl"
+    g = Guard(LAT, waveform="general", audit_log=str(log))
+    big = {"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0, "phase": 0.0, "x" * 50: 1}] * 2000}
+    for _ in range(20):
+        assert g.check(big).verdict == "rejected"
+    g.close()
+    recs = [json.loads(x) for x in log.read_text().splitlines()]
+    inputs = [r["input"] for r in recs if r.get("type") == "decision"]
+    assert sum(isinstance(i, str) and i.startswith("<input not recorded") for i in inputs) >= 10

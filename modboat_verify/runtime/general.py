@@ -197,6 +197,7 @@ class GeneralCycles:
         """Decide one general command (see the module docstring); never raises for bad input."""
         t0 = time.perf_counter()
         g = self.guard
+        g._received = received if isinstance(received, str) else None  # recorded as input_received
         record_input = command.to_dict() if isinstance(command, (GeneralCommand, CycleCommand)) else command
         nanp = np.full(len(self.pairs), math.nan)
         try:
@@ -291,6 +292,7 @@ class GeneralCycles:
                 if leaves is not None:
                     rec["proof"] = {"format": GENERAL_PROOF_FORMAT, "pairs": [
                         {"pair": r, "leaves": lv.tolist()} for r, lv in enumerate(leaves) if lv is not None]}
+                g._limit_input(rec)  # the input as received; rejected floods recorded by size and head only
                 rec["latency_s"] = time.perf_counter() - t0
                 g.audit_log.write(jsonable(rec))
                 d.logged = True
