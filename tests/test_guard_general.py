@@ -359,3 +359,25 @@ def test_a_flood_of_rejected_general_commands_is_logged_by_size(tmp_path):
     recs = [json.loads(x) for x in log.read_text().splitlines()]
     inputs = [r["input"] for r in recs if r.get("type") == "decision"]
     assert sum(isinstance(i, str) and i.startswith("<input not recorded") for i in inputs) >= 10
+
+
+def test_an_internal_error_ends_in_the_stop_and_never_raises(monkeypatch):
+    """Fail closed: a checker that raises mid-decision gives a rejection with the stop plan's step."""
+    g = Guard(LAT, waveform="general")
+    assert g.check(_cmd([0.2] * 4, [0.8] * 4, [0.3] * 4)).verdict == "pass"
+
+    def boom(*a, **k):
+        raise RuntimeError("planted")
+
+    monkeypatch.setattr(g._general, "cycle", boom)
+    d = g.check(_cmd([0.2] * 4, [0.9] * 4, [0.3] * 4))
+    assert d.verdict == "rejected" and "internal error" in d.reasons[0] and "planted" in d.reasons[0]
+    assert d.released["boats"][0]["amplitude"] < 0.8  # the ramp's step, not the controller's command
+
+
+def test_an_unproven_cycle_change_never_passes(monkeypatch):
+    """The jump's verdict alone decides: a jump reported unproven with no failing pair still rejects."""
+    g = Guard(LAT, waveform="general")
+    monkeypatch.setattr(g._general, "jump", lambda s, e, max_evaluations=None: (False, np.full(len(g.pairs), 1.0)))
+    d = g.check(_cmd([0.2] * 4, [0.8] * 4, [0.3] * 4))
+    assert d.verdict == "rejected" and any("cycle change is not proven" in r for r in d.reasons)

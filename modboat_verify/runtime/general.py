@@ -231,9 +231,15 @@ class GeneralCycles:
                                     record_input, t0, None)
             return self._reject(reasons, record_input, cyc, tr, t0)
         except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
-            tb = traceback.format_exception_only(type(exc), exc)[-1].strip()[:500]
-            return self._reject([f"internal error in the guard ({tb}); safe stop released"],
-                                "<input not recorded: internal error>", nanp, nanp, t0)
+            try:
+                tb = traceback.format_exception_only(type(exc), exc)[-1].strip()[:500]
+            except Exception:  # noqa: BLE001
+                tb = type(exc).__name__
+            reasons = [f"internal error in the guard ({tb}); safe stop released"]
+            try:
+                return self._reject(reasons, "<input not recorded: internal error>", nanp, nanp, t0)
+            except Exception as exc2:  # noqa: BLE001 — even the record failed: the stored plan's step, unlogged
+                return self.plain_stop(reasons + [f"and the stop's record failed ({type(exc2).__name__})"], t0)
 
     def safe_stop(self, reason: str, *, origin: str = "guard") -> GeneralDecision:
         """Release the next command of the stop plan (verdict ``"stopped"``)."""
@@ -259,6 +265,8 @@ class GeneralCycles:
                 if not tr[r] > self.guard.margin:
                     out.append(f"{k} pair ({a}, {b}): the cycle change is not proven under "
                                f"{self.guard.transition} motors (lower bound {tr[r]:.6g} m)")
+            if not any("cycle change" in x for x in out):  # never a pass on an unproven change
+                out.append(f"the cycle change is not proven under {self.guard.transition} motors")
         return out
 
     def _next_stop(self):
