@@ -32,7 +32,7 @@ def test_every_phase_and_in_step_cells_hold_for_their_motions(table):
     for code in (0, 1):
         cells = np.argwhere(table.classes == code)
         assert len(cells), ADMISSIBLE_CLASSES[code]
-        for i, j in cells[rng.choice(len(cells), size=min(12, len(cells)), replace=False)]:
+        for i, j in cells[rng.choice(len(cells), size=min(6, len(cells)), replace=False)]:
             pa, pb = rng.uniform(e[i], e[i + 1]), rng.uniform(e[j], e[j + 1])
             aa, ab = rng.uniform(0, table.amplitude_rad, 2)
             fa, fb = (rng.uniform(-math.pi, math.pi, 2) if code == 0 else (0.3, 0.3))

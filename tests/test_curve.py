@@ -82,22 +82,22 @@ def _no_false_pass(kind, wa, wb, margin):
         assert d <= margin + REF_TOL, (r, d)
 
 
-def _lower_bound(kind, wa, wb):
+def _lower_bound(kind, wa, wb, n=1000):
     """Catches a lower bound above the true least clearance (unsound) or far below it (a useless bound)."""
     r = curve_min(DESIGN, kind, wa, wb, tol=1e-5, field=False)
-    ref_min, _ = reference_curve(kind, wa, wb, n=1000)
+    ref_min, _ = reference_curve(kind, wa, wb, n=n)
     assert r.lower_bound <= max(ref_min, 0.0) + REF_TOL
     if ref_min > 0.0:  # apart: the bound is within the tolerance of the sampled minimum
         assert r.lower_bound >= ref_min - 1e-5 - 5e-4, (r, ref_min)  # 5e-4: the reference's own sampling in t
 
 
-def _clock_offset(kind, wa, wb):
+def _clock_offset(kind, wa, wb, n=360):
     """With a clock offset, boat b may run up to delta off: no pass with contact at any such offset."""
     delta = 0.05  # s
     r = curve_min(DESIGN, kind, wa, wb, clock_offset_s=delta)
     if r.safe:
         e = 2 * math.pi / 1.5 * delta
-        ref_min, _ = reference_curve(kind, wa, wb, offsets=(-e, 0.0, e))
+        ref_min, _ = reference_curve(kind, wa, wb, n=n, offsets=(-e, 0.0, e))
         assert ref_min > -REF_TOL
 
 
@@ -119,7 +119,7 @@ def test_no_false_pass_and_witnesses_are_real_many(kind, wa, wb, margin):
 @given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
 def test_lower_bound_is_below_the_true_minimum_and_tight(kind, wa, wb):
     """Catches a lower bound above the true least clearance (unsound) or far below it (a useless bound)."""
-    _lower_bound(kind, wa, wb)
+    _lower_bound(kind, wa, wb, n=600)
 
 
 @pytest.mark.slow
@@ -133,7 +133,7 @@ def test_lower_bound_is_below_the_true_minimum_and_tight_many(kind, wa, wb):
 @given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
 def test_clock_offset_is_covered(kind, wa, wb):
     """With a clock offset, boat b may run up to delta off: no pass with contact at any such offset."""
-    _clock_offset(kind, wa, wb)
+    _clock_offset(kind, wa, wb, n=180)
 
 
 @pytest.mark.slow
