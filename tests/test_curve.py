@@ -234,3 +234,19 @@ def test_batched_checker_agrees_with_one_pair_calls():
             one = curve_min(DESIGN, k, (phi0[a], amp[a], ph[a]), (phi0[b], amp[b], ph[b]))
             assert {0: "safe", 1: "unsafe", 2: "undecided"}[int(row[0])] == one.status
         assert ok == all(r[0] == 0 for r in rows)
+
+
+def test_stop_at_witness_leaves_later_pairs_unchecked_never_safe():
+    """A batch that stops at the first contact marks the later pairs 3 (not checked), never 0 (safe)."""
+    from modboat_verify import Lattice
+
+    lat = Lattice.from_ascii("##\n##")
+    idx = {b: i for i, b in enumerate(lat.ids)}
+    pairs = [(k, idx[a], idx[b]) for k, a, b in lat.pairs()]
+    cc = CurveChecker(PairChecker(DESIGN), pairs)
+    # boats 1 and 2 (the first horizontal pair) face each other: contact
+    phi0 = np.array([1.4, -1.4, 0.0, 0.0])
+    ok, rows = cc.check(phi0, np.array([0.2, 0.2, 0.0, 0.0]), np.zeros(4), 1.5, stop_at_witness=True)
+    first = next(r for r, (k, a, b) in enumerate(pairs) if rows[r, 0] != 0)
+    assert not ok and rows[first, 0] == 1
+    assert np.all(rows[first + 1:, 0] == 3) and np.all(rows[:first, 0] == 0)
