@@ -1,5 +1,5 @@
 """Admissible sets of general waveforms: what a cell's class promises holds for every motion of the class,
-judged by shapely on the true outlines (built in tests/test_curve.py from the design's knots)."""
+judged by shapely on the true outlines (tests/_dense_ref.py, built from the design's knots)."""
 
 from __future__ import annotations
 
@@ -7,15 +7,13 @@ import json
 import math
 import subprocess
 import sys
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-sys.path.insert(0, str(Path(__file__).parent))
-from test_curve import reference_distances  # noqa: E402
+from _dense_ref import reference_distances  # tests/_dense_ref.py
 
-from modboat_verify.proof.admissible import ADMISSIBLE_CLASSES, AdmissibleTable, admissible_sets  # noqa: E402
+from modboat_verify.proof.admissible import ADMISSIBLE_CLASSES, AdmissibleTable, admissible_sets
 
 
 @pytest.fixture(scope="module", params=["vertical", "horizontal"])

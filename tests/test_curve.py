@@ -11,52 +11,15 @@ import math
 
 import numpy as np
 import pytest
-import shapely
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from modboat_verify import TailDesign
-from modboat_verify.kernel.checker import region_min, cycle_region
+from modboat_verify.kernel.checker import PairChecker, cycle_region, region_min
 from modboat_verify.kernel.curve import CurveChecker, curve_min
-from modboat_verify.kernel.checker import PairChecker
 
-DESIGN = TailDesign.modboat()
-P = DESIGN.pitch
-OFFSETS = {"vertical": (0.0, -P), "horizontal": (P, 0.0)}  # the second boat's centre from the first's
-REF_TOL = 5e-6  # m: the dense polygons' chord error (inscribed outlines) and the sampling, with room
-N_VERTS = 720
+from _dense_ref import DESIGN, REF_TOL, reference_curve, reference_distances  # tests/_dense_ref.py
 
-
-def _outline_xy(phi, centre):
-    """(m, n, 2) vertices of the true outline at each angle of ``phi``: r(delta) linear between knots."""
-    d = np.array([k[0] for k in DESIGN.knots] + [DESIGN.knots[0][0] + 2 * math.pi])
-    r = np.array([k[1] for k in DESIGN.knots] + [DESIGN.knots[0][1]])
-    delta = np.unique(np.r_[np.linspace(-math.pi, math.pi, N_VERTS, endpoint=False),
-                            [k[0] for k in DESIGN.knots if k[0] < math.pi]])
-    rr = np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
-    th = delta[None, :] + np.asarray(phi)[:, None] - math.pi / 2
-    return np.stack([centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)], axis=-1)
-
-
-def reference_distances(kind, phi_a, phi_b):
-    """Shapely distance (0 when touching or overlapping) of the pair at each ``(phi_a[k], phi_b[k])``."""
-    pa = shapely.polygons(_outline_xy(phi_a, (0.0, 0.0)))
-    pb = shapely.polygons(_outline_xy(phi_b, OFFSETS[kind]))
-    return shapely.distance(pa, pb)
-
-
-def reference_curve(kind, wa, wb, n=360, offsets=(0.0,)):
-    """Least shapely distance along the cycle (and per ``theta`` shift of boat b), and where."""
-    th = np.linspace(0.0, 2 * math.pi, n, endpoint=False)
-    best = (math.inf, math.nan)
-    for s in offsets:
-        a = wa[0] + wa[1] * np.cos(th + wa[2])
-        b = wb[0] + wb[1] * np.cos(th + s + wb[2])
-        dist = reference_distances(kind, a, b)
-        k = int(np.argmin(dist))
-        if dist[k] < best[0]:
-            best = (float(dist[k]), float(th[k]))
-    return best
+OFFSETS = ("horizontal", "vertical")
 
 
 def waveforms(max_amp=2.5):
@@ -102,7 +65,7 @@ def _clock_offset(kind, wa, wb, n=360):
 
 
 @_FAST
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
 def test_no_false_pass_and_witnesses_are_real(kind, wa, wb, margin):
     """Catches a pass with contact between samples (a missing or too small bound), and invented witnesses."""
     _no_false_pass(kind, wa, wb, margin)
@@ -110,13 +73,13 @@ def test_no_false_pass_and_witnesses_are_real(kind, wa, wb, margin):
 
 @pytest.mark.slow
 @_SLOW
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
 def test_no_false_pass_and_witnesses_are_real_many(kind, wa, wb, margin):
     _no_false_pass(kind, wa, wb, margin)
 
 
 @_FAST
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms())
 def test_lower_bound_is_below_the_true_minimum_and_tight(kind, wa, wb):
     """Catches a lower bound above the true least clearance (unsound) or far below it (a useless bound)."""
     _lower_bound(kind, wa, wb, n=600)
@@ -124,13 +87,13 @@ def test_lower_bound_is_below_the_true_minimum_and_tight(kind, wa, wb):
 
 @pytest.mark.slow
 @_SLOW
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms())
 def test_lower_bound_is_below_the_true_minimum_and_tight_many(kind, wa, wb):
     _lower_bound(kind, wa, wb)
 
 
 @_FAST
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms())
 def test_clock_offset_is_covered(kind, wa, wb):
     """With a clock offset, boat b may run up to delta off: no pass with contact at any such offset."""
     _clock_offset(kind, wa, wb, n=180)
@@ -138,7 +101,7 @@ def test_clock_offset_is_covered(kind, wa, wb):
 
 @pytest.mark.slow
 @_SLOW
-@given(kind=st.sampled_from(sorted(OFFSETS)), wa=waveforms(), wb=waveforms())
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms())
 def test_clock_offset_is_covered_many(kind, wa, wb):
     _clock_offset(kind, wa, wb)
 

@@ -112,11 +112,7 @@ def test_trajectory_in_step_is_proven():
 
 def test_trajectory_into_contact_is_not_passed_and_shapely_agrees():
     """Boats 1 and 2 turn their tails towards each other; the last samples overlap (shapely)."""
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_curve import reference_distances
+    from _dense_ref import reference_distances
 
     g = _traj_guard()
     t = np.linspace(0.0, 1.0, 21)
@@ -220,22 +216,14 @@ def test_tampered_general_logs_fail_the_independent_check(tmp_path, what):
     r = check_audit(log)
     assert not r.verified
     if what == "touching command":
-        import sys
-        from pathlib import Path
-
-        sys.path.insert(0, str(Path(__file__).parent))
-        from test_curve import reference_distances
+        from _dense_ref import reference_distances
 
         assert reference_distances("horizontal", np.array([1.4 + 0.2]), np.array([-1.4 + 0.2]))[0] == 0.0
         assert any("horizontal pair (1, 2)" in p for p in r.problems), r.problems
 
 
 def _no_pass_with_contact(cmd):
-    import sys
-    from pathlib import Path
-
-    sys.path.insert(0, str(Path(__file__).parent))
-    from test_curve import reference_curve
+    from _dense_ref import reference_curve
 
     g = _SHARED_GUARD
     d = g.check(cmd)
