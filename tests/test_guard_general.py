@@ -369,3 +369,11 @@ def test_an_unproven_cycle_change_never_passes(monkeypatch):
     monkeypatch.setattr(g._general, "jump", lambda s, e, max_evaluations=None: (False, np.full(len(g.pairs), 1.0)))
     d = g.check(_cmd([0.2] * 4, [0.8] * 4, [0.3] * 4))
     assert d.verdict == "rejected" and any("cycle change is not proven" in r for r in d.reasons)
+
+
+def test_general_strategy_shrinks_toward_the_papers_commands():
+    """A failing example's minimal form is a restricted command (phi0 in {0, pi}, the paper's phase)."""
+    from hypothesis import find
+
+    c = find(general_commands(LAT), lambda c: any(b.amplitude > 1.0 for b in c.boats))
+    assert all(b.phi0 in (0.0, math.pi) and b.phase == (0.0 if b.phi0 == 0.0 else math.pi) for b in c.boats)
