@@ -64,11 +64,17 @@ def bench_timing(n_cmds, seed):
     lat = Lattice.from_ascii("###\n###\n###")
     idx = {b: i for i, b in enumerate(lat.ids)}
     pairs = [(k, idx[a], idx[b]) for k, a, b in lat.pairs_within(2.0 * DESIGN.r_max * (1.0 + REACH_SLACK))]
-    cc = CurveChecker(PairChecker(DESIGN), pairs)
+    pc = PairChecker(DESIGN)
+    plain = CurveChecker(pc, pairs)
+    offset = CurveChecker(pc, pairs, clock_offset_s=float(DESIGN.clock_offset_s))  # the design's phase-locked motors
     rng = np.random.default_rng(seed)
     out = {}
-    for label, near, stop in (("uniform, every pair", False, False), ("uniform, stop at first witness", False, True),
-                              ("near step, every pair", True, False)):
+    cases = (("uniform, every pair", False, False, plain), ("uniform, stop at first witness", False, True, plain),
+             ("near step, every pair", True, False, plain),
+             (f"near step, clock offset {DESIGN.clock_offset_s * 1e3:g} ms", True, False, offset))
+    for label, near, stop, cc in cases:
+        if "clock offset" in label:
+            n_cmds = max(1, n_cmds // 4)
         times, safe = [], 0
         cc.check(*_random_general(rng, 9), 1.5)  # warm
         for _ in range(n_cmds):
@@ -152,7 +158,7 @@ def main(argv=None):
         return 0
     print("general 3 x 3 cycle check (12 kernel pairs, 8 diagonal pairs settled by their bound), warm:")
     for label, r in res["timing_3x3"].items():
-        print(f"  {label:32s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
+        print(f"  {label:34s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
               f"proven safe {r['proven_safe']}/{r['commands']}   (goal p99 <= 2 ms)")
     r = res["guard_3x3"]
     print(f"general guard decision, 3 x 3, phase-locked motors (cycle, cycle change, stop plan), near-step commands: "

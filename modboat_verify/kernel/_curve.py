@@ -53,6 +53,7 @@ _MIN_H = 1e-10  # rad of theta: intervals narrower than this are not split
 _ROUND_ABS = 1e-12  # rad: rounding allowance of the curve's points (see the module docstring)
 _STACK = 512
 _SEEDS = 32  # initial intervals over one turn
+UNCHECKED = 3  # batch status of a pair left out after an earlier pair's witness
 
 
 @njit(cache=True)
@@ -122,6 +123,31 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         nseed = 1  # a point: one evaluation decides what can be decided
     else:
         nseed = _SEEDS
+    if stop_at_witness and nseed > 1:
+        # a quick scan of the curve (no clock offset) for a contact before any proof work: most rejected
+        # commands are decided here
+        for k in range(2 * _SEEDS):
+            tm = (k + 0.5) * (_TWO_PI / (2 * _SEEDS))
+            qa = pa + aa * math.cos(tm + fa)
+            qb = pb + ab * math.cos(tm + fb)
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
+            evals += 1
+            if v < ub:
+                ub = v
+                wt = tm
+                wa = qa
+                wb = qb
+            if v <= margin:
+                out[0] = UNSAFE
+                out[1] = -np.inf
+                out[2] = ub
+                out[3] = wt
+                out[4] = wa
+                out[5] = wb
+                out[6] = evals
+                out[7] = 0
+                out[8] = 0
+                return
     hs = _TWO_PI / nseed
     for k in range(nseed - 1, -1, -1):
         st[sp, 0] = k * hs
@@ -238,7 +264,8 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
 
     Pairs with ``settled[r]`` are settled by their disc bound ``settled_value[r]``
     (no kernel work).  ``out[r, :9]`` as for one pair (no leaves recorded).
-    Returns whether every pair is safe.
+    With ``stop_at_witness``, the pairs after the first unsafe one are not
+    checked (status ``UNCHECKED``, bounds NaN).  Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 4))
@@ -266,4 +293,10 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
             out[r, q] = res[q]
         if res[0] != SAFE:
             ok = False
+        if stop_at_witness and res[0] == UNSAFE:
+            for r2 in range(r + 1, len(kind)):
+                out[r2, 0] = UNCHECKED
+                for q in range(1, 9):
+                    out[r2, q] = np.nan
+            break
     return ok

@@ -44,7 +44,7 @@ from .clearance import PAIRS, _check_design, _check_margin, _table_args, kernel_
 
 __all__ = ["CurveResult", "curve_min", "CurveChecker"]
 
-_STATUS = {0: SAFE, 1: UNSAFE, 2: UNDECIDED}
+_STATUS = {0: SAFE, 1: UNSAFE, 2: UNDECIDED, 3: "unchecked"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -240,9 +240,10 @@ class CurveChecker:
         Returns
         -------
         (bool, ndarray (p, 9))
-            Rows: status code (0 safe, 1 unsafe, 2 undecided), lower bound (m),
-            least found (m), witness ``w t`` (rad), witness angles (rad),
-            evaluations, intervals, 0.
+            Rows: status code (0 safe, 1 unsafe, 2 undecided, 3 not checked:
+            with ``stop_at_witness``, the pairs after the first unsafe one),
+            lower bound (m), least found (m), witness ``w t`` (rad), witness
+            angles (rad), evaluations, intervals, 0.
         """
         out = np.empty((len(self.pairs), 9))
         w = 2.0 * math.pi / float(period_s)

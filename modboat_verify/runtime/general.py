@@ -159,9 +159,9 @@ class GeneralCycles:
 
     # ------------------------------------------------------------------ the checks
     def cycle(self, state, max_evaluations=None):
-        """Per-pair rows of the cycle check (:meth:`CurveChecker.check`)."""
+        """Per-pair rows of the cycle check (:meth:`CurveChecker.check`), stopping at the first contact."""
         period, phi0, amp, phase = state
-        return self.curves.check(phi0, amp, phase, period,
+        return self.curves.check(phi0, amp, phase, period, stop_at_witness=True,
                                  max_evaluations=max_evaluations or self.guard.max_evaluations)
 
     def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None):
@@ -252,14 +252,17 @@ class GeneralCycles:
 
     def _failures(self, rows, tr, ok_t) -> list[str]:
         out = []
+        unchecked = int(np.sum(rows[:, 0] == 3))
         for r, (k, a, b) in enumerate(self.pairs):
             st = int(rows[r, 0])
-            if st != 0:
+            if st != 0 and st != 3:
                 what = f"{k} pair ({a}, {b}): cycle {_STATUS[st]}"
                 if st == 1:
                     what += (f" (clearance {rows[r, 2]:.6g} m at w t = {rows[r, 3]:.6g} rad, "
                              f"angles ({rows[r, 4]:.6g}, {rows[r, 5]:.6g}) rad)")
                 out.append(what)
+        if unchecked:
+            out.append(f"{unchecked} later pairs not checked after the first contact")
         if not ok_t:
             for r, (k, a, b) in enumerate(self.pairs):
                 if not tr[r] > self.guard.margin:
