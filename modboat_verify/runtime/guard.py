@@ -112,7 +112,9 @@ from .evidence import check_proofs_flag, guard_evidence, open_evidence, plan_evi
 from .cells import _Assessment, _cell_table, _legs
 from .decision import _SAFE, MODES, Decision
 from .remedies import Remedies
+from .general import WAVEFORMS, GeneralCycles
 from .stop_plan import DEFAULT_STOP_STEPS, plan_stop
+from .trajectory import TrajectoryResult, check_trajectory
 
 __all__ = ['Guard']
 
@@ -191,6 +193,11 @@ class Guard(Remedies):
     max_stages : int
         Most commands in a staged transition, the controller's own included
         (``1`` disables staging).
+    waveform : {"paper", "general"}
+        ``"general"``: commands of any centreline, amplitude and phase offset
+        (:class:`~modboat_verify.model.general.GeneralCommand`), decided by
+        :mod:`modboat_verify.runtime.general` (docs/general.md); no repair, no
+        ``uncertain`` states; with ``proofs=True`` each pass logs its cycle's leaves.
     stop_steps : int
         K, the most commands in a stop plan (>= 1; default 4): a command is
         passed or repaired only if a proven plan of at most K commands takes
@@ -242,7 +249,15 @@ class Guard(Remedies):
         cell_rad: float | None = 2.0**-5,
         proofs: bool = False,
         stop_steps: int = DEFAULT_STOP_STEPS,
+        waveform: str = "paper",
     ) -> None:
+        if waveform not in WAVEFORMS:
+            raise ValueError(f"waveform={waveform!r} is unknown; use one of {list(WAVEFORMS)}")
+        if waveform == "general" and (uncertain or mode != "reject" or (proofs and initial is not None)):
+            raise ValueError("waveform='general' takes no uncertain=, mode='repair', or initial= with proofs=True "
+                             "(docs/general.md)")
+        initial_general, initial = (initial, None) if waveform == "general" else (None, initial)
+        self._general = None
         if not isinstance(lattice, Lattice):
             raise TypeError(f"lattice={lattice!r} must be a Lattice (see Lattice.from_file)")
         if design is None:
@@ -362,6 +377,8 @@ class Guard(Remedies):
             self.audit_log.write(self._open_record(initial is not None))
         # Compile or load the kernel and touch every buffer once, so the first real check is warm.
         self._assess(self._prev[1], self._prev[2])
+        self.waveform = waveform
+        self._general = GeneralCycles(self, initial_general) if waveform == "general" else None
 
     def _tables(self, cell_rad) -> None:
         """The certified-cell tables (:mod:`.cells`): the cycles' amplitude cells and the cycle changes' leg cells."""
@@ -399,6 +416,8 @@ class Guard(Remedies):
         Its commands are what the next stops release, one per cycle; the
         last has every amplitude 0.  At rest it is one command: hold.
         """
+        if self._general is not None:
+            return self._general.stop_plan()
         if self._stop_plan is None:
             return None
         return [Decision._as_dict(self._ids, t) for t in self._stop_plan]
@@ -566,6 +585,8 @@ class Guard(Remedies):
         ...                                     {"id": 2, "phi0": 0.5, "amplitude": 1.0}]}).reasons[0]
         'malformed command: boat 2: phi0=0.5 rad must be 0 or pi (within 1e-09 rad)'
         """
+        if self._general is not None:
+            return self._general.check(command, received=received)
         t0 = time.perf_counter()
         record_input = command
         self._received = received if isinstance(received, str) else None
@@ -593,6 +614,8 @@ class Guard(Remedies):
         The plan was proven when it was stored; only without one (observe
         mode) is it the one-step stop on the previous centrelines.
         """
+        if self._general is not None:
+            return self._general.plain_stop(reasons, t0)
         plan = self._stop_plan
         if plan:
             stop, rest, done = plan[0], (plan[1:] or [plan[0]]), self._stop_done + 1
@@ -688,6 +711,14 @@ class Guard(Remedies):
         return self._finish("rejected", reasons, [], stop, stop, sa, in_cyc, in_tr, record_input, t0, plan=rest,
                             stop_done=done)
 
+    def check_trajectory(self, times: Sequence[float] | np.ndarray, angles: Sequence[Sequence[float]] | np.ndarray,
+                         rate_bound: float, *, depth: int = 8) -> TrajectoryResult:
+        """Prove a sampled trajectory (angles per boat at ``times``, motors within ``rate_bound`` rad/s) safe.
+
+        See :func:`modboat_verify.runtime.trajectory.check_trajectory`; nothing is released.
+        """
+        return check_trajectory(self, times, angles, rate_bound, depth=depth)
+
     def safe_stop(self, reason: str, *, origin: str = "guard") -> Decision:
         """Release the next command of the stop plan on the guard's own initiative; verdict ``"stopped"``.
 
@@ -703,6 +734,8 @@ class Guard(Remedies):
         >>> Guard(Lattice.from_ascii("##")).safe_stop("operator").command["boats"][0]["amplitude"]
         0.0
         """
+        if self._general is not None:
+            return self._general.safe_stop(reason, origin=origin)
         t0 = time.perf_counter()
         reasons = [str(reason)]
         stop, a, rest, done = self._next_stop(reasons)
