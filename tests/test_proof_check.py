@@ -122,6 +122,48 @@ def test_polygon_distance_is_the_polygons_distance_at_every_resolution(knots, n,
     np.testing.assert_allclose(got, shapely.distance(ga, gb), rtol=0, atol=1e-15)
 
 
+@settings(max_examples=40, deadline=None)
+@given(knot_sets, st.integers(8, 300), st.sampled_from([(0.0, -1.0), (1.0, 0.0), (1.0, -1.0), (-1.0, -1.0)]),
+       st.floats(1.05, 2.2), st.integers(0, 2**32 - 1))
+def test_polygon_distance_at_any_vertex_count_is_the_polygons_distance(knots, n, cells, spread, seed):
+    """Catches: a chain padded with a repeated vertex (a vertex count that is no multiple of the chain length)
+    read as two segments that meet (the distance 0 of a contact where the polygons are apart), and pruning by
+    the discs of groups, chains or edges that drops the nearest pair.
+
+    The judge is shapely's distance between the same two polygons, at centres from just beyond ``r_max`` apart.
+    """
+    o = own_outline(knots, n=n)
+    pitch = spread * o.r_max
+    off = (cells[0] * pitch / math.hypot(*cells), cells[1] * pitch / math.hypot(*cells))
+    rng = np.random.default_rng(seed)
+    a, b = rng.uniform(-7, 7, 16), rng.uniform(-7, 7, 16)
+    got = polygon_distance(o, off, a, b)
+    ga = shapely.polygons([o.boundary(x) for x in a])
+    gb = shapely.polygons([o.boundary(y, off) for y in b])
+    np.testing.assert_allclose(got, shapely.distance(ga, gb), rtol=0, atol=1e-15)
+
+
+def test_polygon_distance_reads_no_contact_into_a_chain_padding():
+    """Catches: the padding bug itself, on one case the old evaluator answered 0 for polygons 77 mm apart."""
+    rng = np.random.default_rng(1)
+    for _ in range(9):  # the ninth random outline of this seed (64 chords, 74 vertices: no multiple of 8)
+        k = rng.integers(2, 9)
+        ds = np.sort(rng.uniform(-math.pi, math.pi, k))
+        rs = rng.uniform(0.01, 0.1, k)
+        n = int(rng.choice([64, 256, 1024, 4096]))
+        pitch = rng.uniform(0.6, 2.2) * max(rs)
+        off = tuple(rng.choice([-1, 0, 1], 2) * pitch)
+        a, b = rng.uniform(-7, 7, 300), rng.uniform(-7, 7, 300)
+    o = own_outline(list(zip(ds, rs)), n=n)
+    assert o.n_vertices % 8 and math.hypot(*off) > o.r_max
+    got = polygon_distance(o, off, a, b)
+    ga = shapely.polygons([o.boundary(x) for x in a])
+    gb = shapely.polygons([o.boundary(y, off) for y in b])
+    want = shapely.distance(ga, gb)
+    assert (want > 0.05).sum() > 0
+    np.testing.assert_allclose(got, want, rtol=0, atol=1e-15)
+
+
 def test_evaluator_brackets_the_kernel_within_both_stated_bounds():
     """Catches: a kernel that over-reports (or the evaluator under-/over-reporting) beyond the stated errors."""
     d = TailDesign.modboat()

@@ -54,8 +54,8 @@ __all__ = ["OwnOutline", "own_outline", "clearance_lower_bound", "polygon_distan
 ROUNDING = 1e-12
 _TWO_PI = 2.0 * math.pi
 _CHAIN = 8  # edges per chain of the pruning step
-_ROUND = 3  # chain pairs per leaf compared before the bound is tightened again
-_GROUPS = 128  # chains beyond this many are grouped for a first pruning step
+_FAN = 8  # nodes per group of the next level of discs
+_TOP = 16  # nodes of the top level of discs (every pair of them is compared)
 _PARALLEL_MIN = 1024  # leaves per job when a batch is shared between processes
 
 
@@ -97,22 +97,41 @@ class OwnOutline:
         return c
 
     @property
-    def _groups(self):
-        """Discs of groups of consecutive chains (about 128 groups): ``(size, cx, cy, rad)``, or None for one chain each."""
-        if "_group_cache" not in self.__dict__:
-            tx, ty, _, _, _ = self._chains
-            size = len(tx) // _GROUPS
-            g = None
-            if size >= 2:
-                m = -(-len(tx) // size)
-                idx = np.minimum(np.arange(m)[:, None] * size + np.arange(size)[None, :], len(tx) - 1)
-                gx, gy = tx[idx].reshape(m, -1), ty[idx].reshape(m, -1)
-                cx = 0.5 * (gx.min(axis=1) + gx.max(axis=1))
-                cy = 0.5 * (gy.min(axis=1) + gy.max(axis=1))
-                rad = np.sqrt(((gx - cx[:, None]) ** 2 + (gy - cy[:, None]) ** 2).max(axis=1)) * (1 + 1e-12) + 1e-15
-                g = (size, cx, cy, rad)
-            object.__setattr__(self, "_group_cache", g)
-        return self.__dict__["_group_cache"]
+    def _tree(self):
+        """Discs of the chains and of groups of ``_FAN`` consecutive nodes, level by level up to at most ``_TOP``.
+
+        Each level is ``(cx, cy, rad, vx, vy)``: disc centres and radii holding
+        every vertex below the node, and one actual vertex of the node (its
+        distance to another node's is an upper bound of the polygons' distance).
+        """
+        if "_tree_cache" not in self.__dict__:
+            tx, ty, cx, cy, rad = self._chains
+            mid = tx.shape[1] // 2
+            levels = [(cx, cy, rad, tx[:, mid].copy(), ty[:, mid].copy())]
+            members = np.arange(len(cx))[:, None]  # the chains under each node of the current level
+            while len(levels[-1][0]) > _TOP:
+                n_up = -(-len(members) // _FAN)
+                idx = np.minimum(np.arange(n_up)[:, None] * _FAN + np.arange(_FAN)[None, :], len(members) - 1)
+                members = members[idx].reshape(n_up, -1)
+                gx, gy = tx[members].reshape(n_up, -1), ty[members].reshape(n_up, -1)
+                gcx = 0.5 * (gx.min(axis=1) + gx.max(axis=1))
+                gcy = 0.5 * (gy.min(axis=1) + gy.max(axis=1))
+                grad = np.sqrt(((gx - gcx[:, None]) ** 2 + (gy - gcy[:, None]) ** 2).max(axis=1)) * (1 + 1e-12) + 1e-15
+                rep = members[:, members.shape[1] // 2]
+                levels.append((gcx, gcy, grad, tx[rep, mid].copy(), ty[rep, mid].copy()))
+            object.__setattr__(self, "_tree_cache", tuple(levels))
+        return self.__dict__["_tree_cache"]
+
+    @property
+    def _edge_discs(self):
+        """Discs of the edges of every chain, tip frame: centres ``(c, _CHAIN)`` and radii (padded for rounding)."""
+        if "_edge_cache" not in self.__dict__:
+            tx, ty = self._chains[:2]
+            ex = 0.5 * (tx[:, :-1] + tx[:, 1:])
+            ey = 0.5 * (ty[:, :-1] + ty[:, 1:])
+            erad = 0.5 * np.hypot(tx[:, 1:] - tx[:, :-1], ty[:, 1:] - ty[:, :-1]) * (1 + 1e-12) + 1e-15
+            object.__setattr__(self, "_edge_cache", (ex, ey, erad))
+        return self.__dict__["_edge_cache"]
 
     def boundary(self, phi: float, centre=(0.0, 0.0)) -> np.ndarray:
         """Vertices (n, 2), m, of the polygon of a boat at motor angle ``phi`` (rad)."""
@@ -213,12 +232,18 @@ def _point_segment(px, py, sx0, sy0, sx1, sy1):
 
 
 def _segment_distance(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1):
-    """Distance between segments (broadcast arrays), 0 when they meet (collinear ones read as meeting)."""
+    """Distance between segments (broadcast arrays), 0 when they cross.
+
+    Only a proper crossing (each segment's ends strictly on both sides of the
+    other's line) is read as 0 here; segments that meet otherwise (an end on
+    the other, collinear overlap) have an end at distance 0 from the other,
+    and a segment of length 0 (a chain's padding) never reads as crossing.
+    """
     o1 = (ax1 - ax0) * (by0 - ay0) - (ay1 - ay0) * (bx0 - ax0)
     o2 = (ax1 - ax0) * (by1 - ay0) - (ay1 - ay0) * (bx1 - ax0)
     o3 = (bx1 - bx0) * (ay0 - by0) - (by1 - by0) * (ax0 - bx0)
     o4 = (bx1 - bx0) * (ay1 - by0) - (by1 - by0) * (ax1 - bx0)
-    meet = (o1 * o2 <= 0) & (o3 * o4 <= 0)
+    meet = (o1 * o2 < 0) & (o3 * o4 < 0)
     d = np.minimum(np.minimum(_point_segment(ax0, ay0, bx0, by0, bx1, by1), _point_segment(ax1, ay1, bx0, by0, bx1, by1)),
                    np.minimum(_point_segment(bx0, by0, ax0, ay0, ax1, ay1), _point_segment(bx1, by1, ax0, ay0, ax1, ay1)))
     return np.where(meet, 0.0, d)
@@ -229,7 +254,7 @@ def _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka, kb):
 
     Two polylines that do not cross are nearest at a vertex of one of them,
     so the distance is the least vertex-to-segment distance both ways, or 0
-    when two of their segments meet (collinear ones read as meeting).
+    when two of their segments cross (as :func:`_segment_distance` reads a crossing).
     """
     tx, ty = ch[0], ch[1]
     ax, ay = _rot(tx[ka], ty[ka], psi_a[:, None])
@@ -241,7 +266,7 @@ def _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka, kb):
     o2 = (a1x - a0x) * (b1y - a0y) - (a1y - a0y) * (b1x - a0x)
     o3 = (b1x - b0x) * (a0y - b0y) - (b1y - b0y) * (a0x - b0x)
     o4 = (b1x - b0x) * (a1y - b0y) - (b1y - b0y) * (a1x - b0x)
-    meet = ((o1 * o2 <= 0) & (o3 * o4 <= 0)).any(axis=(1, 2))
+    meet = ((o1 * o2 < 0) & (o3 * o4 < 0)).any(axis=(1, 2))
     d_ab = _point_segment(ax[:, :, None], ay[:, :, None], b0x, b0y, b1x, b1y).min(axis=(1, 2))
     d_ba = _point_segment(bx[:, :, None], by[:, :, None], ax[:, :-1][:, None, :], ay[:, :-1][:, None, :],
                           ax[:, 1:][:, None, :], ay[:, 1:][:, None, :]).min(axis=(1, 2))
@@ -295,72 +320,83 @@ def _distance_chunk(outline, dx, dy, dist, pa, pb):
         return shapely.distance(ga, gb)
     psi_a = pa - 0.5 * math.pi
     psi_b = pb - 0.5 * math.pi
+    ca, sa = np.cos(psi_a), np.sin(psi_a)
+    cb, sb = np.cos(psi_b), np.sin(psi_b)
+    levels = outline._tree
+    m = len(pa)
+    upper = np.full(m, np.inf)
+    # the top level: every pair of its discs, per leaf; then, level by level, the children of the pairs kept
+    rows = np.arange(m)
+    ka = kb = np.zeros((m, 1), dtype=np.intp)
+    top = True
+    for cx, cy, rad, vx, vy in reversed(levels):
+        if top:
+            ia = ib = np.broadcast_to(np.arange(len(cx)), (m, len(cx)))
+            top = False
+        else:
+            ia = np.minimum(ka[:, None] * _FAN + np.arange(_FAN), len(cx) - 1)  # (pairs, FAN): a repeat is harmless
+            ib = np.minimum(kb[:, None] * _FAN + np.arange(_FAN), len(cx) - 1)
+        lb, ub = _disc_bounds(ca[rows], sa[rows], cb[rows], sb[rows], dx, dy, cx, cy, rad, vx, vy, ia, ib)
+        np.minimum.at(upper, rows, ub.reshape(len(rows), -1).min(axis=1))
+        p, i, k = np.nonzero(lb <= upper[rows][:, None, None])  # discs farther apart than two vertices: no nearer pair
+        rows, ka, kb, lb = rows[p], ia[p, i], ib[p, k], lb[p, i, k]
+    # chains: the exact distance of each leaf's most promising pair first, then of every pair it does not rule out
     ch = outline._chains
-    groups = outline._groups
-    if groups is None:
-        rows, ka, kb, lbv, upper = _candidates(ch, ch[2], ch[3], ch[4], psi_a, psi_b, dx, dy)
-    else:
-        # groups first: a chain pair can only be nearer than the best found if its groups' discs are
-        size, gcx, gcy, grad = groups
-        g_rows, ga, gb, _, _ = _candidates(None, gcx, gcy, grad, psi_a, psi_b, dx, dy, upper=math.inf)
-        # the groups' exact bound comes from chain pairs, so take each leaf's nearest group pair's chains first
-        _, _, cx, cy, rad = ch
-        nch = len(cx)
-        i = np.arange(size)
-        ka = np.minimum(ga[:, None, None] * size + i[None, :, None], nch - 1) + 0 * i[None, None, :]
-        kb = np.minimum(gb[:, None, None] * size + i[None, None, :], nch - 1) + 0 * i[None, :, None]
-        rows = np.broadcast_to(g_rows[:, None, None], ka.shape).ravel()
-        ka, kb = ka.ravel(), kb.ravel()
-        axc, ayc = _rot(cx[ka], cy[ka], psi_a[rows])
-        bxc, byc = _rot(cx[kb], cy[kb], psi_b[rows])
-        lbv = np.hypot(axc - bxc - dx, ayc - byc - dy) - rad[ka] - rad[kb]
-        order = np.lexsort((lbv, rows))
-        rows, ka, kb, lbv = rows[order], ka[order], kb[order], lbv[order]
-        first = np.searchsorted(rows, np.arange(len(pa)), side="left")
-        upper = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, ka[first], kb[first])
-        keep = lbv <= upper[rows]
-        rows, ka, kb, lbv = rows[keep], ka[keep], kb[keep], lbv[keep]
-    order = np.lexsort((lbv, rows))  # per leaf, the most promising chain pairs first
-    rows, ka, kb, lbv = rows[order], ka[order], kb[order], lbv[order]
-    rank = np.arange(len(rows)) - np.searchsorted(rows, rows, side="left")
-    out = upper.copy()
-    r = 0
-    while True:
-        live = (rank >= r) & (lbv <= out[rows])  # a pair whose discs are farther than the best found is done
-        if not live.any():
-            break
-        sel = np.nonzero(live & (rank < r + _ROUND))[0]
-        if len(sel):
-            d = _chain_pair_distance(ch, psi_a[rows[sel]], psi_b[rows[sel]], dx, dy, ka[sel], kb[sel])
-            np.minimum.at(out, rows[sel], d)
-        r += _ROUND
+    order = np.lexsort((lb, rows))
+    rows, ka, kb, lb = rows[order], ka[order], kb[order], lb[order]
+    first = np.zeros(len(rows), dtype=bool)
+    first[np.searchsorted(rows, np.arange(m), side="left")] = True
+    out = np.full(m, np.inf)
+    out[rows[first]] = _chain_pair_distance(ch, psi_a[rows[first]], psi_b[rows[first]], dx, dy, ka[first], kb[first])
+    rest = ~first & (lb <= out[rows])
+    if not rest.any():
+        return out
+    # the other chain pairs edge by edge: the edges' discs first, then the exact distance of the edges they keep
+    rows, ka, kb = rows[rest], ka[rest], kb[rest]
+    ex, ey, erad = outline._edge_discs
+    r_ca, r_sa, r_cb, r_sb = ca[rows][:, None], sa[rows][:, None], cb[rows][:, None], sb[rows][:, None]
+    ax, ay = r_ca * ex[ka] - r_sa * ey[ka], r_sa * ex[ka] + r_ca * ey[ka]
+    bx, by = r_cb * ex[kb] - r_sb * ey[kb] + dx, r_sb * ex[kb] + r_cb * ey[kb] + dy
+    lb = _dist(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :]) - erad[ka][:, :, None] \
+        - erad[kb][:, None, :]
+    p, ea, eb = np.nonzero(lb <= out[rows][:, None, None])
+    if not len(p):
+        return out
+    rows, ka, kb = rows[p], ka[p], kb[p]
+    tx, ty = ch[0], ch[1]
+    r_ca, r_sa, r_cb, r_sb = ca[rows], sa[rows], cb[rows], sb[rows]
+    # the vertices rotated as :func:`_chain_pair_distance` rotates them (the same values, to the last bit)
+    a0x, a0y = r_ca * tx[ka, ea] - r_sa * ty[ka, ea], r_sa * tx[ka, ea] + r_ca * ty[ka, ea]
+    a1x, a1y = r_ca * tx[ka, ea + 1] - r_sa * ty[ka, ea + 1], r_sa * tx[ka, ea + 1] + r_ca * ty[ka, ea + 1]
+    b0x, b0y = r_cb * tx[kb, eb] - r_sb * ty[kb, eb] + dx, r_sb * tx[kb, eb] + r_cb * ty[kb, eb] + dy
+    b1x, b1y = (r_cb * tx[kb, eb + 1] - r_sb * ty[kb, eb + 1] + dx,
+                r_sb * tx[kb, eb + 1] + r_cb * ty[kb, eb + 1] + dy)
+    np.minimum.at(out, rows, _segment_distance(a0x, a0y, a1x, a1y, b0x, b0y, b1x, b1y))
     return out
 
 
-def _candidates(ch, cx, cy, rad, psi_a, psi_b, dx, dy, upper=None):
-    """Disc pairs (one disc of each boat) that may hold a nearer pair than the best found, per leaf.
+def _disc_bounds(ca, sa, cb, sb, dx, dy, cx, cy, rad, vx, vy, ia, ib):
+    """Per pair (rows of ``ia``, ``ib``: node indices of boat a and of boat b), bounds of every child pair.
 
-    Returns ``rows, ka, kb, lower bounds, upper`` with ``upper`` the exact
-    distance of each leaf's most promising chain pair (``ch`` given), or the
-    pairs below ``upper`` (a number) without it.
+    Returns ``(lb, ub)`` of shape ``(pairs, len(ia[0]), len(ib[0]))``: the distance
+    of the two discs (a lower bound of any two points in them) and the
+    distance of the two nodes' vertices (an upper bound of the polygons' distance).
     """
-    ax, ay = _rot(cx[None, :], cy[None, :], psi_a[:, None])
-    bx, by = _rot(cx[None, :], cy[None, :], psi_b[:, None])
-    bx, by = bx + dx, by + dy
-    # a lower bound of each disc pair's distance
-    lb = (np.hypot(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
-          - rad[None, :, None] - rad[None, None, :])
-    m, nch = lb.shape[0], lb.shape[1]
-    if upper is None:
-        best = np.argmin(lb.reshape(m, -1), axis=1)
-        up = _chain_pair_distance(ch, psi_a, psi_b, dx, dy, best // nch, best % nch)
-    else:
-        # the groups' own bound: the least over group pairs of (centre distance + both radii)
-        ub = (np.hypot(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
-              + rad[None, :, None] + rad[None, None, :])
-        up = ub.reshape(m, -1).min(axis=1)
-    rows, ka, kb = np.nonzero(lb <= up[:, None, None])
-    return rows, ka, kb, lb[rows, ka, kb], up
+    ca, sa, cb, sb = ca[:, None], sa[:, None], cb[:, None], sb[:, None]
+    ax, ay = ca * cx[ia] - sa * cy[ia], sa * cx[ia] + ca * cy[ia]
+    bx, by = cb * cx[ib] - sb * cy[ib] + dx, sb * cx[ib] + cb * cy[ib] + dy
+    lb = _dist(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :]) - rad[ia][:, :, None] \
+        - rad[ib][:, None, :]
+    ax, ay = ca * vx[ia] - sa * vy[ia], sa * vx[ia] + ca * vy[ia]
+    bx, by = cb * vx[ib] - sb * vy[ib] + dx, sb * vx[ib] + cb * vy[ib] + dy
+    ub = _dist(ax[:, :, None] - bx[:, None, :], ay[:, :, None] - by[:, None, :])
+    return lb, ub
+
+
+def _dist(x, y):
+    """``sqrt(x^2 + y^2)`` for the pruning bounds (lengths of about 0.1 m: no overflow; the discs' radii carry
+    1e-15 m for its rounding, and the values it prunes with are never reported)."""
+    return np.sqrt(x * x + y * y)
 
 
 def clearance_lower_bound(outline: OwnOutline, offset, phi_a, phi_b) -> tuple[np.ndarray, float]:

@@ -298,15 +298,12 @@ def _halfspaces(points) -> tuple[np.ndarray, np.ndarray]:
 def _vertices(g: np.ndarray, h: np.ndarray) -> np.ndarray:
     """Vertices of the bounded polytope ``{x in R^4 : g x <= h}``: every feasible point where 4 constraints bind."""
     scale = np.abs(h).max() + 1.0
-    out = []
-    for idx in itertools.combinations(range(len(g)), 4):
-        a = g[list(idx)]
-        if abs(np.linalg.det(a)) < 1e-12:
-            continue
-        x = np.linalg.solve(a, h[list(idx)])
-        if np.all(g @ x <= h + 1e-12 * scale):
-            out.append(x)
-    return np.array(out).reshape(-1, 4)
+    idx = np.array(list(itertools.combinations(range(len(g)), 4)), dtype=np.intp).reshape(-1, 4)
+    a = g[idx]  # (combinations, 4, 4): the 4 constraints of each choice, all solved at once
+    regular = np.abs(np.linalg.det(a)) >= 1e-12
+    x = np.linalg.solve(a[regular], h[idx[regular]][:, :, None])[:, :, 0]
+    feasible = np.all(x @ g.T <= h + 1e-12 * scale, axis=1)
+    return x[feasible].reshape(-1, 4)
 
 
 def _equal_speed(si, sj) -> list:
