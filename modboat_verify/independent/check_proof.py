@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import concurrent.futures
 import dataclasses
+import functools
 import hashlib
 import itertools
 import json
@@ -307,6 +308,12 @@ def _vertices(g: np.ndarray, h: np.ndarray) -> np.ndarray:
 
 
 def _equal_speed(si, sj) -> list:
+    """See :func:`_equal_speed_pieces`; cached on the two sets (the pieces do not depend on the skews)."""
+    return list(_equal_speed_pieces(tuple(map(tuple, si)), tuple(map(tuple, sj))))
+
+
+@functools.lru_cache(maxsize=256)
+def _equal_speed_pieces(si, sj) -> tuple:
     """Where equal-speed jumps from a point of ``si`` to a point of ``sj`` can pass, as convex pieces.
 
     Both motors start together and turn at one rate, so the pair moves along
@@ -339,21 +346,28 @@ def _equal_speed(si, sj) -> list:
                 tag = f"moves ({'+' if sa > 0 else '-'}, {'+' if sb > 0 else '-'}), {'a' if a_first else 'b'} first"
                 out.append((f"{tag}, diagonal leg", _poly(np.vstack([p, c]))))
                 out.append((f"{tag}, axis leg", _poly(np.vstack([c, q]))))
-    return out
+    return tuple(out)
 
 
-def _band_widths(d: DesignReading) -> tuple[float, float]:
+def _band_widths(d: DesignReading, start_skew_s: float | None = None,
+                 clock_offset_s: float | None = None) -> tuple[float, float]:
     """Half-widths (long, short) of the phase-locked band, rad: ``s sigma + d`` and ``d``.
 
     A motor that starts up to ``sigma`` later has moved up to ``s sigma`` less
     than on the equal-speed path; a boat whose cycle ends up to ``delta``
     later is within ``A_max (1 - cos(2 pi delta / T_min))`` of its boundary
-    angle while the other moves.
+    angle while the other moves.  ``sigma`` and ``delta`` default to the
+    design's declared skews.  Both widths grow with each skew (for
+    ``2 pi delta / T_min <= pi / 2``, which is required).
     """
     rate, sigma, delta, t_min = d.skews
+    sigma = sigma if start_skew_s is None else float(start_skew_s)
+    delta = delta if clock_offset_s is None else float(clock_offset_s)
+    if not (math.isfinite(sigma) and sigma >= 0 and math.isfinite(delta) and delta >= 0):
+        raise ProofError(f"skews start_skew_s={sigma!r}, clock_offset_s={delta!r} must be finite times >= 0 s")
     wd = 2.0 * _PI / t_min * delta
     if wd > _PI / 2:
-        raise ProofError(f"design [motors] clock_offset_s={delta!r} is more than a quarter of the shortest period")
+        raise ProofError(f"clock_offset_s={delta!r} is more than a quarter of the shortest period {t_min!r} s")
     dd = d.a_max * (1.0 - math.cos(wd))
     return rate * sigma + dd, dd
 
@@ -366,17 +380,28 @@ def _band(leg, wa: float, wb: float, box):
     return swept.intersection(shapely.box(*box))
 
 
-def _jumps(d: DesignReading, transition: str, reverse: bool = False):
-    """X's regions: every two cycle-boundary sets joined as the motor model allows (None: a model unknown here)."""
+def jump_cases(d: DesignReading) -> list[tuple[str, float]]:
+    """The ``(pair kind, amplitude ratio)`` cases of X: the horizontal pair, and a column at every ratio in use."""
+    return [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]
+
+
+def _jumps(d: DesignReading, transition: str, reverse: bool = False, *, skews: tuple | None = None,
+           cases: list | None = None):
+    """X's regions: every two cycle-boundary sets joined as the motor model allows (None: a model unknown here).
+
+    ``skews``: ``(start_skew_s, clock_offset_s)`` of the phase-locked bands
+    (default the design's declared ones); ``cases``: the ``(kind, ratio)``
+    cases (default :func:`jump_cases`).
+    """
     if transition not in ("synchronized", "independent", "equal-speed", "phase-locked"):
         return None
     if transition == "phase-locked" and d.skews is None:
         return None
     out = []
-    for kind, ratio in [("horizontal", 1.0)] + [("vertical", r) for r in d.ratios()]:
+    for kind, ratio in (jump_cases(d) if cases is None else cases):
         sets = _boundary_sets(d, kind, ratio, reverse)
         if transition == "phase-locked":  # equal-speed legs widened into bands (docs/model.md)
-            long_w, short_w = _band_widths(d)
+            long_w, short_w = _band_widths(d, *(skews or (None, None)))
             for li, si in sets:
                 for lj, sj in sets:
                     both = np.array(list(si) + list(sj), dtype=float)

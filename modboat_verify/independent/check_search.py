@@ -27,8 +27,14 @@ __all__ = ["prove_region", "SEARCH_BUDGET"]
 SEARCH_BUDGET = 200_000
 
 
-def prove_region(d, outline, kind: str, geom, margin: float, *, budget: int = SEARCH_BUDGET) -> tuple[str, dict]:
-    """Prove ``geom`` (a shapely polygon, segment or point in angle space, rad) safe for pair ``kind``.
+def prove_region(d, outline, kind: str, geom, margin: float, *, budget: int = SEARCH_BUDGET,
+                 finer=()) -> tuple[str, dict]:
+    """Prove ``geom`` (a shapely geometry in angle space, rad: a polygon, a union of them, a segment) safe for ``kind``.
+
+    A box that does not close on ``outline`` but would close on polygons of a
+    smaller error (its Lipschitz term below the margin's distance less the
+    error of the ``finer`` outline, coarsest first) is evaluated on those
+    before it is split.
 
     Returns
     -------
@@ -51,8 +57,21 @@ def prove_region(d, outline, kind: str, geom, margin: float, *, budget: int = SE
         cy = 0.5 * (boxes[:, 1] + boxes[:, 3])
         dist = polygon_distance(outline, off, cx, cy)
         used += len(boxes)
-        lower = dist - err - d.r_max * (0.5 * (boxes[:, 2] - boxes[:, 0]) + 0.5 * (boxes[:, 3] - boxes[:, 1]))
+        lip = d.r_max * (0.5 * (boxes[:, 2] - boxes[:, 0]) + 0.5 * (boxes[:, 3] - boxes[:, 1]))
+        lower = dist - err - lip
         closed = lower > margin
+        for fine in finer:
+            f_err = 2.0 * fine.chord_error + 1e-12
+            # a box whose centre is nearly clear: the coarse polygons' error, not the box, keeps it open
+            try_ = np.nonzero(~closed & (dist - f_err - lip > margin))[0]
+            if not len(try_):
+                continue
+            f_dist = polygon_distance(fine, off, cx[try_], cy[try_])
+            used += len(try_)
+            f_lower = f_dist - f_err - lip[try_]
+            ok = f_lower > margin
+            closed[try_[ok]] = True
+            lower[try_[ok]] = f_lower[ok]
         if closed.any():
             least = min(least, float(lower[closed].min()))
         open_ = np.nonzero(~closed)[0]

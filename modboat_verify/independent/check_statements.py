@@ -2,7 +2,8 @@
 
 A reader of a certificate relies on more than the leaves: the verdict, each
 obligation's ``holds``, the least clearances, the ``gamma_max`` figures, the
-margin, the tolerances, the motor model and where it came from.
+margin, the timing tolerances (:mod:`.check_tolerances`), the motor model and
+where it came from.
 :func:`check_statements` goes through each of them.  Every statement ends in
 one of three rows of :attr:`ProofCheck.statements`:
 
@@ -82,6 +83,13 @@ def check_statements(cert: dict, d, summary: dict, need: dict, margin: float, tr
         problems.append(f"the certificate states obligations unknown to the checker: {extra}")
     one = {oid: v[0] for oid, v in by_id.items() if len(v) == 1}
 
+    # ---------------------------------------------------------------- the timing tolerances (phase-locked)
+    from .check_tolerances import check_tolerances  # it builds on check_proof, which imports this module
+
+    t_problems, t_rows, t_figs = check_tolerances(cert, d, summary, margin, transition, outline)
+    problems += t_problems
+    tol_ok = t_figs["declared_within"]  # None: the verdict's model rests on no tolerance
+
     # ---------------------------------------------------------------- the verdict
     holds = {oid: one[oid].get("holds") for oid in one}
     for oid, h in holds.items():
@@ -93,14 +101,20 @@ def check_statements(cert: dict, d, summary: dict, need: dict, margin: float, tr
             problems.append(f"obligation {oid}: safety={o.get('safety')!r}, but the verdict "
                             f"{'rests' if oid in SAFETY else 'does not rest'} on it")
     sweep = [f for f in cert.get("findings", []) if isinstance(f, dict) and f.get("id") == "sweep"]
-    derived = "safe" if all(holds.get(o) is True for o in SAFETY) and not sweep else "unsafe"
+    derived = "safe" if all(holds.get(o) is True for o in SAFETY) and not sweep and tol_ok is not False \
+        else "unsafe"
     if cert.get("verdict") != derived:
         why = [o for o in SAFETY if holds.get(o) is not True]
         problems.append(f"the verdict {cert.get('verdict')!r} does not follow from the obligations: "
                         f"{'every safety obligation holds' if not why else 'not holding: ' + ', '.join(why)}"
-                        f"{', and the sampled sweep found contacts' if sweep else ''}, so it is {derived!r}")
+                        f"{', and the sampled sweep found contacts' if sweep else ''}"
+                        f"{', and the declared skews are not within the tolerances the checker proves' if tol_ok is False else ''}"
+                        f", so it is {derived!r}")
     row("verdict", "re-derived", f"{derived}: safe exactly when {', '.join(SAFETY)} hold and the sampled sweep "
-        "found no contact (A and the sweep are sampled: their part is not checked)")
+        "found no contact" + ("" if tol_ok is None else ", and (phase-locked motors) the declared start skew and "
+                              "clock offset are within the tolerances the checker proves (H and V at the declared "
+                              "clock offset rest on them)")
+        + " (A and the sweep are sampled: their part is not checked)")
 
     # ---------------------------------------------------------------- each obligation
     for oid in OBLIGATIONS:
@@ -146,8 +160,9 @@ def check_statements(cert: dict, d, summary: dict, need: dict, margin: float, tr
                 row("x_by_model for other motor models", "not checked",
                     f"{', '.join(others)}: the proof holds leaves for the verdict's model only")
 
-    # ---------------------------------------------------------------- gamma_max
+    # ---------------------------------------------------------------- gamma_max, the timing tolerances
     problems += _check_gamma(cert, one.get("B"), row)
+    rows += t_rows
 
     # ---------------------------------------------------------------- rigour, tolerances
     rig = cert.get("rigour") if isinstance(cert.get("rigour"), dict) else {}
@@ -168,7 +183,7 @@ def check_statements(cert: dict, d, summary: dict, need: dict, margin: float, tr
     want = [oid for oid in OBLIGATIONS if one.get(oid, {}).get("proven") is True and oid != "K"]
     if isinstance(proven, list) and sorted(proven) != sorted(want):
         problems.append(f"rigour: proven={proven!r} but the obligations marked proven are {want}")
-    row("tolerances (region_tol_m, each obligation's tol_m, B's precision)", "not checked",
+    row("search tolerances (region_tol_m, each obligation's tol_m, B's precision)", "not checked",
         "they say how close the search brought its bracket, which the checker bounds itself")
     row("margin", "re-derived", f"{margin * 1e3:g} mm, the same in the certificate, the proof and every "
         "obligation's bound")
