@@ -106,3 +106,118 @@ def test_pairs_from_the_picture_match_the_lattice():
         lat = Lattice.from_file(name)
         if list(lat.ids) == list(range(1, lat.n + 1)):
             assert pairs_from_ascii(lat.to_ascii()) == set(lat.pairs()), name
+
+
+# ---------------------------------------------------------------------- phase-locked motors (the paper's design)
+@pytest.fixture(scope="module")
+def phase_locked_session(tmp_path_factory):
+    """A session under the design's declared phase-locked motors: centreline changes and amplitude steps."""
+    path = tmp_path_factory.mktemp("audit-pl") / "session.jsonl"
+    lat = Lattice.from_file("L")
+    g = Guard(lat, audit_log=str(path), proofs=True)  # the declared model: phase-locked, 10 ms skews
+    assert g.transition == "phase-locked"
+    rng = np.random.default_rng(5)
+    verdicts = []
+    for k in range(8):
+        cmd = {"period_s": 1.5, "boats": [{"id": i, "phi0": float(rng.choice([0.0, math.pi])),
+                                           "amplitude": float(rng.uniform(0.0, 2.5 if k % 2 else 1.0))}
+                                          for i in lat.ids]}
+        verdicts.append(g.check(cmd).verdict)
+    g.close()
+    assert "pass" in verdicts
+    return path
+
+
+def test_a_phase_locked_session_verifies(phase_locked_session, capsys):
+    """Guard(proofs=True) is no longer refused under phase-locked motors, and audit --check rebuilds its bands."""
+    res = check_audit(phase_locked_session)
+    assert res.verified, res.problems
+    assert res.proven >= 1 and res.leaves > 0
+    assert main(["audit", str(phase_locked_session), "--check"]) == 0
+    assert "VERIFIED" in capsys.readouterr().out
+
+
+def test_equal_speed_leaves_relabelled_phase_locked_do_not_cover_the_bands(tmp_path):
+    """Catches: an audit checker that checks a phase-locked session on the equal-speed (skew-free) regions."""
+    path = tmp_path / "es.jsonl"
+    lat = Lattice.from_file("L")
+    g = Guard(lat, audit_log=str(path), proofs=True, transition="equal-speed")
+    rng = np.random.default_rng(5)
+    for _ in range(4):
+        g.check({"period_s": 1.5, "boats": [{"id": i, "phi0": float(rng.choice([0.0, math.pi])),
+                                             "amplitude": float(rng.uniform(0.0, 2.5))} for i in lat.ids]})
+    g.close()
+    assert check_audit(path).verified
+    recs = _records(path)
+    for r in recs:
+        if r.get("type") == "open":
+            r["transition"] = "phase-locked"
+    bad = tmp_path / "relabelled.jsonl"
+    _write(bad, recs)
+    res = check_audit(bad)
+    assert not res.verified and any("not covered" in p for p in res.problems), res.problems
+
+
+def test_a_raised_clock_offset_in_the_logged_design_is_not_covered(phase_locked_session, tmp_path):
+    """The logged design's skews widen the bands the checker rebuilds: leaves for 10 ms do not cover 40 ms."""
+    from modboat_verify.independent.check_design import sections_hash
+
+    recs = _records(phase_locked_session)
+    for r in recs:
+        if r.get("type") == "open":
+            r["proofs"]["design"]["motors"]["clock_offset_s"] = 0.04
+            r["proofs"]["design"]["motors"]["start_skew_s"] = 0.04
+            r["design_hash"] = sections_hash(r["proofs"]["design"])
+    bad = tmp_path / "wide.jsonl"
+    _write(bad, recs)
+    res = check_audit(bad)
+    assert not res.verified and any("not covered" in p for p in res.problems), res.problems
+
+
+def test_the_audits_phase_locked_regions_hold_every_skewed_motion():
+    """The checker's per-command regions against motions simulated from the model's definition (shapely judges).
+
+    Cycle: boat b's waveform on a clock up to delta off; jump: each motor at the slew rate from its own start
+    (up to sigma apart), one boat possibly still on its old cycle (back towards its centreline by up to
+    A_max (1 - cos(w_max delta))).
+    """
+    import shapely
+
+    from modboat_verify import TailDesign
+    from modboat_verify.independent.check_audit import _motions
+    from modboat_verify.independent.check_proof import read_design
+
+    td = TailDesign.modboat()
+    d = read_design(td.to_sections())
+    rate, sigma, delta, t_min = d.skews
+    w_max = 2 * math.pi / t_min
+    rng = np.random.default_rng(9)
+    for _ in range(60):
+        phi0 = {1: float(rng.choice([0.0, math.pi])), 2: float(rng.choice([0.0, math.pi]))}
+        amp = {1: float(rng.uniform(0, 2.5)), 2: float(rng.uniform(0, 2.5))}
+        old0 = {i: float(rng.choice([0.0, math.pi])) for i in (1, 2)}
+        old_a = {i: float(rng.uniform(0, 2.5)) for i in (1, 2)}
+        prev = {i: old0[i] + old_a[i] * math.cos(old0[i]) for i in (1, 2)}
+        got = {m: shapely.union_all([x.buffer(1e-9) for x in g])
+               for _, _, _, _, m, g in _motions(d, [("vertical", 1, 2)], "phase-locked", set(), phi0, amp, prev)}
+        for _ in range(40):
+            th, off = rng.uniform(0, 2 * math.pi), rng.uniform(-delta, delta)
+            w = rng.uniform(2 * math.pi / 3.0, w_max)
+            p = (phi0[1] + math.cos(phi0[1]) * amp[1] * math.cos(th),
+                 phi0[2] + math.cos(phi0[2]) * amp[2] * math.cos(th - w * off))
+            assert got["cycle"].covers(shapely.Point(p)), p
+        start = np.array([prev[1], prev[2]])
+        end = np.array([phi0[1] + amp[1] * math.cos(phi0[1]), phi0[2] + amp[2] * math.cos(phi0[2])])
+        t_b = float(rng.uniform(-sigma, sigma))
+        dd = end - start
+        ts = np.linspace(min(0.0, t_b), max(0.0, t_b) + float(np.abs(dd).max()) / rate, 60)
+        u = np.clip(rate * ts, 0, abs(dd[0]))
+        v = np.clip(rate * (ts - t_b), 0, abs(dd[1]))
+        pts = list(np.c_[start[0] + np.sign(dd[0]) * u, start[1] + np.sign(dd[1]) * v])
+        lag = 1 - math.cos(w_max * delta)
+        for axis, i in ((0, 1), (1, 2)):  # a boat still on its old cycle, running back towards its centreline
+            tail = start.copy()
+            tail[axis] -= math.cos(old0[i]) * old_a[i] * lag
+            pts.append(tail)
+        for x, y in pts:
+            assert got["jump"].covers(shapely.Point(x, y)), (start, end, t_b, (x, y))

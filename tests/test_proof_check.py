@@ -146,7 +146,7 @@ def test_polygon_distance_at_any_vertex_count_is_the_polygons_distance(knots, n,
 def test_polygon_distance_reads_no_contact_into_a_chain_padding():
     """Catches: the padding bug itself, on one case the old evaluator answered 0 for polygons 77 mm apart."""
     rng = np.random.default_rng(1)
-    for _ in range(9):  # the ninth random outline of this seed (64 chords, 74 vertices: no multiple of 8)
+    for _ in range(9):  # the ninth random outline of this seed (64 chords, 66 vertices: no multiple of 8)
         k = rng.integers(2, 9)
         ds = np.sort(rng.uniform(-math.pi, math.pi, k))
         rs = rng.uniform(0.01, 0.1, k)

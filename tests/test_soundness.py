@@ -100,6 +100,61 @@ def test_check_proof_of_the_committed_certificate_runs_with_the_checker_alone():
     assert res["rc"] == 0, out.stdout + out.stderr
 
 
+_LEAN_PROBE = """
+import json, os, runpy, sys, sysconfig
+before = set(sys.modules)  # what the interpreter loaded at start-up (site, .pth hooks)
+sys.argv = ["modboat_verify.independent", *sys.argv[1:]]
+try:
+    runpy.run_module("modboat_verify.independent", run_name="__main__", alter_sys=True)
+except SystemExit as exc:
+    rc = exc.code
+paths = sysconfig.get_paths()
+site = paths["purelib"]
+roots = [paths["stdlib"], paths["platstdlib"], os.environ["PYTHONPATH"] + "/modboat_verify"]
+roots += [os.path.join(site, p) for p in ("numpy", "shapely", "numpy.libs", "shapely.libs")]
+foreign = sorted(m for m, mod in list(sys.modules.items()) if m not in before
+                 and getattr(mod, "__file__", None) and not any(os.path.realpath(mod.__file__).startswith(
+                     os.path.realpath(r) + os.sep) for r in roots))
+ours = sorted(m for m in sys.modules if m.startswith("modboat_verify"))
+print("\\nMODULES " + json.dumps({"rc": rc, "foreign": foreign, "modules": ours}))
+"""
+
+
+@pytest.mark.slow
+def test_the_committed_certificate_checks_in_a_venv_with_only_numpy_and_shapely(tmp_path):
+    """The lean run (docs/proofcheck.md): a fresh venv of the base interpreter with numpy and shapely from the index,
+    the checkout on PYTHONPATH, no install of the package: VERIFIED, exit 0; numba is not even importable there.
+
+    Catches: the checker (or the root package's import) needing anything but numpy, shapely and the standard
+    library.
+    """
+    import numpy
+    import shapely
+
+    venv = tmp_path / "lean"
+    subprocess.run([sys._base_executable, "-m", "venv", str(venv)], check=True, timeout=300)
+    py = venv / "bin" / "python"
+    pip = subprocess.run([str(py), "-m", "pip", "install", "-q", f"numpy=={numpy.__version__}",
+                          f"shapely=={shapely.__version__}"], capture_output=True, text=True, timeout=900)
+    if pip.returncode:
+        pytest.skip(f"pip could not install numpy and shapely into a fresh venv: {pip.stderr[-400:]}")
+    env = {"PATH": "/usr/bin:/bin", "PYTHONPATH": str(ROOT), "HOME": str(tmp_path), "PYTHONNOUSERSITE": "1"}
+    no_numba = subprocess.run([str(py), "-c", "import numba"], capture_output=True, text=True, env=env, timeout=120)
+    assert no_numba.returncode != 0 and "No module named 'numba'" in no_numba.stderr
+    listed = subprocess.run([str(py), "-m", "pip", "list", "--format=json"], capture_output=True, text=True,
+                            env={**env, "PYTHONPATH": ""}, timeout=120)  # what the venv holds, not the checkout
+    names = {p["name"].lower() for p in json.loads(listed.stdout)}
+    assert names <= {"numpy", "shapely", "pip", "setuptools", "wheel"}, names
+    out = subprocess.run([str(py), "-c", _LEAN_PROBE, "check-proof", str(COMMITTED), "--design", str(DESIGN)],
+                         capture_output=True, text=True, env=env, timeout=1800, cwd=tmp_path)
+    line = [x for x in out.stdout.splitlines() if x.startswith("MODULES ")]
+    assert line, out.stdout + out.stderr
+    res = json.loads(line[-1][len("MODULES "):])
+    assert res["rc"] == 0 and out.stdout.startswith("check-proof: VERIFIED"), out.stdout + out.stderr
+    assert res["foreign"] == [], res["foreign"]  # every module loaded: stdlib, numpy, shapely or the checkout's
+    _assert_lean(res["modules"])
+
+
 def test_python_m_entry_runs_the_checker(tmp_path):
     """``python -m modboat_verify.independent`` is the documented entry: same answers, exit codes and errors."""
     out = subprocess.run([sys.executable, "-m", "modboat_verify.independent", "check-proof",

@@ -24,10 +24,11 @@ import time
 from pathlib import Path
 
 import numpy as np
+import shapely
 
 from ..errors import ProofError
 from .check_outline import own_outline
-from .check_proof import CHECKER_N, _poly, check_cover, check_leaves, kind_cells, read_design
+from .check_proof import CHECKER_N, _band_widths, _poly, check_cover, check_leaves, kind_cells, phase_deviation, read_design
 from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii", "check_stop_plan"]
@@ -186,9 +187,12 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
                                 "its pairs cannot be rebuilt")
             margin = float(rec.get("margin_m", 0.0))
             transition = rec.get("transition")
-            if transition not in ("synchronized", "independent", "equal-speed"):
-                raise ProofError(f"transition={transition!r}: the checker knows 'synchronized', 'independent' "
-                                 "and 'equal-speed'")
+            if transition not in ("synchronized", "independent", "equal-speed", "phase-locked"):
+                raise ProofError(f"transition={transition!r}: the checker knows 'synchronized', 'independent', "
+                                 "'equal-speed' and 'phase-locked'")
+            if transition == "phase-locked" and d.skews is None:
+                raise ProofError("transition='phase-locked', but the logged design declares no phase-locked "
+                                 "[motors] (slew rate, start skew, clock offset)")
             # kinds the disc bound settles carry no leaves; every other kind of pair the guard logged must
             diag_ok = {k for k in {p[0] for p in pairs} if _settled(d, k, margin)}
             session = (d, own_outline(d.knots, n=n), pairs, ids, margin, transition, diag_ok)
@@ -237,14 +241,15 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
         if isinstance(e, dict):
             entries[(e.get("pair"), e.get("motion"))] = e
     out = []
-    for p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
+    for p, kind, a, b, motion, geoms in _motions(d, pairs, transition, diag_ok, phi0, amp, prev):
         e = entries.get((p, motion))
         label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
         if e is None:
             out.append(f"{label}: no leaves logged")
             continue
         rows = np.asarray(e.get("leaves", []), dtype=float).reshape(-1, 7)
-        found = check_cover([(label, _poly(verts))], rows[:, :4], kind, label)
+        found = check_cover([(label if len(geoms) == 1 else f"{label} {k + 1}/{len(geoms)}", g)
+                             for k, g in enumerate(geoms)], rows[:, :4], kind, label)
         probs, _ = check_leaves(d, outline, kind, rows[:, :4], rows[:, 4:6], rows[:, 6], margin,
                                 kernel_error=1e-6, labels=[f"{label} leaf {i}" for i in range(len(rows))])
         out += found + probs
@@ -255,8 +260,9 @@ def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
 
 def _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, cyc) -> list:
     """The checker's own proof that a released command is safe from the previous released state (problems)."""
-    for _p, kind, a, b, motion, verts in _motions(pairs, transition, diag_ok, phi0, amp, prev):
-        status, fig = prove_region(d, outline, kind, _poly(verts), margin)
+    for _p, kind, a, b, motion, geoms in _motions(d, pairs, transition, diag_ok, phi0, amp, prev):
+        status, fig = prove_region(d, outline, kind, geoms[0] if len(geoms) == 1 else shapely.union_all(geoms),
+                                   margin)
         if status == "proven":
             continue
         label = f"cycle {cyc}, {kind} pair ({a}, {b}), {motion}"
@@ -268,14 +274,40 @@ def _prove_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, p
     return []
 
 
-def _motions(pairs, transition, diag_ok, phi0, amp, prev):
-    """Per pair, its cycle segment and its jump from the previous boundary: ``(p, kind, a, b, motion, vertices)``."""
+def _motions(d, pairs, transition, diag_ok, phi0, amp, prev):
+    """Per pair, its cycle motion and its jump from the previous boundary: ``(p, kind, a, b, motion, geometries)``.
+
+    ``phase-locked`` (the design's declared skews): the cycle is the hexagon
+    ``{(phi0_a + s_a A_a c, phi0_b + s_b A_b c') : c, c' in [-1, 1], |c - c'| <= e}``
+    (boat b's clock up to ``delta`` off: ``e = w_max delta``), the jump the two
+    legs of the equal-speed path (start, the point where the motor with the
+    shorter move arrives, end) each swept by the band box of half-widths
+    ``(s sigma + d, d)`` (long along the longer move; see
+    :func:`~.check_proof._band_widths`), not cut: a boat still on its old
+    cycle may stand outside the box the jump spans.
+    """
+    if transition == "phase-locked":
+        long_w, short_w = _band_widths(d)
+        e = phase_deviation(d)
     for p, (kind, a, b) in enumerate(pairs):
         if kind in diag_ok:  # settled by its disc bound
             continue
         sa, sb = math.cos(phi0[a]), math.cos(phi0[b])
         cycle = [(phi0[a] - sa * amp[a], phi0[b] - sb * amp[b]), (phi0[a] + sa * amp[a], phi0[b] + sb * amp[b])]
         start, end = (prev[a], prev[b]), cycle[1]
+        if transition == "phase-locked":
+            cc = ((-1.0, -1.0), (-1.0, -1.0 + e), (1.0 - e, 1.0), (1.0, 1.0), (1.0, 1.0 - e), (-1.0 + e, -1.0))
+            hexagon = _poly([(phi0[a] + sa * amp[a] * c, phi0[b] + sb * amp[b] * max(-1.0, min(1.0, c2)))
+                             for c, c2 in cc])
+            da, db = end[0] - start[0], end[1] - start[1]
+            if abs(da) <= abs(db):  # a arrives first; b has the longer move
+                corner, (wa, wb) = (end[0], start[1] + math.copysign(abs(da), db)), (short_w, long_w)
+            else:
+                corner, (wa, wb) = (start[0] + math.copysign(abs(db), da), end[1]), (long_w, short_w)
+            legs = [_swept([start, corner], wa, wb), _swept([corner, end], wa, wb)]
+            yield p, kind, a, b, "cycle", [hexagon]
+            yield p, kind, a, b, "jump", legs
+            continue
         if transition == "independent":
             jump = [start, (end[0], start[1]), end, (start[0], end[1])]
         elif transition == "equal-speed":  # equal rates until one motor arrives: within this triangle
@@ -285,7 +317,13 @@ def _motions(pairs, transition, diag_ok, phi0, amp, prev):
         else:
             jump = [start, end]
         for motion, verts in (("cycle", cycle), ("jump", jump)):
-            yield p, kind, a, b, motion, verts
+            yield p, kind, a, b, motion, [_poly(verts)]
+
+
+def _swept(seg, wa: float, wb: float):
+    """A segment swept by the box ``[-wa, wa] x [-wb, wb]`` (widths grown by 1e-12 rad for rounding)."""
+    wa, wb = wa + 1e-12, wb + 1e-12
+    return _poly([(x + i * wa, y + j * wb) for x, y in seg for i in (-1.0, 1.0) for j in (-1.0, 1.0)])
 
 
 # ---------------------------------------------------------------------- stop plans

@@ -372,6 +372,15 @@ def _band_widths(d: DesignReading, start_skew_s: float | None = None,
     return rate * sigma + dd, dd
 
 
+def phase_deviation(d: DesignReading, clock_offset_s: float | None = None) -> float:
+    """``e = w_max delta`` (at most 2): the largest ``|cos(w t) - cos(w (t - delta))|`` over the admissible periods.
+
+    ``w_max = 2 pi / T_min``; ``delta`` defaults to the design's declared clock offset.
+    """
+    delta = d.skews[2] if clock_offset_s is None else float(clock_offset_s)
+    return min(2.0, 2.0 * _PI / d.skews[3] * delta)
+
+
 def _band(leg, wa: float, wb: float, box):
     """A leg's hull swept by the box ``[-wa, wa] x [-wb, wb]`` (widths grown by 1e-12 rad), cut to ``box``."""
     pts = shapely.get_coordinates(leg)

@@ -52,7 +52,7 @@ import shapely
 
 from ..errors import ProofError
 from .check_outline import own_outline, polygon_distance
-from .check_proof import _PI, _fan, _jumps, _nm, _poly, jump_cases
+from .check_proof import _PI, _fan, _jumps, _nm, _poly, jump_cases, phase_deviation
 from .check_search import SEARCH_BUDGET, prove_region
 
 __all__ = ["TOLERANCES", "check_tolerances", "band_regions", "horizontal_bands", "column_bands",
@@ -65,11 +65,6 @@ _TOL = 1e-9  # m, s: slack on comparisons of stated and recomputed values
 _REL = 1e-12  # relative slack on stated figures re-derived by the same arithmetic
 
 
-def _deviation(d, clock_offset_s: float) -> float:
-    """``e = w_max delta``: the largest ``|cos(w t) - cos(w (t - delta))|`` over the admissible periods (at most 2)."""
-    return min(2.0, 2.0 * _PI / d.skews[3] * float(clock_offset_s))
-
-
 def horizontal_bands(d, clock_offset_s: float) -> list:
     """H's regions for a clock offset: ``(kind, label, geometry)``, two per centreline pair and half-cycle.
 
@@ -79,7 +74,7 @@ def horizontal_bands(d, clock_offset_s: float) -> list:
     when ``c'`` has the same sign, else (then ``|c| < e``) in the triangle
     ``u >= 0, v <= 0, u - v <= A_max e``.  Needs ``e <= 1``.
     """
-    e = _deviation(d, clock_offset_s)
+    e = phase_deviation(d, clock_offset_s)
     if e > 1.0:
         raise ProofError(f"clock_offset_s={clock_offset_s!r} is more than T_min / (2 pi): the bands assume "
                          "w_max delta <= 1")
@@ -104,7 +99,7 @@ def column_bands(d, ratio: float, clock_offset_s: float) -> list:
     front's ``c``; in the half where ``c`` has sign ``h``, ``c' h`` lies in
     ``[-min(e, 1), 1]``, which cuts the swept fan.
     """
-    e = _deviation(d, clock_offset_s)
+    e = phase_deviation(d, clock_offset_s)
     A = d.a_max
     w = A * e + 1e-12  # rad: the sweep, grown so that rounding never moves a vertex inwards
     out = []

@@ -309,9 +309,6 @@ class Guard(Remedies):
         self._rowmap = np.zeros(3 * p, dtype=np.int64)
         self._model = _guard_kernels.MODEL_CODES[transition]
         self._band = _guard_band(design, transition)
-        if transition == "phase-locked" and proofs:
-            raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
-                             "'equal-speed' and 'independent' only; give transition= one of those for evidence")
         self._motors = design.motor_summary(transition)  # logged with every decision
         # front boats first when staging (row grows forward), then left to right
         self._stage_order = sorted(range(n), key=lambda k: (-float(lattice.y[k]), float(lattice.x[k])))
