@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 import shapely
 
-from modboat_verify.independent import check_proof as cp
+from modboat_verify.independent import check_angles as cp
 from modboat_verify.independent import check_tolerances as ct
 from modboat_verify.independent.check_outline import own_outline
 from modboat_verify.independent.check_statements import check_statements

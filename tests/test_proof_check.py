@@ -37,7 +37,7 @@ COMMITTED = ROOT / "proofs" / "certificates" / "modboat.json"
 COARSE = SweepSettings(directions=6, magnitudes=(0.5, 4.0), random_jumps=0)
 #: every module of the checker (docs/proofcheck.md states them as the trusted base)
 CHECKER_MODULES = tuple(sorted(p.name for p in (ROOT / "modboat_verify" / "independent").glob("*.py")))
-ALLOWED_IMPORTS = {"__future__", "dataclasses", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
+ALLOWED_IMPORTS = {"__future__", "dataclasses", "functools", "hashlib", "json", "math", "time", "zipfile", "pathlib", "tomllib",
                    "concurrent.futures", "concurrent.futures.process", "multiprocessing", "os", "itertools",
                    "argparse", "sys", "copy",
                    "numpy", "shapely", "modboat_verify.errors"}

@@ -28,7 +28,8 @@ import shapely
 
 from ..errors import ProofError
 from .check_outline import own_outline
-from .check_proof import CHECKER_N, _band_widths, _poly, check_cover, check_leaves, kind_cells, phase_deviation, read_design
+from .check_proof import CHECKER_N, check_cover, check_leaves
+from .check_angles import _band_widths, _poly, kind_cells, phase_deviation, read_design
 from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii", "check_stop_plan"]

@@ -27,6 +27,7 @@ import numpy as np
 import shapely
 
 from .check_outline import polygon_distance
+from .check_tolerances import check_tolerances
 
 __all__ = ["OBLIGATIONS", "SAFETY", "check_statements"]
 
@@ -84,8 +85,6 @@ def check_statements(cert: dict, d, summary: dict, need: dict, margin: float, tr
     one = {oid: v[0] for oid, v in by_id.items() if len(v) == 1}
 
     # ---------------------------------------------------------------- the timing tolerances (phase-locked)
-    from .check_tolerances import check_tolerances  # it builds on check_proof, which imports this module
-
     t_problems, t_rows, t_figs = check_tolerances(cert, d, summary, margin, transition, outline)
     problems += t_problems
     tol_ok = t_figs["declared_within"]  # None: the verdict's model rests on no tolerance
