@@ -285,3 +285,26 @@ def test_check_proof_end_to_end_fails_a_tampered_tolerance(tmp_path, committed):
                          capture_output=True, text=True, timeout=900, cwd=ROOT)
     assert out.returncode == 1, out.stdout + out.stderr
     assert "FAILED" in out.stdout and "tolerances.start_skew_s: safe_up_to=72.8 ms" in out.stdout
+
+
+def test_the_own_search_closes_on_finer_polygons_only_what_they_prove(design):
+    """prove_region's finer polygons: a point the coarse polygons' error keeps open is proven on the finer ones,
+    and one whose margin is above the finer bound too is not (the point cannot be split: undecided).
+
+    Catches: the fallback skipping the finer evaluation, or closing a box on the coarse distance with the finer
+    polygons' (smaller) error.
+    """
+    from modboat_verify.independent.check_outline import polygon_distance
+    from modboat_verify.independent.check_search import prove_region
+
+    coarse, fine = own_outline(design.knots, n=1024), own_outline(design.knots, n=4096)
+    off = design.offset("vertical")
+    p = (0.9, 1.3)
+    d_c = float(polygon_distance(coarse, off, [p[0]], [p[1]])[0]) - 2 * coarse.chord_error - 1e-12
+    d_f = float(polygon_distance(fine, off, [p[0]], [p[1]])[0]) - 2 * fine.chord_error - 1e-12
+    assert d_f > d_c + 2e-7  # the finer bound is higher: there is room between the two
+    margin = 0.5 * (d_c + d_f)
+    pt = shapely.Point(p)
+    assert prove_region(design, coarse, "vertical", pt, margin)[0] == "undecided"
+    assert prove_region(design, coarse, "vertical", pt, margin, finer=(fine,))[0] == "proven"
+    assert prove_region(design, coarse, "vertical", pt, d_f + 1e-9, finer=(fine,))[0] == "undecided"
