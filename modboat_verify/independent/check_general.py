@@ -35,7 +35,7 @@ import numpy as np
 
 from ..errors import ProofError
 from .check_outline import polygon_distance
-from .check_proof import _poly
+from .check_angles import _poly
 from .check_search import prove_region
 
 __all__ = ["GENERAL_PROOF_FORMAT", "general_command", "prove_curve", "check_general_decision"]

@@ -332,9 +332,6 @@ class Guard(Remedies):
         self._dcyc, self._dtr = np.empty((p, 4)), np.empty((p, 4))  # scratch of decision-only checks
         self._stop_b = np.empty(len(lattice.ids))
         self._stop_hint = None  # (phi0 bytes, amplitude bytes, one-step stop proven) of the last command checked
-        if transition == "phase-locked" and proofs:
-            raise ValueError("proofs=True records leaf evidence that check-audit re-checks for 'synchronized', "
-                             "'equal-speed' and 'independent' only; give transition= one of those for evidence")
         self._motors = design.motor_summary(transition)  # logged with every decision
         # front boats first when staging (row grows forward), then left to right
         self._stage_order = sorted(range(n), key=lambda k: (-float(lattice.y[k]), float(lattice.x[k])))
