@@ -371,6 +371,7 @@ def test_an_unproven_cycle_change_never_passes(monkeypatch):
     assert d.verdict == "rejected" and any("cycle change is not proven" in r for r in d.reasons)
 
 
+@pytest.mark.slow
 def test_general_strategy_shrinks_toward_the_papers_commands():
     """A failing example's minimal form is a restricted command (phi0 in {0, pi}, the paper's phase)."""
     from hypothesis import find
