@@ -360,11 +360,12 @@ class Tank:
 def _rk4_segment(s, n, dt, t0, p):
     """Integrate ``n`` fixed RK4 steps from state ``s``; returns the (n + 1, 6) states.
 
-    ``p``: (m, I, c_l, c_s, c_r, Fy0, tau0, Fx0, taux, osc_a, w2, tc) with thrust
-    ``(Fy0, tau0) * (1 - osc_a cos(w2 (t - tc)))`` and constant ``Fx0, taux``.
+    ``p``: (m, I, c_l, c_s, c_r, Fy0, tau0, Fx0, taux, osc_a, w2, tc[, Fxg]) with thrust
+    ``(Fy0, tau0[, Fxg]) * (1 - osc_a cos(w2 (t - tc)))`` and constant ``Fx0, taux``.
     Plain floats and the math module: ~10 us a step, no compilation.
     """
-    m, inertia, c_l, c_s, c_r, fy0, tau0, fx0, taux, osc, w2, tc = p
+    m, inertia, c_l, c_s, c_r, fy0, tau0, fx0, taux, osc, w2, tc = p[:12]
+    fxg = p[12] if len(p) > 12 else 0.0  # a sway thrust modulated like fy0 (general commands)
     cos, sin = math.cos, math.sin
 
     def deriv(t, x, y, th, vx, vy, om):
@@ -372,7 +373,7 @@ def _rk4_segment(s, n, dt, t0, p):
         u = vx * c + vy * sn
         v = -vx * sn + vy * c
         g = 1.0 - osc * cos(w2 * (t - tc)) if osc else 1.0
-        fx = fx0 - c_s * abs(u) * u
+        fx = (fx0 + fxg * g if fxg else fx0) - c_s * abs(u) * u
         fy = fy0 * g - c_l * abs(v) * v
         tq = tau0 * g + taux - c_r * abs(om) * om
         return vx, vy, om, (fx * c - fy * sn) / m, (fx * sn + fy * c) / m, tq / inertia

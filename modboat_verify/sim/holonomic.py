@@ -1,0 +1,327 @@
+"""The closed loop with general waveforms: holonomic controller -> guard (general) -> boats -> water -> tracker.
+
+:class:`GeneralSimulator` is :class:`~modboat_verify.sim.simulator.Simulator`
+for :class:`~modboat_verify.model.general.GeneralCommand` s (the paper's path
+is untouched):
+
+- every command goes through ``Guard(lattice, design, waveform="general")``
+  (or a guard given); only the guard's command reaches the boats;
+- the motors follow ``phi_i(t) = phi0_i + A_i cos(w t + phase_i)`` for one
+  period, after a change from the previous cycle's boundary angles
+  ``phi0 + A cos(phase)`` to the next cycle's under the plant's motor option
+  (as for the paper's commands: ``synchronized``, ``equal-speed``,
+  ``random-timing``, or ``phase-locked`` with each boat's start delay in
+  ``[0, sigma]`` and clock offset in ``[0, delta]``: a boat whose clock runs
+  late stays on its old cycle, then holds its boundary angle, until its change
+  starts; it holds its new start angle until its clock starts the cycle);
+- thrust: the cycle-averaged force along the centreline of
+  :func:`~modboat_verify.model.holonomic.general_wrench` (the same model the
+  controller plans with), each boat's magnitude times ``max(1 + sigma eps, 0)``
+  per cycle (the plant's ``thrust_noise``) and the plant's intra-cycle
+  modulation ``1 - a cos(2 w t)`` on all three wrench components, the wake
+  factor by the plant's wake model (``forward``: counted from the front of the
+  column; ``travel``: from the rear for boats whose force points aft;
+  ``none``); no centreline-change disturbance (the paper's flip disturbance is
+  defined for flips between 0 and pi only);
+- the :class:`~modboat_verify.sim.monitor.ContactMonitor` (shapely) sees every
+  pair at every step, with the rate bounds of each segment.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+
+from ..errors import show_value
+from ..model.general import GeneralCommand
+from ..model.holonomic import HolonomicController, HolonomicObservation, HolonomicSetpoint, _wake_alpha
+from ..model.lattice import Lattice
+from .monitor import ContactMonitor
+from .plant import _num, _rk4_segment, draw_timing
+from .result import SimResult
+from .simulator import Decision, Simulator
+
+__all__ = ["GeneralSimulator"]
+
+
+def _general_guard(lattice, design, margin, transition):
+    from ..runtime.guard import Guard
+
+    return Guard(lattice, design, margin=margin, transition=transition, waveform="general")
+
+
+class GeneralSimulator(Simulator):
+    """:class:`Simulator` for general commands from a :class:`HolonomicController`.
+
+    Parameters
+    ----------
+    lattice : Lattice
+    controller : HolonomicController, optional
+        Default ``HolonomicController(lattice, design)``.
+    guard : object with ``check(command) -> decision``, optional
+        Default ``Guard(lattice, design, margin=margin, transition=transition, waveform="general")``.
+    **kwargs
+        ``design``, ``plant``, ``mocap``, ``tank``, ``dt``, ``seed``,
+        ``margin``, ``transition``, ``monitor``: as for :class:`Simulator`.
+    """
+
+    def __init__(self, lattice: Lattice, design=None, *, controller: HolonomicController | None = None,
+                 guard=None, transition: str | None = None, margin: float = 0.0, **kwargs) -> None:
+        if not isinstance(lattice, Lattice):
+            raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
+        if controller is not None and not isinstance(controller, HolonomicController):
+            raise ValueError(f"controller={show_value(controller)} must be a HolonomicController")
+        if "guard_mode" in kwargs:
+            raise ValueError("guard_mode: the general guard only rejects (no repair)")
+        from ..model.design import TailDesign
+
+        d = design if design is not None else TailDesign.modboat()
+        if not isinstance(d, TailDesign):
+            raise ValueError(f"design={show_value(design)} must be a TailDesign")
+        tr = transition if transition is not None else d.assumed_motor_model
+        m = _num("margin", margin, lo=0.0)
+        if guard is None:
+            guard = _general_guard(lattice, d, m, tr)
+        super().__init__(lattice, d, guard=guard, transition=tr, margin=m, **kwargs)
+        self.controller = controller if controller is not None else HolonomicController(lattice, d)
+        if self.controller.lattice != lattice:
+            raise ValueError("controller: its lattice is not the simulator's")
+
+    # -------------------------------------------------------------- pieces
+    def _general_forces(self, cmd: GeneralCommand, rng) -> np.ndarray:
+        """Per boat ``(fx, fy)`` (N, body frame), noise drawn as for the paper's commands."""
+        d, pl = self.design, self.plant
+        mag = d.thrust_slope * pl.thrust_scale * np.maximum(cmd.amplitudes - d.amplitude_deadzone, 0.0)
+        mag = mag * _wake_alpha(self.lattice, d, cmd.phi0, pl.wake)
+        if pl.thrust_noise:
+            mag = mag * np.maximum(1.0 + pl.thrust_noise * rng.standard_normal(mag.size), 0.0)
+        return np.stack([-mag * np.sin(cmd.phi0), mag * np.cos(cmd.phi0)], axis=1)
+
+    @staticmethod
+    def _waveform(cmd: GeneralCommand | None, t0: float, offsets: np.ndarray, n: int, *, hold_before: bool):
+        """Angles of ``cmd`` begun at ``t0`` on each boat's clock (``offsets`` s late)."""
+        if cmd is None:
+            return lambda times: np.zeros((np.asarray(times).size, n))
+        phi0, amp, ph, w = cmd.phi0, cmd.amplitudes, cmd.phases, cmd.omega
+        bnd = phi0 + amp * np.cos(ph)
+        off = np.asarray(offsets, dtype=float)
+
+        def angles(times):
+            tt = np.asarray(times, dtype=float)[:, None] - t0 - off[None, :]
+            wave = phi0[None, :] + amp[None, :] * np.cos(w * tt + ph[None, :])
+            if hold_before:
+                return np.where(tt > 0.0, wave, bnd[None, :])
+            return wave
+
+        return angles
+
+    def _change_plan(self, prev_cmd, prev_t0, prev_off, cmd, t_c, rng):
+        """Steps, angle and rate functions of one cycle change, or None when nothing moves."""
+        n, dt = self.lattice.n, self.dt
+        a1 = cmd.boundary
+        old_wave = self._waveform(prev_cmd, prev_t0, prev_off, n, hold_before=False)
+        a0 = np.zeros(n) if prev_cmd is None else prev_cmd.boundary
+        t_end_old = t_c
+
+        def old(times):  # each boat on its old cycle until its own clock ends it, then at its boundary angle
+            tt = np.asarray(times, dtype=float)
+            late = tt[:, None] - t_end_old - np.asarray(prev_off)[None, :] < 0.0
+            return np.where(late, old_wave(tt), a0[None, :])
+
+        motors = self.motors
+        if motors == "phase-locked":
+            rate, sigma, _ = self.timing
+            delays = draw_timing(rng, n, sigma, self.plant.timing_distribution)
+            speeds = np.full(n, rate)
+        elif motors == "random-timing":
+            dur = np.abs(a1 - a0) / self.plant.motor_speed
+            delays = rng.uniform(0.0, 1.0, n) * float(dur.max())
+            speeds = self.plant.motor_speed * rng.uniform(0.5, 1.0, n)
+        else:
+            delays = np.zeros(n)
+            speeds = np.full(n, self.plant.motor_speed)
+        p = np.diagonal(old(t_c + delays)).copy()
+        move = a1 - p
+        if motors == "synchronized":
+            total = float(np.abs(move).max()) / self.plant.motor_speed
+            speeds = np.where(np.abs(move) > 0, np.abs(move) / max(total, 1e-300), self.plant.motor_speed)
+        span = np.abs(move) / speeds
+        total = float((delays + span).max())
+        if total <= 0.0:
+            return None
+        steps = max(1, int(math.ceil(total / dt - 1e-9)))
+        t_end = t_c + steps * dt
+
+        def angles(times):
+            tt = np.asarray(times, dtype=float)
+            local = tt[:, None] - t_c - delays[None, :]
+            moving = p[None, :] + np.sign(move)[None, :] * np.minimum(speeds[None, :] * np.maximum(local, 0.0),
+                                                                      np.abs(move)[None, :])
+            out = np.where(local >= 0.0, moving, old(tt))
+            return np.where((tt >= t_end - 1e-12)[:, None], a1[None, :], out)
+
+        w_old = 0.0 if prev_cmd is None else prev_cmd.omega
+        a_old = np.zeros(n) if prev_cmd is None else prev_cmd.amplitudes
+        bound = np.maximum(np.where(span > 0, speeds, 0.0), a_old * w_old)
+
+        def rates(times):
+            return np.broadcast_to(bound, (max(np.asarray(times).size - 1, 0), n))
+
+        return steps, angles, rates
+
+    # -------------------------------------------------------------- run
+    def run(self, setpoints: HolonomicSetpoint | Callable[[float], HolonomicSetpoint], seconds: float, *,
+            initial_offset=None) -> SimResult:
+        """Run the loop for ``seconds`` (see :meth:`Simulator.run`); set points are :class:`HolonomicSetpoint` s.
+
+        The result's ``v_d`` holds the set point's surge velocity (NaN when it
+        holds a position), ``theta_des`` its yaw; ``info["sway_d"]`` per cycle
+        the sway velocity asked for.
+        """
+        seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
+        if isinstance(setpoints, HolonomicSetpoint):
+            fixed = setpoints
+            schedule = lambda t: fixed  # noqa: E731
+        elif callable(setpoints):
+            schedule = setpoints
+        else:
+            raise ValueError(f"setpoints={show_value(setpoints)} must be a HolonomicSetpoint or a function of time "
+                             "returning one")
+        rng = np.random.default_rng(self.seed)
+        lat, d, dt = self.lattice, self.design, self.dt
+        n_boats = lat.n
+        mass = lat.mass * (1.0 + self.plant.added_mass)
+        inertia = lat.inertia * (1.0 + self.plant.added_inertia)
+        c_l, c_s, c_r = self._drag
+        bx = np.asarray(lat.x, dtype=float)
+        by = np.asarray(lat.y, dtype=float)
+        self.controller.reset()
+        monitor = ContactMonitor(lat, d, margin=self.margin) if self.use_monitor else None
+        if self.tank is not None:
+            s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
+        else:
+            s = np.zeros(6)
+        if initial_offset is not None:
+            off = np.asarray(initial_offset, dtype=float)
+            if off.shape != (6,) or not np.all(np.isfinite(off)):
+                raise ValueError(f"initial_offset={show_value(initial_offset)} must be 6 finite numbers")
+            s = s + off
+        t = 0.0
+        n_total = int(math.floor(seconds / dt + 1e-9))
+        ts, states, phis = [np.array([0.0])], [s[None, :]], [np.zeros((1, n_boats))]
+        vds, tds, sways = [], [], []
+        meas_t, meas = [0.0], []
+        decisions: list[Decision] = []
+        solves: list[dict] = []
+        step = 0
+        prev_cmd, prev_t0 = None, 0.0
+        locked = self.motors == "phase-locked"
+        delta_b = self.timing[2] if locked else 0.0
+        prev_off = np.zeros(n_boats)
+        ended_by = "time"
+        last_obs = self._observe(s, rng)
+        meas.append(last_obs)
+
+        while step < n_total:
+            sp = schedule(t)
+            if not isinstance(sp, HolonomicSetpoint):
+                raise ValueError(f"setpoints({show_value(t)}) returned {show_value(sp)}; expected a HolonomicSetpoint")
+            x, y, th, v_surge, u_sway, om = (float(v) for v in last_obs)
+            c, sn = math.cos(th), math.sin(th)
+            obs = HolonomicObservation(x, y, th, u_sway * c - v_surge * sn, u_sway * sn + v_surge * c, om, t)
+            proposed = self.controller.step(obs, sp)
+            solves.append(dict(self.controller.last or {}))
+            dec = self.guard.check(proposed)
+            applied = dec.command if isinstance(dec.command, dict) else dec.command.to_dict()
+            cmd = GeneralCommand.from_dict(applied).ordered(lat.ids)
+            decisions.append(Decision(t, str(dec.verdict), self._reason(dec), proposed.to_dict(), cmd.to_dict()))
+
+            offsets = draw_timing(rng, n_boats, delta_b, self.plant.timing_distribution) if locked else np.zeros(n_boats)
+            segments = []
+            plan = self._change_plan(prev_cmd, prev_t0, prev_off, cmd, t, rng)
+            if plan is not None:
+                segments.append(("slew", plan))
+            segments.append(("cycle", None))
+            forces = self._general_forces(cmd, rng)
+            fx_b, fy_b = forces[:, 0], forces[:, 1]
+            for kind, seg in segments:
+                if step >= n_total:
+                    break
+                if kind == "slew":
+                    n_seg, angles_fn, rates_fn = seg
+                    p = (mass, inertia, c_l, c_s, c_r, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0)
+                else:
+                    n_seg = int(round(cmd.period_s / dt))
+                    angles_fn = self._waveform(cmd, t, offsets, n_boats, hold_before=True)
+                    r = cmd.amplitudes * cmd.omega
+
+                    def rates_fn(times, r=r):
+                        return np.broadcast_to(r, (max(np.asarray(times).size - 1, 0), r.size))
+
+                    cycle_t0 = t
+                    p = (mass, inertia, c_l, c_s, c_r, float(fy_b.sum()), float((bx * fy_b - by * fx_b).sum()),
+                         0.0, 0.0, self.plant.thrust_oscillation, 2.0 * cmd.omega, t, float(fx_b.sum()))
+                n_seg = min(n_seg, n_total - step)
+                seg_t = t + dt * np.arange(n_seg + 1)
+                seg_s = _rk4_segment(s, n_seg, dt, t, p)
+                seg_phi = angles_fn(seg_t)
+                hit = self._wall_hit(seg_s)
+                if hit is not None:
+                    seg_t, seg_s, seg_phi = seg_t[: hit + 1], seg_s[: hit + 1], seg_phi[: hit + 1]
+                if monitor is not None and seg_t.size > 1:
+                    monitor.observe(seg_t, seg_phi, rates=rates_fn(seg_t), angles_at=angles_fn)
+                ts.append(seg_t[1:])
+                states.append(seg_s[1:])
+                phis.append(seg_phi[1:])
+                k = seg_t.size - 1
+                vds.append(np.full(k, np.nan if sp.velocity is None else sp.velocity[0]))
+                sways.append(np.full(k, np.nan if sp.velocity is None else sp.velocity[1]))
+                tds.append(np.full(k, np.nan if sp.theta_des is None else sp.theta_des))
+                for j in range(1, seg_t.size):
+                    if (step + j) % self._mocap_every == 0:
+                        meas_t.append(float(seg_t[j]))
+                        meas.append(self._observe(seg_s[j], rng))
+                last_obs = meas[-1]
+                step += k
+                t = float(seg_t[-1])
+                s = seg_s[-1]
+                if hit is not None:
+                    ended_by = "wall"
+                    break
+            if ended_by == "wall":
+                break
+            prev_cmd, prev_t0, prev_off = cmd, cycle_t0, offsets
+
+        contacts = monitor.finish() if monitor is not None else []
+        info = {
+            "config": lat.name or lat.to_ascii(), "design": d.name, "dt_s": dt, "seed": self.seed,
+            "seconds": seconds, "waveform": "general", "transition": self.transition, "plant_motors": self.motors,
+            "plant_timing": None if self.timing is None else {
+                "slew_rate_rad_per_s": self.timing[0], "start_skew_s": self.timing[1],
+                "clock_offset_s": self.timing[2], "distribution": self.plant.timing_distribution},
+            "margin_m": self.margin, "plant": self.plant.to_dict(),
+            "true_drag": {"c_l_kg_per_m": c_l, "c_r_kg_m2": c_r, "c_s_kg_per_m": c_s},
+            "mocap": self.mocap.to_dict(), "tank": self.tank.to_dict() if self.tank is not None else None,
+            "guard": type(self.guard).__module__ + "." + type(self.guard).__name__,
+            "controller": {"amplitude_max_rad": self.controller.amplitude_max, "phase_rad": self.controller.phase,
+                           "pairs": [list(p) for p in self.controller.pairs]},
+            "solves": solves,
+            "sway_d": np.concatenate([np.array([sways[0][0] if sways else np.nan])] + sways).tolist(),
+        }
+        return SimResult(
+            t=np.concatenate(ts), state=np.concatenate(states), t_measured=np.array(meas_t), measured=np.array(meas),
+            phi=np.concatenate(phis),
+            v_d=np.concatenate([np.array([vds[0][0] if vds else np.nan])] + vds),
+            theta_des=np.concatenate([np.array([tds[0][0] if tds else np.nan])] + tds),
+            decisions=decisions, contacts=contacts, monitor=monitor.summary() if monitor is not None else {},
+            ended_by=ended_by, lattice=lat, info=info,
+        )
+
+    @staticmethod
+    def _reason(decision) -> str:
+        reasons = getattr(decision, "reasons", None)
+        if reasons:
+            return "; ".join(str(r) for r in reasons)
+        return str(getattr(decision, "reason", "") or "")
