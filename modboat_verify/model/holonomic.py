@@ -503,7 +503,7 @@ class HolonomicController:
             r = attempt(phi_init, f_init)
             if r[0]:
                 best = r
-        tol = 1e-3 * max(1.0, float(np.linalg.norm(bs))) * float(self._fmax(np.zeros(n)).max())
+        tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # N: 2 % of one boat's largest force
         if best is None or best[1] > tol:
             for q, phi_init in enumerate(cold):
                 if prev is not None and not np.all((phi_init >= lo - 1e-12) & (phi_init <= hi + 1e-12)):

@@ -43,7 +43,7 @@ from .plant import _num, _rk4_segment, draw_timing
 from .result import SimResult
 from .simulator import Decision, Simulator
 
-__all__ = ["GeneralSimulator"]
+__all__ = ["GeneralSimulator", "HOLONOMIC_CONFIGS", "holonomic_experiments", "holonomic_figure"]
 
 
 def _general_guard(lattice, design, margin, transition):
@@ -325,3 +325,147 @@ class GeneralSimulator(Simulator):
         if reasons:
             return "; ".join(str(r) for r in reasons)
         return str(getattr(decision, "reason", "") or "")
+
+
+# ---------------------------------------------------------------------- experiments
+#: the configurations of :func:`holonomic_experiments`: the paper's L and a 3 x 3 raft
+HOLONOMIC_CONFIGS = ("L", "3x3")
+
+
+def _lattice(name: str) -> Lattice:
+    if name == "3x3":
+        lat = Lattice.from_ascii("###\n###\n###")
+        return lat
+    return Lattice.from_file(name)
+
+
+def _run_metrics(r: SimResult, *, sway_d: float | None, settle_s: float) -> dict:
+    st = r.state
+    disp = np.hypot(st[:, 0] - st[0, 0], st[:, 1] - st[0, 1])
+    th = st[:, 2]
+    c, sn = np.cos(th), np.sin(th)
+    sway = st[:, 3] * c + st[:, 4] * sn
+    surge = -st[:, 3] * sn + st[:, 4] * c
+    late = r.t >= settle_s
+    out = {
+        "final_drift_m": float(disp[-1]),
+        "max_drift_m": float(disp.max()),
+        "final_yaw_rad": float(th[-1]),
+        "guard_interventions": int(sum(1 for d in r.decisions if d.verdict != "pass")),
+        "decisions": len(r.decisions),
+        "contacts": len(r.contacts),
+        "least_clearance_m": r.monitor.get("least_clearance_m") if isinstance(r.monitor, dict) else None,
+    }
+    if sway_d is not None:
+        e = sway[late] - sway_d
+        out.update({"sway_d_m_s": sway_d, "sway_mean_m_s": float(sway[late].mean()),
+                    "sway_rms_error_m_s": float(np.sqrt(np.mean(e * e))),
+                    "surge_rms_m_s": float(np.sqrt(np.mean(surge[late] ** 2)))})
+    return out
+
+
+def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, sway_m_s: float = 0.02,
+                          seed: int = 0, plant=None, settle_s: float = 20.0, yaw_weight: float = 0.3,
+                          keep_results: bool = False) -> dict:
+    """The holonomic controller against the paper's on two tasks, per configuration.
+
+    ``yaw-hold``: turn by pi; the holonomic controller holds the start
+    position, the paper's has only its yaw loop (``Setpoint(None, pi)``,
+    the paper's yaw-step protocol).  ``sway``: a sideways velocity
+    ``sway_m_s`` (m/s, +x starboard) at constant yaw; the paper's controller
+    is asked for surge 0 at yaw 0 (it has no sway input).
+
+    Parameters
+    ----------
+    configs : sequence of str
+        Configuration names (``"3x3"``: a 3 x 3 raft).
+    seconds : float, s
+        Each run.
+    sway_m_s : float, m/s
+    seed : int
+    plant : Plant, optional
+        Default :meth:`Plant.tank` (10 % thrust noise, full stroke modulation,
+        the flip disturbance of the paper's commands).
+    settle_s : float, s
+        Tracking errors are measured after this.
+    yaw_weight : float
+        The holonomic controller's yaw weight (position first).
+    keep_results : bool
+        Also return the :class:`SimResult` s under ``"results"`` (for the figure).
+
+    Returns
+    -------
+    dict
+        ``{"configs": {name: {"yaw-hold": {"holonomic": metrics, "paper": metrics}, "sway": {...}}}, ...}``.
+    """
+    from ..model.controller import Setpoint
+    from .plant import Plant
+    from .simulator import Simulator
+
+    seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
+    sway_m_s = _num("sway_m_s", sway_m_s, lo=-0.2, hi=0.2)
+    settle_s = _num("settle_s", settle_s, lo=0.0)
+    yaw_weight = _num("yaw_weight", yaw_weight, lo=0.0)
+    plant = plant if plant is not None else Plant.tank()
+    out: dict = {"seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
+                 "plant": plant.to_dict(), "configs": {}}
+    results: dict = {}
+    for name in configs:
+        if not isinstance(name, str):
+            raise ValueError(f"configs: {show_value(name)} must be a configuration name")
+        lat = _lattice(name)
+        ctl = HolonomicController(lat, weights=(1.0, 1.0, yaw_weight))
+        row: dict = {}
+        tasks = {
+            "yaw-hold": (HolonomicSetpoint(math.pi, position=(0.0, 0.0)), Setpoint(None, math.pi), None),
+            "sway": (HolonomicSetpoint(0.0, velocity=(0.0, sway_m_s)), Setpoint(0.0, 0.0), sway_m_s),
+        }
+        for task, (hsp, psp, sway_d) in tasks.items():
+            gen = GeneralSimulator(lat, controller=ctl, plant=plant, seed=seed)
+            rh = gen.run(hsp, seconds)
+            rp = Simulator(lat, plant=plant, seed=seed).run(psp, seconds)
+            mh = _run_metrics(rh, sway_d=sway_d, settle_s=settle_s)
+            solve = [s_["solve_s"] for s_ in rh.info["solves"] if "solve_s" in s_]
+            mh["solve_ms_p50"] = float(np.percentile(solve, 50) * 1e3) if solve else math.nan
+            mh["solve_ms_max"] = float(np.max(solve) * 1e3) if solve else math.nan
+            row[task] = {"holonomic": mh, "paper": _run_metrics(rp, sway_d=sway_d, settle_s=settle_s)}
+            results[(name, task)] = (rh, rp)
+        out["configs"][name] = row
+    if keep_results:
+        out["results"] = results
+    return out
+
+
+def holonomic_figure(out: dict, path) -> None:
+    """Paths of the yaw-hold runs and sway velocities of the sway runs, holonomic against the paper's."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    res = out["results"]
+    names = list(out["configs"])
+    fig, axes = plt.subplots(2, len(names), figsize=(5.0 * len(names), 8.0), squeeze=False)
+    for j, name in enumerate(names):
+        ax = axes[0, j]
+        for label, r, style in (("holonomic", res[(name, "yaw-hold")][0], "-"),
+                                ("paper's", res[(name, "yaw-hold")][1], "--")):
+            ax.plot(r.state[:, 0] - r.state[0, 0], r.state[:, 1] - r.state[0, 1], style, label=label)
+        ax.plot([0], [0], "k+")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x (m)")
+        ax.set_ylabel("y (m)")
+        ax.set_title(f"{name}: turn by pi, COM path")
+        ax.legend()
+        ax = axes[1, j]
+        for label, r, style in (("holonomic", res[(name, "sway")][0], "-"), ("paper's", res[(name, "sway")][1], "--")):
+            th = r.state[:, 2]
+            ax.plot(r.t, r.state[:, 3] * np.cos(th) + r.state[:, 4] * np.sin(th), style, label=label)
+        ax.axhline(out["sway_m_s"], color="k", lw=0.8, label="asked")
+        ax.set_xlabel("t (s)")
+        ax.set_ylabel("sway velocity (m/s)")
+        ax.set_title(f"{name}: sideways velocity")
+        ax.legend()
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
