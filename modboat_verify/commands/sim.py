@@ -9,7 +9,7 @@ from pathlib import Path
 
 from ._options import _jsonable, add_figure_options, add_margin_mm, add_quiet, progress_bar
 
-__all__ = ["register", "run_sim", "run_experiments_cmd", "run_skew_cmd", "parse_step", "write_plots",
+__all__ = ["register", "run_sim", "run_experiments_cmd", "run_skew_cmd", "run_holonomic_cmd", "parse_step", "write_plots",
            "add_timing_options"]
 
 
@@ -94,9 +94,11 @@ def register(subparsers) -> None:
             "(phase-locked motors) and reports contacts against the certified tolerances."
         ),
     )
-    e.add_argument("which", nargs="?", choices=("paper", "skew"), default="paper",
+    e.add_argument("which", nargs="?", choices=("paper", "skew", "holonomic"), default="paper",
                    help="'paper' (default): the paper's tables; 'skew': simulated rafts over a grid of start-skew "
-                        "and clock-offset bounds, contacts against the certified tolerances (docs/sim.md)")
+                        "and clock-offset bounds, contacts against the certified tolerances (docs/sim.md); "
+                        "'holonomic': the holonomic controller (general waveforms) against the paper's on turning "
+                        "by pi in place and on a sideways velocity (experiments.json, holonomic.png with --out)")
     e.add_argument("--repeats", type=int, default=5, help="runs per configuration, protocol and step (default 5)")
     e.add_argument("--seed", type=int, default=0)
     e.add_argument("--configs", nargs="+", metavar="NAME", help="a subset of the paper's configurations")
@@ -117,6 +119,10 @@ def register(subparsers) -> None:
     e.add_argument("--out", metavar="DIR", help="write tables.txt and experiments.json here (skew: timing-sweep.json, "
                                                 "timing-sweep.txt and the figures sim-start-skew and sim-clock-offset)")
     e.add_argument("--json", action="store_true", help="print JSON instead of the tables")
+    h = e.add_argument_group("holonomic", "options of 'experiments holonomic' (also --configs, --seed, --out, --json)")
+    h.add_argument("--holonomic-seconds", type=float, default=60.0, metavar="S", help="each run, s (default 60)")
+    h.add_argument("--sway", type=float, default=0.02, metavar="M_S",
+                   help="the sideways velocity asked for, m/s (default 0.02)")
     k = e.add_argument_group("skew", "options of 'experiments skew'")
     k.add_argument("--axis", choices=("start-skew", "clock-offset", "both"), default="both",
                    help="the bound swept (default both; the other is held where the certified tolerance holds it)")
@@ -337,9 +343,38 @@ def _plant_motors(info: dict) -> str:
             f"{pt['distribution']})")
 
 
+def run_holonomic_cmd(args) -> int:
+    """``experiments holonomic``: :func:`~modboat_verify.sim.holonomic.holonomic_experiments` (L and 3x3 by default)."""
+    from ..sim.holonomic import HOLONOMIC_CONFIGS, holonomic_experiments, holonomic_figure
+
+    configs = tuple(args.configs) if args.configs else HOLONOMIC_CONFIGS
+    out = holonomic_experiments(configs, seconds=args.holonomic_seconds, sway_m_s=args.sway, seed=args.seed,
+                                keep_results=bool(args.out))
+    if args.out:
+        d = Path(args.out)
+        d.mkdir(parents=True, exist_ok=True)
+        holonomic_figure(out, d / "holonomic.png")
+        out.pop("results")
+        (d / "experiments.json").write_text(json.dumps(_jsonable(out), indent=1) + "\n", encoding="utf-8")
+    if args.json:
+        print(json.dumps(_jsonable(out), indent=1))
+        return 0
+    for name, row in out["configs"].items():
+        for task, pair in row.items():
+            for who, m in pair.items():
+                extra = (f", sway {m['sway_mean_m_s'] * 1e3:.1f} mm/s (asked {m['sway_d_m_s'] * 1e3:.1f}), "
+                         f"RMS error {m['sway_rms_error_m_s'] * 1e3:.1f} mm/s") if "sway_mean_m_s" in m else ""
+                print(f"{name:4s} {task:9s} {who:9s}: drift {m['final_drift_m']:.3f} m (max {m['max_drift_m']:.3f}), "
+                      f"yaw {m['final_yaw_rad']:.2f} rad, guard interventions {m['guard_interventions']}/"
+                      f"{m['decisions']}, contacts {m['contacts']}{extra}")
+    return 0
+
+
 def run_experiments_cmd(args) -> int:
     if args.which == "skew":
         return run_skew_cmd(args)
+    if args.which == "holonomic":
+        return run_holonomic_cmd(args)
     from ..sim.experiments import PAPER_CONFIGS, format_tables, run_experiments
 
     design = _design(args.design)

@@ -274,6 +274,10 @@ class HolonomicController:
         Largest change of a centreline from one cycle to the next.
     effort_weight : float
         Weight of ``sum f_i^2`` (N^2) against the squared wrench error.
+    cold_starts : bool
+        Also try the uniform starts whenever the warm start leaves an error
+        above 2 % of a boat's force (slower; default only on the first cycle
+        and when the warm start leaves the admissible cells).
     weights : (float, float, float)
         Weights of the surge, sway and yaw errors (yaw divided by the pitch);
         e.g. a small yaw weight holds position first and turns with what is left.
@@ -287,6 +291,13 @@ class HolonomicController:
         ``max_speed``) and velocity loop (force ``m k_velocity (v_d - v)`` on
         top of the drag feed-forward).
     max_speed : float, m/s
+    k_yaw, k_omega : float, 1/s
+        Yaw loop: desired yaw rate ``k_yaw wrap(theta_des - theta)``, limited
+        to ``max_yaw_rate``; torque ``C_R |w_d| w_d + I k_omega (w_d - w)``.
+        (Not the paper's PD on the yaw error: the general raft's torque is
+        small, and a rate-limited loop brakes before the target instead of
+        winding up a spin it cannot stop.)
+    max_yaw_rate : float, rad/s
 
     Raises
     ------
@@ -301,7 +312,8 @@ class HolonomicController:
                  tables=None, cells: int = 32, margin: float = 0.0, phase: float = 0.0, wake: str = "forward",
                  max_step_rad: float = math.pi, effort_weight: float = 1e-3, upsample: int = 8,
                  drag: DragCoefficients | None = None, k_position: float = 0.15, k_velocity: float = 0.5,
-                 max_speed: float = 0.05, weights=(1.0, 1.0, 1.0)) -> None:
+                 max_speed: float = 0.05, k_yaw: float = 0.3, k_omega: float = 1.0, max_yaw_rate: float = 0.15,
+                 weights=(1.0, 1.0, 1.0), cold_starts: bool = False) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={lattice!r} must be a Lattice")
         if lattice.n < 3:
@@ -331,9 +343,15 @@ class HolonomicController:
         self.k_position = _real("k_position", k_position, lo=0.0)
         self.k_velocity = _real("k_velocity", k_velocity, lo=0.0)
         self.max_speed = _real("max_speed", max_speed, lo=0.0)
+        self.k_yaw = _real("k_yaw", k_yaw, lo=0.0)
+        self.k_omega = _real("k_omega", k_omega, lo=0.0)
+        self.max_yaw_rate = _real("max_yaw_rate", max_yaw_rate, lo=0.0)
         if isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__") or len(weights) != 3:
             raise ValueError(f"weights={weights!r} must be three numbers (surge, sway, yaw)")
         self.weights = np.array([_real(f"weights[{i}]", w, lo=0.0) for i, w in enumerate(weights)])
+        if not isinstance(cold_starts, bool):
+            raise ValueError(f"cold_starts={cold_starts!r} must be True or False")
+        self.cold_starts = cold_starts
         if not self.weights.any():
             raise ValueError(f"weights={weights!r}: at least one must be > 0")
 
@@ -386,8 +404,17 @@ class HolonomicController:
         self._prev_phi0: np.ndarray | None = None
         self._prev_f: np.ndarray | None = None
         self._t_prev: float | None = None
-        self._eth_prev: float | None = None
         self.last: dict | None = None
+
+    def applied(self, command: GeneralCommand) -> None:
+        """Warm-start the next cycle from ``command`` (what the guard released), not from the proposal."""
+        if not isinstance(command, GeneralCommand):
+            raise ValueError(f"command={command!r} must be a GeneralCommand")
+        cmd = command.ordered(self.lattice.ids)
+        d = self.design
+        phi = np.clip(cmd.phi0, -math.pi, math.pi)
+        f = self._alpha(phi) * d.thrust_slope * np.maximum(cmd.amplitudes - d.amplitude_deadzone, 0.0)
+        self._prev_phi0, self._prev_f = phi, f
 
     # ------------------------------------------------------------------ model
     def _alpha(self, phi0: np.ndarray) -> np.ndarray:
@@ -491,7 +518,7 @@ class HolonomicController:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore")
                 res = minimize(obj, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                               options={"maxiter": 100, "ftol": 1e-12})
+                               options={"maxiter": 60, "ftol": 1e-12})
             z = np.clip(res.x, [bd[0] for bd in bounds], [bd[1] for bd in bounds])
             phi, f = z[:n], z[n:]
             ok = self.admissible(phi)
@@ -504,7 +531,7 @@ class HolonomicController:
             if r[0]:
                 best = r
         tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # N: 2 % of one boat's largest force
-        if best is None or best[1] > tol:
+        if best is None or (prev is None and best[1] > tol) or (self.cold_starts and best[1] > tol):
             for q, phi_init in enumerate(cold):
                 if prev is not None and not np.all((phi_init >= lo - 1e-12) & (phi_init <= hi + 1e-12)):
                     phi_init = np.clip(phi_init, lo, hi)
@@ -568,12 +595,9 @@ class HolonomicController:
         yaw = 0.0
         if setpoint.theta_des is not None:
             e = float(wrap_angle(setpoint.theta_des - th))
-            de = 0.0 if (dt is None or self._eth_prev is None) else float(wrap_angle(e - self._eth_prev)) / dt
-            self._eth_prev = e
             om = observation.omega
-            yaw = lat.inertia * (d.k_ptheta * e + d.k_dtheta * de) + self.drag.c_r * abs(om) * om
-        else:
-            self._eth_prev = None
+            om_d = max(-self.max_yaw_rate, min(self.max_yaw_rate, self.k_yaw * e))
+            yaw = self.drag.c_r * abs(om_d) * om_d + lat.inertia * self.k_omega * (om_d - om)
         return np.array([surge, sway, yaw])
 
     def step(self, observation: HolonomicObservation, setpoint: HolonomicSetpoint) -> GeneralCommand:

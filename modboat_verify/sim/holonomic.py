@@ -236,6 +236,8 @@ class GeneralSimulator(Simulator):
             dec = self.guard.check(proposed)
             applied = dec.command if isinstance(dec.command, dict) else dec.command.to_dict()
             cmd = GeneralCommand.from_dict(applied).ordered(lat.ids)
+            if str(dec.verdict) != "pass":
+                self.controller.applied(cmd)
             decisions.append(Decision(t, str(dec.verdict), self._reason(dec), proposed.to_dict(), cmd.to_dict()))
 
             offsets = draw_timing(rng, n_boats, delta_b, self.plant.timing_distribution) if locked else np.zeros(n_boats)
@@ -366,7 +368,7 @@ def _run_metrics(r: SimResult, *, sway_d: float | None, settle_s: float) -> dict
 
 def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, sway_m_s: float = 0.02,
                           seed: int = 0, plant=None, settle_s: float = 20.0, yaw_weight: float = 0.3,
-                          keep_results: bool = False) -> dict:
+                          max_step_rad: float = 0.35, keep_results: bool = False) -> dict:
     """The holonomic controller against the paper's on two tasks, per configuration.
 
     ``yaw-hold``: turn by pi; the holonomic controller holds the start
@@ -390,6 +392,8 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
         Tracking errors are measured after this.
     yaw_weight : float
         The holonomic controller's yaw weight (position first).
+    max_step_rad : float, rad
+        The holonomic controller's largest centreline change per cycle.
     keep_results : bool
         Also return the :class:`SimResult` s under ``"results"`` (for the figure).
 
@@ -407,14 +411,14 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
     settle_s = _num("settle_s", settle_s, lo=0.0)
     yaw_weight = _num("yaw_weight", yaw_weight, lo=0.0)
     plant = plant if plant is not None else Plant.tank()
-    out: dict = {"seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
+    out: dict = {"max_step_rad": max_step_rad, "yaw_weight": yaw_weight, "seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
                  "plant": plant.to_dict(), "configs": {}}
     results: dict = {}
     for name in configs:
         if not isinstance(name, str):
             raise ValueError(f"configs: {show_value(name)} must be a configuration name")
         lat = _lattice(name)
-        ctl = HolonomicController(lat, weights=(1.0, 1.0, yaw_weight))
+        ctl = HolonomicController(lat, weights=(1.0, 1.0, yaw_weight), max_step_rad=max_step_rad)
         row: dict = {}
         tasks = {
             "yaw-hold": (HolonomicSetpoint(math.pi, position=(0.0, 0.0)), Setpoint(None, math.pi), None),

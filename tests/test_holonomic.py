@@ -1,0 +1,153 @@
+"""The holonomic controller (model/holonomic.py) and its simulation (sim/holonomic.py).
+
+The averaged wrench is judged by the test's own numeric average of an
+instantaneous force over a sampled cycle (the tail's thrust along its
+instantaneous heading, opposite the tip as docs/conventions.md tabulates it,
+strength following the tail speed squared, scaled so the mean thrust is the
+design's thrust map), not by the controller's formula.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from modboat_verify.errors import ControlError
+from modboat_verify.model.design import TailDesign
+from modboat_verify.model.lattice import Lattice
+from modboat_verify.model.holonomic import HolonomicController, HolonomicSetpoint
+
+D = TailDesign.modboat()
+
+
+@pytest.fixture(scope="module")
+def ctl_l():
+    return HolonomicController(Lattice.from_file("L"))
+
+
+def _numeric_wrench(lattice, command, samples=4000):
+    """Cycle average of surge, sway and yaw from sampled instantaneous forces."""
+    cmd = command.ordered(lattice.ids)
+    th = 2 * math.pi * (np.arange(samples) + 0.5) / samples
+    total = np.zeros(3)
+    for i, b in enumerate(cmd.boats):
+        phi = b.phi0 + b.amplitude * np.cos(th + b.phase)
+        tip = np.stack([np.sin(phi), -np.cos(phi)], 1)  # phi = 0: aft (-y); phi = pi/2: starboard (+x)
+        g = np.sin(th + b.phase) ** 2  # tail speed squared
+        k = lattice.k[i]
+        thrust = D.thrust_slope * D.alpha_of(int(k)) * max(b.amplitude - D.amplitude_deadzone, 0.0)
+        along = np.array([-math.sin(b.phi0), math.cos(b.phi0)])
+        raw = -tip * g[:, None]
+        mean_along = float((raw @ along).mean())
+        f = raw * (thrust / mean_along if mean_along > 0 else 0.0)
+        fx, fy = f[:, 0].mean(), f[:, 1].mean()
+        x, y = lattice.x[i], lattice.y[i]
+        total += [fy, fx, x * fy - y * fx]
+    return total
+
+
+@pytest.mark.parametrize("wrench", [(0.02, 0.0, 0.0), (0.0, 0.015, 0.0), (0.008, -0.01, 0.0), (0.0, -0.02, 0.0)])
+def test_averaged_wrench_matches_a_feasible_request(ctl_l, wrench):
+    ctl_l.reset()
+    cmd = ctl_l.solve(wrench)
+    got = _numeric_wrench(ctl_l.lattice, cmd)
+    assert ctl_l.admissible(cmd.phi0)
+    assert np.all(cmd.amplitudes <= ctl_l.amplitude_max + 1e-12)
+    assert len({b.phase for b in cmd.boats}) == 1  # in step: the zero-phase class
+    np.testing.assert_allclose(got[:2], wrench[:2], atol=4e-4)
+    assert abs(got[2] - wrench[2]) <= 4e-4 * ctl_l.lattice.pitch
+
+
+def test_an_infeasible_request_gets_the_nearest_admissible(ctl_l):
+    ctl_l.reset()
+    cmd = ctl_l.solve((1.0, 0.0, 0.0))
+    lat = ctl_l.lattice
+    most = sum(D.thrust_slope * D.alpha_of(int(k)) * (ctl_l.amplitude_max - D.amplitude_deadzone) for k in lat.k)
+    got = _numeric_wrench(lat, cmd)
+    assert got[0] >= 0.98 * most
+    assert abs(got[1]) < 0.02 * most
+
+
+def test_no_random_admissible_command_is_nearer(ctl_l):
+    """For an infeasible mixed request, random admissible commands never beat the solver by more than 2 %."""
+    rng = np.random.default_rng(3)
+    lat = ctl_l.lattice
+    req = np.array([0.0, 0.2, 0.02])
+    scale = np.array([1.0, 1.0, 1.0 / lat.pitch])
+    ctl_l.reset()
+    cmd = ctl_l.solve(req)
+    mine = np.linalg.norm((_numeric_wrench(lat, cmd) - req) * scale)
+    from modboat_verify.model.general import GeneralCommand
+
+    tried = 0
+    for _ in range(3000):
+        # most admissible commands have similar centrelines: a common one, spread
+        phi = np.clip(rng.uniform(-math.pi, math.pi) + rng.normal(0.0, rng.choice([0.1, 0.4, 1.5]), lat.n),
+                      -math.pi, math.pi)
+        if not ctl_l.admissible(phi):
+            continue
+        amp = rng.uniform(D.amplitude_deadzone, ctl_l.amplitude_max, lat.n)
+        c = GeneralCommand.from_arrays(lat.ids, phi, amp, [0.0] * lat.n, D.period_s)
+        other = np.linalg.norm((_numeric_wrench(lat, c, samples=400) - req) * scale)
+        assert other >= mine * 0.98 - 1e-9
+        tried += 1
+        if tried >= 150:
+            break
+    assert tried >= 20
+
+
+@pytest.mark.parametrize("bad, word", [((math.nan, 0, 0), "surge"), ((0, math.inf, 0), "sway"), ((0, 0), "3"),
+                                       ("abc", "wrench"), ((0, 0, True), "yaw")])
+def test_bad_wrench_names_field_and_value(ctl_l, bad, word):
+    with pytest.raises(ValueError, match=word):
+        ctl_l.solve(bad)
+
+
+def test_bad_parameters():
+    lat = Lattice.from_file("L")
+    with pytest.raises(ValueError, match="amplitude_max"):
+        HolonomicController(lat, amplitude_max=0.5)
+    with pytest.raises(ValueError, match="weights"):
+        HolonomicController(lat, weights=(1, 1))
+    with pytest.raises(ControlError, match="3"):
+        HolonomicController(Lattice.from_ascii("##"))
+    with pytest.raises(ValueError, match="velocity"):
+        HolonomicSetpoint(0.0, velocity=(0.0, math.nan))
+    with pytest.raises(ValueError, match="one, not both"):
+        HolonomicSetpoint(0.0, velocity=(0.0, 0.0), position=(0.0, 0.0))
+
+
+def test_planted_wrong_table_is_caught():
+    """A table for a smaller amplitude than planned is refused (it covers less motion)."""
+    from modboat_verify.proof.admissible import admissible_sets
+
+    small = admissible_sets(D, "vertical", 1.0, n=8)
+    with pytest.raises(ValueError, match="vertical"):
+        HolonomicController(Lattice.from_file("L"), tables={"vertical": small})
+
+
+def _short_compare(name, seconds):
+    from modboat_verify.sim.holonomic import holonomic_experiments
+
+    out = holonomic_experiments((name,), seconds=seconds, settle_s=seconds / 2)
+    return out["configs"][name]
+
+
+def test_short_simulation_no_contact_less_drift():
+    row = _short_compare("L", 9.0)
+    for task in ("yaw-hold", "sway"):
+        for who in ("holonomic", "paper"):
+            assert row[task][who]["contacts"] == 0
+    assert row["yaw-hold"]["holonomic"]["final_drift_m"] < row["yaw-hold"]["paper"]["final_drift_m"]
+    assert row["sway"]["holonomic"]["sway_rms_error_m_s"] < row["sway"]["paper"]["sway_rms_error_m_s"]
+
+
+@pytest.mark.slow
+def test_3x3_simulation_no_contact_less_drift():
+    row = _short_compare("3x3", 45.0)
+    for task in ("yaw-hold", "sway"):
+        assert row[task]["holonomic"]["contacts"] == 0
+    assert row["yaw-hold"]["holonomic"]["final_drift_m"] < row["yaw-hold"]["paper"]["final_drift_m"]
+    assert row["sway"]["holonomic"]["sway_rms_error_m_s"] < row["sway"]["paper"]["sway_rms_error_m_s"]
