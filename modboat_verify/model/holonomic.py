@@ -163,6 +163,31 @@ class HolonomicSetpoint:
             raise ValueError(f"velocity={self.velocity!r} and position={self.position!r}: give one, not both")
 
 
+def _one_blas_thread():
+    """A context limiting BLAS to one thread (threadpoolctl), else a no-op.
+
+    SLSQP makes many tiny BLAS calls; with a threaded BLAS on a busy machine
+    each one waits for its threads (measured 24 ms against 0.9 ms for an
+    18-variable problem).
+    """
+    global _POOLS
+    if _POOLS is None:
+        try:
+            from threadpoolctl import ThreadpoolController
+
+            _POOLS = ThreadpoolController()
+        except ImportError:  # pragma: no cover - a declared dependency
+            _POOLS = False
+    if _POOLS is False:
+        import contextlib
+
+        return contextlib.nullcontext()
+    return _POOLS.limit(limits=1, user_api="blas")
+
+
+_POOLS = None
+
+
 def _wake_alpha(lattice: Lattice, design: TailDesign, phi0: np.ndarray, wake: str) -> np.ndarray:
     if wake == "none":
         return np.ones(lattice.n)
@@ -457,6 +482,13 @@ class HolonomicController:
             A wrench that is not three finite numbers.
         """
         b = self._check_wrench(wrench)
+        t0 = time.perf_counter()
+        with _one_blas_thread():
+            cmd = self._solve(b)
+        self.last["solve_s"] = time.perf_counter() - t0
+        return cmd
+
+    def _solve(self, b: np.ndarray) -> GeneralCommand:
         t0 = time.perf_counter()
         n = self.lattice.n
         scale = self.weights * np.array([1.0, 1.0, 1.0 / self._ell])
