@@ -18,7 +18,7 @@ import time
 import numpy as np
 
 from modboat_verify import Lattice
-from modboat_verify.model.holonomic import HolonomicController
+from modboat_verify.sim.holonomic import holonomic_controller
 
 
 def _lattice(name):
@@ -28,7 +28,7 @@ def _lattice(name):
 def bench_solve(name, cycles, seed):
     lat = _lattice(name)
     t = time.perf_counter()
-    ctl = HolonomicController(lat)
+    ctl = holonomic_controller(lat)
     build = time.perf_counter() - t
     rng = np.random.default_rng(seed)
     top = float(ctl._fmax(np.zeros(lat.n)).sum())  # the raft's largest surge force, N

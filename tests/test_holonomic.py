@@ -18,13 +18,14 @@ from modboat_verify.errors import ControlError
 from modboat_verify.model.design import TailDesign
 from modboat_verify.model.lattice import Lattice
 from modboat_verify.model.holonomic import HolonomicController, HolonomicSetpoint
+from modboat_verify.sim.holonomic import holonomic_controller
 
 D = TailDesign.modboat()
 
 
 @pytest.fixture(scope="module")
 def ctl_l():
-    return HolonomicController(Lattice.from_file("L"))
+    return holonomic_controller(Lattice.from_file("L"))
 
 
 def _numeric_wrench(lattice, command, samples=4000):
@@ -108,11 +109,13 @@ def test_bad_wrench_names_field_and_value(ctl_l, bad, word):
 def test_bad_parameters():
     lat = Lattice.from_file("L")
     with pytest.raises(ValueError, match="amplitude_max"):
-        HolonomicController(lat, amplitude_max=0.5)
+        holonomic_controller(lat, amplitude_max=0.5)
     with pytest.raises(ValueError, match="weights"):
-        HolonomicController(lat, weights=(1, 1))
+        holonomic_controller(lat, weights=(1, 1))
     with pytest.raises(ControlError, match="3"):
-        HolonomicController(Lattice.from_ascii("##"))
+        HolonomicController(Lattice.from_ascii("##"), {})
+    with pytest.raises(ValueError, match="horizontal"):
+        HolonomicController(lat, {})
     with pytest.raises(ValueError, match="velocity"):
         HolonomicSetpoint(0.0, velocity=(0.0, math.nan))
     with pytest.raises(ValueError, match="one, not both"):
@@ -125,7 +128,8 @@ def test_planted_wrong_table_is_caught():
 
     small = admissible_sets(D, "vertical", 1.0, n=8)
     with pytest.raises(ValueError, match="vertical"):
-        HolonomicController(Lattice.from_file("L"), tables={"vertical": small})
+        big = admissible_sets(D, "horizontal", 1.5, n=8)
+        HolonomicController(Lattice.from_file("L"), {"vertical": small, "horizontal": big})
 
 
 def _short_compare(name, seconds):

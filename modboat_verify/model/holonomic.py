@@ -64,6 +64,8 @@ import dataclasses
 import math
 import time
 import warnings
+from collections.abc import Mapping
+from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -280,17 +282,16 @@ class HolonomicController:
     design : TailDesign, optional
         Default the paper's.
     amplitude_max : float, rad
-        The planning amplitude: every amplitude is at most this, and the
-        admissible-set tables are computed for it (default 1.5 rad; must
-        exceed the dead zone and not the design's ``A_max``).
-    tables : mapping kind -> AdmissibleTable, optional
-        Precomputed tables (e.g. loaded with ``AdmissibleTable.from_json``);
-        each must be for ``amplitude_max`` or more.  Missing kinds are
-        computed with ``cells`` cells per axis.
-    cells : int
-        Cells per axis of computed tables.
+        The planning amplitude: every amplitude is at most this (default
+        1.5 rad; must exceed the dead zone and not the design's ``A_max``).
+    tables : mapping kind -> AdmissibleTable
+        The admissible-set tables (:func:`~modboat_verify.proof.admissible.admissible_sets`,
+        or loaded with ``AdmissibleTable.from_json``) of every pair kind of
+        the lattice whose tails can meet, each for ``amplitude_max`` or more
+        and ``margin`` or more;
+        :func:`modboat_verify.sim.holonomic.holonomic_controller` computes them.
     margin : float, m
-        Clearance margin of computed tables and of the pairs' reach.
+        Clearance margin the tables must have, and of the pairs' reach.
     phase : float, rad
         The common phase of every boat (in step: the ``zero-phase`` class).
     wake : {"forward", "travel", "none"}
@@ -333,12 +334,11 @@ class HolonomicController:
         Fewer than three boats, or no admissible cell for a pair kind.
     """
 
-    def __init__(self, lattice: Lattice, design: TailDesign | None = None, *, amplitude_max: float = 1.5,
-                 tables=None, cells: int = 32, margin: float = 0.0, phase: float = 0.0, wake: str = "forward",
+    def __init__(self, lattice: Lattice, tables: Mapping[str, Any], design: TailDesign | None = None, *, amplitude_max: float = 1.5, margin: float = 0.0, phase: float = 0.0, wake: str = "forward",
                  max_step_rad: float = math.pi, effort_weight: float = 1e-3, upsample: int = 8,
                  drag: DragCoefficients | None = None, k_position: float = 0.15, k_velocity: float = 0.5,
                  max_speed: float = 0.05, k_yaw: float = 0.3, k_omega: float = 1.0, max_yaw_rate: float = 0.15,
-                 weights=(1.0, 1.0, 1.0), cold_starts: bool = False) -> None:
+                 weights: tuple[float, float, float] = (1.0, 1.0, 1.0), cold_starts: bool = False) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={lattice!r} must be a Lattice")
         if lattice.n < 3:
@@ -358,7 +358,7 @@ class HolonomicController:
         self.wake = wake
         self.max_step_rad = _real("max_step_rad", max_step_rad, lo=1e-3, hi=2 * math.pi)
         self.effort_weight = _real("effort_weight", effort_weight, lo=0.0)
-        for name, v in (("cells", cells), ("upsample", upsample)):
+        for name, v in (("upsample", upsample),):
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not 2 <= v <= 512:
                 raise ValueError(f"{name}={v!r} must be an integer in [2, 512]")
         if drag is not None and not isinstance(drag, DragCoefficients):
@@ -389,18 +389,21 @@ class HolonomicController:
             if math.hypot(x[ia] - x[ib], y[ia] - y[ib]) < reach:
                 pairs.append((kind, ia, ib))
         self.pairs = tuple(pairs)
-        given = {} if tables is None else dict(tables)
+        if tables is None or not hasattr(tables, "get"):
+            raise ValueError(f"tables={tables!r} must map each pair kind to its AdmissibleTable "
+                             "(modboat_verify.sim.holonomic.holonomic_controller computes them)")
         self.tables = {}
         for kind in sorted({k for k, _, _ in pairs}):
-            t = given.get(kind)
+            t = tables.get(kind)
             if t is None:
-                from ..proof.admissible import admissible_sets
-
-                t = admissible_sets(d, kind, self.amplitude_max, n=int(cells), margin=self.margin)
+                raise ValueError(f"tables has no {kind!r} table; this lattice needs "
+                                 f"{sorted({k for k, _, _ in pairs})}")
             if getattr(t, "kind", None) != kind or not t.amplitude_rad >= self.amplitude_max or \
                     not t.margin_m >= self.margin:
-                raise ValueError(f"tables[{kind!r}]={t!r} must be the {kind} table for amplitudes >= "
-                                 f"{self.amplitude_max!r} rad and margin >= {self.margin!r} m")
+                raise ValueError(f"tables[{kind!r}] (kind={getattr(t, 'kind', None)!r}, amplitude_rad="
+                                 f"{getattr(t, 'amplitude_rad', None)!r}, margin_m={getattr(t, 'margin_m', None)!r}) "
+                                 f"must be the {kind} table for amplitudes >= {self.amplitude_max!r} rad and "
+                                 f"margin >= {self.margin!r} m")
             self.tables[kind] = t
         self._fields = {k: _Field(t, int(upsample)) for k, t in self.tables.items()}
         for k, f in self._fields.items():

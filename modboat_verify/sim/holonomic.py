@@ -31,19 +31,58 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
+from numpy.typing import ArrayLike
 
 from ..errors import show_value
+from ..model.design import TailDesign
 from ..model.general import GeneralCommand
 from ..model.holonomic import HolonomicController, HolonomicObservation, HolonomicSetpoint, _wake_alpha
 from ..model.lattice import Lattice
 from .monitor import ContactMonitor
 from .plant import _num, _rk4_segment, draw_timing
 from .result import SimResult
-from .simulator import Decision, Simulator
+from .simulator import CommandGuard, Decision, Simulator
 
-__all__ = ["GeneralSimulator", "HOLONOMIC_CONFIGS", "holonomic_experiments", "holonomic_figure"]
+__all__ = ["GeneralSimulator", "holonomic_controller", "HOLONOMIC_CONFIGS", "holonomic_experiments", "holonomic_figure"]
+
+
+def holonomic_controller(lattice: Lattice, design: TailDesign | None = None, *, amplitude_max: float = 1.5,
+                         cells: int = 32, margin: float = 0.0, **kwargs: Any) -> HolonomicController:
+    """A :class:`HolonomicController` with its admissible-set tables computed for ``amplitude_max``.
+
+    Parameters
+    ----------
+    lattice : Lattice
+    design : TailDesign, optional
+    amplitude_max : float, rad
+        The planning amplitude (tables for it).
+    cells : int
+        Cells per axis of each table (:func:`~modboat_verify.proof.admissible.admissible_sets`).
+    margin : float, m
+    **kwargs
+        The controller's other parameters.
+    """
+    from ..proof.admissible import admissible_sets
+
+    if not isinstance(lattice, Lattice):
+        raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
+    d = design if design is not None else TailDesign.modboat()
+    if not isinstance(d, TailDesign):
+        raise ValueError(f"design={show_value(design)} must be a TailDesign")
+    m = _num("margin", margin, lo=0.0)
+    a = _num("amplitude_max", amplitude_max, lo=0.0, hi=d.amplitude_max)
+    if not a > d.amplitude_deadzone:
+        raise ValueError(f"amplitude_max={show_value(a)} rad must exceed the dead zone {d.amplitude_deadzone!r} rad")
+    reach = 2.0 * d.r_max + m
+    x, y = np.asarray(lattice.x), np.asarray(lattice.y)
+    idx = {b: i for i, b in enumerate(lattice.ids)}
+    kinds = sorted({k for k, p, q in lattice.pairs_within(reach)
+                    if math.hypot(x[idx[p]] - x[idx[q]], y[idx[p]] - y[idx[q]]) < reach})
+    tables = {k: admissible_sets(d, k, a, n=cells, margin=m) for k in kinds}
+    return HolonomicController(lattice, tables, d, amplitude_max=a, margin=m, **kwargs)
 
 
 def _general_guard(lattice, design, margin, transition):
@@ -59,7 +98,7 @@ class GeneralSimulator(Simulator):
     ----------
     lattice : Lattice
     controller : HolonomicController, optional
-        Default ``HolonomicController(lattice, design)``.
+        Default :func:`holonomic_controller` ``(lattice, design, margin=margin)``.
     guard : object with ``check(command) -> decision``, optional
         Default ``Guard(lattice, design, margin=margin, transition=transition, waveform="general")``.
     **kwargs
@@ -67,16 +106,15 @@ class GeneralSimulator(Simulator):
         ``margin``, ``transition``, ``monitor``: as for :class:`Simulator`.
     """
 
-    def __init__(self, lattice: Lattice, design=None, *, controller: HolonomicController | None = None,
-                 guard=None, transition: str | None = None, margin: float = 0.0, **kwargs) -> None:
+    def __init__(self, lattice: Lattice, design: TailDesign | None = None, *,
+                 controller: HolonomicController | None = None, guard: CommandGuard | None = None,
+                 transition: str | None = None, margin: float = 0.0, **kwargs: Any) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
         if controller is not None and not isinstance(controller, HolonomicController):
             raise ValueError(f"controller={show_value(controller)} must be a HolonomicController")
         if "guard_mode" in kwargs:
             raise ValueError("guard_mode: the general guard only rejects (no repair)")
-        from ..model.design import TailDesign
-
         d = design if design is not None else TailDesign.modboat()
         if not isinstance(d, TailDesign):
             raise ValueError(f"design={show_value(design)} must be a TailDesign")
@@ -85,7 +123,7 @@ class GeneralSimulator(Simulator):
         if guard is None:
             guard = _general_guard(lattice, d, m, tr)
         super().__init__(lattice, d, guard=guard, transition=tr, margin=m, **kwargs)
-        self.controller = controller if controller is not None else HolonomicController(lattice, d)
+        self.controller = controller if controller is not None else holonomic_controller(lattice, d, margin=m)
         if self.controller.lattice != lattice:
             raise ValueError("controller: its lattice is not the simulator's")
 
@@ -173,7 +211,7 @@ class GeneralSimulator(Simulator):
 
     # -------------------------------------------------------------- run
     def run(self, setpoints: HolonomicSetpoint | Callable[[float], HolonomicSetpoint], seconds: float, *,
-            initial_offset=None) -> SimResult:
+            initial_offset: ArrayLike | None = None) -> SimResult:
         """Run the loop for ``seconds`` (see :meth:`Simulator.run`); set points are :class:`HolonomicSetpoint` s.
 
         The result's ``v_d`` holds the set point's surge velocity (NaN when it
@@ -418,7 +456,7 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
         if not isinstance(name, str):
             raise ValueError(f"configs: {show_value(name)} must be a configuration name")
         lat = _lattice(name)
-        ctl = HolonomicController(lat, weights=(1.0, 1.0, yaw_weight), max_step_rad=max_step_rad)
+        ctl = holonomic_controller(lat, weights=(1.0, 1.0, yaw_weight), max_step_rad=max_step_rad)
         row: dict = {}
         tasks = {
             "yaw-hold": (HolonomicSetpoint(math.pi, position=(0.0, 0.0)), Setpoint(None, math.pi), None),
