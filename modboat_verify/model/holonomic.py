@@ -302,8 +302,12 @@ class HolonomicController:
         Weight of ``sum f_i^2`` (N^2) against the squared wrench error.
     cold_starts : bool
         Also try the uniform starts whenever the warm start leaves an error
-        above 2 % of a boat's force (slower; default only on the first cycle
-        and when the warm start leaves the admissible cells).
+        above 2 % of a boat's force (slower).  By default they are tried on
+        the first cycle, when the warm start leaves the admissible cells, and
+        when it leaves more than half the request undone (then without the
+        trust region ``max_step_rad``: a local minimum of the non-convex
+        admissible set, e.g. a torque of the other sign, is left by a larger
+        change, which the guard still has to prove).
     weights : (float, float, float)
         Weights of the surge, sway and yaw errors (yaw divided by the pitch);
         e.g. a small yaw weight holds position first and turns with what is left.
@@ -545,7 +549,7 @@ class HolonomicController:
         tried = 0
         constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}] if fields else []
 
-        def attempt(phi_init, f_init):
+        def attempt(phi_init, f_init, lo=lo, hi=hi):
             phi_init = np.clip(phi_init, lo, hi)
             fmax = self._fmax(phi_init)
             bounds = [(float(l), float(h)) for l, h in zip(lo, hi)] + [(0.0, float(m)) for m in fmax]
@@ -566,13 +570,15 @@ class HolonomicController:
             if r[0]:
                 best = r
         tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # N: 2 % of one boat's largest force
-        if best is None or (prev is None and best[1] > tol) or (self.cold_starts and best[1] > tol):
+        # stuck: the warm start leaves more than half the request undone (a local minimum of the
+        # non-convex admissible set): restart from the uniform starts, without the trust region
+        stuck = best is not None and best[1] > max(tol, 0.5 * float(np.linalg.norm(bs)))
+        if best is None or (prev is None and best[1] > tol) or (self.cold_starts and best[1] > tol) or stuck:
+            full = (np.full(n, -math.pi), np.full(n, math.pi)) if stuck or prev is None else (lo, hi)
             for q, phi_init in enumerate(cold):
-                if prev is not None and not np.all((phi_init >= lo - 1e-12) & (phi_init <= hi + 1e-12)):
-                    phi_init = np.clip(phi_init, lo, hi)
                 tried += 1
                 f_init = np.hypot(cart[:, 0], cart[:, 1]) if q == 0 else np.full(n, 0.5 * float(self._fmax(phi_init).min()))
-                r = attempt(phi_init, f_init)
+                r = attempt(phi_init, f_init, *full)
                 if r[0] and (best is None or r[1] < best[1] - 1e-12):
                     best = r
         fallback = None
