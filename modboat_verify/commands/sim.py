@@ -123,6 +123,9 @@ def register(subparsers) -> None:
     h.add_argument("--holonomic-seconds", type=float, default=60.0, metavar="S", help="each run, s (default 60)")
     h.add_argument("--sway", type=float, default=0.02, metavar="M_S",
                    help="the sideways velocity asked for, m/s (default 0.02)")
+    h.add_argument("--holonomic-plant", choices=("tank", "ideal"), default="tank",
+                   help="the simulated water of both controllers (default tank: 10 %% thrust noise, stroke modulation "
+                        "and the paper's flip disturbance, which acts on the paper's commands only)")
     k = e.add_argument_group("skew", "options of 'experiments skew'")
     k.add_argument("--axis", choices=("start-skew", "clock-offset", "both"), default="both",
                    help="the bound swept (default both; the other is held where the certified tolerance holds it)")
@@ -347,9 +350,12 @@ def run_holonomic_cmd(args) -> int:
     """``experiments holonomic``: :func:`~modboat_verify.sim.holonomic.holonomic_experiments` (L and 3x3 by default)."""
     from ..sim.holonomic import HOLONOMIC_CONFIGS, holonomic_experiments, holonomic_figure
 
+    from ..sim.plant import Plant
+
     configs = tuple(args.configs) if args.configs else HOLONOMIC_CONFIGS
+    plant = Plant.tank() if args.holonomic_plant == "tank" else Plant.ideal()
     out = holonomic_experiments(configs, seconds=args.holonomic_seconds, sway_m_s=args.sway, seed=args.seed,
-                                keep_results=bool(args.out))
+                                plant=plant, keep_results=bool(args.out))
     if args.out:
         d = Path(args.out)
         d.mkdir(parents=True, exist_ok=True)
