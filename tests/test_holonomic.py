@@ -106,12 +106,14 @@ def test_bad_wrench_names_field_and_value(ctl_l, bad, word):
         ctl_l.solve(bad)
 
 
-def test_bad_parameters():
+def test_bad_parameters(ctl_l):
     lat = Lattice.from_file("L")
     with pytest.raises(ValueError, match="amplitude_max"):
         holonomic_controller(lat, amplitude_max=0.5)
     with pytest.raises(ValueError, match="weights"):
-        holonomic_controller(lat, weights=(1, 1))
+        HolonomicController(lat, ctl_l.tables, weights=(1, 1))
+    with pytest.raises(ValueError, match="max_step_rad"):
+        HolonomicController(lat, ctl_l.tables, max_step_rad=math.nan)
     with pytest.raises(ControlError, match="3"):
         HolonomicController(Lattice.from_ascii("##"), {})
     with pytest.raises(ValueError, match="horizontal"):
@@ -139,6 +141,25 @@ def _short_compare(name, seconds):
     return out["configs"][name]
 
 
+def test_short_turn_in_place_no_contact_less_drift(ctl_l):
+    """Fast variant: four cycles of the L turning by pi, holonomic against the paper's, ideal water."""
+    from modboat_verify.model.controller import Setpoint
+    from modboat_verify.sim.holonomic import GeneralSimulator
+    from modboat_verify.sim.simulator import Simulator
+
+    lat = ctl_l.lattice
+    ctl_l.reset()
+    rh = GeneralSimulator(lat, controller=ctl_l, seed=0).run(HolonomicSetpoint(math.pi, position=(0.0, 0.0)), 6.0)
+    rp = Simulator(lat, seed=0).run(Setpoint(None, math.pi), 6.0)
+    assert rh.contacts == [] and rp.contacts == []
+    assert rh.monitor["least_clearance_m"] > 0
+    assert all(d.applied["boats"] for d in rh.decisions) and len(rh.decisions) >= 3
+    drift = lambda r: float(np.hypot(*(r.state[-1, :2] - r.state[0, :2])))  # noqa: E731
+    assert drift(rh) < drift(rp)
+    assert rh.state[-1, 2] > 0.1  # it does turn
+
+
+@pytest.mark.slow
 def test_short_simulation_no_contact_less_drift():
     row = _short_compare("L", 9.0)
     for task in ("yaw-hold", "sway"):
@@ -155,3 +176,19 @@ def test_3x3_simulation_no_contact_less_drift():
         assert row[task]["holonomic"]["contacts"] == 0
     assert row["yaw-hold"]["holonomic"]["final_drift_m"] < row["yaw-hold"]["paper"]["final_drift_m"]
     assert row["sway"]["holonomic"]["sway_rms_error_m_s"] < row["sway"]["paper"]["sway_rms_error_m_s"]
+
+
+@pytest.mark.slow
+def test_cli_writes_json_and_figure(tmp_path):
+    import json
+
+    from modboat_verify.cli import main
+
+    rc = main(["experiments", "holonomic", "--configs", "L", "--holonomic-seconds", "4.5", "--holonomic-plant",
+               "ideal", "--out", str(tmp_path)])
+    assert rc == 0
+    out = json.loads((tmp_path / "experiments.json").read_text())
+    row = out["configs"]["L"]
+    assert set(row) == {"yaw-hold", "sway"}
+    assert row["sway"]["holonomic"]["contacts"] == 0 and row["sway"]["paper"]["sway_mean_m_s"] == 0.0
+    assert (tmp_path / "holonomic.png").stat().st_size > 10_000

@@ -42,7 +42,7 @@ from ..model.general import GeneralCommand
 from ..model.holonomic import HolonomicController, HolonomicObservation, HolonomicSetpoint, _wake_alpha
 from ..model.lattice import Lattice
 from .monitor import ContactMonitor
-from .plant import _num, _rk4_segment, draw_timing
+from .plant import Plant, _num, _rk4_segment, draw_timing
 from .result import SimResult
 from .simulator import CommandGuard, Decision, Simulator
 
@@ -405,7 +405,7 @@ def _run_metrics(r: SimResult, *, sway_d: float | None, settle_s: float) -> dict
 
 
 def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, sway_m_s: float = 0.02,
-                          seed: int = 0, plant=None, settle_s: float = 20.0, yaw_weight: float = 0.3,
+                          seed: int = 0, plant: Plant | None = None, settle_s: float | None = None, yaw_weight: float = 0.3,
                           max_step_rad: float = 0.35, keep_results: bool = False) -> dict:
     """The holonomic controller against the paper's on two tasks, per configuration.
 
@@ -426,8 +426,8 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
     plant : Plant, optional
         Default :meth:`Plant.tank` (10 % thrust noise, full stroke modulation,
         the flip disturbance of the paper's commands).
-    settle_s : float, s
-        Tracking errors are measured after this.
+    settle_s : float or None, s
+        Tracking errors are measured after this; default ``min(20, seconds / 3)``.
     yaw_weight : float
         The holonomic controller's yaw weight (position first).
     max_step_rad : float, rad
@@ -441,12 +441,11 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
         ``{"configs": {name: {"yaw-hold": {"holonomic": metrics, "paper": metrics}, "sway": {...}}}, ...}``.
     """
     from ..model.controller import Setpoint
-    from .plant import Plant
     from .simulator import Simulator
 
     seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
     sway_m_s = _num("sway_m_s", sway_m_s, lo=-0.2, hi=0.2)
-    settle_s = _num("settle_s", settle_s, lo=0.0)
+    settle_s = min(20.0, seconds / 3.0) if settle_s is None else _num("settle_s", settle_s, lo=0.0, hi=seconds)
     yaw_weight = _num("yaw_weight", yaw_weight, lo=0.0)
     plant = plant if plant is not None else Plant.tank()
     out: dict = {"max_step_rad": max_step_rad, "yaw_weight": yaw_weight, "seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
