@@ -41,21 +41,26 @@ field on a grid ``upsample`` times finer than the table's (periodic, by
 the constraint is ``sdf(phi0_a, phi0_b) >= shrink`` with ``shrink`` one
 fine-grid step.  That is an approximation; the result is therefore checked
 against the table itself (:meth:`AdmissibleTable.lookup`, the worse cell on
-edges), and a solution that leaves the admissible cells is not used: the
-controller keeps the previous admissible command's centrelines with the
-amplitudes of the best admissible candidate, or stops (``self.last["fallback"]``).
+edges), and a solution that leaves the admissible cells is not used; when no
+start gives an admissible one, the controller stops the boats on the previous
+centrelines (amplitudes 0), or on 0 (``self.last["fallback"]`` says which).
+With ``wake="travel"`` the force bound of a boat is taken at its starting
+centreline; an amplitude is never above ``amplitude_max`` (clipped), so a
+boat whose wake factor changes during the solve may deliver less than planned.
 
 Solver
 ------
 Variables ``(phi0_i, f_i)`` per boat, ``f_i`` in ``[0, alpha_i k (A_max - A_dz)]``,
 ``phi0_i`` in ``[-pi, pi]`` and within ``max_step_rad`` of the previous
 cycle's centreline (a trust region that keeps cycle changes short); the
-objective is the squared wrench error (torque divided by the lattice pitch, so
-all three are forces) plus ``effort_weight * sum f_i^2`` (no thrust wasted
-against itself); :func:`scipy.optimize.minimize` with ``SLSQP`` and exact
-gradients, warm-started from the previous cycle.  On the first cycle (and
-when the warm start leaves a large error) a few uniform starts are tried too
-(every centreline at 0, pi/2, -pi/2, pi).
+objective is the weighted squared wrench error (torque divided by the
+lattice pitch, so all three are forces) plus ``effort_weight * sum f_i^2`` (no
+thrust wasted against itself); :func:`scipy.optimize.minimize` with ``SLSQP``
+and exact gradients, warm-started from the previous cycle.  On the first
+cycle, when the warm start leaves the admissible cells, and when it leaves
+more than half the request undone, it restarts from the least-squares
+allocation's directions and from uniform centrelines (0, pi/2, -pi/2, pi),
+then without the trust region (see ``cold_starts``).
 """
 
 from __future__ import annotations
