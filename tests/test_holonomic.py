@@ -192,3 +192,27 @@ def test_cli_writes_json_and_figure(tmp_path):
     assert set(row) == {"yaw-hold", "sway"}
     assert row["sway"]["holonomic"]["contacts"] == 0 and row["sway"]["paper"]["sway_mean_m_s"] == 0.0
     assert (tmp_path / "holonomic.png").stat().st_size > 10_000
+
+
+def test_every_output_is_admissible_and_bounded(ctl_l):
+    """Any finite request, in any order (warm starts carried over): the command stays in the tables' cells,
+    amplitudes in {0} or (A_dz, amplitude_max], one phase; judged by the tables' own lookup per pair."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    mag = st.floats(-1.0, 1.0, allow_nan=False) | st.sampled_from([0.0, -0.0, 1e-12, -1e-12])
+
+    @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(st.lists(st.tuples(mag, mag, mag), min_size=1, max_size=3))
+    def run(requests):
+        ctl_l.reset()
+        for s_, w_, y_ in requests:
+            cmd = ctl_l.solve((0.2 * s_, 0.2 * w_, 0.02 * y_))
+            p = cmd.ordered(ctl_l.lattice.ids).phi0
+            for kind, a, b in ctl_l.pairs:
+                assert ctl_l.tables[kind].lookup(p[a], p[b]) in ("every-phase", "zero-phase")
+            amp = cmd.amplitudes
+            assert np.all((amp == 0) | ((amp > D.amplitude_deadzone) & (amp <= ctl_l.amplitude_max)))
+            assert len({b.phase for b in cmd.boats}) == 1
+
+    run()
