@@ -194,6 +194,7 @@ def test_cli_exit_0_json_and_out(tmp_path, capsys):
 
 
 # ---------------------------------------------------------------------- the committed certificate
+@pytest.mark.slow  # about 30 s; .ci/run's certificate-diff makes the same comparison
 def test_committed_certificate_is_reproduced():
     """Regenerates proofs/certificates/modboat.json: a kernel change that moves a number shows up here.
 
