@@ -5,7 +5,9 @@ commands, zero false passes against a dense reference (shapely polygons of the t
 instants of the cycle, built here, independent of the checker) and at least 90 % of the commands the
 reference finds safe by 1 mm or more passed.
 
-Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--json]``.
+Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--only PART]
+[--progress] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
+progress line on stderr every 100 commands).
 Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft);
 the reference's commands are one pair each (a column or a side-by-side pair, uniform centrelines,
 amplitudes and phases), since the reference costs tens of milliseconds per command.
@@ -16,6 +18,7 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import sys
 import time
 
 import numpy as np
@@ -113,8 +116,9 @@ def bench_guard(n_cmds, seed):
             "passed": verdicts.count("pass"), "commands": n_cmds}
 
 
-def bench_reference(n_cmds, samples, seed):
+def bench_reference(n_cmds, samples, seed, progress=False):
     rng = np.random.default_rng(seed + 1)
+    t_start = time.perf_counter()
     false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
     worst = []
     t_check = []
@@ -135,6 +139,11 @@ def bench_reference(n_cmds, samples, seed):
         if ref >= 1e-3:
             safe_1mm += 1
             passed_1mm += r.safe
+        if progress and ((i + 1) % 100 == 0 or i + 1 == n_cmds):
+            el = time.perf_counter() - t_start
+            print(f"reference {i + 1}/{n_cmds}  {el:.0f} s elapsed, about {el / (i + 1) * (n_cmds - i - 1):.0f} s "
+                  f"left; false passes {false_pass}, safe by 1 mm {safe_1mm}, of those passed {passed_1mm}",
+                  file=sys.stderr, flush=True)
     return {"commands": n_cmds, "reference_samples_per_cycle": samples, "passed": passed,
             "reference_in_contact": unsafe_ref, "false_passes": false_pass,
             "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
@@ -149,20 +158,33 @@ def main(argv=None):
     ap.add_argument("--pairs", type=int, default=200, help="random one-pair commands judged by the reference")
     ap.add_argument("--samples", type=int, default=720, help="reference instants per cycle")
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--only", choices=("timing", "guard", "reference"), action="append",
+                    help="run only this part (repeatable; default: all three)")
+    ap.add_argument("--progress", action="store_true", help="a progress line on stderr every 100 reference commands")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    res = {"timing_3x3": bench_timing(a.timing, a.seed), "guard_3x3": bench_guard(a.timing // 4, a.seed),
-           "reference": bench_reference(a.pairs, a.samples, a.seed)}
+    parts = set(a.only or ("timing", "guard", "reference"))
+    res = {}
+    if "timing" in parts:
+        res["timing_3x3"] = bench_timing(a.timing, a.seed)
+    if "guard" in parts:
+        res["guard_3x3"] = bench_guard(a.timing // 4, a.seed)
+    if "reference" in parts:
+        res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress)
     if a.json:
         print(json.dumps(res, indent=2))
-        return 0
-    print("general 3 x 3 cycle check (12 kernel pairs, 8 diagonal pairs settled by their bound), warm:")
-    for label, r in res["timing_3x3"].items():
+        return 0 if res.get("reference", {}).get("false_passes", 0) == 0 else 1
+    if "timing_3x3" in res:
+        print("general 3 x 3 cycle check (12 kernel pairs, 8 diagonal pairs settled by their bound), warm:")
+    for label, r in res.get("timing_3x3", {}).items():
         print(f"  {label:34s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
               f"proven safe {r['proven_safe']}/{r['commands']}   (goal p99 <= 2 ms)")
-    r = res["guard_3x3"]
-    print(f"general guard decision, 3 x 3, phase-locked motors (cycle, cycle change, stop plan), near-step commands: "
-          f"p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  passed {r['passed']}/{r['commands']}")
+    if "guard_3x3" in res:
+        r = res["guard_3x3"]
+        print(f"general guard decision, 3 x 3, phase-locked motors (cycle, cycle change, stop plan), near-step commands: "
+              f"p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  passed {r['passed']}/{r['commands']}")
+    if "reference" not in res:
+        return 0
     r = res["reference"]
     print(f"dense reference ({r['reference_samples_per_cycle']} instants per cycle, 720-vertex shapely outlines), "
           f"{r['commands']} one-pair commands:")
