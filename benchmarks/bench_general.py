@@ -6,7 +6,7 @@ instants of the cycle, built here, independent of the checker) and at least 90 %
 reference finds safe by 1 mm or more passed.
 
 Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--only PART]
-[--progress] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
+[--progress] [--start K] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
 progress line on stderr every 100 commands).
 Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft);
 the reference's commands are one pair each (a column or a side-by-side pair, uniform centrelines,
@@ -116,7 +116,7 @@ def bench_guard(n_cmds, seed):
             "passed": verdicts.count("pass"), "commands": n_cmds}
 
 
-def bench_reference(n_cmds, samples, seed, progress=False):
+def bench_reference(n_cmds, samples, seed, progress=False, start=0):
     rng = np.random.default_rng(seed + 1)
     t_start = time.perf_counter()
     false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
@@ -125,6 +125,8 @@ def bench_reference(n_cmds, samples, seed, progress=False):
     for i in range(n_cmds):
         kind = ("vertical", "horizontal")[i % 2]
         phi0, amp, phase = _random_general(rng, 2, near_step=(i % 4 >= 2))
+        if i < start:  # drawn and skipped: runs over disjoint stretches of one seed's commands add up
+            continue
         wa, wb = (phi0[0], amp[0], phase[0]), (phi0[1], amp[1], phase[1])
         t0 = time.perf_counter()
         r = curve_min(DESIGN, kind, wa, wb)
@@ -141,10 +143,12 @@ def bench_reference(n_cmds, samples, seed, progress=False):
             passed_1mm += r.safe
         if progress and ((i + 1) % 100 == 0 or i + 1 == n_cmds):
             el = time.perf_counter() - t_start
-            print(f"reference {i + 1}/{n_cmds}  {el:.0f} s elapsed, about {el / (i + 1) * (n_cmds - i - 1):.0f} s "
+            done = i + 1 - start
+            print(f"reference {i + 1}/{n_cmds} (from {start})  {el:.0f} s elapsed, about "
+                  f"{el / done * (n_cmds - i - 1):.0f} s "
                   f"left; false passes {false_pass}, safe by 1 mm {safe_1mm}, of those passed {passed_1mm}",
                   file=sys.stderr, flush=True)
-    return {"commands": n_cmds, "reference_samples_per_cycle": samples, "passed": passed,
+    return {"commands": n_cmds - start, "from_command": start, "reference_samples_per_cycle": samples, "passed": passed,
             "reference_in_contact": unsafe_ref, "false_passes": false_pass,
             "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
             "pass_rate_safe_by_1mm": passed_1mm / safe_1mm if safe_1mm else math.nan,
@@ -156,6 +160,7 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timing", type=int, default=2000, help="random 3 x 3 commands timed per distribution")
     ap.add_argument("--pairs", type=int, default=200, help="random one-pair commands judged by the reference")
+    ap.add_argument("--start", type=int, default=0, help="skip the first K reference commands (split a long run)")
     ap.add_argument("--samples", type=int, default=720, help="reference instants per cycle")
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--only", choices=("timing", "guard", "reference"), action="append",
@@ -170,7 +175,7 @@ def main(argv=None):
     if "guard" in parts:
         res["guard_3x3"] = bench_guard(a.timing // 4, a.seed)
     if "reference" in parts:
-        res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress)
+        res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress, start=a.start)
     if a.json:
         print(json.dumps(res, indent=2))
         return 0 if res.get("reference", {}).get("false_passes", 0) == 0 else 1
