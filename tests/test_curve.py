@@ -157,7 +157,7 @@ def test_a_planted_samples_only_check_is_caught():
     dx, dy = pair_offset(DESIGN, "horizontal")
     out = np.empty(9)
     _curve.curve_min(*_table_args(DESIGN), dx, dy, 0.0, 0.0, np.zeros(1), np.zeros(2, dtype=np.int64), 0,
-                     *wa, *wb, 0.0, 0.0, math.inf, False, 1, out, np.empty((0, 2)))  # eps = 0, r_max = 0, one pass of samples
+                     *wa, *wb, 0.0, 0.0, 0.0, math.inf, False, 1, out, np.empty((0, 2)))  # eps = 0, r_max = 0, one pass of samples
     assert out[0] == 0  # the planted bug passes it: the judge above is what catches it
 
 

@@ -86,7 +86,7 @@ def _field_bound(pyr, pyr_off, pyr_n, x0, x1, y0, y1):
 
 @njit(cache=True)
 def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves):
+               pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves):
     """Bracket the least clearance along one general cycle of one pair.
 
     ``out`` receives: status, lower bound (m), least value found (m), witness
@@ -123,13 +123,50 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         nseed = 1  # a point: one evaluation decides what can be decided
     else:
         nseed = _SEEDS
-    if stop_at_witness and nseed > 1:
-        # a quick scan of the curve (no clock offset) for a contact before any proof work: most rejected
-        # commands are decided here
-        for k in range(2 * _SEEDS):
-            tm = (k + 0.5) * (_TWO_PI / (2 * _SEEDS))
+    # the seeds: those the clearance field proves whole (no kernel work) are leaves at once; the others are
+    # pushed for the branch and bound, and, before any proof work, scanned for a contact at the midpoints of
+    # their halves (most rejected commands are decided here): in step, and with a clock offset also at the
+    # two extreme offsets +-e, where contacts that only an offset makes show first.  Without
+    # stop_at_witness a witness found here ends the refinement early.
+    nscan = 0
+    if nseed > 1 and (stop_at_witness or e > 0.0):
+        nscan = 1 if e == 0.0 else 3
+    hs = _TWO_PI / nseed
+    for k in range(nseed - 1, -1, -1):
+        t0 = k * hs
+        t1 = _TWO_PI if k + 1 == nseed else (k + 1) * hs
+        if pyr_n > 0:
+            tm = 0.5 * (t0 + t1)
+            h = max(t1 - tm, tm - t0)
+            xa = tm + fa
+            xb = tm + fb
+            hb = h + e
+            qa = pa + aa * math.cos(xa)
+            qb = pb + ab * math.cos(xb)
+            da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
+            db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
+            lb = _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
+            if lb > margin and not lb < ub - tol:
+                visited += 1
+                lbg = min(lbg, lb)
+                if leaves.shape[0] > 0 and nleaf >= 0:
+                    if nleaf < leaves.shape[0]:
+                        leaves[nleaf, 0] = t0
+                        leaves[nleaf, 1] = t1
+                        nleaf += 1
+                    else:
+                        nleaf = -1
+                continue
+        st[sp, 0] = t0
+        st[sp, 1] = t1
+        st[sp, 2] = -e
+        st[sp, 3] = e
+        sp += 1
+        for q in range(2 * nscan):
+            tm = t0 + (q // nscan + 0.5) * (0.5 * (t1 - t0))
+            sk = 0.0 if q % nscan == 0 else (e if q % nscan == 1 else -e)
             qa = pa + aa * math.cos(tm + fa)
-            qb = pb + ab * math.cos(tm + fb)
+            qb = pb + ab * math.cos(tm + sk + fb)
             v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
             evals += 1
             if v < ub:
@@ -137,7 +174,7 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
                 wt = tm
                 wa = qa
                 wb = qb
-            if v <= margin:
+            if v <= margin and stop_at_witness:
                 out[0] = UNSAFE
                 out[1] = -np.inf
                 out[2] = ub
@@ -145,16 +182,9 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
                 out[4] = wa
                 out[5] = wb
                 out[6] = evals
-                out[7] = 0
+                out[7] = visited
                 out[8] = 0
                 return
-    hs = _TWO_PI / nseed
-    for k in range(nseed - 1, -1, -1):
-        st[sp, 0] = k * hs
-        st[sp, 1] = _TWO_PI if k + 1 == nseed else (k + 1) * hs
-        st[sp, 2] = -e
-        st[sp, 3] = e
-        sp += 1
     while sp > 0:
         sp -= 1
         t0 = st[sp, 0]
@@ -184,8 +214,9 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
                 wa = qa
                 wb = qb
             lb = max(lb, v - eps - lip * (da + db) - slack)
-            # no box around this point is ever proven: splitting cannot decide it
-            hopeless = v - eps - slack <= margin
+            # no box around this point is ever proven (or, with a resolution res > 0, none wider than the
+            # resolution asks for): splitting cannot decide it
+            hopeless = v - eps - slack <= margin + res
         if stop_at_witness and ub <= margin:
             stopped = True
             break
@@ -196,6 +227,8 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         if not refine or small or evals >= max_evals or visited >= 4 * max_evals or sp + 2 > _STACK:
             if decide:
                 undecided = True
+                if stop_at_witness:
+                    break  # the pair cannot be proven: the caller rejects at the first pair not proven
             lbg = min(lbg, lb)
             if leaves.shape[0] > 0 and nleaf >= 0:
                 if nleaf < leaves.shape[0]:
@@ -228,8 +261,8 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         st[sp, 2] = s0
         st[sp, 3] = s1
         sp += 1
-    if stopped:
-        lbg = -np.inf
+    if stopped or (undecided and stop_at_witness):
+        lbg = -np.inf  # the search ended early: no bound for the rest of the cycle
     if ub <= margin:
         status = UNSAFE
     elif lbg > margin and not undecided:
@@ -249,27 +282,28 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
 
 @njit(cache=True)
 def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-              pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, leaves):
+              pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, leaves):
     """One pair's general cycle (see :func:`_curve_min`)."""
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 4))
     _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
-               pa, aa, fa, pb, ab, fb, e, margin, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves)
+               pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves)
 
 
 @njit(cache=True)
 def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, settled,
-                    settled_value, ia, ib, phi0, amp, phase, e, margin, tol, stop_at_witness, max_evals, out):
+                    settled_value, ia, ib, phi0, amp, phase, e, margin, res, tol, stop_at_witness, max_evals,
+                    out):
     """Every pair of a raft in one call: pair ``r`` is boats ``ia[r], ib[r]`` of kind ``kind[r]``.
 
     Pairs with ``settled[r]`` are settled by their disc bound ``settled_value[r]``
     (no kernel work).  ``out[r, :9]`` as for one pair (no leaves recorded).
-    With ``stop_at_witness``, the pairs after the first unsafe one are not
-    checked (status ``UNCHECKED``, bounds NaN).  Returns whether every pair is safe.
+    With ``stop_at_witness``, the pairs after the first one not proven
+    (unsafe or undecided) are not checked (status ``UNCHECKED``, bounds NaN).  Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 4))
-    res = np.empty(9)
+    row = np.empty(9)
     noleaves = np.empty((0, 2))
     ok = True
     for r in range(len(kind)):
@@ -287,13 +321,13 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
         a = ia[r]
         b = ib[r]
         _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], eps, lip, pyr, pyr_offs[k], pyr_ns[k],
-                   phi0[a], amp[a], phase[a], phi0[b], amp[b], phase[b], e, margin, tol, stop_at_witness,
-                   max_evals, res, ws, wi, st, noleaves)
+                   phi0[a], amp[a], phase[a], phi0[b], amp[b], phase[b], e, margin, res, tol, stop_at_witness,
+                   max_evals, row, ws, wi, st, noleaves)
         for q in range(9):
-            out[r, q] = res[q]
-        if res[0] != SAFE:
+            out[r, q] = row[q]
+        if row[0] != SAFE:
             ok = False
-        if stop_at_witness and res[0] == UNSAFE:
+        if stop_at_witness and row[0] != SAFE:
             for r2 in range(r + 1, len(kind)):
                 out[r2, 0] = UNCHECKED
                 for q in range(1, 9):

@@ -44,6 +44,19 @@ from .clearance import PAIRS, _check_design, _check_margin, _table_args, kernel_
 
 __all__ = ["CurveResult", "curve_min", "CurveChecker"]
 
+#: m: with a clock offset, the default resolution: a box whose sampled clearance is within this much (plus
+#: the kernel's error bound) of the margin is not split further, and its pair is ``undecided`` (docs/general.md)
+OFFSET_RESOLUTION = 1e-4
+
+
+def _check_resolution(resolution, delta) -> float:
+    if resolution is None:
+        return OFFSET_RESOLUTION if delta > 0.0 else 0.0
+    if isinstance(resolution, bool) or not isinstance(resolution, numbers.Real) or not (
+            math.isfinite(resolution) and resolution >= 0.0):
+        raise ValueError(f"resolution={resolution!r} must be a finite number >= 0 (m) or None")
+    return float(resolution)
+
 _STATUS = {0: SAFE, 1: UNSAFE, 2: UNDECIDED, 3: "unchecked"}
 
 
@@ -117,7 +130,8 @@ def _check_period(period_s) -> float:
 def curve_min(design: TailDesign | None, pair: str | tuple[float, float], waveform_a: tuple[float, float, float],
               waveform_b: tuple[float, float, float], *, period_s: float = 1.5, margin: float = 0.0,
               clock_offset_s: float = 0.0, tol: float = math.inf, stop_at_witness: bool = False,
-              field: ClearanceField | bool | None = True, max_evaluations: int = 200_000) -> CurveResult:
+              field: ClearanceField | bool | None = True, max_evaluations: int = 200_000,
+              resolution: float | None = None) -> CurveResult:
     """Rigorously bracket the least clearance of a pair along one cycle of general waveforms.
 
     Parameters
@@ -137,11 +151,19 @@ def curve_min(design: TailDesign | None, pair: str | tuple[float, float], wavefo
         Refine until the lower bound is within ``tol`` of the least value
         found (``inf``: only decide against the margin).
     stop_at_witness : bool
-        Return at the first instant with clearance ``<= margin``.
+        Return at the first instant with clearance ``<= margin`` (``unsafe``),
+        or at the first piece of the cycle that cannot be proven
+        (``undecided``, lower bound ``-inf``).
     field : ClearanceField, True, False or None
         True: the cached default field of the pair kind; False/None: kernel only.
     max_evaluations : int
         Kernel budget; exhausting it undecided gives ``undecided``.
+    resolution : float or None, m
+        A piece of the cycle whose sampled clearance is within ``resolution``
+        (plus the kernel's error bound) of the margin is not split further:
+        its pair is ``undecided`` unless a witness turns up.  None: 0.1 mm
+        with a clock offset (where such pieces cost a two-dimensional search),
+        0 without.
 
     Returns
     -------
@@ -170,6 +192,7 @@ def curve_min(design: TailDesign | None, pair: str | tuple[float, float], wavefo
     if not math.isfinite(delta):
         raise ValueError(f"clock_offset_s={clock_offset_s!r} must be finite (s)")
     tol = _check_nonneg("tol", tol, "m; inf allowed")
+    res = _check_resolution(resolution, delta)
     if isinstance(max_evaluations, bool) or not isinstance(max_evaluations, numbers.Integral) or max_evaluations < 1:
         raise ValueError(f"max_evaluations={max_evaluations!r} must be an integer >= 1")
     if field is True:
@@ -188,7 +211,7 @@ def curve_min(design: TailDesign | None, pair: str | tuple[float, float], wavefo
     e = min(w * delta, 2.0 * math.pi)
     out = np.empty(9)
     _curve.curve_min(*_table_args(design), dx, dy, kernel_error_bound(design), design.r_max, pyr, off, n,
-                     pa, aa, fa, pb, ab, fb, e, margin, tol, bool(stop_at_witness), int(max_evaluations), out,
+                     pa, aa, fa, pb, ab, fb, e, margin, res, tol, bool(stop_at_witness), int(max_evaluations), out,
                      np.empty((0, 2)))
     return _result(out, w)
 
@@ -211,14 +234,20 @@ class CurveChecker:
         :meth:`check` takes (e.g. a lattice's ``pairs_within``, mapped to indices).
     clock_offset_s : float, s
         Largest offset between two boats' waveform clocks.
+    resolution : float or None, m
+        As for :func:`curve_min` (None: 0.1 mm with a clock offset, 0 without).
     """
 
-    def __init__(self, checker: PairChecker, pairs, *, clock_offset_s: float = 0.0):
+    def __init__(self, checker: PairChecker, pairs, *, clock_offset_s: float = 0.0,
+                 resolution: float | None = None):
         if not isinstance(checker, PairChecker):
             raise TypeError(f"checker={checker!r} must be a PairChecker")
         self.checker = checker
         self.pairs = tuple(pairs)
         self.clock_offset_s = _check_nonneg("clock_offset_s", clock_offset_s, "s")
+        if not math.isfinite(self.clock_offset_s):
+            raise ValueError(f"clock_offset_s={clock_offset_s!r} must be finite (s)")
+        self.resolution = _check_resolution(resolution, self.clock_offset_s)
         self._codes = np.array([checker.codes[k] for k, _, _ in self.pairs], dtype=np.int64)
         self._ia = np.array([a for _, a, _ in self.pairs], dtype=np.int64)
         self._ib = np.array([b for _, _, b in self.pairs], dtype=np.int64)
@@ -241,7 +270,9 @@ class CurveChecker:
         -------
         (bool, ndarray (p, 9))
             Rows: status code (0 safe, 1 unsafe, 2 undecided, 3 not checked:
-            with ``stop_at_witness``, the pairs after the first unsafe one),
+            with ``stop_at_witness``, the pairs after the first one not
+            proven; such a search ends at its first contact or at its first
+            piece that cannot be proven, and its lower bound is ``-inf``),
             lower bound (m), least found (m), witness ``w t`` (rad), witness
             angles (rad), evaluations, intervals, 0.
         """
@@ -250,7 +281,8 @@ class CurveChecker:
         e = min(w * self.clock_offset_s, 2.0 * math.pi)
         ok = _curve.batch_curve_min(*self._kargs, self._codes, self._settled, self._value, self._ia, self._ib,
                                     np.ascontiguousarray(phi0, dtype=float), np.ascontiguousarray(amp, dtype=float),
-                                    np.ascontiguousarray(phase, dtype=float), e, self.checker.margin, float(tol),
+                                    np.ascontiguousarray(phase, dtype=float), e, self.checker.margin, self.resolution,
+                                    float(tol),
                                     bool(stop_at_witness), int(max_evaluations), out)
         return bool(ok), out
 
@@ -281,7 +313,7 @@ class CurveChecker:
             buf = np.empty((max_leaves, 2))
             _curve.curve_min(*t, float(dx), float(dy), c.eps, c.design.r_max, np.zeros(1), np.zeros(2, dtype=np.int64),
                              0, float(phi0[a]), float(amp[a]), float(phase[a]), float(phi0[b]), float(amp[b]),
-                             float(phase[b]), e, c.margin, math.inf, False, int(max_evaluations), row, buf)
+                             float(phase[b]), e, c.margin, 0.0, math.inf, False, int(max_evaluations), row, buf)
             n = int(row[8])
             ok = ok and row[0] == 0 and n >= 0
             out_leaves.append(buf[:max(n, 0)].copy())
