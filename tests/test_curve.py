@@ -106,6 +106,72 @@ def test_clock_offset_is_covered_many(kind, wa, wb):
     _clock_offset(kind, wa, wb)
 
 
+def _offset_witness_and_early_stop(kind, wa, wb, margin, delta=0.01, n=180):
+    """Under a clock offset: a witness is a real contact at an admissible offset (catches a scan that reports
+    angles off the band, or a contact shapely does not see), and the guard's early-stopping search
+    (stop_at_witness, with its resolution) is never safe where shapely sees contact at some offset."""
+    e = 2 * math.pi / 1.5 * delta
+    for stop in (False, True):
+        r = curve_min(DESIGN, kind, wa, wb, margin=margin, clock_offset_s=delta, stop_at_witness=stop)
+        if r.safe:
+            ref_min, _ = reference_curve(kind, wa, wb, n=n, offsets=np.linspace(-e, e, 5))
+            assert ref_min > margin - REF_TOL, (stop, r, ref_min)
+        elif r.status == "unsafe":
+            th = 2 * math.pi / 1.5 * r.witness_t
+            assert r.witness[0] == pytest.approx(wa[0] + wa[1] * math.cos(th + wa[2]), abs=1e-9)
+            d = np.linspace(-e, e, 20001)  # boat b's angle is reached at an offset |d| <= e (to 1e-5 rad)
+            gap = np.min(np.abs(wb[0] + wb[1] * np.cos(th + d + wb[2]) - r.witness[1]))
+            assert gap <= wb[1] * 2 * e / 20000 + 1e-9, (stop, r, gap)
+            dist = reference_distances(kind, np.array([r.witness[0]]), np.array([r.witness[1]]))[0]
+            assert dist <= margin + REF_TOL, (stop, r, dist)
+        if stop:
+            assert r.status != "safe" or full.status == "safe" or full.status == "undecided", (r, full)
+            if full.status == "unsafe":
+                assert r.status != "safe"
+        full = r
+
+
+@_FAST
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+def test_offset_witnesses_are_real_and_early_stops_never_pass_a_contact(kind, wa, wb, margin):
+    _offset_witness_and_early_stop(kind, wa, wb, margin)
+
+
+@pytest.mark.slow
+@_SLOW
+@given(kind=st.sampled_from(OFFSETS), wa=waveforms(), wb=waveforms(), margin=st.sampled_from([0.0, 0.002]))
+def test_offset_witnesses_are_real_and_early_stops_never_pass_a_contact_many(kind, wa, wb, margin):
+    _offset_witness_and_early_stop(kind, wa, wb, margin, n=360)
+
+
+def test_a_contact_only_an_offset_makes_is_found_by_the_scan():
+    """A side-by-side pair whose in-step cycle just clears (boat a's centreline found by bisection) touches
+    when boat b's clock runs 10 ms off (shapely agrees): the scan at the extreme offsets finds it at once."""
+    e = 2 * math.pi / 1.5 * 0.01
+    wb = (-0.6, 1.0, 0.0)
+    lo, hi = -1.0, 0.5
+    ok = lambda m: curve_min(DESIGN, "horizontal", (m, 1.0, math.pi / 2), wb, stop_at_witness=True).safe  # noqa: E731
+    assert ok(lo) and not ok(hi)
+    for _ in range(16):
+        m = 0.5 * (lo + hi)
+        lo, hi = (m, hi) if ok(m) else (lo, m)
+    wa = (lo - 2e-4, 1.0, math.pi / 2)
+    assert curve_min(DESIGN, "horizontal", wa, wb).safe  # in step: clear by a little
+    ref_in_step, _ = reference_curve("horizontal", wa, wb, n=720)
+    ref_off, _ = reference_curve("horizontal", wa, wb, n=720, offsets=(-e, e))
+    assert ref_in_step > 0.0 and ref_off == 0.0  # shapely: only an offset touches
+    r = curve_min(DESIGN, "horizontal", wa, wb, clock_offset_s=0.01, stop_at_witness=True)
+    assert r.status == "unsafe" and r.evaluations <= 2 * 32 * 3, r
+
+
+def test_resolution_is_checked():
+    for bad in (-1e-4, math.nan, math.inf, True, "0.1"):
+        with pytest.raises(ValueError, match="resolution"):
+            curve_min(DESIGN, "vertical", (0.0, 1.0, 0.0), (0.0, 1.0, 0.0), resolution=bad)
+    with pytest.raises(ValueError, match="resolution"):
+        CurveChecker(PairChecker(DESIGN), [], resolution=-1.0)
+
+
 @settings(max_examples=40, deadline=None)
 @given(kind=st.sampled_from(["vertical", "horizontal"]), p=st.sampled_from([(0.0, 0.0), (0.0, math.pi),
                                                                          (math.pi, 0.0), (math.pi, math.pi)]),
