@@ -8,7 +8,8 @@ reference finds safe by 1 mm or more passed.
 Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--only PART]
 [--progress] [--start K] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
 progress line on stderr every 100 commands).
-Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft);
+Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft), and the
+thread's CPU time beside it (on a shared machine the wall clock's tail is the scheduler's);
 the reference's commands are one pair each (a column or a side-by-side pair, uniform centrelines,
 amplitudes and phases), since the reference costs tens of milliseconds per command.
 """
@@ -72,23 +73,27 @@ def bench_timing(n_cmds, seed):
     offset = CurveChecker(pc, pairs, clock_offset_s=float(DESIGN.clock_offset_s))  # the design's phase-locked motors
     rng = np.random.default_rng(seed)
     out = {}
+    ms = f"{DESIGN.clock_offset_s * 1e3:g} ms"
     cases = (("uniform, every pair", False, False, plain), ("uniform, stop at first witness", False, True, plain),
              ("near step, every pair", True, False, plain),
-             (f"near step, clock offset {DESIGN.clock_offset_s * 1e3:g} ms", True, False, offset))
+             (f"near step, clock offset {ms}", True, False, offset),
+             (f"near step, clock offset {ms}, stop at first", True, True, offset))
     for label, near, stop, cc in cases:
-        if "clock offset" in label:
-            n_cmds = max(1, n_cmds // 4)
-        times, safe = [], 0
+        times, cpu, safe = [], [], 0
         cc.check(*_random_general(rng, 9), 1.5)  # warm
         for _ in range(n_cmds):
             phi0, amp, phase = _random_general(rng, 9, near_step=near)
+            c0 = time.thread_time()
             t0 = time.perf_counter()
             ok, _ = cc.check(phi0, amp, phase, 1.5, stop_at_witness=stop)
             times.append(time.perf_counter() - t0)
+            cpu.append(time.thread_time() - c0)
             safe += ok
         t = np.array(times) * 1e3
+        c = np.array(cpu) * 1e3
         out[label] = {"p50_ms": float(np.percentile(t, 50)), "p99_ms": float(np.percentile(t, 99)),
-                      "max_ms": float(t.max()), "proven_safe": safe, "commands": n_cmds}
+                      "max_ms": float(t.max()), "cpu_p50_ms": float(np.percentile(c, 50)),
+                      "cpu_p99_ms": float(np.percentile(c, 99)), "proven_safe": safe, "commands": n_cmds}
     return out
 
 
@@ -182,7 +187,8 @@ def main(argv=None):
     if "timing_3x3" in res:
         print("general 3 x 3 cycle check (12 kernel pairs, 8 diagonal pairs settled by their bound), warm:")
     for label, r in res.get("timing_3x3", {}).items():
-        print(f"  {label:34s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
+        print(f"  {label:44s} p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  "
+              f"(CPU p50 {r['cpu_p50_ms']:.3f} ms  p99 {r['cpu_p99_ms']:.3f} ms)  "
               f"proven safe {r['proven_safe']}/{r['commands']}   (goal p99 <= 2 ms)")
     if "guard_3x3" in res:
         r = res["guard_3x3"]

@@ -266,7 +266,7 @@ def test_batched_checker_agrees_with_one_pair_calls():
 
 
 def test_stop_at_witness_leaves_later_pairs_unchecked_never_safe():
-    """A batch that stops at the first contact marks the later pairs 3 (not checked), never 0 (safe)."""
+    """A batch that stops at the first contact marks the other pairs 3 (not checked), never 0 (safe)."""
     from modboat_verify import Lattice
 
     lat = Lattice.from_ascii("##\n##")
@@ -276,6 +276,14 @@ def test_stop_at_witness_leaves_later_pairs_unchecked_never_safe():
     # boats 1 and 2 (the first horizontal pair) face each other: contact
     phi0 = np.array([1.4, -1.4, 0.0, 0.0])
     ok, rows = cc.check(phi0, np.array([0.2, 0.2, 0.0, 0.0]), np.zeros(4), 1.5, stop_at_witness=True)
-    first = next(r for r, (k, a, b) in enumerate(pairs) if rows[r, 0] != 0)
-    assert not ok and rows[first, 0] == 1
-    assert np.all(rows[first + 1:, 0] == 3) and np.all(rows[:first, 0] == 0)
+    hit = [r for r in range(len(pairs)) if rows[r, 0] == 1]
+    assert not ok and len(hit) == 1 and pairs[hit[0]][1:] == (0, 1)  # the pair that touches, and only it
+    others = [r for r in range(len(pairs)) if r != hit[0]]
+    assert np.all(rows[others, 0] == 3)  # not checked: never reported safe
+    # the contact in the last boats' pair: the first pass's scan finds it before any proof of the others
+    phi0 = np.array([0.0, 0.0, 1.4, -1.4])
+    ok, rows = cc.check(phi0, np.array([0.0, 0.0, 0.2, 0.2]), np.zeros(4), 1.5, stop_at_witness=True)
+    hit = [r for r in range(len(pairs)) if rows[r, 0] == 1]
+    assert not ok and len(hit) == 1 and pairs[hit[0]][1:] == (2, 3)
+    assert reference_distances("horizontal", np.array([rows[hit[0], 4]]), np.array([rows[hit[0], 5]]))[0] == 0.0
+    assert np.all(rows[[r for r in range(len(pairs)) if r != hit[0]], 0] == 3)

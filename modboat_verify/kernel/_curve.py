@@ -291,6 +291,56 @@ def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, 
 
 
 @njit(cache=True)
+def _scan(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, lip, pyr, pyr_off, pyr_n, pa, aa, fa, pb, ab, fb, e, margin,
+          ws, wi, row):
+    """The contact scan of :func:`_curve_min` alone (no proof): ``row[0]`` 1 when a witness is found, with
+    ``row[2:7]`` as in :func:`_curve_min`; otherwise ``row[0]`` 2 and ``row[6]`` the evaluations spent."""
+    row[0] = UNDECIDED
+    row[2] = np.inf
+    row[6] = 0
+    if aa == 0.0 and ab == 0.0:
+        return
+    slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
+    nscan = 1 if e == 0.0 else 3
+    hs = _TWO_PI / _SEEDS
+    evals = 0
+    for k in range(_SEEDS):
+        t0 = k * hs
+        t1 = _TWO_PI if k + 1 == _SEEDS else (k + 1) * hs
+        if pyr_n > 0:
+            tm = 0.5 * (t0 + t1)
+            h = max(t1 - tm, tm - t0)
+            xa = tm + fa
+            xb = tm + fb
+            hb = h + e
+            qa = pa + aa * math.cos(xa)
+            qb = pb + ab * math.cos(xb)
+            da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
+            db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
+            if _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack > margin:
+                continue
+        for q in range(2 * nscan):
+            tm = t0 + (q // nscan + 0.5) * (0.5 * (t1 - t0))
+            sk = 0.0 if q % nscan == 0 else (e if q % nscan == 1 else -e)
+            qa = pa + aa * math.cos(tm + fa)
+            qb = pb + ab * math.cos(tm + sk + fb)
+            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
+            evals += 1
+            if v <= margin:
+                row[0] = UNSAFE
+                row[1] = -np.inf
+                row[2] = v
+                row[3] = tm
+                row[4] = qa
+                row[5] = qb
+                row[6] = evals
+                row[7] = 0
+                row[8] = 0
+                return
+    row[6] = evals
+
+
+@njit(cache=True)
 def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_offs, pyr_ns, kind, settled,
                     settled_value, ia, ib, phi0, amp, phase, e, margin, res, tol, stop_at_witness, max_evals,
                     out):
@@ -298,13 +348,35 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
 
     Pairs with ``settled[r]`` are settled by their disc bound ``settled_value[r]``
     (no kernel work).  ``out[r, :9]`` as for one pair (no leaves recorded).
-    With ``stop_at_witness``, the pairs after the first one not proven
-    (unsafe or undecided) are not checked (status ``UNCHECKED``, bounds NaN).  Returns whether every pair is safe.
+    With ``stop_at_witness``, every pair is first scanned for a contact (no
+    proof work); at a witness the other pairs are not checked (status
+    ``UNCHECKED``, bounds NaN); then the pairs are proven in turn, and the
+    pairs after the first one not proven (unsafe or undecided) are not
+    checked.  Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
     st = np.empty((_STACK, 4))
     row = np.empty(9)
     noleaves = np.empty((0, 2))
+    if stop_at_witness:
+        # a first pass over every pair: the contact scan alone, so that a contact in a later pair ends the
+        # check before any proof work on the earlier ones; the pairs other than the witness's are not checked
+        for r in range(len(kind)):
+            if settled[r]:
+                continue
+            k = kind[r]
+            a = ia[r]
+            b = ib[r]
+            _scan(vx, vy, pq, bk, sc, sec, bc, sup, offs[k, 0], offs[k, 1], lip, pyr, pyr_offs[k], pyr_ns[k],
+                  phi0[a], amp[a], phase[a], phi0[b], amp[b], phase[b], e, margin, ws, wi, row)
+            if row[0] == UNSAFE:
+                for r2 in range(len(kind)):
+                    out[r2, 0] = UNCHECKED
+                    for q in range(1, 9):
+                        out[r2, q] = np.nan
+                for q in range(9):
+                    out[r, q] = row[q]
+                return False
     ok = True
     for r in range(len(kind)):
         if settled[r]:
