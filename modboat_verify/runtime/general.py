@@ -262,7 +262,7 @@ class GeneralCycles:
                              f"angles ({rows[r, 4]:.6g}, {rows[r, 5]:.6g}) rad)")
                 out.append(what)
         if unchecked:
-            out.append(f"{unchecked} later pairs not checked after the first pair not proven")
+            out.append(f"{unchecked} other pairs not checked (the check stops at the first pair not proven)")
         if not ok_t:
             for r, (k, a, b) in enumerate(self.pairs):
                 if not tr[r] > self.guard.margin:
