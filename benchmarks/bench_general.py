@@ -6,7 +6,7 @@ instants of the cycle, built here, independent of the checker) and at least 90 %
 reference finds safe by 1 mm or more passed.
 
 Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--only PART]
-[--progress] [--start K] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
+[--progress] [--start K] [--clock-offset-ms MS] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
 progress line on stderr every 100 commands).
 Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft), and the
 thread's CPU time beside it (on a shared machine the wall clock's tail is the scheduler's);
@@ -43,15 +43,18 @@ def _outline_xy(phi, centre, n_verts):
     return np.stack([centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)], axis=-1)
 
 
-def reference_min(kind, wa, wb, samples, n_verts=720):
+def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,)):
+    """Least shapely distance along the cycle, over each shift (rad of ``w t``) of boat b's clock."""
     p = DESIGN.pitch
     off = {"vertical": (0.0, -p), "horizontal": (p, 0.0)}[kind]
     th = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
     a = wa[0] + wa[1] * np.cos(th + wa[2])
-    b = wb[0] + wb[1] * np.cos(th + wb[2])
-    dist = shapely.distance(shapely.polygons(_outline_xy(a, (0.0, 0.0), n_verts)),
-                            shapely.polygons(_outline_xy(b, off, n_verts)))
-    return float(np.min(dist))
+    pa = shapely.polygons(_outline_xy(a, (0.0, 0.0), n_verts))
+    best = math.inf
+    for s in shifts:
+        b = wb[0] + wb[1] * np.cos(th + s + wb[2])
+        best = min(best, float(np.min(shapely.distance(pa, shapely.polygons(_outline_xy(b, off, n_verts))))))
+    return best
 
 
 def _random_general(rng, n, *, near_step=False):
@@ -121,7 +124,11 @@ def bench_guard(n_cmds, seed):
             "passed": verdicts.count("pass"), "commands": n_cmds}
 
 
-def bench_reference(n_cmds, samples, seed, progress=False, start=0):
+def bench_reference(n_cmds, samples, seed, progress=False, start=0, clock_offset_s=0.0):
+    """Verdicts against the dense reference; with a clock offset, the check stops at the first contact (as the
+    guard does) and the reference takes the least distance over 5 clock shifts across the band."""
+    e = 2 * math.pi / 1.5 * clock_offset_s
+    shifts = tuple(np.linspace(-e, e, 5)) if clock_offset_s > 0 else (0.0,)
     rng = np.random.default_rng(seed + 1)
     t_start = time.perf_counter()
     false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
@@ -134,9 +141,12 @@ def bench_reference(n_cmds, samples, seed, progress=False, start=0):
             continue
         wa, wb = (phi0[0], amp[0], phase[0]), (phi0[1], amp[1], phase[1])
         t0 = time.perf_counter()
-        r = curve_min(DESIGN, kind, wa, wb)
+        if clock_offset_s > 0:
+            r = curve_min(DESIGN, kind, wa, wb, clock_offset_s=clock_offset_s, stop_at_witness=True)
+        else:
+            r = curve_min(DESIGN, kind, wa, wb)
         t_check.append(time.perf_counter() - t0)
-        ref = reference_min(kind, wa, wb, samples)
+        ref = reference_min(kind, wa, wb, samples, shifts=shifts)
         passed += r.safe
         if ref <= 0.0:
             unsafe_ref += 1
@@ -153,7 +163,8 @@ def bench_reference(n_cmds, samples, seed, progress=False, start=0):
                   f"{el / done * (n_cmds - i - 1):.0f} s "
                   f"left; false passes {false_pass}, safe by 1 mm {safe_1mm}, of those passed {passed_1mm}",
                   file=sys.stderr, flush=True)
-    return {"commands": n_cmds - start, "from_command": start, "reference_samples_per_cycle": samples, "passed": passed,
+    return {"commands": n_cmds - start, "from_command": start, "clock_offset_s": clock_offset_s,
+            "reference_samples_per_cycle": samples, "passed": passed,
             "reference_in_contact": unsafe_ref, "false_passes": false_pass,
             "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
             "pass_rate_safe_by_1mm": passed_1mm / safe_1mm if safe_1mm else math.nan,
@@ -165,6 +176,8 @@ def main(argv=None):
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--timing", type=int, default=2000, help="random 3 x 3 commands timed per distribution")
     ap.add_argument("--pairs", type=int, default=200, help="random one-pair commands judged by the reference")
+    ap.add_argument("--clock-offset-ms", type=float, default=0.0,
+                    help="reference run under this clock offset between the two boats (ms)")
     ap.add_argument("--start", type=int, default=0, help="skip the first K reference commands (split a long run)")
     ap.add_argument("--samples", type=int, default=720, help="reference instants per cycle")
     ap.add_argument("--seed", type=int, default=0)
@@ -180,7 +193,8 @@ def main(argv=None):
     if "guard" in parts:
         res["guard_3x3"] = bench_guard(a.timing // 4, a.seed)
     if "reference" in parts:
-        res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress, start=a.start)
+        res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress, start=a.start,
+                                           clock_offset_s=a.clock_offset_ms * 1e-3)
     if a.json:
         print(json.dumps(res, indent=2))
         return 0 if res.get("reference", {}).get("false_passes", 0) == 0 else 1
@@ -198,7 +212,7 @@ def main(argv=None):
         return 0
     r = res["reference"]
     print(f"dense reference ({r['reference_samples_per_cycle']} instants per cycle, 720-vertex shapely outlines), "
-          f"{r['commands']} one-pair commands:")
+          f"{r['commands']} one-pair commands, clock offset {r['clock_offset_s'] * 1e3:g} ms:")
     print(f"  passed {r['passed']}, reference in contact {r['reference_in_contact']}, "
           f"false passes {r['false_passes']} (goal 0)")
     print(f"  safe by >= 1 mm: {r['reference_safe_by_1mm']}, passed {r['of_those_passed']} "
