@@ -25,8 +25,15 @@ along it is bracketed by branch and bound over ``theta``:
 
 Intervals are split until decided, down to a half-width of ``_MIN_H`` rad or
 the evaluation budget (then ``undecided``, never ``safe``).  A point whose
-kernel value is above the margin by less than ``eps`` is never proven: its
-interval is not split further (``undecided`` unless a witness turns up).
+kernel value is above the margin by less than ``eps`` (plus the caller's
+resolution ``res``) is never proven: its interval is not split further
+(``undecided`` unless a witness turns up).
+
+Order of the search (no bound depends on it): seed intervals the field proves
+whole are leaves at once; the others are scanned for a contact (in step and,
+with a clock offset, at the offsets ``+-e``) before any proof work; stopping
+at the first contact, a pair also ends at its first interval that cannot be
+proven, and the batch scans every pair before proving any (docs/general.md).
 
 Rounding.  The evaluated point differs from the exact curve point at the
 float ``theta_m`` by a few float steps of the angles, the interval ends and
