@@ -5,8 +5,10 @@ from __future__ import annotations
 
 import json
 import math
+import time
 
 import numpy as np
+
 import pytest
 
 from modboat_verify import Guard, Lattice, TailDesign
@@ -337,16 +339,24 @@ def test_the_guards_view_follows_the_general_state():
     assert last.logged is None and last.released["boats"][0]["phi0"] == 0.2
 
 
-def test_a_flood_of_rejected_general_commands_is_logged_by_size(tmp_path):
+def test_a_flood_of_rejected_general_commands_is_logged_by_size(tmp_path, monkeypatch):
+    """Within one second, rejected records beyond the limit keep only their size and head (the clock is held, so a
+    slow machine cannot spread the flood over several seconds)."""
+    import modboat_verify.runtime.guard as guard_module
+
     log = tmp_path / "audit.jsonl"
     g = Guard(LAT, waveform="general", audit_log=str(log))
     big = {"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.0, "amplitude": 1.0, "phase": 0.0, "x" * 50: 1}] * 2000}
+    held = time.monotonic()
+    monkeypatch.setattr(guard_module.time, "monotonic", lambda: held)
     for _ in range(20):
         assert g.check(big).verdict == "rejected"
+    monkeypatch.undo()
     g.close()
     recs = [json.loads(x) for x in log.read_text().splitlines()]
     inputs = [r["input"] for r in recs if r.get("type") == "decision"]
-    assert sum(isinstance(i, str) and i.startswith("<input not recorded") for i in inputs) >= 10
+    limited = sum(isinstance(i, str) and i.startswith("<input not recorded") for i in inputs)
+    assert limited == 20 - guard_module.REJECTED_FULL_RECORDS_PER_S
 
 
 def test_an_internal_error_ends_in_the_stop_and_never_raises(monkeypatch):
