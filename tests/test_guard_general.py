@@ -304,7 +304,7 @@ def test_guard_serve_waveform_general_in_a_real_process(tmp_path):
         assert boats[2].got[0][1]["phase"] == 0.6
         p.send_signal(signal.SIGTERM)
         assert p.wait(30) == 0, "".join(lines)
-        assert all(b.got[-1][1]["amplitude"] == 0.0 for b in boats.values())
+        assert wait_for(lambda: all(b.got[-1][1]["amplitude"] == 0.0 for b in boats.values())), "".join(lines)
 
 
 @pytest.mark.slow

@@ -78,8 +78,10 @@ def test_session_of_valid_commands(boats, controller, tmp_path):
         assert amps_of(boats, k) == {b["id"]: b["amplitude"] for b in c["boats"]}
     msg = boats[3].got[2][1]
     assert msg == {"id": 3, "session": px.session, "cycle": 3, "period_s": 1.5, "phi0": PI, "amplitude": 0.9}
-    # shutdown released the safe stop on the last centrelines, and the log was closed cleanly
-    assert all(b.got[-1][1]["amplitude"] == 0.0 and b.got[-1][1]["phi0"] == PI for b in boats.values())
+    # shutdown released the safe stop on the last centrelines (each boat's listener thread may still be reading
+    # it off its socket), and the log was closed cleanly
+    assert wait_for(lambda: all(b.got[-1][1]["amplitude"] == 0.0 and b.got[-1][1]["phi0"] == PI
+                                for b in boats.values()))
     c = read_audit(tmp_path / "audit.jsonl")
     assert [d["verdict"] for d in c.decisions] == ["pass", "pass", "pass", "stopped"]
     assert c.records[-1]["type"] == "close" and c.torn is None
