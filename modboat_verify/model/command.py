@@ -238,6 +238,22 @@ class BoatCommand:
         return {"id": self.id, "phi0": self.phi0, "amplitude": self.amplitude}
 
 
+def _check_boats(boats, kind: type) -> tuple:
+    """The boat commands as a tuple, each a ``kind`` and no id twice; a :class:`CommandError` names the culprit."""
+    try:
+        out = tuple(boats)
+    except TypeError:
+        raise CommandError(f"boats={_short(boats)} must be a list of boat commands") from None
+    seen: set[int] = set()
+    for i, b in enumerate(out):
+        if not isinstance(b, kind):
+            raise CommandError(f"boats[{i}]={_short(b)} must be a {kind.__name__}")
+        if b.id in seen:
+            raise CommandError(f"boats[{i}]: id={_short(b.id)} is duplicated; each boat appears once")
+        seen.add(b.id)
+    return out
+
+
 @dataclasses.dataclass(frozen=True)
 class CycleCommand:
     """The command for one cycle: a shared period and one :class:`BoatCommand` per boat.
@@ -266,18 +282,7 @@ class CycleCommand:
 
     def __post_init__(self):
         object.__setattr__(self, "period_s", _check_period(self.period_s))
-        try:
-            boats = tuple(self.boats)
-        except TypeError:
-            raise CommandError(f"boats={_short(self.boats)} must be a list of boat commands") from None
-        seen: set[int] = set()
-        for i, b in enumerate(boats):
-            if not isinstance(b, BoatCommand):
-                raise CommandError(f"boats[{i}]={_short(b)} must be a BoatCommand")
-            if b.id in seen:
-                raise CommandError(f"boats[{i}]: id={_short(b.id)} is duplicated; each boat appears once")
-            seen.add(b.id)
-        object.__setattr__(self, "boats", boats)
+        object.__setattr__(self, "boats", _check_boats(self.boats, BoatCommand))
 
     # ------------------------------------------------------------------ views
     @property

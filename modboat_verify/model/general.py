@@ -45,6 +45,7 @@ from .command import (
     CycleCommand,
     _as_float,
     _check_amplitude,
+    _check_boats,
     _check_fields,
     _check_id,
     _check_period,
@@ -156,7 +157,7 @@ class GeneralCommand:
     >>> c = GeneralCommand.from_json('{"period_s": 1.5, "boats": [{"id": 1, "phi0": 0.7, "amplitude": 1.2, '
     ...                              '"phase": 0.5}]}')
     >>> c.boats[0].phase, round(float(c.angles(0.0)[0]), 6)
-    (0.5, 1.753069)
+    (0.5, 1.753099)
     """
 
     period_s: float
@@ -164,18 +165,7 @@ class GeneralCommand:
 
     def __post_init__(self):
         object.__setattr__(self, "period_s", _check_period(self.period_s))
-        try:
-            boats = tuple(self.boats)
-        except TypeError:
-            raise CommandError(f"boats={_short(self.boats)} must be a list of boat commands") from None
-        seen: set[int] = set()
-        for i, b in enumerate(boats):
-            if not isinstance(b, GeneralBoatCommand):
-                raise CommandError(f"boats[{i}]={_short(b)} must be a GeneralBoatCommand")
-            if b.id in seen:
-                raise CommandError(f"boats[{i}]: id={_short(b.id)} is duplicated; each boat appears once")
-            seen.add(b.id)
-        object.__setattr__(self, "boats", boats)
+        object.__setattr__(self, "boats", _check_boats(self.boats, GeneralBoatCommand))
 
     # ------------------------------------------------------------------ views
     @property
