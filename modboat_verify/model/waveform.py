@@ -66,6 +66,7 @@ def motor_angles(command: CycleCommand, t: ArrayLike) -> np.ndarray:
 
     Examples
     --------
+    >>> import math
     >>> c = CycleCommand.from_arrays([1, 2], [0.0, math.pi], [1.0, 0.5], 1.5)
     >>> motor_angles(c, 0.75).round(6).tolist()   # half a cycle: cos(omega t) = -1
     [-1.0, 3.641593]
@@ -89,6 +90,7 @@ def boundary_angles(command: CycleCommand) -> np.ndarray:
 
     Examples
     --------
+    >>> import math
     >>> c = CycleCommand.from_arrays([1, 2], [0.0, math.pi], [1.0, 0.5], 1.5)
     >>> boundary_angles(c).round(6).tolist()
     [1.0, 2.641593]

@@ -142,9 +142,13 @@ def admissible_sets(design=None, kind: str = "vertical", amplitude: float | None
 
     Examples
     --------
-    >>> t = admissible_sets(None, "vertical", 1.0, n=4)
-    >>> t.classes.shape, t.lookup(0.1, 0.1) in ("every-phase", "zero-phase")
-    ((4, 4), True)
+    >>> t = admissible_sets(None, "vertical", 1.0, n=16)
+    >>> t.classes.shape, t.lookup(0.1, 0.1)
+    ((16, 16), 'every-phase')
+
+    A cell is classed by its worst point, so a coarse table is conservative:
+    at ``n=4`` the cell that holds ``(0.1, 0.1)`` spans ``[0, pi/2]^2`` and is
+    only ``rest-only``.
     """
     design = _check_design(design)
     margin = _check_margin(margin)
