@@ -299,20 +299,28 @@ class HolonomicController:
         Clearance margin the tables must have, and of the pairs' reach.
     phase : float, rad
         The common phase of every boat (in step: the ``zero-phase`` class).
+        Default ``pi/2``: the cycle's boundary angles ``phi0 + A cos(phase)``
+        are then the centrelines themselves, so a change of amplitude never
+        moves a motor at a cycle change (see "Cycle changes" in the module
+        docstring).
     wake : {"forward", "travel", "none"}
         The wake model of :func:`general_wrench`.
     max_step_rad : float, rad
         Largest change of a centreline from one cycle to the next.
     effort_weight : float
         Weight of ``sum f_i^2`` (N^2) against the squared wrench error.
-    cold_starts : bool
-        Also try the uniform starts whenever the warm start leaves an error
-        above 2 % of a boat's force (slower).  By default they are tried on
-        the first cycle, when the warm start leaves the admissible cells, and
-        when it leaves more than half the request undone (then without the
-        trust region ``max_step_rad``: a local minimum of the non-convex
-        admissible set, e.g. a torque of the other sign, is left by a larger
-        change, which the guard still has to prove).
+    library_size : int
+        Raw draws of the candidate library built at construction: centreline
+        vectors (a common centreline with spreads of 0 to 2 rad, and every
+        boat on one centreline) of which those the tables admit are kept.
+        Each cycle ranks all of them for the request at once (closed form
+        per candidate), so a solve starts from the best admissible pattern
+        near the previous cycle and knows the best one anywhere.
+    max_iterations : int
+        SLSQP iterations per local solve (bounded, so that a solve's time is).
+    time_budget_s : float, s
+        After this much thread CPU time no further local solve is started
+        (the library's candidates, already ranked, are used as they are).
     weights : (float, float, float)
         Weights of the surge, sway and yaw errors (yaw divided by the pitch);
         e.g. a small yaw weight holds position first and turns with what is left.
@@ -343,11 +351,12 @@ class HolonomicController:
         Fewer than three boats, or no admissible cell for a pair kind.
     """
 
-    def __init__(self, lattice: Lattice, tables: Mapping[str, Any], design: TailDesign | None = None, *, amplitude_max: float = 1.5, margin: float = 0.0, phase: float = 0.0, wake: str = "forward",
+    def __init__(self, lattice: Lattice, tables: Mapping[str, Any], design: TailDesign | None = None, *, amplitude_max: float = 1.5, margin: float = 0.0, phase: float = math.pi / 2, wake: str = "forward",
                  max_step_rad: float = math.pi, effort_weight: float = 1e-3, upsample: int = 8,
                  drag: DragCoefficients | None = None, k_position: float = 0.15, k_velocity: float = 0.5,
                  max_speed: float = 0.05, k_yaw: float = 0.3, k_omega: float = 1.0, max_yaw_rate: float = 0.15,
-                 weights: tuple[float, float, float] = (1.0, 1.0, 1.0), cold_starts: bool = False) -> None:
+                 weights: tuple[float, float, float] = (1.0, 1.0, 1.0), library_size: int = 4000,
+                 max_iterations: int = 30, time_budget_s: float = 0.02) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={lattice!r} must be a Lattice")
         if lattice.n < 3:
@@ -383,9 +392,11 @@ class HolonomicController:
         if isinstance(weights, (str, bytes)) or not hasattr(weights, "__len__") or len(weights) != 3:
             raise ValueError(f"weights={weights!r} must be three numbers (surge, sway, yaw)")
         self.weights = np.array([_real(f"weights[{i}]", w, lo=0.0) for i, w in enumerate(weights)])
-        if not isinstance(cold_starts, bool):
-            raise ValueError(f"cold_starts={cold_starts!r} must be True or False")
-        self.cold_starts = cold_starts
+        for name, v, lo, hi in (("library_size", library_size, 0, 1_000_000), ("max_iterations", max_iterations, 1, 1000)):
+            if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
+                raise ValueError(f"{name}={v!r} must be an integer in [{lo}, {hi}]")
+        self.max_iterations = int(max_iterations)
+        self.time_budget_s = _real("time_budget_s", time_budget_s, lo=0.0)
         if not self.weights.any():
             raise ValueError(f"weights={weights!r}: at least one must be > 0")
 
@@ -433,6 +444,8 @@ class HolonomicController:
         m[2, 0::2] = -y / self._ell
         m[2, 1::2] = x / self._ell
         self._pinv = np.linalg.pinv(m)
+        self._scale = self.weights * np.array([1.0, 1.0, 1.0 / self._ell])
+        self._build_library(int(library_size))
         self.reset()
 
     # ------------------------------------------------------------------ state
@@ -472,43 +485,151 @@ class HolonomicController:
         fx, fy = -f * s, f * c
         return np.array([fy.sum(), fx.sum(), float((self._x * fy - self._y * fx).sum())])
 
+    # ------------------------------------------------------------------ the candidate library
+    def _admissible_many(self, p: np.ndarray) -> np.ndarray:
+        """Per row of ``p`` (K x n centrelines): every constrained pair in an admissible cell, by the same
+        rule as :meth:`AdmissibleTable.lookup` (wrapped to ``[-pi, pi)``, the worse cell on an edge)."""
+        p = np.atleast_2d(np.asarray(p, dtype=float))
+        ok = np.ones(p.shape[0], dtype=bool)
+        for kind, t in self.tables.items():
+            e = np.asarray(t.edges, dtype=float)
+            m = len(e) - 1
+            cls = np.asarray(t.classes)
+            q = [r for r, k in enumerate(self._kinds) if k == kind]
+            if not q:
+                continue
+
+            def cells(v):
+                w = (v + math.pi) % (2 * math.pi) - math.pi
+                return (np.clip(np.searchsorted(e, w, side="left") - 1, 0, m - 1),
+                        np.clip(np.searchsorted(e, w, side="right") - 1, 0, m - 1))
+
+            la, ha = cells(p[:, self._ia[q]])
+            lb, hb = cells(p[:, self._ib[q]])
+            worst = np.maximum(np.maximum(cls[la, lb], cls[la, hb]), np.maximum(cls[ha, lb], cls[ha, hb]))
+            ok &= np.all(np.isin(worst, _ADMISSIBLE), axis=1)
+        return ok
+
+    def _build_library(self, size: int) -> None:
+        """Admissible centreline vectors and, per vector, what ranks it for a request in closed form."""
+        n = self.lattice.n
+        rng = np.random.default_rng(0)
+        uniform = np.repeat(np.linspace(-math.pi, math.pi, 129)[:, None], n, axis=1)
+        pool = [uniform[self._admissible_many(uniform)]]
+        if size and len(pool[0]):
+            # random walks through the admissible set: from kept vectors, move one boat anywhere, a few boats
+            # a little, or every boat a little; keep what the tables admit
+            have = pool[0]
+            for _ in range(24):
+                src = have[rng.integers(0, len(have), size)]
+                kind = rng.integers(0, 3, size)
+                prop = src.copy()
+                one = rng.integers(0, n, size)
+                r1 = kind == 0
+                prop[r1, one[r1]] = rng.uniform(-math.pi, math.pi, int(r1.sum()))
+                few = (kind == 1)[:, None] & (rng.random((size, n)) < 0.3)
+                prop = np.where(few, prop + rng.normal(0.0, 0.6, (size, n)), prop)
+                prop = np.where((kind == 2)[:, None], prop + rng.normal(0.0, 0.15, (size, n)), prop)
+                prop = np.clip(prop, -math.pi, math.pi)
+                prop = prop[self._admissible_many(prop)]
+                pool.append(prop)
+                have = np.vstack([have, prop])
+                if len(have) > 4 * size:
+                    have = have[rng.choice(len(have), 4 * size, replace=False)]
+        p = np.vstack(pool)
+        if len(p) > size + len(pool[0]):
+            keep = rng.choice(len(p) - len(pool[0]), size, replace=False) + len(pool[0])
+            p = np.vstack([pool[0], p[keep]])
+        self._lib = p
+        self._lib_fmax = np.array([self._fmax(r) for r in p]) if self.wake == "travel" else \
+            np.broadcast_to(self._fmax(np.zeros(n)), p.shape).copy()
+        self._lib_a = self._matrix(p)
+        reg = self.effort_weight + 1e-12
+        g = np.einsum("kin,kjn->kij", self._lib_a, self._lib_a)
+        self._lib_ginv = np.linalg.inv(g + reg * np.eye(3))
+        self._lib_lip = np.trace(g, axis1=1, axis2=2) + reg
+
+    def _matrix(self, p: np.ndarray) -> np.ndarray:
+        """``(K, 3, n)``: the scaled wrench per unit force of each boat, for each row of centrelines ``p``."""
+        c, s = np.cos(p), np.sin(p)
+        w0, w1, w2 = self._scale
+        return np.stack([w0 * c, -w1 * s, w2 * (self._x * c + self._y * s)], axis=1)
+
+    def _forces(self, a: np.ndarray, fmax: np.ndarray, bs: np.ndarray, *, iterations: int, ginv=None, lip=None):
+        """Per candidate, the forces ``0 <= f <= fmax`` nearest the scaled request ``bs`` (the ridge solution,
+        clipped, then projected-gradient steps: the problem is convex) and the scaled wrench error."""
+        ew = self.effort_weight
+        if ginv is None:
+            g = np.einsum("kin,kjn->kij", a, a)
+            ginv = np.linalg.inv(g + (ew + 1e-12) * np.eye(3))
+            lip = np.trace(g, axis1=1, axis2=2) + ew + 1e-12
+        f = np.clip(np.einsum("kin,ki->kn", a, ginv @ bs), 0.0, fmax)
+        y, f_old, tk = f, f, 1.0
+        for _ in range(iterations):  # FISTA
+            r = np.einsum("kin,kn->ki", a, y) - bs
+            grad = np.einsum("kin,ki->kn", a, r) + ew * y
+            f_new = np.clip(y - grad / lip[:, None], 0.0, fmax)
+            tk_new = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * tk * tk))
+            y = f_new + ((tk - 1.0) / tk_new) * (f_new - f_old)
+            y = np.clip(y, 0.0, fmax)
+            f_old, tk = f_new, tk_new
+        f = f_old
+        r = np.einsum("kin,kn->ki", a, f) - bs
+        return f, np.sqrt(np.einsum("ki,ki->k", r, r))
+
+    def _exact(self, phi: np.ndarray, bs: np.ndarray):
+        """Forces and scaled error for given centrelines (rows), to convergence."""
+        phi = np.atleast_2d(phi)
+        fmax = np.array([self._fmax(r) for r in phi])
+        return self._forces(self._matrix(phi), fmax, bs, iterations=300)
+
     # ------------------------------------------------------------------ solve
-    def solve(self, wrench: ArrayLike) -> GeneralCommand:
+    def solve(self, wrench: ArrayLike, *, screen=None) -> GeneralCommand:
         """The command whose cycle-averaged wrench is nearest ``wrench`` within the admissible sets.
 
         Parameters
         ----------
         wrench : sequence of 3 float
             ``(surge N, sway N, yaw N m)`` in the body frame.
+        screen : callable, optional
+            ``screen(command) -> bool``: the guard's own check of a candidate
+            from the present state (:func:`modboat_verify.sim.holonomic.guard_screen`).
+            Candidates are screened best first and the first that passes is
+            returned; a screen that passes none leaves the previous command
+            (if it passes) or the stop on the previous centrelines.
 
         Returns
         -------
         GeneralCommand
             Boats in lattice order, the design's period, every phase
             ``self.phase``.  ``self.last`` holds the achieved wrench, the
-            error, the solve time and whether a fallback was used.
+            error, the solve time (wall ``solve_s`` and thread CPU
+            ``solve_cpu_s``, screening included; ``screen_s`` of it the
+            screen's), the candidate chosen and whether a fallback was used.
 
         Raises
         ------
         ValueError
-            A wrench that is not three finite numbers.
+            A wrench that is not three finite numbers, or a screen that is not callable.
         """
         b = self._check_wrench(wrench)
-        t0 = time.perf_counter()
+        if screen is not None and not callable(screen):
+            raise ValueError(f"screen={screen!r} must be a function of a command returning True or False")
+        t0, c0 = time.perf_counter(), time.thread_time()
         with _one_blas_thread():
-            cmd = self._solve(b)
+            cmd = self._solve(b, screen, c0)
         self.last["solve_s"] = time.perf_counter() - t0
+        self.last["solve_cpu_s"] = time.thread_time() - c0
         return cmd
 
-    def _solve(self, b: np.ndarray) -> GeneralCommand:
-        t0 = time.perf_counter()
+    def _local(self, phi_init, f_init, lo, hi, bs):
+        """One bounded SLSQP solve from ``(phi_init, f_init)`` with the centrelines in ``[lo, hi]``."""
+        from scipy.optimize import minimize
+
         n = self.lattice.n
-        scale = self.weights * np.array([1.0, 1.0, 1.0 / self._ell])
-        bs = b * scale
-        x, y, ew = self._x, self._y, self.effort_weight
-        ia, ib = self._ia, self._ib
-        fields = self._kinds
-        shrink = self._shrink
+        scale, x, y, ew = self._scale, self._x, self._y, self.effort_weight
+        ia, ib, shrink, groups = self._ia, self._ib, self._shrink, self._groups
+        rows = np.arange(len(ia))
 
         def obj(z):
             phi, f = z[:n], z[n:]
@@ -519,9 +640,6 @@ class HolonomicController:
             g_phi = r[0] * w0 * (-f * s) + r[1] * w1 * (-f * c) + r[2] * w2 * f * (-x * s + y * c)
             g_f = r[0] * w0 * c - r[1] * w1 * s + r[2] * w2 * arm + ew * f
             return 0.5 * float(r @ r) + 0.5 * ew * float(f @ f), np.concatenate([g_phi, g_f])
-
-        groups = self._groups
-        rows = np.arange(len(ia))
 
         def cons(z):
             out = np.empty(len(ia))
@@ -537,76 +655,158 @@ class HolonomicController:
                 jac[rows[q], ib[q]] += db
             return jac
 
-        from scipy.optimize import minimize
+        phi_init = np.clip(phi_init, lo, hi)
+        fmax = self._fmax(phi_init)
+        bounds = [(float(l), float(h)) for l, h in zip(lo, hi)] + [(0.0, float(m)) for m in fmax]
+        z0 = np.concatenate([phi_init, np.clip(f_init, 0.0, fmax)])
+        constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}] if len(ia) else []
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")
+            res = minimize(obj, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
+                           options={"maxiter": self.max_iterations, "ftol": 1e-12})
+        z = np.clip(res.x, [bd[0] for bd in bounds], [bd[1] for bd in bounds])
+        return z[:n], z[n:]
 
-        starts = []
+    def _solve(self, b: np.ndarray, screen, c0: float) -> GeneralCommand:
+        n = self.lattice.n
+        bs = b * self._scale
+        step = self.max_step_rad
         prev = self._prev_phi0
         if prev is not None:
-            lo = np.maximum(prev - self.max_step_rad, -math.pi)
-            hi = np.minimum(prev + self.max_step_rad, math.pi)
-            starts.append((prev.copy(), self._prev_f.copy()))
+            lo, hi = np.maximum(prev - step, -math.pi), np.minimum(prev + step, math.pi)
         else:
             lo, hi = np.full(n, -math.pi), np.full(n, math.pi)
-        cart = (self._pinv @ (b * np.array([1.0, 1.0, 1.0 / self._ell]))).reshape(n, 2)
-        cold = [np.arctan2(-cart[:, 0], cart[:, 1])] + [np.full(n, v) for v in (0.0, math.pi / 2, -math.pi / 2,
-                                                                                  math.pi)]
-        best = None
-        tried = 0
-        constraints = [{"type": "ineq", "fun": cons, "jac": cons_jac}] if fields else []
+        budget = self.time_budget_s
+        cands: list[tuple[float, np.ndarray, np.ndarray, str]] = []  # (scaled error, phi0, f, origin)
 
-        def attempt(phi_init, f_init, lo=lo, hi=hi):
-            phi_init = np.clip(phi_init, lo, hi)
-            fmax = self._fmax(phi_init)
-            bounds = [(float(l), float(h)) for l, h in zip(lo, hi)] + [(0.0, float(m)) for m in fmax]
-            z0 = np.concatenate([phi_init, np.clip(f_init, 0.0, fmax)])
-            with warnings.catch_warnings():
-                warnings.simplefilter("ignore")
-                res = minimize(obj, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                               options={"maxiter": 60, "ftol": 1e-12})
-            z = np.clip(res.x, [bd[0] for bd in bounds], [bd[1] for bd in bounds])
-            phi, f = z[:n], z[n:]
-            ok = self.admissible(phi)
-            err = float(np.linalg.norm((self._wrench_of(phi, f) - b) * scale))
-            return ok, err, phi, f
+        def add(phi, f, origin):
+            phi = np.clip(np.asarray(phi, dtype=float), lo, hi)
+            f = np.clip(np.asarray(f, dtype=float), 0.0, self._fmax(phi))
+            if self._admissible_many(phi[None, :])[0]:
+                cands.append((float(np.linalg.norm(self._wrench_of(phi, f) * self._scale - bs)), phi, f, origin))
 
-        for phi_init, f_init in starts:
-            tried += 1
-            r = attempt(phi_init, f_init)
-            if r[0]:
-                best = r
-        tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # N: 2 % of one boat's largest force
-        # stuck: the warm start leaves more than half the request undone (a local minimum of the
-        # non-convex admissible set): restart from the uniform starts, without the trust region
-        stuck = best is not None and best[1] > max(tol, 0.5 * float(np.linalg.norm(bs)))
-        if best is None or (prev is None and best[1] > tol) or (self.cold_starts and best[1] > tol) or stuck:
-            full = (np.full(n, -math.pi), np.full(n, math.pi)) if stuck or prev is None else (lo, hi)
-            for q, phi_init in enumerate(cold):
-                tried += 1
-                f_init = np.hypot(cart[:, 0], cart[:, 1]) if q == 0 else np.full(n, 0.5 * float(self._fmax(phi_init).min()))
-                r = attempt(phi_init, f_init, *full)
-                if r[0] and (best is None or r[1] < best[1] - 1e-12):
-                    best = r
-        fallback = None
-        if best is None:
-            if prev is not None and self.admissible(prev):
-                phi, f, fallback = prev.copy(), np.zeros(n), "previous centrelines, stopped"
-            else:
-                phi, f, fallback = np.zeros(n), np.zeros(n), "stop"
-        else:
-            _, _, phi, f = best
+        # 1. the library, every candidate ranked in closed form
+        lib = self._lib
+        local_solves = 0
+        if len(lib):
+            f_lib, e_lib = self._forces(self._lib_a, self._lib_fmax, bs, iterations=12, ginv=self._lib_ginv,
+                                        lip=self._lib_lip)
+            near = np.all((lib >= lo - 1e-12) & (lib <= hi + 1e-12), axis=1)
+            for k in np.flatnonzero(near)[np.argsort(e_lib[near])[:3]]:
+                add(lib[k], f_lib[k], "library")
+            g = int(np.argmin(e_lib))
+        # 2. the warm start: a local solve from the previous cycle
+        if prev is not None:
+            phi, f = self._local(prev, self._prev_f, lo, hi, bs)
+            local_solves += 1
+            add(phi, f, "warm")
+        # 3. a local solve from the best candidate so far that is not the warm one's result
+        best = min(cands, key=lambda c: c[0]) if cands else None
+        lib_best = min((c for c in cands if c[3] == "library"), key=lambda c: c[0], default=None)
+        tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # 2 % of one boat's largest force
+        if lib_best is not None and (best is None or best[0] > tol) and time.thread_time() - c0 < budget:
+            phi, f = self._local(lib_best[1], lib_best[2], lo, hi, bs)
+            local_solves += 1
+            add(phi, f, "library, refined")
+        # 4. stuck in a local minimum of the non-convex admissible set (more than half the request
+        #    undone, the library's best anywhere far better): step towards that one within max_step_rad
+        best = min(cands, key=lambda c: c[0]) if cands else None
+        staged = []
+        if len(lib) and prev is not None:
+            target = lib[g]
+            stuck = best is None or (best[0] > max(tol, 0.5 * float(np.linalg.norm(bs))) and
+                                     float(e_lib[g]) < 0.9 * best[0])
+            if stuck:
+                # the target itself first (the screen, or the guard, decides whether the raft may jump
+                # there), refined without the trust region while the budget lasts
+                free = (np.full(n, -math.pi), np.full(n, math.pi))
+                if screen is None:  # without the guard's screen, only steps within the trust region
+                    pass
+                elif time.thread_time() - c0 < budget:
+                    phi_t, f_t = self._local(target, f_lib[g], *free, bs)
+                    local_solves += 1
+                    if not self._admissible_many(phi_t[None, :])[0]:
+                        phi_t, f_t = target, f_lib[g]
+                else:
+                    phi_t, f_t = target, f_lib[g]
+                if screen is not None:
+                    staged.append((-1.0, phi_t, f_t))
+                d = target - prev
+                steps = [prev + np.clip(d, -step * s, step * s) for s in (1.0, 0.5, 0.25)]
+                steps += [prev + d * min(1.0, step * s / max(float(np.abs(d).max()), 1e-300)) for s in (1.0, 0.5)]
+                near = np.all((lib >= lo - 1e-12) & (lib <= hi + 1e-12), axis=1)
+                if near.any():  # the library's nearest admissible vector to the target within the trust region
+                    k = np.flatnonzero(near)[np.argmin(np.abs(lib[near] - target).max(axis=1))]
+                    steps.append(lib[k])
+                steps = np.array(steps)
+                steps = steps[self._admissible_many(steps)]
+                if len(steps):
+                    f_s, _ = self._exact(steps, bs)
+                    dist = np.abs(steps - target).max(axis=1)
+                    for q in np.argsort(dist):
+                        staged.append((float(dist[q]), steps[q], f_s[q]))
+        elif len(lib) and prev is None and (best is None or best[0] > tol):
+            add(lib[g], f_lib[g], "library, anywhere")
+
+        # 5. choose: best first (towards the target first when stuck); the tables' own lookup, then the screen
+        order = [(c[1], c[2], c[3]) for c in sorted(cands, key=lambda c: c[0])]
+        if staged:
+            order = [(p, f, "the library's best, anywhere" if dist < 0 else "towards the library's best")
+                     for dist, p, f in staged] + order
+        fallback, screened, screen_s = None, 0, 0.0
+        chosen = None
+        for phi, f, origin in order:
+            if not self.admissible(phi):
+                continue
+            cmd = self._command(phi, f)
+            if screen is not None:
+                ts = time.perf_counter()
+                passed = bool(screen(cmd))
+                screen_s += time.perf_counter() - ts
+                screened += 1
+                if not passed:
+                    continue
+            chosen = (phi, f, origin, cmd)
+            break
+        if chosen is None:
+            for phi, f, why in (((prev, self._prev_f, "previous command") if prev is not None else (None, None, None)),
+                                ((prev, np.zeros(n), "previous centrelines, stopped") if prev is not None
+                                 else (np.zeros(n), np.zeros(n), "stop"))):
+                if phi is None or not self.admissible(phi):
+                    continue
+                cmd = self._command(phi, f)
+                if screen is not None and why == "previous command":
+                    ts = time.perf_counter()
+                    ok = bool(screen(cmd))
+                    screen_s += time.perf_counter() - ts
+                    screened += 1
+                    if not ok:
+                        continue
+                chosen = (phi, f, why, cmd)
+                fallback = why
+                break
+            if chosen is None:
+                chosen = (np.zeros(n), np.zeros(n), "stop", self._command(np.zeros(n), np.zeros(n)))
+                fallback = "stop"
+        phi, f, origin, cmd = chosen
+        achieved = general_wrench(self.lattice, self.design, cmd, wake=self.wake)
+        self._prev_phi0, self._prev_f = cmd.ordered(self.lattice.ids).phi0.copy(), np.asarray(f, dtype=float).copy()
+        self.last = {"wrench": b.tolist(), "achieved": achieved.tolist(),
+                     "error": float(np.linalg.norm((achieved - b) * self._scale)), "origin": origin,
+                     "candidates": len(order), "local_solves": local_solves, "screened": screened,
+                     "screen_s": screen_s, "fallback": fallback,
+                     "library_best_error": float(e_lib[g]) if len(lib) else math.nan}
+        return cmd
+
+    def _command(self, phi: np.ndarray, f: np.ndarray) -> GeneralCommand:
         d = self.design
+        phi = np.clip(np.asarray(phi, dtype=float), -math.pi, math.pi)
+        f = np.asarray(f, dtype=float)
         alpha = self._alpha(phi)
         amp = np.where(f > 1e-9, d.amplitude_deadzone + f / (alpha * d.thrust_slope), 0.0)
         amp = np.minimum(amp, self.amplitude_max)
-        phi = np.clip(phi, -math.pi, math.pi)
-        cmd = GeneralCommand.from_arrays(self.lattice.ids, phi.tolist(), amp.tolist(), [self.phase] * n,
-                                         d.period_s)
-        achieved = general_wrench(self.lattice, d, cmd, wake=self.wake)
-        self._prev_phi0, self._prev_f = phi.copy(), f.copy()
-        self.last = {"wrench": b.tolist(), "achieved": achieved.tolist(),
-                     "error": float(np.linalg.norm((achieved - b) * scale)), "solve_s": time.perf_counter() - t0,
-                     "starts": tried, "fallback": fallback}
-        return cmd
+        return GeneralCommand.from_arrays(self.lattice.ids, phi.tolist(), amp.tolist(), [self.phase] * self.lattice.n,
+                                          d.period_s)
 
     @staticmethod
     def _check_wrench(wrench) -> np.ndarray:
@@ -646,8 +846,8 @@ class HolonomicController:
             yaw = self.drag.c_r * abs(om_d) * om_d + lat.inertia * self.k_omega * (om_d - om)
         return np.array([surge, sway, yaw])
 
-    def step(self, observation: HolonomicObservation, setpoint: HolonomicSetpoint) -> GeneralCommand:
-        """One cycle: loops -> wrench -> :meth:`solve`.
+    def step(self, observation: HolonomicObservation, setpoint: HolonomicSetpoint, *, screen=None) -> GeneralCommand:
+        """One cycle: loops -> wrench -> :meth:`solve` (``screen`` as there).
 
         Raises
         ------
@@ -666,5 +866,4 @@ class HolonomicController:
         dt = None if self._t_prev is None else t - self._t_prev
         self._t_prev = t
         w = self.wrench(observation, setpoint, dt)
-        cmd = self.solve(w)
-        return cmd
+        return self.solve(w, screen=screen)

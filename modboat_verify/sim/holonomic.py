@@ -46,7 +46,8 @@ from .plant import Plant, _num, _rk4_segment, draw_timing
 from .result import SimResult
 from .simulator import CommandGuard, Decision, Simulator
 
-__all__ = ["GeneralSimulator", "holonomic_controller", "HOLONOMIC_CONFIGS", "holonomic_experiments", "holonomic_figure"]
+__all__ = ["GeneralSimulator", "holonomic_controller", "guard_screen", "HOLONOMIC_CONFIGS", "holonomic_experiments",
+           "holonomic_figure"]
 
 
 def holonomic_controller(lattice: Lattice, design: TailDesign | None = None, *, amplitude_max: float = 1.5,
@@ -85,6 +86,34 @@ def holonomic_controller(lattice: Lattice, design: TailDesign | None = None, *, 
     return HolonomicController(lattice, tables, d, amplitude_max=a, margin=m, **kwargs)
 
 
+def guard_screen(guard) -> Callable[[GeneralCommand], bool] | None:
+    """``screen(command) -> bool``: would ``guard`` (``waveform="general"``) pass ``command`` now?
+
+    The same three checks as the guard's decision (the cycle under the
+    declared clock offset, the cycle change from the present state under the
+    declared motor model, a stop plan from the state it leads to), with the
+    guard's own code and budget, without deciding: nothing is logged and the
+    guard's state does not change.  None for a guard that is not a general one
+    (the controller then plans without a screen; the guard still decides).
+    """
+    g = getattr(guard, "_general", None)
+    if g is None:
+        return None
+
+    def screen(command: GeneralCommand) -> bool:
+        try:
+            st = g.parse(command)
+            if not g.cycle(st)[0]:
+                return False
+            if not g.jump(g.boundary(g.state), g.boundary(st))[0]:
+                return False
+            return g._stop_plan(st) is not None
+        except Exception:  # noqa: BLE001 - a screen that cannot decide does not pass (the guard decides anyway)
+            return False
+
+    return screen
+
+
 def _general_guard(lattice, design, margin, transition):
     from ..runtime.guard import Guard
 
@@ -101,6 +130,10 @@ class GeneralSimulator(Simulator):
         Default :func:`holonomic_controller` ``(lattice, design, margin=margin)``.
     guard : object with ``check(command) -> decision``, optional
         Default ``Guard(lattice, design, margin=margin, transition=transition, waveform="general")``.
+    screen : bool
+        The controller screens its candidates with the guard's own checks
+        (:func:`guard_screen`) before proposing one (default); False: it
+        proposes its best candidate and the guard alone decides.
     **kwargs
         ``design``, ``plant``, ``mocap``, ``tank``, ``dt``, ``seed``,
         ``margin``, ``transition``, ``monitor``: as for :class:`Simulator`.
@@ -108,11 +141,14 @@ class GeneralSimulator(Simulator):
 
     def __init__(self, lattice: Lattice, design: TailDesign | None = None, *,
                  controller: HolonomicController | None = None, guard: CommandGuard | None = None,
-                 transition: str | None = None, margin: float = 0.0, **kwargs: Any) -> None:
+                 transition: str | None = None, margin: float = 0.0, screen: bool = True, **kwargs: Any) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={show_value(lattice)} must be a Lattice")
         if controller is not None and not isinstance(controller, HolonomicController):
             raise ValueError(f"controller={show_value(controller)} must be a HolonomicController")
+        if not isinstance(screen, bool):
+            raise ValueError(f"screen={show_value(screen)} must be True or False")
+        self.screen = screen
         if "guard_mode" in kwargs:
             raise ValueError("guard_mode: the general guard only rejects (no repair)")
         d = design if design is not None else TailDesign.modboat()
@@ -236,6 +272,9 @@ class GeneralSimulator(Simulator):
         bx = np.asarray(lat.x, dtype=float)
         by = np.asarray(lat.y, dtype=float)
         self.controller.reset()
+        self.controller.applied(GeneralCommand.from_arrays(lat.ids, [0.0] * n_boats, [0.0] * n_boats,
+                                                           [0.0] * n_boats, d.period_s))  # at rest on 0
+        screen = guard_screen(self.guard) if self.screen else None
         monitor = ContactMonitor(lat, d, margin=self.margin) if self.use_monitor else None
         if self.tank is not None:
             s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
@@ -269,7 +308,7 @@ class GeneralSimulator(Simulator):
             x, y, th, v_surge, u_sway, om = (float(v) for v in last_obs)
             c, sn = math.cos(th), math.sin(th)
             obs = HolonomicObservation(x, y, th, u_sway * c - v_surge * sn, u_sway * sn + v_surge * c, om, t)
-            proposed = self.controller.step(obs, sp)
+            proposed = self.controller.step(obs, sp, screen=screen)
             solves.append(dict(self.controller.last or {}))
             dec = self.guard.check(proposed)
             applied = dec.command if isinstance(dec.command, dict) else dec.command.to_dict()
