@@ -430,12 +430,19 @@ class HolonomicController:
             if not f.any:
                 raise ControlError(f"the {k} table at A <= {self.amplitude_max!r} rad has no admissible cell")
         self._shrink = max(f.h for f in self._fields.values())
+        if len({f.m for f in self._fields.values()}) > 1:
+            raise ValueError("tables: every kind's table must have the same cells per axis "
+                             f"({ {k: len(t.edges) - 1 for k, t in self.tables.items()} })")
         self._x, self._y = x, y
         self._ia = np.array([p[1] for p in pairs], dtype=np.int64)
         self._ib = np.array([p[2] for p in pairs], dtype=np.int64)
         self._kinds = [p[0] for p in pairs]
         self._groups = [(self._fields[k], np.array([q for q, kk in enumerate(self._kinds) if kk == k], dtype=np.int64))
                         for k in self._fields]
+        order = list(self._fields)
+        f0 = self._fields[order[0]]
+        self._sd_stack = (np.stack([self._fields[k].sd for k in order]),
+                          np.array([order.index(k) for k in self._kinds], dtype=np.int64), f0.m, f0.h)
         # the unconstrained least-squares allocation: rows (surge, sway, yaw / pitch) of (fx_i, fy_i)
         self._ell = float(lattice.pitch)
         m = np.zeros((3, 2 * lattice.n))
@@ -445,6 +452,9 @@ class HolonomicController:
         m[2, 1::2] = x / self._ell
         self._pinv = np.linalg.pinv(m)
         self._scale = self.weights * np.array([1.0, 1.0, 1.0 / self._ell])
+        from scipy.optimize import minimize  # imported here: its first import costs a cycle's budget
+
+        self._minimize = minimize
         self._build_library(int(library_size))
         self.reset()
 
@@ -507,7 +517,7 @@ class HolonomicController:
             la, ha = cells(p[:, self._ia[q]])
             lb, hb = cells(p[:, self._ib[q]])
             worst = np.maximum(np.maximum(cls[la, lb], cls[la, hb]), np.maximum(cls[ha, lb], cls[ha, hb]))
-            ok &= np.all(np.isin(worst, _ADMISSIBLE), axis=1)
+            ok &= np.all(worst <= max(_ADMISSIBLE), axis=1)  # the codes are ordered, best first
         return ok
 
     def _build_library(self, size: int) -> None:
@@ -563,19 +573,20 @@ class HolonomicController:
             g = np.einsum("kin,kjn->kij", a, a)
             ginv = np.linalg.inv(g + (ew + 1e-12) * np.eye(3))
             lip = np.trace(g, axis1=1, axis2=2) + ew + 1e-12
-        f = np.clip(np.einsum("kin,ki->kn", a, ginv @ bs), 0.0, fmax)
+        at = np.transpose(a, (0, 2, 1))
+        f = np.clip(np.matmul(at, (ginv @ bs)[:, :, None])[:, :, 0], 0.0, fmax)
         y, f_old, tk = f, f, 1.0
         for _ in range(iterations):  # FISTA
-            r = np.einsum("kin,kn->ki", a, y) - bs
-            grad = np.einsum("kin,ki->kn", a, r) + ew * y
+            r = np.matmul(a, y[:, :, None])[:, :, 0] - bs
+            grad = np.matmul(at, r[:, :, None])[:, :, 0] + ew * y
             f_new = np.clip(y - grad / lip[:, None], 0.0, fmax)
             tk_new = 0.5 * (1.0 + math.sqrt(1.0 + 4.0 * tk * tk))
             y = f_new + ((tk - 1.0) / tk_new) * (f_new - f_old)
             y = np.clip(y, 0.0, fmax)
             f_old, tk = f_new, tk_new
         f = f_old
-        r = np.einsum("kin,kn->ki", a, f) - bs
-        return f, np.sqrt(np.einsum("ki,ki->k", r, r))
+        r = np.matmul(a, f[:, :, None])[:, :, 0] - bs
+        return f, np.sqrt((r * r).sum(axis=1))
 
     def _exact(self, phi: np.ndarray, bs: np.ndarray):
         """Forces and scaled error for given centrelines (rows), to convergence."""
@@ -624,7 +635,7 @@ class HolonomicController:
 
     def _local(self, phi_init, f_init, lo, hi, bs):
         """One bounded SLSQP solve from ``(phi_init, f_init)`` with the centrelines in ``[lo, hi]``."""
-        from scipy.optimize import minimize
+        minimize = self._minimize
 
         n = self.lattice.n
         scale, x, y, ew = self._scale, self._x, self._y, self.effort_weight
@@ -641,18 +652,35 @@ class HolonomicController:
             g_f = r[0] * w0 * c - r[1] * w1 * s + r[2] * w2 * arm + ew * f
             return 0.5 * float(r @ r) + 0.5 * ew * float(f @ f), np.concatenate([g_phi, g_f])
 
+        memo: dict = {}
+
+        sd, kidx, m, h = self._sd_stack
+
+        def field(z):  # every pair's value and gradients at once, once per point (cons and cons_jac share it)
+            key = z.tobytes()
+            if key not in memo:
+                memo.clear()
+                u = (z[ia] + math.pi) / h - 0.5
+                w = (z[ib] + math.pi) / h - 0.5
+                i0, j0 = np.floor(u), np.floor(w)
+                fu, fw = u - i0, w - j0
+                i0, j0 = i0.astype(np.int64) % m, j0.astype(np.int64) % m
+                i1, j1 = (i0 + 1) % m, (j0 + 1) % m
+                v00, v10, v01, v11 = sd[kidx, i0, j0], sd[kidx, i1, j0], sd[kidx, i0, j1], sd[kidx, i1, j1]
+                v = v00 * (1 - fu) * (1 - fw) + v10 * fu * (1 - fw) + v01 * (1 - fu) * fw + v11 * fu * fw
+                da = ((v10 - v00) * (1 - fw) + (v11 - v01) * fw) / h
+                db = ((v01 - v00) * (1 - fu) + (v11 - v10) * fu) / h
+                memo[key] = (v, da, db)
+            return memo[key]
+
         def cons(z):
-            out = np.empty(len(ia))
-            for fl, q in groups:
-                out[q] = fl(z[ia[q]], z[ib[q]])[0] - shrink
-            return out
+            return field(z)[0] - shrink
 
         def cons_jac(z):
+            _, da, db = field(z)
             jac = np.zeros((len(ia), 2 * n))
-            for fl, q in groups:
-                _, da, db = fl(z[ia[q]], z[ib[q]])
-                jac[rows[q], ia[q]] += da
-                jac[rows[q], ib[q]] += db
+            np.add.at(jac, (rows, ia), da)
+            np.add.at(jac, (rows, ib), db)
             return jac
 
         phi_init = np.clip(phi_init, lo, hi)
@@ -685,14 +713,26 @@ class HolonomicController:
             if self._admissible_many(phi[None, :])[0]:
                 cands.append((float(np.linalg.norm(self._wrench_of(phi, f) * self._scale - bs)), phi, f, origin))
 
-        # 1. the library, every candidate ranked in closed form
+        # 1. the library, every candidate ranked in closed form (the ridge solution, clipped), the best
+        #    ones overall and within the trust region then solved properly (a few dozen)
         lib = self._lib
         local_solves = 0
         if len(lib):
-            f_lib, e_lib = self._forces(self._lib_a, self._lib_fmax, bs, iterations=12, ginv=self._lib_ginv,
-                                        lip=self._lib_lip)
+            a_all = self._lib_a
+            ridge = np.matmul(np.transpose(a_all, (0, 2, 1)), (self._lib_ginv @ bs)[:, :, None])[:, :, 0]
+            f0 = np.clip(ridge, 0.0, self._lib_fmax)
+            r0 = np.matmul(a_all, f0[:, :, None])[:, :, 0] - bs
+            e0 = np.sqrt((r0 * r0).sum(axis=1))
             near = np.all((lib >= lo - 1e-12) & (lib <= hi + 1e-12), axis=1)
-            for k in np.flatnonzero(near)[np.argsort(e_lib[near])[:3]]:
+            k_near = np.flatnonzero(near)
+            pick = np.unique(np.concatenate([np.argsort(e0)[:24], k_near[np.argsort(e0[k_near])[:24]]]))
+            f_p, e_p = self._forces(a_all[pick], self._lib_fmax[pick], bs, iterations=40,
+                                    ginv=self._lib_ginv[pick], lip=self._lib_lip[pick])
+            e_lib = np.full(len(lib), np.inf)
+            f_lib = np.zeros_like(self._lib_fmax)
+            e_lib[pick], f_lib[pick] = e_p, f_p
+            near_p = pick[near[pick]]
+            for k in near_p[np.argsort(e_lib[near_p])[:3]]:
                 add(lib[k], f_lib[k], "library")
             g = int(np.argmin(e_lib))
         # 2. the warm start: a local solve from the previous cycle

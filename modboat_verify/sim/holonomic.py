@@ -505,9 +505,11 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
             rh = gen.run(hsp, seconds)
             rp = Simulator(lat, plant=plant, seed=seed).run(psp, seconds)
             mh = _run_metrics(rh, sway_d=sway_d, settle_s=settle_s)
-            solve = [s_["solve_s"] for s_ in rh.info["solves"] if "solve_s" in s_]
-            mh["solve_ms_p50"] = float(np.percentile(solve, 50) * 1e3) if solve else math.nan
-            mh["solve_ms_max"] = float(np.max(solve) * 1e3) if solve else math.nan
+            for key, field in (("solve_ms", "solve_s"), ("solve_cpu_ms", "solve_cpu_s")):
+                v = [s_[field] for s_ in rh.info["solves"] if field in s_]
+                for q, name_q in ((50, "p50"), (99, "p99")):
+                    mh[f"{key}_{name_q}"] = float(np.percentile(v, q) * 1e3) if v else math.nan
+                mh[f"{key}_max"] = float(np.max(v) * 1e3) if v else math.nan
             row[task] = {"holonomic": mh, "paper": _run_metrics(rp, sway_d=sway_d, settle_s=settle_s)}
             results[(name, task)] = (rh, rp)
         out["configs"][name] = row
