@@ -216,3 +216,155 @@ def test_every_output_is_admissible_and_bounded(ctl_l):
             assert len({b.phase for b in cmd.boats}) == 1
 
     run()
+
+
+# ---------------------------------------------------------------------- solve quality, judged independently
+@pytest.fixture(scope="module")
+def ctl_3x3():
+    return holonomic_controller(Lattice.from_ascii("###\n###\n###"))
+
+
+def _random_admissible(ctl, rng):
+    """A random admissible command (by the tables' own lookup), drawn by the test, not from the controller."""
+    from modboat_verify.model.general import GeneralCommand
+
+    lat = ctl.lattice
+    for _ in range(20000):
+        phi = np.clip(rng.uniform(-math.pi, math.pi) + rng.normal(0.0, rng.choice([0.05, 0.2, 0.5]), lat.n),
+                      -math.pi, math.pi)
+        if all(ctl.tables[k].lookup(phi[a], phi[b]) in ("every-phase", "zero-phase") for k, a, b in ctl.pairs):
+            amp = rng.uniform(D.amplitude_deadzone + 0.05, ctl.amplitude_max, lat.n)
+            return GeneralCommand.from_arrays(lat.ids, phi, amp, [ctl.phase] * lat.n, D.period_s)
+    raise AssertionError("no admissible command drawn")
+
+
+@pytest.mark.parametrize("which", ["L", "3x3"])
+def test_a_reachable_request_is_met_from_any_warm_start(ctl_l, ctl_3x3, which):
+    """Requests that some admissible command produces (the test's own numeric average of that command): the
+    solve, warm-started from the previous request's answer, meets each within 2 % of the raft's largest force."""
+    ctl = ctl_l if which == "L" else ctl_3x3
+    lat = ctl.lattice
+    rng = np.random.default_rng(7)
+    top = sum(D.thrust_slope * D.alpha_of(int(k)) * (ctl.amplitude_max - D.amplitude_deadzone) for k in lat.k)
+    scale = np.array([1.0, 1.0, 1.0 / lat.pitch])
+    ctl.reset()
+    misses = []
+    for _ in range(6):
+        req = _numeric_wrench(lat, _random_admissible(ctl, rng), samples=600)
+        cmd = ctl.solve(req)
+        got = _numeric_wrench(lat, cmd, samples=600)
+        p = cmd.ordered(lat.ids).phi0
+        assert all(ctl.tables[k].lookup(p[a], p[b]) in ("every-phase", "zero-phase") for k, a, b in ctl.pairs)
+        misses.append(float(np.linalg.norm((got - req) * scale)) / top)
+    assert max(misses) <= 0.02, misses
+
+
+def test_vectorised_admissibility_agrees_with_the_tables_lookup(ctl_3x3):
+    """The library's filter uses the tables' own rule: points on cell edges, multiples of pi/4 and +-pi too."""
+    from hypothesis import HealthCheck, given, settings
+    from hypothesis import strategies as st
+
+    edges = np.asarray(next(iter(ctl_3x3.tables.values())).edges)
+    special = st.sampled_from(sorted(set(edges.tolist()) | {k * math.pi / 4 for k in range(-4, 5)}))
+    nudged = special.flatmap(lambda v: st.sampled_from([v, math.nextafter(v, -9.0), math.nextafter(v, 9.0)]))
+    ang = st.floats(-math.pi, math.pi, allow_nan=False) | nudged
+    n = ctl_3x3.lattice.n
+
+    @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+    @given(st.lists(ang, min_size=n, max_size=n))
+    def run(phi):
+        p = np.clip(np.array(phi), -math.pi, math.pi)
+        want = all(ctl_3x3.tables[k].lookup(p[a], p[b]) in ("every-phase", "zero-phase") for k, a, b in ctl_3x3.pairs)
+        assert bool(ctl_3x3._admissible_many(p[None, :])[0]) == want
+
+    run()
+
+
+def test_boundary_angles_are_the_centrelines(ctl_l):
+    """The default common phase pi/2: an amplitude change never moves a motor at a cycle change."""
+    ctl_l.reset()
+    cmd = ctl_l.solve((0.01, 0.005, 0.001))
+    assert np.all(np.abs(cmd.boundary - cmd.phi0) <= 1e-12)
+
+
+# ---------------------------------------------------------------------- the guard's screen
+def test_screened_commands_pass_the_guard(ctl_3x3):
+    """Each command planned with the guard's screen is then passed by the guard itself (its real check)."""
+    from modboat_verify.runtime.guard import Guard
+    from modboat_verify.sim.holonomic import guard_screen
+
+    lat = ctl_3x3.lattice
+    guard = Guard(lat, D, waveform="general")
+    screen = guard_screen(guard)
+    rng = np.random.default_rng(11)
+    ctl_3x3.reset()
+    ctl_3x3.applied(_rest(lat))  # the guard starts at rest on 0
+    top = sum(D.thrust_slope * D.alpha_of(int(k)) * (ctl_3x3.amplitude_max - D.amplitude_deadzone) for k in lat.k)
+    verdicts = []
+    w = np.zeros(3)
+    for _ in range(12):
+        w = 0.7 * w + rng.normal(0.0, 0.2 * top, 3) * np.array([1.0, 1.0, lat.pitch])
+        cmd = ctl_3x3.solve(w, screen=screen)
+        dec = guard.check(cmd)
+        verdicts.append(str(dec.verdict))
+        if str(dec.verdict) != "pass":
+            ctl_3x3.applied(dec.released_command())
+    assert verdicts.count("pass") == len(verdicts), verdicts
+
+
+def _rest(lat):
+    from modboat_verify.model.general import GeneralCommand
+
+    return GeneralCommand.from_arrays(lat.ids, [0.0] * lat.n, [0.0] * lat.n, [0.0] * lat.n, D.period_s)
+
+
+def test_a_screen_is_obeyed_and_a_refusing_one_gets_the_fallback(ctl_l):
+    """Planted: a screen that passes only commands with every centreline within 0.2 rad of 0."""
+    lat = ctl_l.lattice
+    calls = []
+
+    def near_zero(cmd):
+        calls.append(cmd)
+        return bool(np.all(np.abs(cmd.phi0) <= 0.2))
+
+    ctl_l.reset()
+    ctl_l.applied(_rest(lat))
+    cmd = ctl_l.solve((0.0, 0.02, 0.0), screen=near_zero)  # sway wants centrelines near -pi/2
+    assert calls and (np.all(np.abs(cmd.phi0) <= 0.2) or ctl_l.last["fallback"] is not None)
+
+    ctl_l.reset()
+    ctl_l.applied(_rest(lat))
+    cmd = ctl_l.solve((0.02, 0.0, 0.0), screen=lambda c: False)
+    assert ctl_l.last["fallback"] is not None
+    assert np.all(cmd.amplitudes == 0.0) or np.all(cmd.phi0 == 0.0)
+    with pytest.raises(ValueError, match="screen"):
+        ctl_l.solve((0.0, 0.0, 0.0), screen=3)
+
+
+def test_guard_screen_of_a_paper_guard_is_none():
+    from modboat_verify.runtime.guard import Guard
+    from modboat_verify.sim.holonomic import guard_screen
+
+    assert guard_screen(Guard(Lattice.from_file("L"), D)) is None
+
+
+def test_short_3x3_turn_every_command_passes(ctl_3x3):
+    """Fast variant of the 3 x 3 turn by pi in place: every proposal passes the guard, no contact."""
+    from modboat_verify.sim.holonomic import GeneralSimulator
+
+    lat = ctl_3x3.lattice
+    r = GeneralSimulator(lat, controller=ctl_3x3, seed=0).run(HolonomicSetpoint(math.pi, position=(0.0, 0.0)), 9.0)
+    assert r.contacts == [] and r.monitor["least_clearance_m"] > 0
+    assert len(r.decisions) >= 5
+    assert [d.verdict for d in r.decisions] == ["pass"] * len(r.decisions)
+    assert r.state[-1, 2] > 0.1
+
+
+@pytest.mark.slow
+def test_3x3_turn_by_pi_no_rejection_little_drift():
+    """The issue's case: the 3 x 3 turning by pi in place in the tank, 60 s: no rejection, no contact."""
+    from modboat_verify.sim.holonomic import holonomic_experiments
+
+    m = holonomic_experiments(("3x3",), seconds=60.0)["configs"]["3x3"]["yaw-hold"]["holonomic"]
+    assert m["contacts"] == 0 and m["guard_interventions"] == 0
+    assert m["final_drift_m"] < 0.05 and abs(m["final_yaw_rad"] - math.pi) < 0.3

@@ -306,7 +306,8 @@ class HolonomicController:
     wake : {"forward", "travel", "none"}
         The wake model of :func:`general_wrench`.
     max_step_rad : float, rad
-        Largest change of a centreline from one cycle to the next.
+        Largest change of a centreline from one cycle to the next (default
+        ``2 pi``: none).
     effort_weight : float
         Weight of ``sum f_i^2`` (N^2) against the squared wrench error.
     library_size : int
@@ -352,7 +353,7 @@ class HolonomicController:
     """
 
     def __init__(self, lattice: Lattice, tables: Mapping[str, Any], design: TailDesign | None = None, *, amplitude_max: float = 1.5, margin: float = 0.0, phase: float = math.pi / 2, wake: str = "forward",
-                 max_step_rad: float = math.pi, effort_weight: float = 1e-3, upsample: int = 8,
+                 max_step_rad: float = 2 * math.pi, effort_weight: float = 1e-3, upsample: int = 8,
                  drag: DragCoefficients | None = None, k_position: float = 0.15, k_velocity: float = 0.5,
                  max_speed: float = 0.05, k_yaw: float = 0.3, k_omega: float = 1.0, max_yaw_rate: float = 0.15,
                  weights: tuple[float, float, float] = (1.0, 1.0, 1.0), library_size: int = 4000,
