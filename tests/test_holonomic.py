@@ -220,8 +220,9 @@ def test_every_output_is_admissible_and_bounded(ctl_l):
 
 # ---------------------------------------------------------------------- solve quality, judged independently
 @pytest.fixture(scope="module")
-def ctl_3x3():
-    return holonomic_controller(Lattice.from_ascii("###\n###\n###"))
+def ctl_3x3(ctl_l):
+    # the same pair kinds as the L's (vertical and horizontal neighbours): its tables serve
+    return HolonomicController(Lattice.from_ascii("###\n###\n###"), ctl_l.tables)
 
 
 def _random_admissible(ctl, rng):

@@ -123,6 +123,9 @@ def register(subparsers) -> None:
     h.add_argument("--holonomic-seconds", type=float, default=60.0, metavar="S", help="each run, s (default 60)")
     h.add_argument("--sway", type=float, default=0.02, metavar="M_S",
                    help="the sideways velocity asked for, m/s (default 0.02)")
+    h.add_argument("--no-screen", action="store_true",
+                   help="the holonomic controller proposes its best candidate without screening it with the "
+                        "guard's checks (the guard alone decides)")
     h.add_argument("--holonomic-plant", choices=("tank", "ideal"), default="tank",
                    help="the simulated water of both controllers (default tank: 10 %% thrust noise, stroke modulation "
                         "and the paper's flip disturbance, which acts on the paper's commands only)")
@@ -355,7 +358,7 @@ def run_holonomic_cmd(args) -> int:
     configs = tuple(args.configs) if args.configs else HOLONOMIC_CONFIGS
     plant = Plant.tank() if args.holonomic_plant == "tank" else Plant.ideal()
     out = holonomic_experiments(configs, seconds=args.holonomic_seconds, sway_m_s=args.sway, seed=args.seed,
-                                plant=plant, keep_results=bool(args.out))
+                                plant=plant, screen=not args.no_screen, keep_results=bool(args.out))
     if args.out:
         d = Path(args.out)
         d.mkdir(parents=True, exist_ok=True)
@@ -370,9 +373,13 @@ def run_holonomic_cmd(args) -> int:
             for who, m in pair.items():
                 extra = (f", sway {m['sway_mean_m_s'] * 1e3:.1f} mm/s (asked {m['sway_d_m_s'] * 1e3:.1f}), "
                          f"RMS error {m['sway_rms_error_m_s'] * 1e3:.1f} mm/s") if "sway_mean_m_s" in m else ""
+                least = m.get("least_clearance_m")
+                solve = (f", solve wall p50 {m['solve_ms_p50']:.1f} ms p99 {m['solve_ms_p99']:.1f} ms, CPU p50 "
+                         f"{m['solve_cpu_ms_p50']:.1f} ms p99 {m['solve_cpu_ms_p99']:.1f} ms") if "solve_ms_p99" in m else ""
                 print(f"{name:4s} {task:9s} {who:9s}: drift {m['final_drift_m']:.3f} m (max {m['max_drift_m']:.3f}), "
                       f"yaw {m['final_yaw_rad']:.2f} rad, guard interventions {m['guard_interventions']}/"
-                      f"{m['decisions']}, contacts {m['contacts']}{extra}")
+                      f"{m['decisions']}, contacts {m['contacts']}, least clearance "
+                      f"{'n/a' if least is None else f'{least * 1e3:.1f} mm'}{extra}{solve}")
     return 0
 
 

@@ -42,9 +42,9 @@ from ..model.general import GeneralCommand
 from ..model.holonomic import HolonomicController, HolonomicObservation, HolonomicSetpoint, _wake_alpha
 from ..model.lattice import Lattice
 from .monitor import ContactMonitor
-from .plant import Plant, _num, _rk4_segment, draw_timing
+from .plant import Plant, _num, draw_timing
 from .result import SimResult
-from .simulator import CommandGuard, Decision, Simulator
+from .simulator import CommandGuard, Decision, Simulator, _Track
 
 __all__ = ["GeneralSimulator", "holonomic_controller", "guard_screen", "HOLONOMIC_CONFIGS", "holonomic_experiments",
            "holonomic_figure"]
@@ -255,14 +255,7 @@ class GeneralSimulator(Simulator):
         the sway velocity asked for.
         """
         seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
-        if isinstance(setpoints, HolonomicSetpoint):
-            fixed = setpoints
-            schedule = lambda t: fixed  # noqa: E731
-        elif callable(setpoints):
-            schedule = setpoints
-        else:
-            raise ValueError(f"setpoints={show_value(setpoints)} must be a HolonomicSetpoint or a function of time "
-                             "returning one")
+        schedule = self._schedule(setpoints, HolonomicSetpoint)
         rng = np.random.default_rng(self.seed)
         lat, d, dt = self.lattice, self.design, self.dt
         n_boats = lat.n
@@ -276,20 +269,9 @@ class GeneralSimulator(Simulator):
                                                            [0.0] * n_boats, d.period_s))  # at rest on 0
         screen = guard_screen(self.guard) if self.screen else None
         monitor = ContactMonitor(lat, d, margin=self.margin) if self.use_monitor else None
-        if self.tank is not None:
-            s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
-        else:
-            s = np.zeros(6)
-        if initial_offset is not None:
-            off = np.asarray(initial_offset, dtype=float)
-            if off.shape != (6,) or not np.all(np.isfinite(off)):
-                raise ValueError(f"initial_offset={show_value(initial_offset)} must be 6 finite numbers")
-            s = s + off
+        s = self._start_state(initial_offset)
         t = 0.0
         n_total = int(math.floor(seconds / dt + 1e-9))
-        ts, states, phis = [np.array([0.0])], [s[None, :]], [np.zeros((1, n_boats))]
-        vds, tds, sways = [], [], []
-        meas_t, meas = [0.0], []
         decisions: list[Decision] = []
         solves: list[dict] = []
         step = 0
@@ -299,12 +281,13 @@ class GeneralSimulator(Simulator):
         prev_off = np.zeros(n_boats)
         ended_by = "time"
         last_obs = self._observe(s, rng)
-        meas.append(last_obs)
+        track = _Track(s, n_boats, last_obs, ("v_d", "theta_des", "sway_d"))
 
         while step < n_total:
             sp = schedule(t)
-            if not isinstance(sp, HolonomicSetpoint):
-                raise ValueError(f"setpoints({show_value(t)}) returned {show_value(sp)}; expected a HolonomicSetpoint")
+            labels = {"v_d": np.nan if sp.velocity is None else sp.velocity[0],
+                      "theta_des": np.nan if sp.theta_des is None else sp.theta_des,
+                      "sway_d": np.nan if sp.velocity is None else sp.velocity[1]}
             x, y, th, v_surge, u_sway, om = (float(v) for v in last_obs)
             c, sn = math.cos(th), math.sin(th)
             obs = HolonomicObservation(x, y, th, u_sway * c - v_surge * sn, u_sway * sn + v_surge * c, om, t)
@@ -342,30 +325,9 @@ class GeneralSimulator(Simulator):
                     cycle_t0 = t
                     p = (mass, inertia, c_l, c_s, c_r, float(fy_b.sum()), float((bx * fy_b - by * fx_b).sum()),
                          0.0, 0.0, self.plant.thrust_oscillation, 2.0 * cmd.omega, t, float(fx_b.sum()))
-                n_seg = min(n_seg, n_total - step)
-                seg_t = t + dt * np.arange(n_seg + 1)
-                seg_s = _rk4_segment(s, n_seg, dt, t, p)
-                seg_phi = angles_fn(seg_t)
-                hit = self._wall_hit(seg_s)
-                if hit is not None:
-                    seg_t, seg_s, seg_phi = seg_t[: hit + 1], seg_s[: hit + 1], seg_phi[: hit + 1]
-                if monitor is not None and seg_t.size > 1:
-                    monitor.observe(seg_t, seg_phi, rates=rates_fn(seg_t), angles_at=angles_fn)
-                ts.append(seg_t[1:])
-                states.append(seg_s[1:])
-                phis.append(seg_phi[1:])
-                k = seg_t.size - 1
-                vds.append(np.full(k, np.nan if sp.velocity is None else sp.velocity[0]))
-                sways.append(np.full(k, np.nan if sp.velocity is None else sp.velocity[1]))
-                tds.append(np.full(k, np.nan if sp.theta_des is None else sp.theta_des))
-                for j in range(1, seg_t.size):
-                    if (step + j) % self._mocap_every == 0:
-                        meas_t.append(float(seg_t[j]))
-                        meas.append(self._observe(seg_s[j], rng))
-                last_obs = meas[-1]
-                step += k
-                t = float(seg_t[-1])
-                s = seg_s[-1]
+                s, t, step, hit = self._segment(track, s, t, step, n_total, n_seg, p, angles_fn, rates_fn, monitor,
+                                                rng, labels)
+                last_obs = track.meas[-1]
                 if hit is not None:
                     ended_by = "wall"
                     break
@@ -387,16 +349,9 @@ class GeneralSimulator(Simulator):
             "controller": {"amplitude_max_rad": self.controller.amplitude_max, "phase_rad": self.controller.phase,
                            "pairs": [list(p) for p in self.controller.pairs]},
             "solves": solves,
-            "sway_d": np.concatenate([np.array([sways[0][0] if sways else np.nan])] + sways).tolist(),
+            "sway_d": track.label("sway_d").tolist(),
         }
-        return SimResult(
-            t=np.concatenate(ts), state=np.concatenate(states), t_measured=np.array(meas_t), measured=np.array(meas),
-            phi=np.concatenate(phis),
-            v_d=np.concatenate([np.array([vds[0][0] if vds else np.nan])] + vds),
-            theta_des=np.concatenate([np.array([tds[0][0] if tds else np.nan])] + tds),
-            decisions=decisions, contacts=contacts, monitor=monitor.summary() if monitor is not None else {},
-            ended_by=ended_by, lattice=lat, info=info,
-        )
+        return track.result(decisions, contacts, monitor, ended_by, lat, info)
 
     @staticmethod
     def _reason(decision) -> str:
@@ -445,7 +400,7 @@ def _run_metrics(r: SimResult, *, sway_d: float | None, settle_s: float) -> dict
 
 def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, sway_m_s: float = 0.02,
                           seed: int = 0, plant: Plant | None = None, settle_s: float | None = None, yaw_weight: float = 0.3,
-                          max_step_rad: float = 0.35, keep_results: bool = False) -> dict:
+                          max_step_rad: float = 0.35, screen: bool = True, keep_results: bool = False) -> dict:
     """The holonomic controller against the paper's on two tasks, per configuration.
 
     ``yaw-hold``: turn by pi; the holonomic controller holds the start
@@ -471,6 +426,8 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
         The holonomic controller's yaw weight (position first).
     max_step_rad : float, rad
         The holonomic controller's largest centreline change per cycle.
+    screen : bool
+        The holonomic controller screens its candidates with the guard's checks (:func:`guard_screen`).
     keep_results : bool
         Also return the :class:`SimResult` s under ``"results"`` (for the figure).
 
@@ -487,7 +444,9 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
     settle_s = min(20.0, seconds / 3.0) if settle_s is None else _num("settle_s", settle_s, lo=0.0, hi=seconds)
     yaw_weight = _num("yaw_weight", yaw_weight, lo=0.0)
     plant = plant if plant is not None else Plant.tank()
-    out: dict = {"max_step_rad": max_step_rad, "yaw_weight": yaw_weight, "seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
+    if not isinstance(screen, bool):
+        raise ValueError(f"screen={show_value(screen)} must be True or False")
+    out: dict = {"screen": screen, "max_step_rad": max_step_rad, "yaw_weight": yaw_weight, "seconds": seconds, "sway_m_s": sway_m_s, "seed": seed, "settle_s": settle_s,
                  "plant": plant.to_dict(), "configs": {}}
     results: dict = {}
     for name in configs:
@@ -501,7 +460,7 @@ def holonomic_experiments(configs=HOLONOMIC_CONFIGS, *, seconds: float = 60.0, s
             "sway": (HolonomicSetpoint(0.0, velocity=(0.0, sway_m_s)), Setpoint(0.0, 0.0), sway_m_s),
         }
         for task, (hsp, psp, sway_d) in tasks.items():
-            gen = GeneralSimulator(lat, controller=ctl, plant=plant, seed=seed)
+            gen = GeneralSimulator(lat, controller=ctl, plant=plant, seed=seed, screen=screen)
             rh = gen.run(hsp, seconds)
             rp = Simulator(lat, plant=plant, seed=seed).run(psp, seconds)
             mh = _run_metrics(rh, sway_d=sway_d, settle_s=settle_s)

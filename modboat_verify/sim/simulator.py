@@ -208,6 +208,35 @@ def _reason_of(decision) -> str:
     return str(getattr(decision, "reason", "") or "")
 
 
+class _Track:
+    """What one run of the loop accumulates: times, states, angles, per-sample labels, tracker samples."""
+
+    def __init__(self, s: np.ndarray, n_boats: int, first_measurement, labels: Sequence[str]) -> None:
+        self.ts, self.states, self.phis = [np.array([0.0])], [s[None, :]], [np.zeros((1, n_boats))]
+        self.labels: dict[str, list] = {k: [] for k in labels}
+        self.meas_t, self.meas = [0.0], [first_measurement]
+
+    def add(self, seg_t, seg_s, seg_phi, labels: dict) -> None:
+        self.ts.append(seg_t[1:])
+        self.states.append(seg_s[1:])
+        self.phis.append(seg_phi[1:])
+        for k, v in labels.items():
+            self.labels[k].append(np.full(seg_t.size - 1, v))
+
+    def label(self, key: str) -> np.ndarray:
+        """The label per sample; the first sample (t = 0) takes the first segment's."""
+        parts = self.labels[key]
+        return np.concatenate([np.array([parts[0][0] if parts and parts[0].size else np.nan])] + parts)
+
+    def result(self, decisions, contacts, monitor, ended_by, lattice, info) -> SimResult:
+        return SimResult(
+            t=np.concatenate(self.ts), state=np.concatenate(self.states), t_measured=np.array(self.meas_t),
+            measured=np.array(self.meas), phi=np.concatenate(self.phis), v_d=self.label("v_d"),
+            theta_des=self.label("theta_des"), decisions=decisions, contacts=contacts,
+            monitor=monitor.summary() if monitor is not None else {}, ended_by=ended_by, lattice=lattice, info=info,
+        )
+
+
 def _default_guard(lattice, design, margin, transition, mode="reject"):
     from ..runtime.guard import Guard
 
@@ -383,6 +412,56 @@ class Simulator:
         return int(rows[0]) if rows.size else None
 
     # -------------------------------------------------------------- run
+    # -------------------------------------------------------------- the loop's shared parts
+    @staticmethod
+    def _schedule(setpoints, kind: type) -> Callable[[float], Any]:
+        """``f(t) -> set point`` from a fixed set point of type ``kind`` or a function of time."""
+        if isinstance(setpoints, kind):
+            fixed = setpoints
+            return lambda t: fixed
+        if callable(setpoints):
+            def at(t):
+                sp = setpoints(t)
+                if not isinstance(sp, kind):
+                    raise ValueError(f"setpoints({show_value(t)}) returned {show_value(sp)}; expected a {kind.__name__}")
+                return sp
+            return at
+        raise ValueError(f"setpoints={show_value(setpoints)} must be a {kind.__name__} or a function of time returning one")
+
+    def _start_state(self, initial_offset) -> np.ndarray:
+        """The state ``(x, y, yaw, vx, vy, omega)`` a run starts from (the tank's start, plus an offset)."""
+        if self.tank is not None:
+            s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
+        else:
+            s = np.zeros(6)
+        if initial_offset is not None:
+            off = np.asarray(initial_offset, dtype=float)
+            if off.shape != (6,) or not np.all(np.isfinite(off)):
+                raise ValueError(f"initial_offset={show_value(initial_offset)} must be 6 finite numbers (x, y, yaw, vx, vy, omega)")
+            s = s + off
+        return s
+
+    def _segment(self, track: "_Track", s, t: float, step: int, n_total: int, n_seg: int, p, angles_fn, rates_fn,
+                 monitor, rng, labels: dict):
+        """Integrate one segment (a cycle change or a cycle) of at most ``n_seg`` steps: the body, the motor
+        angles, a wall, the monitor, the tracker; appended to ``track``.  Returns ``(s, t, step, wall_hit)``."""
+        dt = self.dt
+        n_seg = min(n_seg, n_total - step)
+        seg_t = t + dt * np.arange(n_seg + 1)
+        seg_s = _rk4_segment(s, n_seg, dt, t, p)
+        seg_phi = angles_fn(seg_t)
+        hit = self._wall_hit(seg_s)
+        if hit is not None:
+            seg_t, seg_s, seg_phi = seg_t[: hit + 1], seg_s[: hit + 1], seg_phi[: hit + 1]
+        if monitor is not None and seg_t.size > 1:
+            monitor.observe(seg_t, seg_phi, rates=rates_fn(seg_t), angles_at=angles_fn)
+        track.add(seg_t, seg_s, seg_phi, labels)
+        for j in range(1, seg_t.size):
+            if (step + j) % self._mocap_every == 0:
+                track.meas_t.append(float(seg_t[j]))
+                track.meas.append(self._observe(seg_s[j], rng))
+        return seg_s[-1], float(seg_t[-1]), step + seg_t.size - 1, hit
+
     def run(self, setpoints: Setpoint | Callable[[float], Setpoint], seconds: float, *,
             initial_offset: ArrayLike | None = None) -> SimResult:
         """Run the loop for ``seconds`` of simulated time (or until a wall).
@@ -409,13 +488,7 @@ class Simulator:
             Bad set points or duration.
         """
         seconds = _num("seconds", seconds, lo=0.0, lo_open=True, hi=3600.0)
-        if isinstance(setpoints, Setpoint):
-            fixed = setpoints
-            schedule = lambda t: fixed  # noqa: E731
-        elif callable(setpoints):
-            schedule = setpoints
-        else:
-            raise ValueError(f"setpoints={show_value(setpoints)} must be a Setpoint or a function of time returning one")
+        schedule = self._schedule(setpoints, Setpoint)
 
         rng = np.random.default_rng(self.seed)
         lat, d, dt = self.lattice, self.design, self.dt
@@ -427,23 +500,9 @@ class Simulator:
         by = np.asarray(lat.y, dtype=float)
         self.controller.reset()
         monitor = ContactMonitor(lat, d, margin=self.margin) if self.use_monitor else None
-
-        if self.tank is not None:
-            s = np.array([self.tank.start_m[0], self.tank.start_m[1], self.tank.start_yaw_rad, 0.0, 0.0, 0.0])
-        else:
-            s = np.zeros(6)
-        if initial_offset is not None:
-            off = np.asarray(initial_offset, dtype=float)
-            if off.shape != (6,) or not np.all(np.isfinite(off)):
-                raise ValueError(f"initial_offset={show_value(initial_offset)} must be 6 finite numbers (x, y, yaw, vx, vy, omega)")
-            s = s + off
+        s = self._start_state(initial_offset)
         t = 0.0
         n_total = int(math.floor(seconds / dt + 1e-9))
-        ts = [np.array([0.0])]
-        states = [s[None, :]]
-        phis = [np.zeros((1, n_boats))]
-        vds, tds = [], []
-        meas_t, meas = [], []
         decisions: list[Decision] = []
         step = 0
         prev_cmd = None
@@ -458,20 +517,12 @@ class Simulator:
             if self.plant.clock_offset_draw == "run":
                 run_offsets = draw_timing(rng, n_boats, delta_b, dist)
         last_obs = self._observe(s, rng)
-        meas_t.append(0.0)
-        meas.append(last_obs)
-
-        def record(seg_t, seg_s, seg_phi, sp):
-            ts.append(seg_t[1:])
-            states.append(seg_s[1:])
-            phis.append(seg_phi[1:])
-            vds.append(np.full(seg_t.size - 1, np.nan if sp.v_d is None else sp.v_d))
-            tds.append(np.full(seg_t.size - 1, np.nan if sp.theta_des is None else sp.theta_des))
+        track = _Track(s, n_boats, last_obs, ("v_d", "theta_des"))
 
         while step < n_total:
             sp = schedule(t)
-            if not isinstance(sp, Setpoint):
-                raise ValueError(f"setpoints({show_value(t)}) returned {show_value(sp)}; expected a Setpoint")
+            labels = {"v_d": np.nan if sp.v_d is None else sp.v_d,
+                      "theta_des": np.nan if sp.theta_des is None else sp.theta_des}
             obs = Observation(float(last_obs[3]), float(last_obs[2]), float(last_obs[5]), t)
             proposed = self.controller.step(obs, sp)
             dec = self.guard.check(proposed)
@@ -510,24 +561,9 @@ class Simulator:
                     rates_fn = self._cycle_rates(cmd)
                     p = (m, inertia, c_l, c_s, c_r, float(thrust.sum()), float((bx * thrust).sum()), 0.0, 0.0,
                          self.plant.thrust_oscillation, 2.0 * w, t)
-                n_seg = min(n_seg, n_total - step)
-                seg_t = t + dt * np.arange(n_seg + 1)
-                seg_s = _rk4_segment(s, n_seg, dt, t, p)
-                seg_phi = angles_fn(seg_t)
-                hit = self._wall_hit(seg_s)
-                if hit is not None:
-                    seg_t, seg_s, seg_phi = seg_t[: hit + 1], seg_s[: hit + 1], seg_phi[: hit + 1]
-                if monitor is not None and seg_t.size > 1:
-                    monitor.observe(seg_t, seg_phi, rates=rates_fn(seg_t), angles_at=angles_fn)
-                record(seg_t, seg_s, seg_phi, sp)
-                for j in range(1, seg_t.size):
-                    if (step + j) % self._mocap_every == 0:
-                        meas_t.append(float(seg_t[j]))
-                        meas.append(self._observe(seg_s[j], rng))
-                last_obs = meas[-1]
-                step += seg_t.size - 1
-                t = float(seg_t[-1])
-                s = seg_s[-1]
+                s, t, step, hit = self._segment(track, s, t, step, n_total, n_seg, p, angles_fn, rates_fn, monitor,
+                                                rng, labels)
+                last_obs = track.meas[-1]
                 if hit is not None:
                     ended_by = "wall"
                     break
@@ -563,14 +599,7 @@ class Simulator:
             "thrust_slope_n_per_rad": d.thrust_slope,
             "thrust_slope_is_estimate": d.thrust_slope_is_estimate,
         }
-        return SimResult(
-            t=np.concatenate(ts), state=np.concatenate(states), t_measured=np.array(meas_t), measured=np.array(meas),
-            phi=np.concatenate(phis),
-            v_d=np.concatenate([np.array([vds[0][0] if vds else np.nan])] + vds),
-            theta_des=np.concatenate([np.array([tds[0][0] if tds else np.nan])] + tds),
-            decisions=decisions, contacts=contacts, monitor=monitor.summary() if monitor is not None else {},
-            ended_by=ended_by, lattice=lat, info=info,
-        )
+        return track.result(decisions, contacts, monitor, ended_by, lat, info)
 
     # -------------------------------------------------------------- motor models
     @staticmethod
