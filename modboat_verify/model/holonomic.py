@@ -30,7 +30,7 @@ Every pair of boats whose tails can meet (centres closer than
 admissible-set table of its kind (:func:`~modboat_verify.proof.admissible.admissible_sets`,
 at the planning amplitude ``amplitude_max``) whose class is ``every-phase``
 or ``zero-phase``.  Every boat swims at the same phase (``phase``, default
-0) and every amplitude is at most ``amplitude_max``, so each pair's motion is
+``pi/2``, see "Cycle changes") and every amplitude is at most ``amplitude_max``, so each pair's motion is
 one the cell's class covers: the cycle is proven for the ideal, in-step
 motors by the table.  (The guard still checks every command, including the
 declared clock offsets and the cycle changes, which the tables do not cover.)
@@ -48,6 +48,18 @@ With ``wake="travel"`` the force bound of a boat is taken at its starting
 centreline; an amplitude is never above ``amplitude_max`` (clipped), so a
 boat whose wake factor changes during the solve may deliver less than planned.
 
+Cycle changes
+-------------
+Every boat swims at the common phase ``phase``, by default ``pi/2``: a
+cycle's boundary angles ``phi0 + A cos(phase)`` are then its centrelines,
+so a cycle change moves each motor from one centreline to the next and a
+change of amplitude moves none (at phase 0 the boundary is ``phi0 + A``, and
+every change of thrust was a change the guard had to prove under the
+phase-locked motors' widened band).  The tables cover neither the cycle
+change nor the clock offset; with a ``screen`` (the guard's own checks,
+:func:`modboat_verify.sim.holonomic.guard_screen`) the controller proposes
+only a candidate the guard would pass, best first.
+
 Solver
 ------
 Variables ``(phi0_i, f_i)`` per boat, ``f_i`` in ``[0, alpha_i k (A_max - A_dz)]``,
@@ -55,12 +67,29 @@ Variables ``(phi0_i, f_i)`` per boat, ``f_i`` in ``[0, alpha_i k (A_max - A_dz)]
 cycle's centreline (a trust region that keeps cycle changes short); the
 objective is the weighted squared wrench error (torque divided by the
 lattice pitch, so all three are forces) plus ``effort_weight * sum f_i^2`` (no
-thrust wasted against itself); :func:`scipy.optimize.minimize` with ``SLSQP``
-and exact gradients, warm-started from the previous cycle.  On the first
-cycle, when the warm start leaves the admissible cells, and when it leaves
-more than half the request undone, it restarts from the least-squares
-allocation's directions and from uniform centrelines (0, pi/2, -pi/2, pi),
-then without the trust region (see ``cold_starts``).
+thrust wasted against itself).  Each cycle:
+
+1. the candidate library (admissible centreline vectors drawn at
+   construction by random walks through the tables' admissible cells) is
+   ranked for the request: for fixed centrelines the wrench is linear in
+   the forces, so each candidate's ridge solution, clipped to the bounds,
+   is a closed form (one batched 3 x 3 product); the best two dozen overall
+   and within the trust region are then solved properly (the box-bounded
+   problem is convex: projected-gradient steps);
+2. a local SLSQP solve with exact gradients (at most ``max_iterations``)
+   from the previous cycle, and one from the library's best candidate within
+   the trust region while the thread's CPU time is within ``time_budget_s``;
+3. when the best of these leaves more than half the request undone and the
+   library knows a candidate anywhere at least 10 % better (a local minimum
+   of the non-convex admissible set, e.g. a torque of the other sign), that
+   candidate (refined without the trust region, if the budget allows) is
+   proposed first when there is a screen, then steps towards it within the
+   trust region;
+4. candidates are taken best first; each is checked against the tables
+   themselves (:meth:`AdmissibleTable.lookup`) and, with a screen, by the
+   screen; when none passes, the previous command (if it passes the screen)
+   or the stop on the previous centrelines is returned
+   (``self.last["fallback"]`` says which).
 """
 
 from __future__ import annotations
@@ -311,12 +340,14 @@ class HolonomicController:
     effort_weight : float
         Weight of ``sum f_i^2`` (N^2) against the squared wrench error.
     library_size : int
-        Raw draws of the candidate library built at construction: centreline
-        vectors (a common centreline with spreads of 0 to 2 rad, and every
-        boat on one centreline) of which those the tables admit are kept.
-        Each cycle ranks all of them for the request at once (closed form
-        per candidate), so a solve starts from the best admissible pattern
-        near the previous cycle and knows the best one anywhere.
+        Size of the candidate library built at construction: admissible
+        centreline vectors (every boat on one of 129 centrelines, and
+        ``library_size`` more drawn by random walks through the tables'
+        admissible cells: one boat moved anywhere, a few moved a little, or
+        all moved a little, kept when the tables admit it).  Each cycle
+        ranks all of them for the request at once (closed form per
+        candidate), so a solve starts from the best admissible pattern near
+        the previous cycle and knows the best one anywhere.
     max_iterations : int
         SLSQP iterations per local solve (bounded, so that a solve's time is).
     time_budget_s : float, s
