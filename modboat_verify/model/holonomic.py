@@ -83,8 +83,8 @@ thrust wasted against itself).  Each cycle:
    library knows a candidate anywhere at least 10 % better (a local minimum
    of the non-convex admissible set, e.g. a torque of the other sign), that
    candidate (refined without the trust region, if the budget allows) is
-   proposed first when there is a screen, then steps towards it within the
-   trust region;
+   proposed first (the screen, or else the guard, decides whether the raft
+   may jump there), then steps towards it within the trust region;
 4. candidates are taken best first; each is checked against the tables
    themselves (:meth:`AdmissibleTable.lookup`) and, with a screen, by the
    screen; when none passes, the previous command (if it passes the screen)
@@ -624,7 +624,7 @@ class HolonomicController:
         """Forces and scaled error for given centrelines (rows), to convergence."""
         phi = np.atleast_2d(phi)
         fmax = np.array([self._fmax(r) for r in phi])
-        return self._forces(self._matrix(phi), fmax, bs, iterations=300)
+        return self._forces(self._matrix(phi), fmax, bs, iterations=80)
 
     # ------------------------------------------------------------------ solve
     def solve(self, wrench: ArrayLike, *, screen=None) -> GeneralCommand:
@@ -665,7 +665,7 @@ class HolonomicController:
         self.last["solve_cpu_s"] = time.thread_time() - c0
         return cmd
 
-    def _local(self, phi_init, f_init, lo, hi, bs):
+    def _local(self, phi_init, f_init, lo, hi, bs, iterations=None):
         """One bounded SLSQP solve from ``(phi_init, f_init)`` with the centrelines in ``[lo, hi]``."""
         minimize = self._minimize
 
@@ -723,7 +723,7 @@ class HolonomicController:
         with warnings.catch_warnings():
             warnings.simplefilter("ignore")
             res = minimize(obj, z0, jac=True, method="SLSQP", bounds=bounds, constraints=constraints,
-                           options={"maxiter": self.max_iterations, "ftol": 1e-12})
+                           options={"maxiter": iterations or self.max_iterations, "ftol": 1e-12})
         z = np.clip(res.x, [bd[0] for bd in bounds], [bd[1] for bd in bounds])
         return z[:n], z[n:]
 
@@ -777,7 +777,8 @@ class HolonomicController:
         lib_best = min((c for c in cands if c[3] == "library"), key=lambda c: c[0], default=None)
         tol = 0.02 * float(self._fmax(np.zeros(n)).max())  # 2 % of one boat's largest force
         if lib_best is not None and (best is None or best[0] > tol) and time.thread_time() - c0 < budget:
-            phi, f = self._local(lib_best[1], lib_best[2], lo, hi, bs)
+            # half the iterations: the next cycle's warm start goes on from here
+            phi, f = self._local(lib_best[1], lib_best[2], lo, hi, bs, max(1, self.max_iterations // 2))
             local_solves += 1
             add(phi, f, "library, refined")
         # 4. stuck in a local minimum of the non-convex admissible set (more than half the request
@@ -792,17 +793,14 @@ class HolonomicController:
                 # the target itself first (the screen, or the guard, decides whether the raft may jump
                 # there), refined without the trust region while the budget lasts
                 free = (np.full(n, -math.pi), np.full(n, math.pi))
-                if screen is None:  # without the guard's screen, only steps within the trust region
-                    pass
-                elif time.thread_time() - c0 < budget:
-                    phi_t, f_t = self._local(target, f_lib[g], *free, bs)
+                if local_solves < 2 and time.thread_time() - c0 < budget:
+                    phi_t, f_t = self._local(target, f_lib[g], *free, bs, max(1, self.max_iterations // 2))
                     local_solves += 1
                     if not self._admissible_many(phi_t[None, :])[0]:
                         phi_t, f_t = target, f_lib[g]
                 else:
                     phi_t, f_t = target, f_lib[g]
-                if screen is not None:
-                    staged.append((-1.0, phi_t, f_t))
+                staged.append((-1.0, phi_t, f_t))
                 d = target - prev
                 steps = [prev + np.clip(d, -step * s, step * s) for s in (1.0, 0.5, 0.25)]
                 steps += [prev + d * min(1.0, step * s / max(float(np.abs(d).max()), 1e-300)) for s in (1.0, 0.5)]
