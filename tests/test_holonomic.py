@@ -114,6 +114,10 @@ def test_bad_parameters(ctl_l):
         HolonomicController(lat, ctl_l.tables, weights=(1, 1))
     with pytest.raises(ValueError, match="max_step_rad"):
         HolonomicController(lat, ctl_l.tables, max_step_rad=math.nan)
+    for name, bad in (("library_size", -1), ("library_size", 2.5), ("max_iterations", 0),
+                      ("max_iterations", True), ("time_budget_s", math.nan), ("time_budget_s", -1.0)):
+        with pytest.raises(ValueError, match=name):
+            HolonomicController(lat, ctl_l.tables, **{name: bad})
     with pytest.raises(ControlError, match="3"):
         HolonomicController(Lattice.from_ascii("##"), {})
     with pytest.raises(ValueError, match="horizontal"):
@@ -340,6 +344,15 @@ def test_a_screen_is_obeyed_and_a_refusing_one_gets_the_fallback(ctl_l):
     assert np.all(cmd.amplitudes == 0.0) or np.all(cmd.phi0 == 0.0)
     with pytest.raises(ValueError, match="screen"):
         ctl_l.solve((0.0, 0.0, 0.0), screen=3)
+
+
+def test_without_a_library_the_solve_still_meets_a_request(ctl_l):
+    """library_size=0 (only the uniform centrelines): a sideways request is still met (the test's own average)."""
+    c = HolonomicController(ctl_l.lattice, ctl_l.tables, library_size=0)
+    cmd = c.solve((0.0, 0.015, 0.0))
+    got = _numeric_wrench(c.lattice, cmd)
+    assert c.admissible(cmd.phi0)
+    np.testing.assert_allclose(got, (0.0, 0.015, 0.0), atol=4e-4)
 
 
 def test_guard_screen_of_a_paper_guard_is_none():

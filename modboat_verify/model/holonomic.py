@@ -772,6 +772,11 @@ class HolonomicController:
             phi, f = self._local(prev, self._prev_f, lo, hi, bs)
             local_solves += 1
             add(phi, f, "warm")
+        if not cands and prev is None:  # no library candidate: the least-squares allocation's directions
+            cart = (self._pinv @ (b * np.array([1.0, 1.0, 1.0 / self._ell]))).reshape(n, 2)
+            phi, f = self._local(np.arctan2(-cart[:, 0], cart[:, 1]), np.hypot(cart[:, 0], cart[:, 1]), lo, hi, bs)
+            local_solves += 1
+            add(phi, f, "least squares, refined")
         # 3. a local solve from the best candidate so far that is not the warm one's result
         best = min(cands, key=lambda c: c[0]) if cands else None
         lib_best = min((c for c in cands if c[3] == "library"), key=lambda c: c[0], default=None)
