@@ -116,6 +116,7 @@ __all__ = ["HolonomicObservation", "HolonomicSetpoint", "HolonomicController", "
 #: how the controller counts the wake of a general command (see :func:`general_wrench`)
 WRENCH_WAKES = ("forward", "travel", "none")
 _ADMISSIBLE = (0, 1)  # class codes: every-phase, zero-phase
+_MAX_SCREENED = 8  # candidates screened per cycle before the fallback
 
 
 def _real(name: str, v, *, lo: float | None = None, hi: float | None = None, allow_none: bool = False):
@@ -637,9 +638,9 @@ class HolonomicController:
         screen : callable, optional
             ``screen(command) -> bool``: the guard's own check of a candidate
             from the present state (:func:`modboat_verify.sim.holonomic.guard_screen`).
-            Candidates are screened best first and the first that passes is
-            returned; a screen that passes none leaves the previous command
-            (if it passes) or the stop on the previous centrelines.
+            Candidates are screened best first (at most 8) and the first that
+            passes is returned; a screen that passes none leaves the previous
+            command (if it passes) or the stop on the previous centrelines.
 
         Returns
         -------
@@ -831,6 +832,8 @@ class HolonomicController:
         fallback, screened, screen_s = None, 0, 0.0
         chosen = None
         for phi, f, origin in order:
+            if screened >= _MAX_SCREENED:  # each screen is a guard check: the tail's time stays bounded
+                break
             if not self.admissible(phi):
                 continue
             cmd = self._command(phi, f)
