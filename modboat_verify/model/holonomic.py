@@ -351,9 +351,12 @@ class HolonomicController:
         the previous cycle and knows the best one anywhere.
     max_iterations : int
         SLSQP iterations per local solve (bounded, so that a solve's time is).
-    time_budget_s : float, s
+    time_budget_s : float or None, s
         After this much thread CPU time no further local solve is started
         (the library's candidates, already ranked, are used as they are).
+        Default None: no time budget; a solve is bounded by its counts (at
+        most two local solves of ``max_iterations`` and half that) and its
+        result does not depend on the machine's speed or load.
     weights : (float, float, float)
         Weights of the surge, sway and yaw errors (yaw divided by the pitch);
         e.g. a small yaw weight holds position first and turns with what is left.
@@ -389,7 +392,7 @@ class HolonomicController:
                  drag: DragCoefficients | None = None, k_position: float = 0.15, k_velocity: float = 0.5,
                  max_speed: float = 0.05, k_yaw: float = 0.3, k_omega: float = 1.0, max_yaw_rate: float = 0.15,
                  weights: tuple[float, float, float] = (1.0, 1.0, 1.0), library_size: int = 4000,
-                 max_iterations: int = 30, time_budget_s: float = 0.02) -> None:
+                 max_iterations: int = 30, time_budget_s: float | None = None) -> None:
         if not isinstance(lattice, Lattice):
             raise ValueError(f"lattice={lattice!r} must be a Lattice")
         if lattice.n < 3:
@@ -429,7 +432,7 @@ class HolonomicController:
             if isinstance(v, bool) or not isinstance(v, (int, np.integer)) or not lo <= v <= hi:
                 raise ValueError(f"{name}={v!r} must be an integer in [{lo}, {hi}]")
         self.max_iterations = int(max_iterations)
-        self.time_budget_s = _real("time_budget_s", time_budget_s, lo=0.0)
+        self.time_budget_s = _real("time_budget_s", time_budget_s, lo=0.0, allow_none=True)
         if not self.weights.any():
             raise ValueError(f"weights={weights!r}: at least one must be > 0")
 
@@ -737,7 +740,7 @@ class HolonomicController:
             lo, hi = np.maximum(prev - step, -math.pi), np.minimum(prev + step, math.pi)
         else:
             lo, hi = np.full(n, -math.pi), np.full(n, math.pi)
-        budget = self.time_budget_s
+        budget = math.inf if self.time_budget_s is None else self.time_budget_s
         cands: list[tuple[float, np.ndarray, np.ndarray, str]] = []  # (scaled error, phi0, f, origin)
 
         def add(phi, f, origin):
