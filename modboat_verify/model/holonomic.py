@@ -77,8 +77,9 @@ thrust wasted against itself).  Each cycle:
    and within the trust region are then solved properly (the box-bounded
    problem is convex: projected-gradient steps);
 2. a local SLSQP solve with exact gradients (at most ``max_iterations``)
-   from the previous cycle, and one from the library's best candidate within
-   the trust region while the thread's CPU time is within ``time_budget_s``;
+   from the previous cycle, and one (half as many) from the library's best
+   candidate within the trust region (with a ``time_budget_s``: only while
+   the thread's CPU time is within it); at most two local solves a cycle;
 3. when the best of these leaves more than half the request undone and the
    library knows a candidate anywhere at least 10 % better (a local minimum
    of the non-convex admissible set, e.g. a torque of the other sign), that
