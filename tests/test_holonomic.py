@@ -382,3 +382,28 @@ def test_3x3_turn_by_pi_no_rejection_little_drift():
     m = holonomic_experiments(("3x3",), seconds=60.0)["configs"]["3x3"]["yaw-hold"]["holonomic"]
     assert m["contacts"] == 0 and m["guard_interventions"] == 0
     assert m["final_drift_m"] < 0.05 and abs(m["final_yaw_rad"] - math.pi) < 0.3
+
+
+def test_guard_screen_agrees_with_the_guards_decision():
+    """From the same state, the screen says pass exactly when the guard then passes (random general commands,
+    some far from the present state, some in contact), and screening changes nothing the guard decides."""
+    from modboat_verify.model.general import GeneralCommand
+    from modboat_verify.runtime.guard import Guard
+    from modboat_verify.sim.holonomic import guard_screen
+
+    lat = Lattice.from_file("L")
+    guard = Guard(lat, D, waveform="general")
+    screen = guard_screen(guard)
+    rng = np.random.default_rng(5)
+    seen = set()
+    for _ in range(24):
+        base = rng.uniform(-math.pi, math.pi)
+        phi = np.clip(base + rng.normal(0.0, rng.choice([0.05, 0.4, 1.5]), lat.n), -math.pi, math.pi)
+        amp = rng.uniform(0.0, 1.5, lat.n)
+        cmd = GeneralCommand.from_arrays(lat.ids, phi, amp, [rng.choice([0.0, math.pi / 2])] * lat.n, D.period_s)
+        said = screen(cmd)
+        assert screen(cmd) == said  # no state change from screening
+        verdict = str(guard.check(cmd).verdict)
+        assert said == (verdict == "pass"), (said, verdict)
+        seen.add(said)
+    assert seen == {True, False}
