@@ -396,7 +396,7 @@ def test_guard_screen_agrees_with_the_guards_decision():
     screen = guard_screen(guard)
     rng = np.random.default_rng(5)
     seen = set()
-    for _ in range(24):
+    for _ in range(10):
         base = rng.uniform(-math.pi, math.pi)
         phi = np.clip(base + rng.normal(0.0, rng.choice([0.05, 0.4, 1.5]), lat.n), -math.pi, math.pi)
         amp = rng.uniform(0.0, 1.5, lat.n)

@@ -676,7 +676,7 @@ class HolonomicController:
 
         n = self.lattice.n
         scale, x, y, ew = self._scale, self._x, self._y, self.effort_weight
-        ia, ib, shrink, groups = self._ia, self._ib, self._shrink, self._groups
+        ia, ib, shrink = self._ia, self._ib, self._shrink
         rows = np.arange(len(ia))
 
         def obj(z):
