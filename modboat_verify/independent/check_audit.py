@@ -30,7 +30,7 @@ from ..errors import ProofError
 from .check_outline import own_outline
 from .check_proof import CHECKER_N, check_cover, check_leaves
 from .check_angles import _band_widths, _poly, kind_cells, phase_deviation, read_design
-from .check_general import check_general_decision
+from .check_general import check_general_decision, check_trajectory_record
 from .check_search import prove_region
 
 __all__ = ["AuditCheck", "check_audit", "pairs_from_ascii", "check_stop_plan"]
@@ -51,12 +51,16 @@ class AuditCheck:
     seconds: float
     #: commands released without a valid proof that the checker proved safe with its own search
     proven_by_checker: int = 0
+    #: sampled trajectories the guard passed (``"trajectory"`` records) re-proven by the checker
+    trajectories: int = 0
 
     def summary(self) -> str:
         head = "VERIFIED" if self.verified else "FAILED"
         lines = [f"audit --check: {head}: {self.proven + self.proven_by_checker} of {self.decisions} released "
                  f"commands re-proven ({self.proven} by their logged leaves, {self.leaves} leaves; "
                  f"{self.proven_by_checker} by the checker's own search; {self.seconds:.1f} s)"]
+        if self.trajectories:
+            lines.append(f"  {self.trajectories} sampled trajectories passed by the guard re-proven")
         if self.unproven_stops:
             lines.append(f"  {self.unproven_stops} command(s) released without a valid proof (stops, rejections); "
                          f"the checker proved {self.proven_by_checker} of them safe itself")
@@ -159,7 +163,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
     if not opens:
         raise ProofError(f"audit log {str(path)!r} has no session written with proofs=True")
     problems: list[str] = []
-    decisions = proven = stops = leaves = by_checker = 0
+    decisions = proven = stops = leaves = by_checker = trajectories = 0
     session = None
     prev = None
     for rec in recs:
@@ -202,6 +206,12 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
             prev = {i: 0.0 for i in ids} if init == "rest" else _boundary(*_command(init, ids))
             plans = _PlanTrack(rec)
             continue
+        if rec.get("type") == "trajectory" and session is not None:  # a sampled trajectory the guard passed
+            found, nl, claimed = check_trajectory_record(session, rec, prev)
+            problems += found
+            leaves += nl
+            trajectories += claimed and not found
+            continue
         if rec.get("type") != "decision" or session is None:
             continue
         d, outline, pairs, ids, margin, transition, diag_ok = session
@@ -238,7 +248,7 @@ def check_audit(path, *, n: int = CHECKER_N) -> AuditCheck:
         prev = _boundary(phi0, amp)
     return AuditCheck(verified=not problems, problems=problems, decisions=decisions, proven=proven,
                       unproven_stops=stops, leaves=leaves, seconds=time.perf_counter() - t0,
-                      proven_by_checker=by_checker)
+                      proven_by_checker=by_checker, trajectories=trajectories)
 
 
 def _check_decision(d, outline, pairs, margin, transition, diag_ok, phi0, amp, prev, proof, cyc) -> list:

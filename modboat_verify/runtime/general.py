@@ -52,14 +52,13 @@ from ..errors import CommandError
 from ..kernel.curve import CurveChecker
 from ..model.command import CycleCommand
 from ..model.general import GeneralCommand
-from . import _general_kernels, _guard_kernels
+from . import _general_kernels, _guard_kernels, general_evidence
+from .general_evidence import GENERAL_PROOF_FORMAT  # the format of a decision's "proof" entry
 from .audit import AuditError, jsonable
 from .decision import Decision
 
 __all__ = ["GeneralCycles", "GeneralDecision", "WAVEFORMS", "GENERAL_PROOF_FORMAT"]
 
-#: the format of a general decision's ``"proof"`` entry (the independent checker names it too)
-GENERAL_PROOF_FORMAT = "modboat-verify.general-proof/1"
 
 #: the waveforms a guard decides: the paper's restricted commands, or general ones
 WAVEFORMS = ("paper", "general")
@@ -214,8 +213,8 @@ class GeneralCycles:
             leaves = None
             if not reasons and g.proofs:
                 # the evidence: a kernel-only proof (no field cells) whose leaves the independent checker re-checks
-                ok_l, leaves = self.curves.leaves(cmd[1], cmd[2], cmd[3], cmd[0])
-                if not ok_l:
+                leaves = self._evidence(cmd)
+                if leaves is None:
                     reasons = ["the cycle is proven with the clearance field, but no kernel-only proof with leaves "
                                "for the audit log was found within the budget"]
             if not reasons:
@@ -223,6 +222,9 @@ class GeneralCycles:
                 if plan is None:
                     reasons = [f"no stop plan: no amplitude ramp of at most {g.stop_steps} proven commands ends "
                                f"at amplitude 0 from the state this command leads to (under {g.transition} motors)"]
+                elif leaves is not None and not self._plan_evidence(plan, leaves):
+                    reasons = ["the stop plan is proven with the clearance field, but no kernel-only proof with "
+                               "leaves for the audit log was found within the budget"]
                 else:
                     return self._finish("pass", [], cmd, cmd, cyc, tr, cyc, tr, record_input, t0, plan,
                                         leaves=leaves)
@@ -272,6 +274,18 @@ class GeneralCycles:
                 out.append(f"the cycle change is not proven under {self.guard.transition} motors")
         return out
 
+    # ------------------------------------------------------------------ evidence (proofs=True)
+    def _evidence(self, state) -> dict | None:
+        """``{"proof": ...}``: the leaves of ``state``'s cycle (:mod:`.general_evidence`); None if none closed."""
+        ok, entry = general_evidence.cycle_proof(self, state)
+        return {"proof": entry} if ok else None
+
+    def _plan_evidence(self, plan, leaves: dict) -> bool:
+        """Add the leaves of every stop plan command to ``leaves`` (``"stop_plan_proof"``); False if one failed."""
+        ok, entries = general_evidence.plan_proof(self, plan)
+        leaves["stop_plan_proof"] = entries
+        return ok
+
     def _next_stop(self):
         plan = self.plan
         if plan:
@@ -300,9 +314,9 @@ class GeneralCycles:
                 rec["motors"] = g._motors
                 if rel is not None:
                     rec["stop_plan"] = None if plan is None else [GeneralDecision._as_dict(self.ids, s) for s in plan]
-                if leaves is not None:
-                    rec["proof"] = {"format": GENERAL_PROOF_FORMAT, "pairs": [
-                        {"pair": r, "leaves": lv.tolist()} for r, lv in enumerate(leaves) if lv is not None]}
+                if leaves is not None:  # the evidence (general_evidence): the cycle's and the stop plan's leaves
+                    rec["proof"] = leaves["proof"]
+                    rec["stop_plan_proof"] = leaves.get("stop_plan_proof")
                 g._limit_input(rec)  # the input as received; rejected floods recorded by size and head only
                 rec["latency_s"] = time.perf_counter() - t0
                 g.audit_log.write(jsonable(rec))

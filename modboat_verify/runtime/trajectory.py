@@ -22,13 +22,18 @@ from __future__ import annotations
 import dataclasses
 import math
 import numbers
+import time
 
 import numpy as np
 
 from ..errors import CommandError
-from ..kernel.checker import SAFE, UNSAFE, transition_path
+from ..kernel.checker import SAFE, UNSAFE
+from .audit import AuditError, jsonable
 
-__all__ = ["TrajectoryResult", "check_trajectory"]
+__all__ = ["TrajectoryResult", "check_trajectory", "TRAJECTORY_PROOF_FORMAT"]
+
+#: the format of a trajectory record's ``"proof"`` entry (the independent checker names it too)
+TRAJECTORY_PROOF_FORMAT = "modboat-verify.trajectory-proof/1"
 
 
 @dataclasses.dataclass(frozen=True)
@@ -123,25 +128,12 @@ def check_trajectory(guard, times, angles, rate_bound: float, *, depth: int = 8)
     pairs = [(k, index[a], index[b], a, b) for k, a, b in guard.pairs]
     checker = guard.checker
     reasons = []
-    # the jump from the present state to the first sample, under the declared motor model
-    if guard._general is not None:
-        start = guard._general.boundary(guard._general.state)
-        ok, lb = guard._general.jump(start, phi[0])
-    else:
-        from .general import general_band
-        start = np.asarray(guard.previous_boundary, dtype=float)
-        kinds, regs = [], []
-        band = general_band(guard.design, guard.transition)
-        for k, a, b, _, _ in pairs:
-            for reg in transition_path((start[a], start[b]), (phi[0, a], phi[0, b]), guard.transition, band=band):
-                kinds.append(k)
-                regs.append(np.asarray(reg, dtype=float).reshape(-1, 2))
-        ok = True
-        if regs:
-            m = max(len(r) for r in regs)
-            pad = np.array([np.vstack([r, np.repeat(r[-1:], m - len(r), axis=0)]) for r in regs])
-            res = checker.check(kinds, pad, np.array([len(r) for r in regs]))
-            ok = bool(np.all(res.status == SAFE))
+    # the clock offset of phase-locked motors: boat b runs its series up to ``delta`` off boat a's clock
+    widen = rate * clock_offset(guard)
+    # the jump from the present state to the first sample, under the declared motor model (the general
+    # waveform's regions: the paper guard's, with the band of general phases under phase-locked motors)
+    start = _present_boundary(guard)
+    ok, _ = _jump(guard, start, phi[0])
     if not ok:
         reasons.append(f"the jump from the present state to the first sample is not proven under "
                        f"{guard.transition} motors")
@@ -160,34 +152,88 @@ def check_trajectory(guard, times, angles, rate_bound: float, *, depth: int = 8)
             unsafe = unsafe or res.status[i] == UNSAFE
             reasons.append(f"{k} pair ({a}, {b}) at sample {s} (t = {float(t[s])!r} s): {res.status[i]} "
                            f"(clearance {res.least_found[i]:.6g} m)")
-    # between samples: boxes, halved where not proven
-    work = [(k, 0.0, float(dt[k]), 0) for k in range(dt.size)]
+    # between samples: per pair, the box of each time piece, halved where not proven
+    leaves: dict = {p: [] for p in range(len(pairs)) if not guard._settled[p]}
+    work = [(k, 0.0, float(dt[k]), 0, p) for k in range(dt.size) for p in leaves]
     while work and not unsafe:
-        kinds, regs, meta = [], [], []
-        for (k, s0, s1, dep) in work:
-            lo, hi = _ranges(phi[k], phi[k + 1], rate, float(dt[k]), s0, s1)
-            for kind, a, b, _, _ in pairs:
-                kinds.append(kind)
-                regs.append([(lo[a], lo[b]), (hi[a], lo[b]), (hi[a], hi[b]), (lo[a], hi[b])])
-                meta.append((k, s0, s1, dep))
-        if not kinds:
-            break
-        res = checker.check(kinds, np.array(regs))
-        boxes += len(kinds)
+        regs = []
+        for (k, s0, s1, dep, p) in work:
+            _, a, b, _, _ = pairs[p]
+            regs.append(trajectory_box(phi[k, a], phi[k + 1, a], phi[k, b], phi[k + 1, b], rate, float(dt[k]),
+                                       s0, s1, widen))
+        res = checker.check([pairs[p][0] for *_, p in work], np.array(regs))
+        boxes += len(work)
         least = min(least, float(np.min(res.lower_bound)))
-        nxt = {}
-        for i in np.nonzero(res.status != SAFE)[0]:
-            k, s0, s1, dep = meta[i]
+        nxt = []
+        for i, (k, s0, s1, dep, p) in enumerate(work):
+            if res.status[i] == SAFE:
+                leaves[p].append([k, s0, s1, float(res.lower_bound[i])])
+                continue
             if dep >= depth:
-                p = int(i) % len(pairs)
                 kind, _, _, a, b = pairs[p]
                 reasons.append(f"{kind} pair ({a}, {b}) between samples {k} and {k + 1} "
                                f"(t in [{float(t[k] + s0)!r}, {float(t[k] + s1)!r}] s): not proven at the rate bound")
                 continue
             sm = 0.5 * (s0 + s1)
-            nxt[(k, s0, sm, dep + 1)] = None
-            nxt[(k, sm, s1, dep + 1)] = None
-        work = list(nxt)
+            nxt += [(k, s0, sm, dep + 1, p), (k, sm, s1, dep + 1, p)]
+        work = nxt
     status = SAFE if not reasons else (UNSAFE if unsafe else "undecided")
+    if guard.audit_log is not None:
+        rec = {"type": "trajectory", "time_unix_s": time.time(), "after_cycle": guard.cycle, "status": status,
+               "reasons": list(reasons), "times": t.tolist(), "angles": phi.tolist(), "rate_bound_rad_per_s": rate,
+               "clock_offset_s": clock_offset(guard), "transition": guard.transition, "start": start.tolist(),
+               "depth": int(depth)}
+        if guard.proofs and status == SAFE:
+            rec["proof"] = {"format": TRAJECTORY_PROOF_FORMAT, "pairs": [
+                {"pair": p, "leaves": rows} for p, rows in leaves.items()]}
+        try:
+            guard.audit_log.write(jsonable(rec))
+        except AuditError as exc:
+            if status == SAFE:  # no trajectory may be sent without its record: fail closed
+                status = "undecided"
+                reasons.append(f"the trajectory's record could not be written ({exc}): not passed")
     return TrajectoryResult(status=status, reasons=tuple(reasons),
                             lower_bound=least if status == SAFE else -math.inf, boxes=boxes)
+
+
+def clock_offset(guard) -> float:
+    """s: the clock offset a trajectory is checked under (the design's ``clock_offset_s`` for phase-locked motors)."""
+    if guard.transition != "phase-locked":
+        return 0.0
+    return float(guard.design.clock_offset_s or 0.0)
+
+
+def trajectory_box(pa0, pa1, pb0, pb1, rate, dt, s0, s1, widen) -> list:
+    """Vertices of the box that holds a pair over ``[s0, s1]`` of a sample interval of ``dt`` s (rad).
+
+    Each motor lies in ``[max(p0 - rate s, p1 - rate (dt - s)), min(p0 + rate s, p1 + rate (dt - s))]`` at
+    ``s``; over ``[s0, s1]`` in the union of those, and boat b, whose clock may run up to ``delta`` off boat
+    a's, ``widen = rate delta`` farther on each side.
+    """
+    lo, hi = _ranges(np.array([pa0, pb0]), np.array([pa1, pb1]), rate, dt, s0, s1)
+    lo[1] -= widen
+    hi[1] += widen
+    return [(lo[0], lo[1]), (hi[0], lo[1]), (hi[0], hi[1]), (lo[0], hi[1])]
+
+
+def _present_boundary(guard) -> np.ndarray:
+    if guard._general is not None:
+        return guard._general.boundary(guard._general.state)
+    return np.asarray(guard.previous_boundary, dtype=float)
+
+
+def _jump(guard, start, end):
+    """Every pair's jump from ``start`` to ``end`` (boundary angles) proven as the general waveform proves it."""
+    from . import _general_kernels, _guard_kernels
+    from .general import general_band
+
+    p = len(guard.pairs)
+    wl, ws = general_band(guard.design, guard.transition) or (0.0, 0.0)
+    lb = np.empty(p)
+    ok = _general_kernels.jumps(guard._kargs, guard._codes, guard._ia, guard._ib, guard._settled,
+                                np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float),
+                                _guard_kernels.MODEL_CODES[guard.transition], float(wl), float(ws), guard.margin,
+                                int(guard.max_evaluations), np.zeros(2 * p, dtype=np.int64), np.zeros((2 * p, 8)),
+                                np.zeros((2 * p, 8)), np.zeros(2 * p, dtype=np.int64), np.zeros(2 * p, dtype=np.int64),
+                                np.zeros((2 * p, 7)), lb)
+    return bool(ok), lb
