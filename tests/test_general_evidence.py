@@ -37,7 +37,7 @@ def session(tmp_path_factory):
     """A phase-locked (the design's declared model) general session with proofs: two passes, a trajectory,
     a rejection, a stop."""
     log = tmp_path_factory.mktemp("general-evidence") / "audit.jsonl"
-    g = Guard(PAIR, waveform="general", proofs=True, audit_log=str(log))
+    g = Guard(PAIR, waveform="general", proofs=True, audit_log=str(log), cell_rad=None)
     assert g.transition == "phase-locked"
     assert g.check(_cmd((0.1, 0.5, 0.2), (0.0, 0.5, 0.0))).verdict == "pass"
     d = g.check(_cmd(*NEAR))
@@ -152,31 +152,33 @@ def test_every_tamper_of_a_trajectory_proof_fails(session, tmp_path, what):
         assert reference_distances("horizontal", np.array([1.5]), np.array([-1.5]))[0] == 0.0
 
 
-def _offset_contact_log(tmp_path):
-    """The command that touches only at a clock offset, passed by a synchronized guard, relabelled phase-locked."""
+@pytest.fixture(scope="module")
+def offset_contact_log(tmp_path_factory):
+    """The command that touches only at a clock offset, passed by a synchronized guard (its log verifies)."""
     from _dense_ref import reference_curve
 
     wa, wb = OFFSET_CONTACT
     e = 2 * math.pi / 1.0 * 0.010
     assert reference_curve("horizontal", wa, wb, n=720)[0] > 4e-4  # clear in step
-    assert reference_curve("horizontal", wa, wb, n=720, offsets=np.linspace(-e, e, 9))[0] == 0.0
-    log = tmp_path / "sync.jsonl"
+    assert reference_curve("horizontal", wa, wb, n=720, offsets=(-e,))[0] == 0.0  # boat 2's clock 10 ms early
+    log = tmp_path_factory.mktemp("offset-contact") / "sync.jsonl"
     g = Guard(PAIR, waveform="general", proofs=True, transition="synchronized", audit_log=str(log), cell_rad=None)
     assert g.check(_cmd(wa, wb, period=1.0)).verdict == "pass"
     g.close()
     assert check_audit(log).verified
-    recs = _records(log)
-    recs[0]["transition"] = "phase-locked"
-    return recs
+    return log
 
 
 @pytest.mark.parametrize("with_leaves", [True, False])
 def test_a_contact_only_a_clock_offset_makes_fails_and_a_checker_without_the_offset_misses_it(
-        tmp_path, monkeypatch, with_leaves):
-    """Catches a checker that skips the offset dimension (planted below: it then verifies the log)."""
+        offset_contact_log, tmp_path, monkeypatch, with_leaves):
+    """The synchronized session's log relabelled phase-locked (the design's declared model) fails: its leaves
+    span no clock offset, and without leaves the checker's own search finds the contact at an offset.  Catches
+    a checker that skips the offset dimension (planted below: it then passes every cycle)."""
     from modboat_verify.independent import check_general
 
-    recs = _offset_contact_log(tmp_path)
+    recs = _records(offset_contact_log)
+    recs[0]["transition"] = "phase-locked"
     rec = next(r for r in recs if r.get("type") == "decision")
     if with_leaves:  # a consistent forger states the model's offset; the leaves still span none of it
         for entry in [rec["proof"], *rec["stop_plan_proof"]]:
