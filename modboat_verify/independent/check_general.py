@@ -2,29 +2,33 @@
 
 A decision record of a general-waveform guard (``"waveform": "general"``)
 carries the released command with each boat's ``phi0``, ``amplitude`` and
-``phase``, and with ``proofs=True`` the guard's leaves: per pair, the
-``theta = w t`` intervals that its branch and bound closed.  This module
-rebuilds each pair's closed curve ``(phi0_a + A_a cos(theta + f_a),
-phi0_b + A_b cos(theta + f_b))`` from the logged command itself, and proves
-it with its own evaluator (:func:`~.check_outline.polygon_distance` of the
-checker's inscribed outline, never the kernels):
+``phase``, and with ``proofs=True`` the guard's leaves: per pair, boxes of
+``(theta, d)`` (``theta = w t``, ``d`` the clock offset of boat b against
+boat a, ``|d| <= e = w delta`` under ``phase-locked`` motors, 0 otherwise)
+with the kernel's value at each box's centre and its bound
+(``"modboat-verify.general-proof/2"``; the first format's ``theta``
+intervals are read for ``e = 0``).  This module rebuilds each pair's closed
+curve ``(phi0_a + A_a cos(theta + f_a), phi0_b + A_b cos(theta + d + f_b))``
+from the logged command and ``e`` from the logged design, and proves it with
+its own evaluator (:func:`~.check_outline.polygon_distance` of the checker's
+inscribed outline, never the kernels):
 
-- the leaves, sorted, must cover ``[0, 2 pi]`` without a gap (each starts
-  where the one before ends, the first at 0, the last at or past ``2 pi``);
-- on a leaf of half-width ``h`` about ``theta_m`` each angle stays within
-  ``A min(h, |sin(theta_m + f)| h + h^2 / 2)`` of its value at ``theta_m``,
-  so the clearance there is at least the checker's distance at
-  ``theta_m`` minus its own error bound (``2 e + 1e-12``), minus ``r_max``
-  times the two deviations, minus ``r_max (A_a + A_b + 2) 1e-12`` for rounding;
-- a leaf that this bound does not close is halved by the checker itself
-  (its error bound differs from the kernel's), within a budget; a point
-  whose checker distance is at most the margin is a contact.
+- the leaves, grown by 1e-9 rad, must cover ``[0, 2 pi] x [-e, e]``;
+- at each box's centre the logged value must agree with the checker's own
+  distance within the error bounds, and the logged bound may not exceed what
+  that value allows;
+- each box closes on the checker's distance less its own error, ``r_max``
+  times the two angle deviations and a rounding allowance; a box that does
+  not is halved by the checker itself, within a budget; a point whose
+  checker distance is at most the margin is a contact.
 
-Without leaves (stops, rejections, stop plans) the checker searches from 32
-equal intervals.  Cycle changes (from the previous released command's
-boundary ``phi0 + A cos(phase)`` to this one's) are proven by the checker's
-own region search (:func:`~.check_search.prove_region`) on the segment,
-rectangle or triangle of the motor model, as for the paper's commands.
+Without leaves (stops, rejections, the rest of a stop plan) the checker
+searches from 32 seeds over every offset.  Cycle changes (from the previous
+released command's boundary ``phi0 + A cos(phase)`` to this one's) are
+proven by the checker's own region search (:func:`~.check_search.prove_region`)
+on the regions of the motor model (:func:`jump_regions`), and the
+``"trajectory"`` records of sampled trajectories by
+:func:`check_trajectory_record`.
 """
 
 from __future__ import annotations

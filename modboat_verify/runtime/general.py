@@ -36,7 +36,10 @@ commands (``waveform="paper"``, the default) are untouched.
 
 Every decision is written to the guard's audit log before it is returned;
 when the record cannot be written the next stop is released instead
-(``logged=False``).
+(``logged=False``).  With ``proofs=True`` a pass also carries the leaves of
+its cycle and of every command of its stop plan, boxes of ``(w t, clock
+offset)`` under ``phase-locked`` motors (:mod:`.general_evidence`), which
+``audit --check`` re-proves; a pass without them is rejected.
 """
 
 from __future__ import annotations

@@ -5,11 +5,21 @@ passes through both and never turns faster than ``rate`` (rad/s) stays, at
 time ``t_k + s``, within ``[max(phi_k - rate s, phi_{k+1} - rate (dt - s)),
 min(phi_k + rate s, phi_{k+1} + rate (dt - s))]``; over a sub-interval
 ``[s0, s1]`` that is one interval per boat, so the pair stays in the box they
-span.  :func:`check_trajectory` proves every such box of every pair within
-reach safe with the shared region checker, halving the time intervals whose
-boxes it cannot prove (at most ``depth`` times), and proves the jump from the
-guard's present state to the first sample under the declared motor model.
-Samples that a motor within the rate bound cannot follow are rejected.
+span.  Under ``phase-locked`` motors each boat runs its series by its own
+clock, up to the design's ``clock_offset_s`` off the others', so the second
+boat of each pair is widened by ``rate clock_offset_s`` on each side.
+:func:`check_trajectory` proves every such box of every pair within reach
+safe with the shared region checker, halving per pair the time intervals
+whose boxes it cannot prove (at most ``depth`` times), and proves the jump
+from the guard's present state to the first sample under the declared motor
+model (the general waveform's regions).  Samples that a motor within the
+rate bound cannot follow are rejected.
+
+With an audit log each check is written as a ``"trajectory"`` record; with
+``proofs=True`` a safe one carries, per pair, its proven time pieces
+``[k, s0, s1, bound_m]`` (``"modboat-verify.trajectory-proof/1"``), which
+``audit --check`` re-proves (docs/general.md).  A safe trajectory whose
+record cannot be written is returned ``undecided``.
 
 Verdicts: ``safe`` (every box and the jump proven), ``unsafe`` (a sample
 itself has kernel clearance ``<= margin``: a real witness), ``undecided``
