@@ -243,3 +243,52 @@ def test_a_general_proof_entry_matches_its_schema(session):
     assert not v.is_valid(bad)
     tv = jsonschema.Draft202012Validator(trajectory)
     assert all(tv.is_valid(r) for r in recs if r.get("type") == "trajectory")
+
+
+@pytest.mark.slow
+def test_guard_serve_general_with_proofs_and_audit_check_in_real_processes(tmp_path):
+    """``guard serve --waveform general --proofs`` under the design's phase-locked motors, real loopback sockets;
+    ``audit --check`` verifies its log (exit 0) and fails it after a leaf is dropped (exit 1)."""
+    import signal
+    import subprocess
+    import sys
+    import threading
+    import time
+
+    from _udp import controller_socket, fake_boats, wait_for
+
+    log = tmp_path / "a.jsonl"
+    with fake_boats(PAIR.ids) as boats, controller_socket() as ctl:
+        bt = tmp_path / "boats.toml"
+        bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{b.address[1]}"\n' for i, b in boats.items()))
+        cfg = tmp_path / "pair.txt"
+        cfg.write_text("##\n")
+        p = subprocess.Popen([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg),
+                              "--boats", str(bt), "--listen", "127.0.0.1:0", "--audit-log", str(log),
+                              "--waveform", "general", "--proofs"], stderr=subprocess.PIPE, stdout=subprocess.DEVNULL,
+                             text=True)
+        port, lines, end = None, [], time.monotonic() + 180
+        while time.monotonic() < end and port is None:
+            line = p.stderr.readline()
+            if not line:
+                break
+            lines.append(line)
+            if "listening on" in line:
+                port = int(line.split("listening on ")[1].split()[0].rsplit(":", 1)[1])
+        assert port, "".join(lines)
+        threading.Thread(target=lambda: [lines.append(x) for x in p.stderr], daemon=True).start()
+        ctl.sendto(json.dumps(_cmd(*NEAR)).encode(), ("127.0.0.1", port))
+        assert wait_for(lambda: all(len(b.got) >= 1 for b in boats.values()), timeout=30), "".join(lines)
+        assert boats[2].got[0][1]["phase"] == NEAR[1][2]
+        p.send_signal(signal.SIGTERM)
+        assert p.wait(60) == 0, "".join(lines)
+    recs = _records(log)
+    opened = next(r for r in recs if r.get("type") == "open")
+    assert opened["transition"] == "phase-locked" and _near_record(recs)["proof"]["offset_rad"] > 0
+    ok = subprocess.run([sys.executable, "-m", "modboat_verify", "audit", "--check", str(log)], capture_output=True,
+                        text=True, timeout=300)
+    assert ok.returncode == 0 and "VERIFIED" in ok.stdout, ok.stdout + ok.stderr
+    TAMPERS["drop a leaf"](_near_record(recs))
+    bad = subprocess.run([sys.executable, "-m", "modboat_verify", "audit", "--check",
+                          str(_write(tmp_path / "t.jsonl", recs))], capture_output=True, text=True, timeout=300)
+    assert bad.returncode == 1 and "FAILED" in bad.stdout, bad.stdout + bad.stderr
