@@ -95,8 +95,8 @@ def test_every_decision_is_logged_with_phases(tmp_path, guard_factory):
 def test_unknown_waveform_and_unsupported_options():
     with pytest.raises(ValueError, match="waveform='sine' is unknown"):
         Guard(LAT, waveform="sine")
-    with pytest.raises(ValueError, match="mode='repair'"):
-        Guard(LAT, waveform="general", mode="repair")
+    with pytest.raises(ValueError, match="uncertain="):
+        Guard(LAT, waveform="general", uncertain=[_cmd([0.0] * 4, [0.0] * 4, [0.0] * 4)])
 
 
 def _traj_guard():
@@ -308,7 +308,7 @@ def test_guard_serve_waveform_general_in_a_real_process(tmp_path):
 
 
 @pytest.mark.slow
-def test_guard_serve_refuses_general_with_repair(tmp_path):
+def test_guard_serve_refuses_general_with_resume_from_log(tmp_path):
     import subprocess
     import sys
 
@@ -317,7 +317,8 @@ def test_guard_serve_refuses_general_with_repair(tmp_path):
     bt = tmp_path / "boats.toml"
     bt.write_text("[boats]\n" + "".join(f'{i} = "127.0.0.1:{9000 + i}"\n' for i in LAT.ids))
     r = subprocess.run([sys.executable, "-m", "modboat_verify", "guard", "serve", "--config", str(cfg), "--boats",
-                        str(bt), "--listen", "127.0.0.1:0", "--waveform", "general", "--mode", "repair"],
+                        str(bt), "--listen", "127.0.0.1:0", "--waveform", "general", "--audit-log",
+                        str(tmp_path / "a.jsonl"), "--resume-from-log"],
                        capture_output=True, text=True, timeout=120)
     assert r.returncode == 2 and "--waveform general takes no" in r.stderr, r.stderr
 

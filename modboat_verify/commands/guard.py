@@ -62,7 +62,7 @@ def register(subparsers) -> None:
                         "missing log: a fresh install, at rest); without it nothing is sent at start-up")
     s.add_argument("--waveform", choices=("paper", "general"), default="paper",
                    help="paper: phi0 in {0, pi}, no phase (default); general: any phi0 in [-pi, pi], amplitude "
-                        "and phase per boat (docs/general.md; no --resume-from-log or --mode repair)")
+                        "and phase per boat (docs/general.md; no --resume-from-log)")
     s.add_argument("--stop-steps", type=int, default=4, metavar="K",
                    help="most commands in a stop plan: a command passes only if a proven plan of at most K "
                         "commands takes every boat to amplitude 0 from the state it leads to (default 4)")
@@ -145,8 +145,8 @@ def _serve(args, pending) -> int:
     session = secrets.token_hex(4)
     if args.resume_from_log and not args.audit_log:
         raise ValueError("--resume-from-log needs --audit-log")
-    if args.waveform == "general" and (args.resume_from_log or args.mode == "repair"):
-        raise ValueError("--waveform general takes no --resume-from-log or --mode repair (docs/general.md)")
+    if args.waveform == "general" and args.resume_from_log:
+        raise ValueError("--waveform general takes no --resume-from-log (docs/general.md)")
     # One writer: the log is locked before anything is read from it, written or sent (exit 2 otherwise).
     existed = bool(args.audit_log) and os.path.exists(args.audit_log)
     log = AuditLog(args.audit_log, fsync=not args.no_fsync) if args.audit_log else None

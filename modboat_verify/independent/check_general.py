@@ -382,7 +382,7 @@ def check_general_decision(session, rec: dict, prev: dict) -> tuple[list, dict, 
     released = rec.get("output") if rec.get("released") == "output" else rec.get("released")
     if released is None:  # observe mode released nothing of its own; the state does not change
         return [], prev, 0
-    passed = rec.get("verdict") == "pass"
+    passed = rec.get("verdict") in ("pass", "repaired")  # both must carry their own leaves
     proof = rec.get("proof")
     if passed and not isinstance(proof, dict):
         here = general_boundary(*general_command(released, ids))

@@ -31,8 +31,13 @@ commands (``waveform="paper"``, the default) are untouched.
     Malformed input (:class:`~modboat_verify.model.general.GeneralCommand`
     names the field and the value), a pair that is not proven, or no stop
     plan.  The next command of the stop plan proven from the present state
-    is released instead.  ``mode="repair"`` has no repair for general
-    commands: it rejects (the documented conservative rule).
+    is released instead.
+
+``repaired`` (``mode="repair"``)
+    A command that fails for a pair or its stop plan (never malformed input)
+    with the offending boats' amplitudes scaled down by one common factor,
+    centrelines and phases kept, every trial a full check as above
+    (:mod:`.general_repair`); no repair found: ``rejected``.
 
 Every decision is written to the guard's audit log before it is returned;
 when the record cannot be written the next stop is released instead
@@ -55,7 +60,7 @@ from ..errors import CommandError
 from ..kernel.curve import CurveChecker
 from ..model.command import CycleCommand
 from ..model.general import GeneralCommand
-from . import _general_kernels, _guard_kernels, general_evidence
+from . import _general_kernels, _guard_kernels, general_evidence, general_repair
 from .general_evidence import GENERAL_PROOF_FORMAT  # the format of a decision's "proof" entry
 from .audit import AuditError, jsonable
 from .decision import Decision
@@ -234,6 +239,12 @@ class GeneralCycles:
             if g.observe:
                 return self._finish("rejected", reasons, self._next_stop()[0], cmd, nanp, nanp, cyc, tr,
                                     record_input, t0, None)
+            if g.mode == "repair":  # amplitudes scaled down, every trial a full check (:mod:`.general_repair`)
+                fixed = general_repair.repair_general(self, cmd, rows, tr)
+                if fixed is not None:
+                    state, plan, leaves, changes, r_rows, r_tr = fixed
+                    return self._finish("repaired", reasons, state, state, r_rows[:, 1].copy(), r_tr, cyc, tr,
+                                        record_input, t0, plan, leaves=leaves, changes=changes)
             return self._reject(reasons, record_input, cyc, tr, t0)
         except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
             try:
@@ -304,9 +315,9 @@ class GeneralCycles:
         return self._finish("rejected", reasons, stop, rel, nanp, nanp, in_cyc, in_tr, record_input, t0, rest)
 
     def _finish(self, verdict, reasons, out, rel, cyc, tr, in_cyc, in_tr, record_input, t0, plan,
-                origin="controller", leaves=None) -> GeneralDecision:
+                origin="controller", leaves=None, changes=()) -> GeneralDecision:
         g = self.guard
-        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=[], pairs=self.pairs, ids=self.ids, out=out,
+        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=list(changes), pairs=self.pairs, ids=self.ids, out=out,
                             rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
                             check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
                             input=record_input, origin=origin)
@@ -325,7 +336,7 @@ class GeneralCycles:
                 g.audit_log.write(jsonable(rec))
                 d.logged = True
             except AuditError as exc:
-                if verdict == "pass" or rel is not None and rel is not out:
+                if verdict in ("pass", "repaired") or rel is not None and rel is not out:
                     # no motion command without its record: release the next stop instead, unlogged
                     stop, plan = self._next_stop()
                     d = GeneralDecision(verdict="rejected", reasons=list(reasons) + [

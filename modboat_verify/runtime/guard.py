@@ -196,8 +196,9 @@ class Guard(Remedies):
     waveform : {"paper", "general"}
         ``"general"``: commands of any centreline, amplitude and phase offset
         (:class:`~modboat_verify.model.general.GeneralCommand`), decided by
-        :mod:`modboat_verify.runtime.general` (docs/general.md); no repair, no
-        ``uncertain`` states; with ``proofs=True`` each pass logs its cycle's leaves.
+        :mod:`modboat_verify.runtime.general` (docs/general.md); its repair scales
+        amplitudes only; no ``uncertain`` states; with ``proofs=True`` each pass or
+        repair logs the leaves of its cycle and of its stop plan (clock offsets included).
     stop_steps : int
         K, the most commands in a stop plan (>= 1; default 4): a command is
         passed or repaired only if a proven plan of at most K commands takes
@@ -253,9 +254,8 @@ class Guard(Remedies):
     ) -> None:
         if waveform not in WAVEFORMS:
             raise ValueError(f"waveform={waveform!r} is unknown; use one of {list(WAVEFORMS)}")
-        if waveform == "general" and (uncertain or mode != "reject" or (proofs and initial is not None)):
-            raise ValueError("waveform='general' takes no uncertain=, mode='repair', or initial= with proofs=True "
-                             "(docs/general.md)")
+        if waveform == "general" and (uncertain or (proofs and initial is not None)):
+            raise ValueError("waveform='general' takes no uncertain=, or initial= with proofs=True (docs/general.md)")
         initial_general, initial = (initial, None) if waveform == "general" else (None, initial)
         self._general = None
         if not isinstance(lattice, Lattice):
