@@ -47,6 +47,7 @@ _TWO_PI = 2.0 * math.pi
 _SEEDS = 32
 _MIN_H = 1e-9  # rad: a box of half-width below this that still does not close is not provable here
 _ROUND_ABS = 1e-12  # rad per unit of amplitude: rounding of the curve's points (as the checker allows)
+_EDGES = np.linspace(0.0, _TWO_PI, _SEEDS + 1)  # the seeds' ends in w t (the last exactly 2 pi as a float)
 
 
 def offset_rad(clock_offset_s: float, period_s: float) -> float:
@@ -89,9 +90,7 @@ def cover_curve(design, offset, wa, wb, e: float, margin: float, *, allowance: f
     if wa[1] == 0.0 and wb[1] == 0.0 and e == 0.0:
         rows = np.array([[0.0, _TWO_PI, 0.0, 0.0]])
     else:
-        edges = np.linspace(0.0, _TWO_PI, _SEEDS + 1)
-        edges[-1] = _TWO_PI
-        rows = np.c_[edges[:-1], edges[1:], np.full(_SEEDS, -e), np.full(_SEEDS, e)]
+        rows = np.c_[_EDGES[:-1], _EDGES[1:], np.full(_SEEDS, -e), np.full(_SEEDS, e)]
     kept = []
     used = 0
     while len(rows):
@@ -130,19 +129,21 @@ def cover_curve(design, offset, wa, wb, e: float, margin: float, *, allowance: f
 def cycle_proof(cycles, state) -> tuple[bool, dict]:
     """The ``"proof"`` entry of a general command ``state = (period_s, phi0, amp, phase)``.
 
-    ``cycles`` is the guard's :class:`~.general.GeneralCycles` (its design,
-    pairs, margin, clock offset and settled pairs are used).  Returns whether
+    ``cycles`` is the guard's :class:`~.general.GeneralCycles` (its guard's
+    design, pairs, margin, motor model and settled pairs are used; the clock
+    offset is the design's ``clock_offset_s`` under ``phase-locked`` motors).  Returns whether
     every pair's cover closed, and the entry.
     """
     g = cycles.guard
     period, phi0, amp, phase = state
-    e = offset_rad(cycles.curves.clock_offset_s, period)
-    checker = g.checker
+    delta = float(g.design.clock_offset_s or 0.0) if g.transition == "phase-locked" else 0.0
+    e = offset_rad(delta, period)
     out, ok = [], True
-    for r, (kind, a, b) in enumerate(cycles.curves.pairs):
-        if cycles.curves._settled[r]:
+    for r in range(len(g.pairs)):  # the guard's pairs, in its order (the open record's ``proofs.pairs``)
+        if g._settled[r]:
             continue
-        dx, dy = checker.offsets[cycles.curves._codes[r]]
+        a, b = int(g._ia[r]), int(g._ib[r])
+        dx, dy = g.checker.offsets[g._codes[r]]
         closed, rows = cover_curve(g.design, (float(dx), float(dy)),
                                    (float(phi0[a]), float(amp[a]), float(phase[a])),
                                    (float(phi0[b]), float(amp[b]), float(phase[b])), e, g.margin)
