@@ -292,3 +292,49 @@ def test_guard_serve_general_with_proofs_and_audit_check_in_real_processes(tmp_p
     bad = subprocess.run([sys.executable, "-m", "modboat_verify", "audit", "--check",
                           str(_write(tmp_path / "t.jsonl", recs))], capture_output=True, text=True, timeout=300)
     assert bad.returncode == 1 and "FAILED" in bad.stdout, bad.stdout + bad.stderr
+
+
+from hypothesis import HealthCheck, given, settings, strategies as st  # noqa: E402
+
+_angle = st.floats(-1.6, 1.6, allow_nan=False)
+_amp = st.floats(0.0, 2.0, allow_nan=False)
+_phase = st.floats(-math.pi, math.pi, allow_nan=False)
+_wave = st.tuples(_angle, _amp, _phase)
+
+
+def _cover_is_sound(wa, wb, period):
+    """Whenever the guard's cover of a pair's cycle over every clock offset closes, the dense shapely reference
+    finds no contact at sampled offsets, and the independent checker re-proves the cover from its leaves."""
+    from _dense_ref import reference_curve
+
+    from modboat_verify import TailDesign
+    from modboat_verify.independent.check_angles import read_design
+    from modboat_verify.independent.check_general import prove_curve
+    from modboat_verify.independent.check_outline import own_outline
+    from modboat_verify.independent.check_proof import CHECKER_N
+    from modboat_verify.runtime.general_evidence import cover_curve, offset_rad
+
+    design = TailDesign.modboat()
+    e = offset_rad(0.010, period)
+    closed, rows = cover_curve(design, (design.pitch, 0.0), wa, wb, e, 0.0, max_evaluations=20_000)
+    if not closed:
+        return
+    assert reference_curve("horizontal", wa, wb, n=120, offsets=(-e, 0.0, e))[0] > 0.0, (wa, wb, period)
+    d = read_design(design.to_sections())
+    status, fig = prove_curve(d, _OUTLINE.setdefault("o", own_outline(d.knots, n=CHECKER_N)), "horizontal", wa, wb, 0.0, e=e,
+                              leaves=rows.tolist())
+    assert status == "proven", (status, fig)
+
+
+_OUTLINE: dict = {}
+
+
+def test_a_closed_cover_is_clear_by_the_reference_and_re_proven():
+    _cover_is_sound(NEAR[0], NEAR[1], 1.5)  # closes only after splits in w t and in the offset
+
+
+@pytest.mark.slow
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(_wave, _wave, st.sampled_from([1.0, 1.5, 3.0]))
+def test_a_closed_cover_is_clear_by_the_reference_and_re_proven_many(wa, wb, period):
+    _cover_is_sound(wa, wb, period)
