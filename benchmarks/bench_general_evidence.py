@@ -54,8 +54,8 @@ def main(argv=None) -> int:
         r = check_audit(log)
         dt = time.perf_counter() - t
     print(f"3 x 3, {g.transition} motors: {passes} of {tried} commands passed")
-    print(f"decision without proofs: p50 {1e3 * np.median(without):.2f} ms, p99 {1e3 * np.percentile(without, 99):.2f} ms")
-    print(f"decision with proofs:    p50 {1e3 * np.median(with_p):.1f} ms, p99 {1e3 * np.percentile(with_p, 99):.1f} ms")
+    for name, v in (("without proofs", without), ("with proofs   ", with_p)):
+        print(f"decision {name}: p50 {1e3 * np.median(v):.2f} ms, p99 {1e3 * np.percentile(v, 99):.2f} ms")
     print(f"passed record: p50 {np.median(sizes) / 1e3:.0f} kB")
     print(f"audit --check: {'VERIFIED' if r.verified else 'FAILED'}, {dt:.1f} s for {r.decisions} decisions "
           f"({dt / max(r.decisions, 1):.2f} s each), {r.leaves} leaves")

@@ -321,8 +321,8 @@ def _cover_is_sound(wa, wb, period):
         return
     assert reference_curve("horizontal", wa, wb, n=120, offsets=(-e, 0.0, e))[0] > 0.0, (wa, wb, period)
     d = read_design(design.to_sections())
-    status, fig = prove_curve(d, _OUTLINE.setdefault("o", own_outline(d.knots, n=CHECKER_N)), "horizontal", wa, wb, 0.0, e=e,
-                              leaves=rows.tolist())
+    outline = _OUTLINE.setdefault("o", own_outline(d.knots, n=CHECKER_N))
+    status, fig = prove_curve(d, outline, "horizontal", wa, wb, 0.0, e=e, leaves=rows.tolist())
     assert status == "proven", (status, fig)
 
 

@@ -304,8 +304,8 @@ def _prove_jumps(session, prev, new, label) -> list:
             if st != "proven":
                 more = (f" (checker distance {fig['clearance_m'] * 1e3:.4f} mm at ({fig['witness'][0]:.6f}, "
                         f"{fig['witness'][1]:.6f}) rad)" if st == "contact" else "")
-                return [f"{label}, {kind} pair ({a}, {b}), jump{f' leg {k + 1}' if k or transition == 'phase-locked' else ''}"
-                        f" under {transition} motors: {st}{more}"]
+                leg = f" leg {k + 1}" if k or transition == "phase-locked" else ""
+                return [f"{label}, {kind} pair ({a}, {b}), jump{leg} under {transition} motors: {st}{more}"]
     return []
 
 
@@ -356,9 +356,11 @@ def _prove_command(session, cmd, prev, label, proof=None, *, need_leaves=False) 
         st, fig = prove_curve(d, outline, kind, (phi0[a], amp[a], phase[a]), (phi0[b], amp[b], phase[b]), margin,
                               e=e, leaves=leaves)
         if st != "proven":
-            more = {"contact": lambda: (f" (checker distance {fig['clearance_m'] * 1e3:.4f} mm at w t = "
-                                        f"{fig['witness_theta']:.6f} rad, clock offset {fig['witness_offset']:.6f} rad)"),
-                    "bad leaves": lambda: f" ({fig['problem']})"}.get(st, lambda: "")()
+            if st == "contact":
+                more = (f" (checker distance {fig['clearance_m'] * 1e3:.4f} mm at w t = {fig['witness_theta']:.6f} "
+                        f"rad, clock offset {fig['witness_offset']:.6f} rad)")
+            else:
+                more = f" ({fig['problem']})" if st == "bad leaves" else ""
             return [f"{label}, {kind} pair ({a}, {b}), cycle: {st}{more}"], new, used
     return _prove_jumps(session, prev, new, label), new, used
 

@@ -317,8 +317,8 @@ class GeneralCycles:
     def _finish(self, verdict, reasons, out, rel, cyc, tr, in_cyc, in_tr, record_input, t0, plan,
                 origin="controller", leaves=None, changes=()) -> GeneralDecision:
         g = self.guard
-        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=list(changes), pairs=self.pairs, ids=self.ids, out=out,
-                            rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=list(changes), pairs=self.pairs, ids=self.ids,
+                            out=out, rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
                             check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
                             input=record_input, origin=origin)
         if g.audit_log is not None:
