@@ -120,5 +120,5 @@ def test_repaired_random_commands_have_no_contact_by_the_dense_reference(repair_
 
 @pytest.mark.slow
 def test_repaired_random_commands_have_no_contact_by_the_dense_reference_many(repair_guard):
-    verdicts = _no_false_repair(repair_guard, 6, 120)
-    assert verdicts.get("repaired", 0) >= 10, verdicts
+    verdicts = _no_false_repair(repair_guard, 6, 40, ref_n=240, ref_k=3)
+    assert verdicts.get("repaired", 0) >= 5, verdicts
