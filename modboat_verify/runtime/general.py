@@ -31,12 +31,20 @@ commands (``waveform="paper"``, the default) are untouched.
     Malformed input (:class:`~modboat_verify.model.general.GeneralCommand`
     names the field and the value), a pair that is not proven, or no stop
     plan.  The next command of the stop plan proven from the present state
-    is released instead.  ``mode="repair"`` has no repair for general
-    commands: it rejects (the documented conservative rule).
+    is released instead.
+
+``repaired`` (``mode="repair"``)
+    A command that fails for a pair or its stop plan (never malformed input)
+    with the offending boats' amplitudes scaled down by one common factor,
+    centrelines and phases kept, every trial a full check as above
+    (:mod:`.general_repair`); no repair found: ``rejected``.
 
 Every decision is written to the guard's audit log before it is returned;
 when the record cannot be written the next stop is released instead
-(``logged=False``).
+(``logged=False``).  With ``proofs=True`` a pass also carries the leaves of
+its cycle and of every command of its stop plan, boxes of ``(w t, clock
+offset)`` under ``phase-locked`` motors (:mod:`.general_evidence`), which
+``audit --check`` re-proves; a pass without them is rejected.
 """
 
 from __future__ import annotations
@@ -52,14 +60,13 @@ from ..errors import CommandError
 from ..kernel.curve import CurveChecker
 from ..model.command import CycleCommand
 from ..model.general import GeneralCommand
-from . import _general_kernels, _guard_kernels
+from . import _general_kernels, _guard_kernels, general_evidence, general_repair
+from .general_evidence import GENERAL_PROOF_FORMAT  # the format of a decision's "proof" entry
 from .audit import AuditError, jsonable
 from .decision import Decision
 
 __all__ = ["GeneralCycles", "GeneralDecision", "WAVEFORMS", "GENERAL_PROOF_FORMAT"]
 
-#: the format of a general decision's ``"proof"`` entry (the independent checker names it too)
-GENERAL_PROOF_FORMAT = "modboat-verify.general-proof/1"
 
 #: the waveforms a guard decides: the paper's restricted commands, or general ones
 WAVEFORMS = ("paper", "general")
@@ -214,8 +221,8 @@ class GeneralCycles:
             leaves = None
             if not reasons and g.proofs:
                 # the evidence: a kernel-only proof (no field cells) whose leaves the independent checker re-checks
-                ok_l, leaves = self.curves.leaves(cmd[1], cmd[2], cmd[3], cmd[0])
-                if not ok_l:
+                leaves = self._evidence(cmd)
+                if leaves is None:
                     reasons = ["the cycle is proven with the clearance field, but no kernel-only proof with leaves "
                                "for the audit log was found within the budget"]
             if not reasons:
@@ -223,12 +230,21 @@ class GeneralCycles:
                 if plan is None:
                     reasons = [f"no stop plan: no amplitude ramp of at most {g.stop_steps} proven commands ends "
                                f"at amplitude 0 from the state this command leads to (under {g.transition} motors)"]
+                elif leaves is not None and not self._plan_evidence(plan, leaves):
+                    reasons = ["the stop plan is proven with the clearance field, but no kernel-only proof with "
+                               "leaves for the audit log was found within the budget"]
                 else:
                     return self._finish("pass", [], cmd, cmd, cyc, tr, cyc, tr, record_input, t0, plan,
                                         leaves=leaves)
             if g.observe:
                 return self._finish("rejected", reasons, self._next_stop()[0], cmd, nanp, nanp, cyc, tr,
                                     record_input, t0, None)
+            if g.mode == "repair":  # amplitudes scaled down, every trial a full check (:mod:`.general_repair`)
+                fixed = general_repair.repair_general(self, cmd, rows, tr)
+                if fixed is not None:
+                    state, plan, leaves, changes, r_rows, r_tr = fixed
+                    return self._finish("repaired", reasons, state, state, r_rows[:, 1].copy(), r_tr, cyc, tr,
+                                        record_input, t0, plan, leaves=leaves, changes=changes)
             return self._reject(reasons, record_input, cyc, tr, t0)
         except Exception as exc:  # noqa: BLE001 — any internal error ends in a safe stop, never fail open
             try:
@@ -272,6 +288,18 @@ class GeneralCycles:
                 out.append(f"the cycle change is not proven under {self.guard.transition} motors")
         return out
 
+    # ------------------------------------------------------------------ evidence (proofs=True)
+    def _evidence(self, state) -> dict | None:
+        """``{"proof": ...}``: the leaves of ``state``'s cycle (:mod:`.general_evidence`); None if none closed."""
+        ok, entry = general_evidence.cycle_proof(self, state)
+        return {"proof": entry} if ok else None
+
+    def _plan_evidence(self, plan, leaves: dict) -> bool:
+        """Add the leaves of every stop plan command to ``leaves`` (``"stop_plan_proof"``); False if one failed."""
+        ok, entries = general_evidence.plan_proof(self, plan)
+        leaves["stop_plan_proof"] = entries
+        return ok
+
     def _next_stop(self):
         plan = self.plan
         if plan:
@@ -287,10 +315,10 @@ class GeneralCycles:
         return self._finish("rejected", reasons, stop, rel, nanp, nanp, in_cyc, in_tr, record_input, t0, rest)
 
     def _finish(self, verdict, reasons, out, rel, cyc, tr, in_cyc, in_tr, record_input, t0, plan,
-                origin="controller", leaves=None) -> GeneralDecision:
+                origin="controller", leaves=None, changes=()) -> GeneralDecision:
         g = self.guard
-        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=[], pairs=self.pairs, ids=self.ids, out=out,
-                            rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
+        d = GeneralDecision(verdict=verdict, reasons=reasons, changes=list(changes), pairs=self.pairs, ids=self.ids,
+                            out=out, rel=rel, cycle_clear=cyc, trans_clear=tr, in_cycle=in_cyc, in_trans=in_tr,
                             check_time_s=time.perf_counter() - t0, cycle=g._cycle + 1, observe=g.observe,
                             input=record_input, origin=origin)
         if g.audit_log is not None:
@@ -300,15 +328,15 @@ class GeneralCycles:
                 rec["motors"] = g._motors
                 if rel is not None:
                     rec["stop_plan"] = None if plan is None else [GeneralDecision._as_dict(self.ids, s) for s in plan]
-                if leaves is not None:
-                    rec["proof"] = {"format": GENERAL_PROOF_FORMAT, "pairs": [
-                        {"pair": r, "leaves": lv.tolist()} for r, lv in enumerate(leaves) if lv is not None]}
+                if leaves is not None:  # the evidence (general_evidence): the cycle's and the stop plan's leaves
+                    rec["proof"] = leaves["proof"]
+                    rec["stop_plan_proof"] = leaves.get("stop_plan_proof")
                 g._limit_input(rec)  # the input as received; rejected floods recorded by size and head only
                 rec["latency_s"] = time.perf_counter() - t0
                 g.audit_log.write(jsonable(rec))
                 d.logged = True
             except AuditError as exc:
-                if verdict == "pass" or rel is not None and rel is not out:
+                if verdict in ("pass", "repaired") or rel is not None and rel is not out:
                     # no motion command without its record: release the next stop instead, unlogged
                     stop, plan = self._next_stop()
                     d = GeneralDecision(verdict="rejected", reasons=list(reasons) + [
