@@ -39,6 +39,9 @@ _SECANT_MIN_SIN = 4e-3  # GJK takes secant steps while its segment's two queries
 _EPA_TOL = 1e-11  # m
 _EPA_MAXIT = 80
 _EPA_CAP = 96
+_WARM_TURN = 2.5e-3  # rad: a warm-started GJK's first two queries lie this far either side of the warm direction
+_WARM_COS = math.cos(_WARM_TURN)
+_WARM_SIN = math.sin(_WARM_TURN)
 
 # statuses of _gjk
 _APART = 0
@@ -126,7 +129,11 @@ def _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
     the origin), else from the supports of K in eight directions; edges the
     origin lies outside of are expanded like any other, so either start
     converges.  ``eb`` is scratch of at least ``5 * _EPA_CAP`` floats.
+    Returns ``(depth, nx, ny)``: the depth and the outward unit normal of the
+    polytope edge that gave it (a warm start for nearby pairs).
     """
+    bnx = 0.0
+    bny = 0.0
     px = eb[0:_EPA_CAP]
     py = eb[_EPA_CAP : 2 * _EPA_CAP]
     enx = eb[2 * _EPA_CAP : 3 * _EPA_CAP]
@@ -167,14 +174,16 @@ def _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
                 bd = ed[k]
                 bi = k
         if bi < 0:
-            return 0.0
+            return 0.0, 0.0, 0.0
         best = bd
         nx = enx[bi]
         ny = eny[bi]
+        bnx = nx
+        bny = ny
         wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, nx, ny)
         dw = nx * wx + ny * wy
         if dw - bd <= _EPA_TOL or n >= _EPA_CAP:
-            return max(bd, 0.0)
+            return max(bd, 0.0), nx, ny
         for k in range(n, bi + 1, -1):
             px[k] = px[k - 1]
             py[k] = py[k - 1]
@@ -186,7 +195,7 @@ def _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
         n += 1
         _epa_edge(px, py, n, bi, enx, eny, ed)
         _epa_edge(px, py, n, bi + 1, enx, eny, ed)
-    return max(best, 0.0)
+    return max(best, 0.0), bnx, bny
 
 
 @njit(cache=True)
@@ -208,7 +217,7 @@ def _epa_edge(px, py, n, k, enx, eny, ed):
 
 @njit(cache=True)
 def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
-         v0x, v0y, mode, margin, cutoff, eb):
+         v0x, v0y, mode, margin, cutoff, eb, warm=0):
     """Distance or penetration of sector i of A and sector j of B (arguments as for :func:`_supp_k`).
 
     Returns ``(status, value, vx, vy)``.  mode 0: full answer; ``value`` is
@@ -221,11 +230,23 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
     so a sector pair that lies beyond the cutoff (or the margin) along ``v0``
     costs one support evaluation.  ``eb``: EPA scratch.
     """
-    s0x, s0y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -v0x, -v0y)
-    lb = 0.0
     n0 = math.sqrt(v0x * v0x + v0y * v0y)
-    if n0 > 0.0:
-        sep = (v0x * s0x + v0y * s0y) / n0
+    if warm == 1 and n0 > 0.0:
+        # warm start: (v0x, v0y) is close to the answer's direction; two supports at q0 turned by
+        # +-_WARM_TURN usually bracket the closest feature, so the secant step lands on it
+        ux = v0x / n0
+        uy = v0y / n0
+        q0x = _WARM_COS * ux - _WARM_SIN * uy
+        q0y = _WARM_SIN * ux + _WARM_COS * uy
+        q1x = _WARM_COS * ux + _WARM_SIN * uy
+        q1y = -_WARM_SIN * ux + _WARM_COS * uy
+        s0x, s0y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -q0x, -q0y)
+        s1x, s1y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -q1x, -q1y)
+        lb = 0.0
+        sep = q0x * s0x + q0y * s0y
+        if sep > lb:
+            lb = sep
+        sep = q1x * s1x + q1y * s1y
         if sep > lb:
             lb = sep
         if mode == 1:
@@ -233,16 +254,41 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
                 return _CLEAR, lb, v0x, v0y
         elif lb >= cutoff and lb > 0.0:
             return _APART, lb, v0x, v0y
-    s1x = 0.0
-    s1y = 0.0
-    # unit query direction that found each simplex point (s_k minimises q_k . k over K)
-    q0x = v0x / n0 if n0 > 0.0 else 0.0
-    q0y = v0y / n0 if n0 > 0.0 else 0.0
-    q1x = 0.0
-    q1y = 0.0
-    ns = 1
-    vx_ = s0x
-    vy_ = s0y
+        cx, cy, t = _closest_on_segment(s0x, s0y, s1x, s1y)
+        vx_ = cx
+        vy_ = cy
+        if t <= 0.0:
+            ns = 1
+        elif t >= 1.0:
+            ns = 1
+            s0x = s1x
+            s0y = s1y
+            q0x = q1x
+            q0y = q1y
+        else:
+            ns = 2
+    else:
+        s0x, s0y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -v0x, -v0y)
+        lb = 0.0
+        if n0 > 0.0:
+            sep = (v0x * s0x + v0y * s0y) / n0
+            if sep > lb:
+                lb = sep
+            if mode == 1:
+                if lb > margin:
+                    return _CLEAR, lb, v0x, v0y
+            elif lb >= cutoff and lb > 0.0:
+                return _APART, lb, v0x, v0y
+        s1x = 0.0
+        s1y = 0.0
+        # unit query direction that found each simplex point (s_k minimises q_k . k over K)
+        q0x = v0x / n0 if n0 > 0.0 else 0.0
+        q0y = v0y / n0 if n0 > 0.0 else 0.0
+        q1x = 0.0
+        q1y = 0.0
+        ns = 1
+        vx_ = s0x
+        vy_ = s0y
     secant_ok = True
     for _ in range(_GJK_MAXIT):
         vv = vx_ * vx_ + vy_ * vy_
@@ -302,9 +348,9 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
             if (d1 >= 0 and d2 >= 0 and d3 >= 0) or (d1 <= 0 and d2 <= 0 and d3 <= 0):
                 if mode == 1:
                     return _HIT, 0.0, vx_, vy_
-                dep = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
-                           True, s0x, s0y, s1x, s1y, wx, wy, eb)
-                return _OVERLAP, dep, vx_, vy_
+                dep, enx, eny = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb,
+                                     dx, dy, True, s0x, s0y, s1x, s1y, wx, wy, eb)
+                return _OVERLAP, dep, -enx, -eny
             ax1, ay1, ta = _closest_on_segment(s0x, s0y, wx, wy)
             bx1, by1, tb = _closest_on_segment(s1x, s1y, wx, wy)
             na_ = ax1 * ax1 + ay1 * ay1
@@ -361,9 +407,9 @@ def _gjk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, d
         return (_HIT if lb <= margin else _CLEAR), lb, vx_, vy_
     if lb > 0.0:
         return _APART, lb, vx_, vy_
-    dep = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
-               False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, eb)
-    return _OVERLAP, dep, vx_, vy_
+    dep, enx, eny = _epa(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                         False, 0.0, 0.0, 0.0, 0.0, 0.0, 0.0, eb)
+    return _OVERLAP, dep, -enx, -eny
 
 
 @njit(cache=True)
@@ -609,3 +655,425 @@ def clearance_grid(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, ga, gb, out):
         ws, wi = _scratch(sec)
         for j in range(len(gb)):
             out[i, j] = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, ga[i], gb[j], 0, 0.0, ws, wi)
+
+
+# ---------------------------------------------------------------------------------------------
+# Warm-start tables: where GJK should start, per offset, over a grid of the two tip angles.
+#
+# A table for one outline and one offset holds, at the nodes of a G x G grid over
+# (alpha, beta) = ((th - psi_a) mod 2 pi, (th + pi - psi_b) mod 2 pi) (the two tips' angles from
+# the line of centres, in the units of ``sup``'s samples), the sector pair that decided the
+# clearance there and the unit direction GJK ended on (for an overlap: minus EPA's normal).  A pair
+# starts GJK on that sector pair from the direction interpolated between the four nodes around
+# it.  The table only chooses where GJK starts: every value comes from GJK's own bounds, and every
+# other sector pair is still examined (pruned by the same support-sample, bounding-circle and
+# support bounds as in :func:`_pair_pre`), so a wrong or stale table costs time, never accuracy.
+# ---------------------------------------------------------------------------------------------
+
+#: nodes per axis of a warm-start table (a power of two)
+_WARM_GRID = 128
+_WARM_NONE = -(1 << 30)  # table code: no warm start at this node
+
+
+@njit(cache=True)
+def _node_info(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b, ws, wi):
+    """The deciding sector pair and GJK's final unit direction at one pair of angles (for a table node).
+
+    Apart: the pair :func:`_pair_pre` ends on and its closest-point direction.  Overlapping: the
+    deepest overlapping sector pair and minus its EPA normal.  Returns ``(code, ux, uy)``: code
+    ``k >= 0`` for sector pair k apart, ``-1 - k`` for sector pair k overlapping, ``_WARM_NONE``
+    when nothing was found.
+    """
+    nws = len(ws)
+    ws[nws - 3] = -1.0
+    v = _pair_pre(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b, 0, 0.0, ws, wi)
+    if v > 0.0:
+        k = int(ws[nws - 3])
+        ux = ws[nws - 2]
+        uy = ws[nws - 1]
+    else:
+        ns = len(sec) - 1
+        psi_a = phi_a - 0.5 * math.pi
+        psi_b = phi_b - 0.5 * math.pi
+        ca = math.cos(psi_a)
+        sa = math.sin(psi_a)
+        cb = math.cos(psi_b)
+        sb = math.sin(psi_b)
+        eb = ws[ns * ns : ns * ns + 5 * _EPA_CAP]
+        k = -1
+        ux = 0.0
+        uy = 0.0
+        deep = -1.0
+        for kk in range(ns * ns):
+            i = kk // ns
+            j = kk - i * ns
+            ci = ca * sc[i, 0] - sa * sc[i, 1]
+            si = sa * sc[i, 0] + ca * sc[i, 1]
+            cj = cb * sc[j, 0] - sb * sc[j, 1]
+            sj = sb * sc[j, 0] + cb * sc[j, 1]
+            st, val, gx, gy = _gjk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
+                                   ca, sa, cb, sb, dx, dy, -dx, -dy, 0, 0.0, np.inf, eb)
+            if st == _OVERLAP and val > deep:
+                deep = val
+                k = kk
+                ux = gx
+                uy = gy
+    n = math.sqrt(ux * ux + uy * uy)
+    if k < 0 or not n > 0.0:
+        return _WARM_NONE, 0.0, 0.0
+    if v <= 0.0:
+        k = -1 - k  # overlapping at the node
+    return k, ux / n, uy / n
+
+
+#: most boundary steps a walk takes before it hands over to GJK
+_WALK_MAX = 12
+
+
+@njit(cache=True)
+def _walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, qx, qy, cutoff):
+    """Distance of sector i of A and sector j of B by a walk on the boundary of K = A_i - B_j, certified by one support.
+
+    Arguments as for :func:`_supp_k`; ``(qx, qy)``: a unit direction near the answer's (from the
+    origin towards K).  The support of K along ``-q`` gives a vertex ``P = a - b`` and its two
+    polygon indices; the walk then follows K's boundary (the edges of A and of -B merged by angle,
+    read straight from the vertex tables) towards the origin's foot point ``c``, at most
+    ``_WALK_MAX`` steps.  The answer is certified as GJK's is: ``|c|`` is an upper bound (c lies
+    on a segment between two points of K) and a true support of K along ``-c / |c|`` a lower bound.
+    Returns ``(ok, lb, cx, cy)``: ``ok`` when the two agree to ``_GJK_TOL`` (the distance is ``lb``) or
+    ``lb >= cutoff`` (``lb > 0``); otherwise ``lb`` is still a valid lower bound and ``c`` a good start for GJK.
+    """
+    ax_ = ci * -qx + si * -qy
+    ay_ = ci * -qy - si * -qx
+    ia = _support(pq, bk, i, oi, ei, ax_, ay_)
+    bx_ = cj * -qx + sj * -qy
+    by_ = cj * -qy - sj * -qx
+    ib = _support(pq, bk, j, oj, ej, -bx_, -by_)
+    # P = a[ia] - b[ib] in world coordinates
+    pax = ca * vx[ia] - sa * vy[ia]
+    pay = sa * vx[ia] + ca * vy[ia]
+    pbx = dx + cb * vx[ib] - sb * vy[ib]
+    pby = dy + sb * vx[ib] + cb * vy[ib]
+    px = pax - pbx
+    py = pay - pby
+    lb = qx * px + qy * py
+    if lb < 0.0:
+        lb = 0.0
+    if lb >= cutoff and lb > 0.0:
+        return True, lb, qx, qy
+    cx = px
+    cy = py
+    way = 0  # 1: walking counter-clockwise, -1: clockwise
+    for _ in range(_WALK_MAX):
+        if way >= 0:
+            # outgoing edge of K at (ia, ib): A's edge ia -> ia+1 or -B's edge ib -> ib+1, whichever turns first
+            na = ia + 1 if ia + 1 < ei else oi
+            nb = ib + 1 if ib + 1 < ej else oj
+            qax = ca * vx[na] - sa * vy[na]
+            qay = sa * vx[na] + ca * vy[na]
+            qbx = dx + cb * vx[nb] - sb * vy[nb]
+            qby = dy + sb * vx[nb] + cb * vy[nb]
+            eax = qax - pax
+            eay = qay - pay
+            ebx = pbx - qbx
+            eby = pby - qby
+            if eax * eby - eay * ebx >= 0.0:
+                ex = eax
+                ey = eay
+                step_a = True
+            else:
+                ex = ebx
+                ey = eby
+                step_a = False
+            ee = ex * ex + ey * ey
+            t = -(px * ex + py * ey) / ee if ee > 0.0 else 0.0
+            if t > 0.0:
+                if t < 1.0:
+                    cx = px + t * ex
+                    cy = py + t * ey
+                    break
+                way = 1
+                if step_a:
+                    ia = na
+                    pax = qax
+                    pay = qay
+                else:
+                    ib = nb
+                    pbx = qbx
+                    pby = qby
+                px = pax - pbx
+                py = pay - pby
+                cx = px
+                cy = py
+                continue
+            if way == 1:
+                break  # the foot point is the vertex P
+        # incoming edge of K at (ia, ib): A's edge ia-1 -> ia or -B's edge ib-1 -> ib, whichever turns last
+        na = ia - 1 if ia > oi else ei - 1
+        nb = ib - 1 if ib > oj else ej - 1
+        qax = ca * vx[na] - sa * vy[na]
+        qay = sa * vx[na] + ca * vy[na]
+        qbx = dx + cb * vx[nb] - sb * vy[nb]
+        qby = dy + sb * vx[nb] + cb * vy[nb]
+        eax = pax - qax
+        eay = pay - qay
+        ebx = qbx - pbx
+        eby = qby - pby
+        if eax * eby - eay * ebx > 0.0:
+            ex = ebx
+            ey = eby
+            step_a = False
+        else:
+            ex = eax
+            ey = eay
+            step_a = True
+        ee = ex * ex + ey * ey
+        t = (px * ex + py * ey) / ee if ee > 0.0 else 0.0
+        if t > 0.0:
+            if t < 1.0:
+                cx = px - t * ex
+                cy = py - t * ey
+                break
+            way = -1
+            if step_a:
+                ia = na
+                pax = qax
+                pay = qay
+            else:
+                ib = nb
+                pbx = qbx
+                pby = qby
+            px = pax - pbx
+            py = pay - pby
+            cx = px
+            cy = py
+            continue
+        break  # neither edge leads closer: the foot point is the vertex P
+    ub = math.sqrt(cx * cx + cy * cy)
+    if not ub > 0.0:
+        return False, lb, qx, qy
+    nx = cx / ub
+    ny = cy / ub
+    wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -nx, -ny)
+    sep = nx * wx + ny * wy
+    if sep > lb:
+        lb = sep
+    if lb > 0.0 and (lb >= cutoff or ub - lb <= _GJK_TOL):
+        return True, lb, cx, cy
+    return False, lb, cx, cy
+
+
+@njit(cache=True, parallel=True)
+def warm_table(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, g, wk, wu):
+    """Fill a warm-start table of ``g x g`` nodes: ``wk[a * g + b]`` the sector pair, ``wu[a * g + b]`` the direction.
+
+    Node ``(a, b)`` is at alpha = 2 pi a / g, beta = 2 pi b / g (see the section comment); rows run
+    in parallel, each node from its own computation, so the table does not depend on the threads.
+    """
+    dist = math.sqrt(dx * dx + dy * dy)
+    th = math.atan2(dy, dx)
+    for a in prange(g):
+        ws, wi = _scratch(sec)
+        psi_a = th - _TWO_PI * a / g
+        for b in range(g):
+            psi_b = th + math.pi - _TWO_PI * b / g
+            k, ux, uy = _node_info(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th,
+                                   psi_a + 0.5 * math.pi, psi_b + 0.5 * math.pi, ws, wi)
+            wk[a * g + b] = k
+            wu[a * g + b, 0] = ux
+            wu[a * g + b, 1] = uy
+
+
+@njit(cache=True)
+def _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b, g, wk, wu, ws, hs):
+    """Signed clearance of one pair, GJK started from a warm-start table (see the section comment).
+
+    The table's sector pair is run first, from the direction interpolated at the pair's angles;
+    then every other sector pair is skipped when its support-sample gap along the line of centres
+    or its bounding-circle gap already rules it out, else run through GJK from the best pair's
+    direction (whose first support is a bound along it).  ``ws``: scratch from :func:`_scratch`;
+    ``hs``: float scratch of ``2 S``.
+    """
+    psi_a = phi_a - 0.5 * math.pi
+    psi_b = phi_b - 0.5 * math.pi
+    ns = len(sec) - 1
+    nt = sup.shape[1]
+    scale = nt / _TWO_PI
+    xa = (th - psi_a) % _TWO_PI
+    xb = (th + math.pi - psi_b) % _TWO_PI
+    ta = int(math.floor(xa * scale + 0.5)) % nt
+    tb = int(math.floor(xb * scale + 0.5)) % nt
+    ca = math.cos(psi_a)
+    sa = math.sin(psi_a)
+    cb = math.cos(psi_b)
+    sb = math.sin(psi_b)
+    for s in range(ns):
+        hs[s] = sup[s, ta]
+        hs[ns + s] = sup[s, tb]
+    eb = ws[ns * ns : ns * ns + 5 * _EPA_CAP]
+    # the table: the four nodes around (xa, xb), the nearest one's sector pair
+    gs = g / _TWO_PI
+    fa = xa * gs
+    fb = xb * gs
+    ia = int(fa)
+    ib = int(fb)
+    if ia >= g:
+        ia = g - 1
+    if ib >= g:
+        ib = g - 1
+    ra = fa - ia
+    rb = fb - ib
+    ia1 = ia + 1 if ia + 1 < g else 0
+    ib1 = ib + 1 if ib + 1 < g else 0
+    n00 = ia * g + ib
+    n10 = ia1 * g + ib
+    n01 = ia * g + ib1
+    n11 = ia1 * g + ib1
+    nn = (ia1 if ra >= 0.5 else ia) * g + (ib1 if rb >= 0.5 else ib)
+    k0 = wk[nn]
+    best = np.inf
+    depth = 0.0
+    overlap = False
+    hk = -1
+    hx = 0.0
+    hy = 0.0
+    if k0 != _WARM_NONE:
+        ux0 = wu[nn, 0]
+        uy0 = wu[nn, 1]
+        w = (1.0 - ra) * (1.0 - rb)
+        if wk[n00] == k0:
+            v0x = w * wu[n00, 0]
+            v0y = w * wu[n00, 1]
+        else:
+            v0x = w * ux0
+            v0y = w * uy0
+        w = ra * (1.0 - rb)
+        if wk[n10] == k0:
+            v0x += w * wu[n10, 0]
+            v0y += w * wu[n10, 1]
+        else:
+            v0x += w * ux0
+            v0y += w * uy0
+        w = (1.0 - ra) * rb
+        if wk[n01] == k0:
+            v0x += w * wu[n01, 0]
+            v0y += w * wu[n01, 1]
+        else:
+            v0x += w * ux0
+            v0y += w * uy0
+        w = ra * rb
+        if wk[n11] == k0:
+            v0x += w * wu[n11, 0]
+            v0y += w * wu[n11, 1]
+        else:
+            v0x += w * ux0
+            v0y += w * uy0
+        kk = k0 if k0 >= 0 else -1 - k0
+        i = kk // ns
+        j = kk - i * ns
+        ci = ca * sc[i, 0] - sa * sc[i, 1]
+        si = sa * sc[i, 0] + ca * sc[i, 1]
+        cj = cb * sc[j, 0] - sb * sc[j, 1]
+        sj = sb * sc[j, 0] + cb * sc[j, 1]
+        nv = math.sqrt(v0x * v0x + v0y * v0y)
+        if k0 >= 0 and nv > 0.0:  # apart at the node: walk
+            ok, val, gx, gy = _walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
+                                    ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv, np.inf)
+        else:
+            ok = False
+            val = 0.0
+        if ok:
+            st = _APART
+        else:
+            if k0 < 0 or not val > 0.0:  # overlapping, or not proven apart: GJK from the table's direction
+                gx = v0x
+                gy = v0y
+            st, val, gx, gy = _gjk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
+                                   ca, sa, cb, sb, dx, dy, gx, gy, 0, 0.0, np.inf, eb, 1)
+        if st == _OVERLAP:
+            overlap = True
+            depth = val
+        else:
+            best = val
+            hk = kk
+            hx = gx
+            hy = gy
+    k0 = -1 if k0 == _WARM_NONE else (k0 if k0 >= 0 else -1 - k0)
+    for k in range(ns * ns):
+        if k == k0:
+            continue
+        i = k // ns
+        j = k - i * ns
+        lb = dist - hs[i] - hs[ns + j]
+        if overlap:
+            if lb >= 0.0:
+                continue
+        elif lb >= best:
+            continue
+        ddx = (dx + cb * bc[j, 0] - sb * bc[j, 1]) - (ca * bc[i, 0] - sa * bc[i, 1])
+        ddy = (dy + sb * bc[j, 0] + cb * bc[j, 1]) - (sa * bc[i, 0] + ca * bc[i, 1])
+        lc = math.sqrt(ddx * ddx + ddy * ddy) - bc[i, 2] - bc[j, 2]
+        if overlap:
+            if lc >= 0.0:
+                continue
+        elif lc >= best:
+            continue
+        cut = 0.0 if overlap else best
+        if hk >= 0:
+            v0x = hx
+            v0y = hy
+        else:
+            v0x = -dx
+            v0y = -dy
+        ci = ca * sc[i, 0] - sa * sc[i, 1]
+        si = sa * sc[i, 0] + ca * sc[i, 1]
+        cj = cb * sc[j, 0] - sb * sc[j, 1]
+        sj = sb * sc[j, 0] + cb * sc[j, 1]
+        st, val, gx, gy = _gjk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
+                               ca, sa, cb, sb, dx, dy, v0x, v0y, 0, 0.0, cut, eb, 0)
+        if st == _OVERLAP:
+            overlap = True
+            if val > depth:
+                depth = val
+        elif val < best:
+            best = val
+            hk = k
+            hx = gx
+            hy = gy
+    if overlap:
+        return -depth
+    return best
+
+
+@njit(cache=True)
+def _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi):
+    ws, wi = _scratch(sec)
+    hs = np.empty(2 * (len(sec) - 1))
+    for k in range(lo, hi):
+        a = pa[k]
+        b = pb[k]
+        if math.isfinite(a) and math.isfinite(b):
+            out[k] = _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, a, b, g, wk, wu, ws, hs)
+        else:
+            out[k] = np.nan
+
+
+@njit(cache=True, parallel=True)
+def clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, wk, wu, pa, pb, out):
+    """:func:`clearance_many` with GJK started from the warm-start table ``wk``, ``wu`` of this offset.
+
+    Each pair's start depends only on its angles and the table, so the results are bit-identical
+    whatever the number of threads and wherever the pair sits in the batch.
+    """
+    n = len(pa)
+    g = int(math.sqrt(len(wk)) + 0.5)
+    dist = math.sqrt(dx * dx + dy * dy)
+    th = math.atan2(dy, dx)
+    nch = (n + _CHUNK - 1) // _CHUNK
+    if nch <= 1:
+        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, 0, n)
+        return
+    for c in prange(nch):
+        lo = c * _CHUNK
+        hi = min(n, lo + _CHUNK)
+        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi)
