@@ -615,9 +615,19 @@ def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
     """Signed clearance for flat arrays of angles (same offset for all); NaN for non-finite angles.
 
     Chunks of ``_CHUNK`` pairs run in parallel, each from fresh scratch, so
-    the results are bit-identical whatever the number of threads.
+    the results are bit-identical whatever the number of threads.  A batch of at least
+    ``_WARM_BATCH_BUILD`` pairs first builds a warm-start table for its offset and runs
+    :func:`clearance_many_warm`.
     """
     n = len(pa)
+    if n >= _WARM_BATCH_BUILD:
+        # a batch this large pays for its own warm-start table (the wrappers keep theirs)
+        g = _WARM_GRID
+        wk = np.empty(g * g, dtype=np.int64)
+        wu = np.empty((g * g, 2))
+        warm_table(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, g, wk, wu)
+        clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, wk, wu, pa, pb, out)
+        return
     dist = math.sqrt(dx * dx + dy * dy)
     th = math.atan2(dy, dx)
     nch = (n + _CHUNK - 1) // _CHUNK
@@ -673,6 +683,7 @@ def clearance_grid(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, ga, gb, out):
 #: nodes per axis of a warm-start table (a power of two)
 _WARM_GRID = 128
 _WARM_NONE = -(1 << 30)  # table code: no warm start at this node
+_WARM_BATCH_BUILD = 2 * _WARM_GRID * _WARM_GRID  # clearance_many builds its own table from this many pairs
 
 
 @njit(cache=True)

@@ -26,9 +26,11 @@ turn samples into proofs: for any angles within ``(da, db)`` of a sample,
 
 from __future__ import annotations
 
+import collections
 import dataclasses
 import math
 import numbers
+import threading
 
 import numpy as np
 from numpy.typing import ArrayLike
@@ -139,6 +141,43 @@ def _table_args(design: TailDesign):
     return t.vx, t.vy, t.pq, t.bk, t.sc, t.sec_off, t.bc, t.sup
 
 
+#: batches of at least this many pairs build their offset's warm-start table (kept in memory, see
+#: :func:`_warm_table`); smaller batches use a table that already exists, else GJK's plain start
+WARM_TABLE_MIN_PAIRS = 4096
+_WARM_KEEP = 16  # warm-start tables kept in memory (least recently used dropped); about 400 kB each
+_WARM: collections.OrderedDict = collections.OrderedDict()
+_WARM_LOCK = threading.Lock()
+
+
+def _warm_table(design: TailDesign, dx: float, dy: float, build: bool):
+    """The warm-start table ``(wk, wu)`` of one design and offset (m), or None when not built and not ``build``.
+
+    ``_kernels._WARM_GRID`` squared nodes over the two tips' angles from the line of centres; at
+    each, the sector pair that decides the clearance and GJK's final direction (see
+    ``_kernels.warm_table``).  Built deterministically (about 16,000 clearance evaluations), so the
+    same on any number of threads.  The table only chooses where the search starts, never what it
+    may conclude.
+    """
+    key = (design, dx, dy)
+    with _WARM_LOCK:
+        tab = _WARM.get(key)
+        if tab is not None:
+            _WARM.move_to_end(key)
+            return tab
+        if not build:
+            return None
+        g = _kernels._WARM_GRID
+        wk = np.empty(g * g, dtype=np.int64)
+        wu = np.empty((g * g, 2))
+        _kernels.warm_table(*_table_args(design), dx, dy, g, wk, wu)
+        wk.flags.writeable = False
+        wu.flags.writeable = False
+        _WARM[key] = (wk, wu)
+        while len(_WARM) > _WARM_KEEP:
+            _WARM.popitem(last=False)
+        return wk, wu
+
+
 def signed_clearance(
     design: TailDesign | None, pair: str | tuple[float, float], phi_a: ArrayLike, phi_b: ArrayLike
 ) -> float | np.ndarray:
@@ -176,7 +215,11 @@ def signed_clearance(
     dx, dy = pair_offset(design, pair)
     fa, fb, shape = _flat_angles(phi_a, phi_b)
     out = np.empty(fa.shape[0])
-    _kernels.clearance_many(*_table_args(design), dx, dy, fa, fb, out)
+    tab = _warm_table(design, dx, dy, fa.shape[0] >= WARM_TABLE_MIN_PAIRS)
+    if tab is not None:
+        _kernels.clearance_many_warm(*_table_args(design), dx, dy, tab[0], tab[1], fa, fb, out)
+    else:
+        _kernels.clearance_many(*_table_args(design), dx, dy, fa, fb, out)
     if not shape:
         return float(out[0])
     return out.reshape(shape)
