@@ -623,10 +623,12 @@ def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
     if n >= _WARM_BATCH_BUILD:
         # a batch this large pays for its own warm-start table (the wrappers keep theirs)
         g = _WARM_GRID
-        wk = np.empty(g * g, dtype=np.int64)
-        wu = np.empty((g * g, 2))
+        wk = np.empty(g * g, dtype=np.int16)
+        wu = np.empty((g * g, 2), dtype=np.float32)
         warm_table(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, g, wk, wu)
-        clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, wk, wu, pa, pb, out)
+        supc = np.empty((len(sec) - 1, _COARSE_SAMPLES))
+        coarse_support(vx, vy, sec, supc)
+        clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, wk, wu, pa, pb, out)
         return
     dist = math.sqrt(dx * dx + dy * dy)
     th = math.atan2(dy, dx)
@@ -682,8 +684,34 @@ def clearance_grid(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, ga, gb, out):
 
 #: nodes per axis of a warm-start table (a power of two)
 _WARM_GRID = 128
-_WARM_NONE = -(1 << 30)  # table code: no warm start at this node
+_WARM_NONE = -32768  # table code (int16): no warm start at this node
+_WARM_OVERLAP = 1  # GJK start for a pair whose node overlaps (when the depth walk fails): 1 the bracketing warm start, 0 plain
+_COARSE_SAMPLES = 512  # support samples per sector for the other sector pairs' bounds (12 kB for three sectors)
 _WARM_BATCH_BUILD = 2 * _WARM_GRID * _WARM_GRID  # clearance_many builds its own table from this many pairs
+
+
+@njit(cache=True)
+def coarse_support(vx, vy, sec, out):
+    """Upper bounds on each sector polygon's support function at ``T = out.shape[1]`` tip-frame angles.
+
+    ``out[s, t] >= h_s(theta)`` for every theta within ``pi / T`` of ``2 pi t / T``: the sampled
+    support plus ``R_s pi / T`` (a support function is Lipschitz with the largest vertex radius
+    ``R_s``), with a relative allowance for rounding; like ``OutlineTable.sup``, coarser, so it stays in cache.
+    """
+    nt = out.shape[1]
+    for s in range(len(sec) - 1):
+        rs = 0.0
+        for m in range(sec[s], sec[s + 1]):
+            rs = max(rs, math.sqrt(vx[m] * vx[m] + vy[m] * vy[m]))
+        slack = rs * math.pi / nt * (1.0 + 1e-9) + 1e-15
+        for t in range(nt):
+            a = _TWO_PI * t / nt
+            c = math.cos(a)
+            sn = math.sin(a)
+            h = -np.inf
+            for m in range(sec[s], sec[s + 1]):
+                h = max(h, c * vx[m] + sn * vy[m])
+            out[s, t] = h + slack
 
 
 @njit(cache=True)
@@ -739,6 +767,34 @@ def _node_info(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b,
 
 #: most boundary steps a walk takes before it hands over to GJK
 _WALK_MAX = 12
+
+
+#: most steps of :func:`_descend` before it gives up (and a table look-up takes over)
+_DESCENT_MAX = 4
+
+
+@njit(cache=True)
+def _descend(vx, vy, o, e, mx, my, m):
+    """Vertex of sector polygon [o, e) minimising ``(mx, my) . v`` (tip frame), by descent from vertex m; -1 if not reached.
+
+    The polygon is convex, so ``(mx, my) . v`` is unimodal around its vertex cycle and a vertex
+    no greater than both its neighbours is a global minimum.  At most ``_DESCENT_MAX`` steps.
+    """
+    f = mx * vx[m] + my * vy[m]
+    for _ in range(_DESCENT_MAX):
+        p = m - 1 if m > o else e - 1
+        q = m + 1 if m + 1 < e else o
+        fp = mx * vx[p] + my * vy[p]
+        fq = mx * vx[q] + my * vy[q]
+        if fp >= f and fq >= f:
+            return m
+        if fp < fq:
+            m = p
+            f = fp
+        else:
+            m = q
+            f = fq
+    return -1
 
 
 @njit(cache=True)
@@ -865,7 +921,16 @@ def _walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, 
         return False, lb, qx, qy
     nx = cx / ub
     ny = cy / ub
-    wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -nx, -ny)
+    # the certificate: min over K of n . k, i.e. min over A of n . a minus max over B of n . b; on a
+    # convex polygon a vertex no worse than both neighbours is a global optimum, so a short descent
+    # from the walk's vertices finds them (next to where the walk already is); else a table look-up
+    ma = _descend(vx, vy, oi, ei, ca * nx + sa * ny, ca * ny - sa * nx, ia)
+    mb = _descend(vx, vy, oj, ej, -(cb * nx + sb * ny), -(cb * ny - sb * nx), ib)
+    if ma >= 0 and mb >= 0:
+        wx = (ca * vx[ma] - sa * vy[ma]) - (dx + cb * vx[mb] - sb * vy[mb])
+        wy = (sa * vx[ma] + ca * vy[ma]) - (dy + sb * vx[mb] + cb * vy[mb])
+    else:
+        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, -nx, -ny)
     sep = nx * wx + ny * wy
     if sep > lb:
         lb = sep
@@ -896,31 +961,24 @@ def warm_table(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, g, wk, wu):
 
 
 @njit(cache=True)
-def _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b, g, wk, wu, ws, hs):
+def _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, phi_a, phi_b, g, wk, wu, ws):
     """Signed clearance of one pair, GJK started from a warm-start table (see the section comment).
 
     The table's sector pair is run first, from the direction interpolated at the pair's angles;
     then every other sector pair is skipped when its support-sample gap along the line of centres
     or its bounding-circle gap already rules it out, else run through GJK from the best pair's
     direction (whose first support is a bound along it).  ``ws``: scratch from :func:`_scratch`;
-    ``hs``: float scratch of ``2 S``.
+    ``supc``: the coarse support samples of :func:`coarse_support`.
     """
     psi_a = phi_a - 0.5 * math.pi
     psi_b = phi_b - 0.5 * math.pi
     ns = len(sec) - 1
-    nt = sup.shape[1]
-    scale = nt / _TWO_PI
     xa = (th - psi_a) % _TWO_PI
     xb = (th + math.pi - psi_b) % _TWO_PI
-    ta = int(math.floor(xa * scale + 0.5)) % nt
-    tb = int(math.floor(xb * scale + 0.5)) % nt
     ca = math.cos(psi_a)
     sa = math.sin(psi_a)
     cb = math.cos(psi_b)
     sb = math.sin(psi_b)
-    for s in range(ns):
-        hs[s] = sup[s, ta]
-        hs[ns + s] = sup[s, tb]
     eb = ws[ns * ns : ns * ns + 5 * _EPA_CAP]
     # the table: the four nodes around (xa, xb), the nearest one's sector pair
     gs = g / _TWO_PI
@@ -1000,7 +1058,7 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b,
                 gx = v0x
                 gy = v0y
             st, val, gx, gy = _gjk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
-                                   ca, sa, cb, sb, dx, dy, gx, gy, 0, 0.0, np.inf, eb, 1)
+                                   ca, sa, cb, sb, dx, dy, gx, gy, 0, 0.0, np.inf, eb, _WARM_OVERLAP if k0 < 0 else 1)
         if st == _OVERLAP:
             overlap = True
             depth = val
@@ -1010,12 +1068,28 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b,
             hx = gx
             hy = gy
     k0 = -1 if k0 == _WARM_NONE else (k0 if k0 >= 0 else -1 - k0)
+    # bounds for the other sector pairs along one unit direction u (the best pair's, else the line of
+    # centres): min over K_k of u . k >= -u . d - h_Ai(-u) - h_Bj(u), with the support functions h
+    # from the coarse samples (upper bounds)
+    if hk >= 0:
+        un = math.sqrt(hx * hx + hy * hy)
+        ux = hx / un
+        uy = hy / un
+    else:
+        ux = -dx / dist
+        uy = -dy / dist
+    tu = math.atan2(uy, ux)
+    nt = supc.shape[1]
+    scale = nt / _TWO_PI
+    ta = int(math.floor(((tu + math.pi - psi_a) % _TWO_PI) * scale + 0.5)) % nt
+    tb = int(math.floor(((tu - psi_b) % _TWO_PI) * scale + 0.5)) % nt
+    base = -(ux * dx + uy * dy)
     for k in range(ns * ns):
         if k == k0:
             continue
         i = k // ns
         j = k - i * ns
-        lb = dist - hs[i] - hs[ns + j]
+        lb = base - supc[i, ta] - supc[j, tb]
         if overlap:
             if lb >= 0.0:
                 continue
@@ -1057,21 +1131,22 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, phi_a, phi_b,
 
 
 @njit(cache=True)
-def _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi):
+def _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi):
     ws, wi = _scratch(sec)
-    hs = np.empty(2 * (len(sec) - 1))
     for k in range(lo, hi):
         a = pa[k]
         b = pb[k]
         if math.isfinite(a) and math.isfinite(b):
-            out[k] = _pair_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, a, b, g, wk, wu, ws, hs)
+            out[k] = _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, a, b, g, wk, wu, ws)
         else:
             out[k] = np.nan
 
 
 @njit(cache=True, parallel=True)
-def clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, wk, wu, pa, pb, out):
+def clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, wk, wu, pa, pb, out):
     """:func:`clearance_many` with GJK started from the warm-start table ``wk``, ``wu`` of this offset.
+
+    ``supc``: the outline's coarse support samples (:func:`coarse_support`) in place of ``sup``.
 
     Each pair's start depends only on its angles and the table, so the results are bit-identical
     whatever the number of threads and wherever the pair sits in the batch.
@@ -1082,9 +1157,9 @@ def clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, wk, wu, pa, pb
     th = math.atan2(dy, dx)
     nch = (n + _CHUNK - 1) // _CHUNK
     if nch <= 1:
-        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, 0, n)
+        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, g, wk, wu, pa, pb, out, 0, n)
         return
     for c in prange(nch):
         lo = c * _CHUNK
         hi = min(n, lo + _CHUNK)
-        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi)
+        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, g, wk, wu, pa, pb, out, lo, hi)

@@ -144,19 +144,19 @@ def _table_args(design: TailDesign):
 #: batches of at least this many pairs build their offset's warm-start table (kept in memory, see
 #: :func:`_warm_table`); smaller batches use a table that already exists, else GJK's plain start
 WARM_TABLE_MIN_PAIRS = 4096
-_WARM_KEEP = 16  # warm-start tables kept in memory (least recently used dropped); about 400 kB each
+_WARM_KEEP = 16  # warm-start tables kept in memory (least recently used dropped); about 170 kB each
 _WARM: collections.OrderedDict = collections.OrderedDict()
 _WARM_LOCK = threading.Lock()
 
 
 def _warm_table(design: TailDesign, dx: float, dy: float, build: bool):
-    """The warm-start table ``(wk, wu)`` of one design and offset (m), or None when not built and not ``build``.
+    """The warm-start table ``(wk, wu, supc)`` of one design and offset (m), or None when not built and not ``build``.
 
     ``_kernels._WARM_GRID`` squared nodes over the two tips' angles from the line of centres; at
     each, the sector pair that decides the clearance and GJK's final direction (see
     ``_kernels.warm_table``).  Built deterministically (about 16,000 clearance evaluations), so the
     same on any number of threads.  The table only chooses where the search starts, never what it
-    may conclude.
+    may conclude.  ``supc`` are the outline's coarse support samples (``_kernels.coarse_support``).
     """
     key = (design, dx, dy)
     with _WARM_LOCK:
@@ -167,15 +167,18 @@ def _warm_table(design: TailDesign, dx: float, dy: float, build: bool):
         if not build:
             return None
         g = _kernels._WARM_GRID
-        wk = np.empty(g * g, dtype=np.int64)
-        wu = np.empty((g * g, 2))
-        _kernels.warm_table(*_table_args(design), dx, dy, g, wk, wu)
-        wk.flags.writeable = False
-        wu.flags.writeable = False
-        _WARM[key] = (wk, wu)
+        wk = np.empty(g * g, dtype=np.int16)
+        wu = np.empty((g * g, 2), dtype=np.float32)  # a start direction: single precision is plenty
+        args = _table_args(design)
+        _kernels.warm_table(*args, dx, dy, g, wk, wu)
+        supc = np.empty((len(args[5]) - 1, _kernels._COARSE_SAMPLES))
+        _kernels.coarse_support(args[0], args[1], args[5], supc)
+        for a in (wk, wu, supc):
+            a.flags.writeable = False
+        _WARM[key] = (wk, wu, supc)
         while len(_WARM) > _WARM_KEEP:
             _WARM.popitem(last=False)
-        return wk, wu
+        return wk, wu, supc
 
 
 def signed_clearance(
@@ -217,7 +220,8 @@ def signed_clearance(
     out = np.empty(fa.shape[0])
     tab = _warm_table(design, dx, dy, fa.shape[0] >= WARM_TABLE_MIN_PAIRS)
     if tab is not None:
-        _kernels.clearance_many_warm(*_table_args(design), dx, dy, tab[0], tab[1], fa, fb, out)
+        vx, vy, pq, bk, sc, sec, bc, _ = _table_args(design)
+        _kernels.clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, tab[2], dx, dy, tab[0], tab[1], fa, fb, out)
     else:
         _kernels.clearance_many(*_table_args(design), dx, dy, fa, fb, out)
     if not shape:
