@@ -690,6 +690,188 @@ _COARSE_SAMPLES = 512  # support samples per sector for the other sector pairs' 
 _WARM_BATCH_BUILD = 2 * _WARM_GRID * _WARM_GRID  # clearance_many builds its own table from this many pairs
 
 
+#: most K edges a depth walk adds on each side of the deepest edge before it hands over to EPA
+_CHAIN_MAX = 24
+
+
+@njit(cache=True)
+def _knext(vx, vy, oi, ei, oj, ej, ia, ib, ca, sa, cb, sb):
+    """The vertex of K = A_i - B_j after vertex ``a[ia] - b[ib]`` counter-clockwise: A's edge or -B's, whichever turns first."""
+    na = ia + 1 if ia + 1 < ei else oi
+    nb = ib + 1 if ib + 1 < ej else oj
+    ux = vx[na] - vx[ia]
+    uy = vy[na] - vy[ia]
+    wx = vx[nb] - vx[ib]
+    wy = vy[nb] - vy[ib]
+    eax = ca * ux - sa * uy
+    eay = sa * ux + ca * uy
+    ebx = -(cb * wx - sb * wy)
+    eby = -(sb * wx + cb * wy)
+    if eax * eby - eay * ebx >= 0.0:
+        return na, ib
+    return ia, nb
+
+
+@njit(cache=True)
+def _kprev(vx, vy, oi, ei, oj, ej, ia, ib, ca, sa, cb, sb):
+    """The vertex of K before vertex ``a[ia] - b[ib]`` counter-clockwise (see :func:`_knext`)."""
+    pa = ia - 1 if ia > oi else ei - 1
+    pb = ib - 1 if ib > oj else ej - 1
+    ux = vx[ia] - vx[pa]
+    uy = vy[ia] - vy[pa]
+    wx = vx[ib] - vx[pb]
+    wy = vy[ib] - vy[pb]
+    eax = ca * ux - sa * uy
+    eay = sa * ux + ca * uy
+    ebx = -(cb * wx - sb * wy)
+    eby = -(sb * wx + cb * wy)
+    if eax * eby - eay * ebx > 0.0:
+        return ia, pb
+    return pa, ib
+
+
+@njit(cache=True)
+def _kpt(vx, vy, ia, ib, ca, sa, cb, sb, dx, dy):
+    """The point ``a[ia] - b[ib]`` of K in world coordinates."""
+    return ((ca * vx[ia] - sa * vy[ia]) - (dx + cb * vx[ib] - sb * vy[ib]),
+            (sa * vx[ia] + ca * vy[ia]) - (dy + sb * vx[ib] + cb * vy[ib]))
+
+
+@njit(cache=True)
+def _line_dist(px, py, qx, qy):
+    """Signed distance of the origin from the line through edge p -> q, positive when the origin is on its left."""
+    ex = qx - px
+    ey = qy - py
+    ln = math.sqrt(ex * ex + ey * ey)
+    if not ln > 0.0:
+        return -np.inf
+    return (ey * px - ex * py) / ln
+
+
+@njit(cache=True)
+def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, qx, qy):
+    """Penetration depth of sector i of A and sector j of B by a walk on K's boundary, certified by an inner polygon.
+
+    Arguments as for :func:`_walk`; ``(qx, qy)``: minus a unit normal near the deepest edge's.
+    From the support of K along ``-q`` the walk follows K's boundary to the edge ``e`` whose line
+    is nearest the origin (a local minimum), at distance ``h``.  The certificate is a polygon of
+    points of K: the edges of K on either side of ``e`` (a chain, lengthened as needed, at most
+    ``_CHAIN_MAX`` each side) closed through K's supports at the normal turned by +-2 pi / 3.  When
+    the origin lies left of every edge of that closed polygon, at least ``lb`` from each line,
+    the disc of radius ``lb`` about the origin lies in the polygon's hull and so in K: the depth
+    is at least ``lb``.  A support of K along e's normal bounds it from above.  Returns
+    ``(ok, lb, nx, ny)``, ok when the two agree to ``_EPA_TOL``; (nx, ny): e's outward normal.
+    """
+    sa_ = _support(pq, bk, i, oi, ei, ci * -qx + si * -qy, ci * -qy - si * -qx)
+    sb_ = _support(pq, bk, j, oj, ej, -(cj * -qx + sj * -qy), -(cj * -qy - sj * -qx))
+    ta_, tb_ = _knext(vx, vy, oi, ei, oj, ej, sa_, sb_, ca, sa, cb, sb)
+    spx, spy = _kpt(vx, vy, sa_, sb_, ca, sa, cb, sb, dx, dy)
+    tpx, tpy = _kpt(vx, vy, ta_, tb_, ca, sa, cb, sb, dx, dy)
+    h = _line_dist(spx, spy, tpx, tpy)
+    way = 0
+    done = False
+    for _ in range(_WALK_MAX):
+        if way >= 0:
+            ua, ub = _knext(vx, vy, oi, ei, oj, ej, ta_, tb_, ca, sa, cb, sb)
+            upx, upy = _kpt(vx, vy, ua, ub, ca, sa, cb, sb, dx, dy)
+            hn = _line_dist(tpx, tpy, upx, upy)
+            if hn < h:
+                sa_ = ta_
+                sb_ = tb_
+                spx = tpx
+                spy = tpy
+                ta_ = ua
+                tb_ = ub
+                tpx = upx
+                tpy = upy
+                h = hn
+                way = 1
+                continue
+            if way == 1:
+                done = True
+                break
+        ra, rb = _kprev(vx, vy, oi, ei, oj, ej, sa_, sb_, ca, sa, cb, sb)
+        rpx, rpy = _kpt(vx, vy, ra, rb, ca, sa, cb, sb, dx, dy)
+        hp = _line_dist(rpx, rpy, spx, spy)
+        if hp < h:
+            ta_ = sa_
+            tb_ = sb_
+            tpx = spx
+            tpy = spy
+            sa_ = ra
+            sb_ = rb
+            spx = rpx
+            spy = rpy
+            h = hp
+            way = -1
+            continue
+        done = True
+        break
+    if not done or not h > 0.0:
+        return False, 0.0, 0.0, 0.0
+    ex = tpx - spx
+    ey = tpy - spy
+    ln = math.sqrt(ex * ex + ey * ey)
+    nx = ey / ln
+    ny = -ex / ln
+    # far points: K's supports at the normal turned by +-2 pi / 3 (true supports, so points of K)
+    c3 = -0.5
+    s3 = 0.8660254037844386
+    w1x, w1y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                       c3 * nx - s3 * ny, s3 * nx + c3 * ny)
+    w2x, w2y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                       c3 * nx + s3 * ny, -s3 * nx + c3 * ny)
+    lb = min(h, _line_dist(w1x, w1y, w2x, w2y))
+    # the chain: right end (ra, rb) from T forwards, left end (la, lb_) from S backwards
+    ra = ta_
+    rb = tb_
+    rpx = tpx
+    rpy = tpy
+    la = sa_
+    lb_ = sb_
+    lpx = spx
+    lpy = spy
+    ok = False
+    for _ in range(2 * _CHAIN_MAX + 1):
+        dr = _line_dist(rpx, rpy, w1x, w1y)
+        dl = _line_dist(w2x, w2y, lpx, lpy)
+        okr = dr >= h
+        okl = dl >= h
+        if okr and okl:
+            lb = min(lb, dr, dl)
+            ok = True
+            break
+        if not okr:
+            na, nb = _knext(vx, vy, oi, ei, oj, ej, ra, rb, ca, sa, cb, sb)
+            npx, npy = _kpt(vx, vy, na, nb, ca, sa, cb, sb, dx, dy)
+            lb = min(lb, _line_dist(rpx, rpy, npx, npy))
+            ra = na
+            rb = nb
+            rpx = npx
+            rpy = npy
+        if not okl:
+            na, nb = _kprev(vx, vy, oi, ei, oj, ej, la, lb_, ca, sa, cb, sb)
+            npx, npy = _kpt(vx, vy, na, nb, ca, sa, cb, sb, dx, dy)
+            lb = min(lb, _line_dist(npx, npy, lpx, lpy))
+            la = na
+            lb_ = nb
+            lpx = npx
+            lpy = npy
+    if not ok or not lb > 0.0:
+        return False, 0.0, nx, ny
+    # upper bound: the support of K along n, max over A of n . a minus min over B of n . b
+    ma = _descend(vx, vy, oi, ei, -(ca * nx + sa * ny), -(ca * ny - sa * nx), sa_)
+    mb = _descend(vx, vy, oj, ej, cb * nx + sb * ny, cb * ny - sb * nx, sb_)
+    if ma >= 0 and mb >= 0:
+        wx, wy = _kpt(vx, vy, ma, mb, ca, sa, cb, sb, dx, dy)
+    else:
+        wx, wy = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, nx, ny)
+    ub = nx * wx + ny * wy
+    if ub - lb <= _EPA_TOL:
+        return True, lb, nx, ny
+    return False, lb, nx, ny
+
+
 @njit(cache=True)
 def coarse_support(vx, vy, sec, out):
     """Upper bounds on each sector polygon's support function at ``T = out.shape[1]`` tip-frame angles.
@@ -1045,14 +1227,23 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, phi_a, phi_b
         cj = cb * sc[j, 0] - sb * sc[j, 1]
         sj = sb * sc[j, 0] + cb * sc[j, 1]
         nv = math.sqrt(v0x * v0x + v0y * v0y)
+        dok = False
         if k0 >= 0 and nv > 0.0:  # apart at the node: walk
             ok, val, gx, gy = _walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
                                     ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv, np.inf)
+        elif nv > 0.0:  # overlapping at the node: the depth walk
+            ok = False
+            val = 0.0
+            dok, dep, gx, gy = _depth_walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1],
+                                           cj, sj, ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv)
         else:
             ok = False
             val = 0.0
         if ok:
             st = _APART
+        elif dok:
+            st = _OVERLAP
+            val = dep
         else:
             if k0 < 0 or not val > 0.0:  # overlapping, or not proven apart: GJK from the table's direction
                 gx = v0x
