@@ -691,7 +691,7 @@ _WARM_BATCH_BUILD = 2 * _WARM_GRID * _WARM_GRID  # clearance_many builds its own
 
 
 #: most K edges a depth walk adds on each side of the deepest edge before it hands over to EPA
-_CHAIN_MAX = 24
+_CHAIN_MAX = 64
 
 
 @njit(cache=True)
