@@ -9,8 +9,9 @@ sample), it compares ``_kernels.clearance_many`` (and ``collides_many`` at
 margins 0 and 1 mm) with the kernel as it was before issue 26
 (``benchmarks/_kernel_v1.py``, the same outline tables).  It prints the
 largest difference per design family, pair kind and set, and exits 1 when a
-difference exceeds ``--tol`` (default 1e-12 m) or a decision differs away
-from the margin (outside +-1e-11 m of it).
+difference exceeds ``--tol`` (default 1e-12 m; where both overlap, beyond EPA's own
+stopping gap ``_EPA_TOL`` = 1e-11 m: the warm-started kernel reaches the deepest edge
+from another start) or a decision differs away from the margin (outside +-1e-11 m of it).
 
 It is a check for people changing the kernel, not a unit test: the default
 tier's fast version against the shapely reference is
@@ -77,7 +78,12 @@ def compare(args, dx, dy, pa, pb):
     o2 = np.empty(n)
     old.clearance_many(*args, dx, dy, pa, pb, o1)
     new.clearance_many(*args, dx, dy, pa, pb, o2)
-    worst = float(np.max(np.abs(o1 - o2))) if n else 0.0
+    # EPA stops once its bounds agree to _EPA_TOL (GJK to _GJK_TOL), so where both overlap the two
+    # kernels' depths may differ by that much when they approach the same edge from different starts
+    both = (o1 <= 0.0) & (o2 <= 0.0)
+    diff = np.abs(o1 - o2)
+    diff[both] = np.maximum(diff[both] - new._EPA_TOL, 0.0)
+    worst = float(np.max(diff)) if n else 0.0
     bad_decisions = 0
     for margin in (0.0, 1e-3):
         c1 = np.empty(n, dtype=np.bool_)

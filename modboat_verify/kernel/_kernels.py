@@ -15,6 +15,12 @@ penetration depth otherwise.  See docs/kernel.md ("How it computes it") for
 the order of the pairs, the pruning, GJK's secant steps and the parallel
 batches.
 
+Batches of many pairs start from a warm-start table per offset (the sector pair that decides
+and its direction at a grid of tip angles): the distance by a walk on the boundary of the
+Minkowski difference certified by one support, the depth by a walk to the deepest edge certified
+by an inner polygon; GJK and EPA take over where a walk cannot certify (see the section
+"Warm-start tables" below).
+
 The inner loop works in scalars: the poses and supports are passed and
 returned as floats, never through array views, so nothing is reloaded after a
 store.  Batches run fixed chunks of ``_CHUNK`` pairs in parallel, each from

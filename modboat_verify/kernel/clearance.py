@@ -16,8 +16,9 @@ exactly at first contact, and Lipschitz like the distance.
 Error bound.  The kernel computes on inscribed polygons, so when apart
 ``true <= value <= true + kernel_error_bound(design)`` (up to the GJK
 tolerance, included in the bound).  A value is reproducible to about 1e-11 m:
-GJK's first search direction is warm-started from the previous pair of a
-batch, and it stops once its two bounds agree to 1e-12 m.  The clearance is Lipschitz in
+where the search starts depends on the batch (the previous pair's direction,
+or, for batches of ``WARM_TABLE_MIN_PAIRS`` or more, the offset's warm-start
+table), and it stops once its two bounds agree to 1e-12 m (1e-11 m for depths).  The clearance is Lipschitz in
 ``(phi_a, phi_b)`` with constant ``r_max`` per angle: turning one outline by
 ``d`` rad moves each of its points by at most ``r_max * d``.  Together they
 turn samples into proofs: for any angles within ``(da, db)`` of a sample,
