@@ -5,8 +5,9 @@ repository root.  On N random pairs (default 10^6) of the paper's design and
 N more spread over random piecewise-linear designs, for the four pair kinds
 and two general offsets, each split between uniformly random motor angles
 and pairs near contact (|clearance| < 1 mm, kept from a larger uniform
-sample), it compares ``_kernels.clearance_many`` (and ``collides_many`` at
-margins 0 and 1 mm) with the kernel as it was before issue 26
+sample), it compares ``_kernels.clearance_many``, its warm-started form
+``clearance_many_warm`` (the offset's warm-start table built as the wrappers build it)
+and ``collides_many`` (at margins 0 and 1 mm) with the kernel as it was before issue 26
 (``benchmarks/_kernel_v1.py``, the same outline tables).  It prints the
 largest difference per design family, pair kind and set, and exits 1 when a
 difference exceeds ``--tol`` (default 1e-12 m; where both overlap, beyond EPA's own
@@ -72,18 +73,42 @@ def _sets(args, dx, dy, n, rng):
     return {"uniform": (pa, pb), "near": (ca[m][:n].copy(), cb[m][:n].copy())}
 
 
+_WARM: dict = {}
+
+
+def _warm(args, dx, dy):
+    """The warm-start table and coarse supports of this outline and offset, as the wrappers build them."""
+    key = (id(args[0]), dx, dy)
+    if key not in _WARM:
+        g = new._WARM_GRID
+        wk = np.empty(g * g, dtype=np.int16)
+        wu = np.empty((g * g, 2), dtype=np.float32)
+        new.warm_table(*args, dx, dy, g, wk, wu)
+        supc = np.empty((len(args[5]) - 1, new._COARSE_SAMPLES))
+        new.coarse_support(args[0], args[1], args[5], supc)
+        _WARM[key] = (wk, wu, supc)
+    return _WARM[key]
+
+
 def compare(args, dx, dy, pa, pb):
     n = len(pa)
     o1 = np.empty(n)
     o2 = np.empty(n)
+    o3 = np.empty(n)
     old.clearance_many(*args, dx, dy, pa, pb, o1)
     new.clearance_many(*args, dx, dy, pa, pb, o2)
+    # the warm-started path (what signed_clearance runs for batches of 4096 pairs or more)
+    wk, wu, supc = _warm(args, dx, dy)
+    new.clearance_many_warm(*args[:7], supc, dx, dy, wk, wu, pa, pb, o3)
+    both = (o1 <= 0.0) & (o3 <= 0.0)
+    d3 = np.abs(o1 - o3)
+    d3[both] = np.maximum(d3[both] - new._EPA_TOL, 0.0)
     # EPA stops once its bounds agree to _EPA_TOL (GJK to _GJK_TOL), so where both overlap the two
     # kernels' depths may differ by that much when they approach the same edge from different starts
     both = (o1 <= 0.0) & (o2 <= 0.0)
     diff = np.abs(o1 - o2)
     diff[both] = np.maximum(diff[both] - new._EPA_TOL, 0.0)
-    worst = float(np.max(diff)) if n else 0.0
+    worst = max(float(np.max(diff)), float(np.max(d3))) if n else 0.0
     bad_decisions = 0
     for margin in (0.0, 1e-3):
         c1 = np.empty(n, dtype=np.bool_)
