@@ -26,3 +26,17 @@ def warmup() -> None:
     pc = checker.PairChecker(d, field_n=None)
     curve.CurveChecker(pc, [("vertical", 0, 1)]).check(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5)
     curve.CurveChecker(pc, [("vertical", 0, 1)]).leaves(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5, max_leaves=64)
+    # the warm-started batch path, on a 4 x 4 table (read-only, as the wrappers keep theirs)
+    from . import _kernels
+    from .clearance import _table_args
+
+    args = _table_args(d)
+    wk = np.empty(16, dtype=np.int16)
+    wu = np.empty((16, 2), dtype=np.float32)
+    _kernels.warm_table(*args, 0.0, -d.pitch, 4, wk, wu)
+    supc = np.empty((len(args[5]) - 1, _kernels._COARSE_SAMPLES))
+    _kernels.coarse_support(args[0], args[1], args[5], supc)
+    for a in (wk, wu, supc):
+        a.flags.writeable = False
+    _kernels.clearance_many_warm(*args[:7], supc, 0.0, -d.pitch, wk, wu, np.array([0.0, 3.0]), np.array([0.0, 0.1]),
+                                 np.empty(2))
