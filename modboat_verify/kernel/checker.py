@@ -664,7 +664,10 @@ class PairChecker:
             the field's best at no kernel cost).
         """
         try:
-            codes = np.array([self.codes[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
+            if isinstance(kinds, np.ndarray) and kinds.ndim == 1 and kinds.dtype.kind in "iu":  # codes: no Python per region
+                codes = kinds.astype(np.int64).reshape(-1)
+            else:
+                codes = np.array([self.codes[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
         except KeyError as exc:
             raise ValueError(f"pair kind {exc.args[0]!r} is not one this checker was built for "
                              f"({list(self.kinds)}; pass kinds=... to PairChecker)") from None

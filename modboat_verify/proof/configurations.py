@@ -85,7 +85,8 @@ def _pair_index(lattice: Lattice, kinds: Sequence[str]):
 
 
 class _Batch:
-    """Per-region results of one batch (status strings, lower bounds and least values found, m)."""
+    """Per-region results of one batch, row by row (status codes of :data:`_STATUS_CODE`, lower bounds and least
+    values found, m)."""
 
     __slots__ = ("status", "lower_bound", "least_found")
 
@@ -125,8 +126,8 @@ class _HashIndex:
     """64-bit hash -> slot, a batch at a time: an open-addressing table in numpy arrays (linear probing).
 
     Each hash is added at most once.  The table is kept at most half full, so
-    a lookup or an insertion takes a probe or two per hash, with no Python
-    per row.
+    a lookup or an insertion takes a probe or two per hash; the probes run
+    compiled (:mod:`._hash_kernel`), one loop per batch.
     """
 
     def __init__(self, capacity: int = 1 << 12):
@@ -135,21 +136,12 @@ class _HashIndex:
         self.mask = np.uint64(capacity - 1)
         self.n = 0
 
-    def _start(self, h: np.ndarray) -> np.ndarray:
-        return (h & self.mask).astype(np.int64)
-
     def get(self, h: np.ndarray) -> np.ndarray:
         """The slot of each hash, -1 where it was never added."""
-        out = np.full(len(h), -1, dtype=np.int64)
-        todo = np.arange(len(h))
-        pos = self._start(h)
-        last = int(self.mask)
-        while len(todo):
-            s = self.slots[pos]
-            found = (s >= 0) & (self.keys[pos] == h[todo])
-            out[todo[found]] = s[found]
-            more = (s >= 0) & ~found
-            todo, pos = todo[more], (pos[more] + 1) & last
+        from ._hash_kernel import hash_get
+
+        out = np.empty(len(h), dtype=np.int64)
+        hash_get(self.keys, self.slots, self.mask, np.ascontiguousarray(h, dtype=np.uint64), out)
         return out
 
     def add(self, h: np.ndarray, slots: np.ndarray) -> None:
@@ -168,19 +160,10 @@ class _HashIndex:
         self._insert(h, slots)
 
     def _insert(self, h: np.ndarray, slots: np.ndarray) -> None:
-        todo = np.arange(len(h))
-        pos = self._start(h)
-        last = int(self.mask)
-        while len(todo):
-            free = self.slots[pos] < 0
-            fp, fi = pos[free], todo[free]
-            # several hashes may probe the same free cell: the first of each takes it, the others move on
-            _, first = np.unique(fp, return_index=True)
-            self.keys[fp[first]] = h[fi[first]]
-            self.slots[fp[first]] = slots[fi[first]]
-            placed = np.zeros(len(todo), dtype=bool)
-            placed[np.nonzero(free)[0][first]] = True
-            todo, pos = todo[~placed], (pos[~placed] + 1) & last
+        from ._hash_kernel import hash_insert
+
+        hash_insert(self.keys, self.slots, self.mask, np.ascontiguousarray(h, dtype=np.uint64),
+                    np.ascontiguousarray(slots, dtype=np.int64))
         self.n += len(h)
 
 
@@ -195,39 +178,49 @@ class _MotionMemo:
 
     def __init__(self, max_rows: int = 4_000_000):
         self.max_rows = max_rows
-        self.tables: dict[int, list] = {}  # row width -> [index, rows, status codes, lower bounds, least found, n]
+        self.tables: dict[tuple, list] = {}  # (tag, row width) -> [index, rows, status codes, lower bounds, least found, n]
         self.size = 0
 
     def __len__(self) -> int:
         return self.size
 
-    def results(self, uniq: np.ndarray, hashes: np.ndarray, check) -> tuple:
-        """Status codes, lower bounds and least values found for distinct rows; ``check(rows)`` for the new ones."""
+    def results(self, rows: np.ndarray, hashes: np.ndarray, check, tag=None) -> tuple:
+        """Status codes, lower bounds and least values found per row; ``check(rows)`` for distinct new ones.
+
+        ``hashes`` are :func:`_row_hashes` of ``rows``.  ``tag`` names what the
+        rows are (regions, or the parameters a region is built from); rows of
+        different tags are never matched.
+        """
         if self.size > self.max_rows:
             self.tables.clear()  # keep memory bounded
             self.size = 0
-        width = uniq.shape[1]
-        t = self.tables.get(width)
+        width = rows.shape[1]
+        t = self.tables.get((tag, width))
         if t is None:
-            t = self.tables[width] = [_HashIndex(), np.empty((1024, width)), np.empty(1024, np.int8),
-                                      np.empty(1024), np.empty(1024), 0]
+            t = self.tables[(tag, width)] = [_HashIndex(), np.empty((1024, width)), np.empty(1024, np.int8),
+                                             np.empty(1024), np.empty(1024), 0]
         slots = t[0].get(hashes)
         hit = slots >= 0
         if hit.any():
-            same = np.all(t[1][slots[hit]] == uniq[hit], axis=1)
+            same = np.all(t[1][slots[hit]] == rows[hit], axis=1)
             if not same.all():
                 slots[np.nonzero(hit)[0][~same]] = -2  # a colliding hash: check the row, do not store it
                 hit = slots >= 0
-        m = len(uniq)
+        m = len(rows)
         st = np.empty(m, np.int8)
         lb = np.empty(m)
         lf = np.empty(m)
         st[hit], lb[hit], lf[hit] = t[2][slots[hit]], t[3][slots[hit]], t[4][slots[hit]]
         miss = np.nonzero(~hit)[0]
         if len(miss):
-            st[miss], lb[miss], lf[miss] = check(uniq[miss])
-            new = miss[slots[miss] == -1]
-            new = new[np.unique(hashes[new], return_index=True)[1]]  # one row per hash
+            uniq, inv, uh = _unique_rows(rows[miss])
+            ust, ulb, ulf = check(uniq)
+            st[miss], lb[miss], lf[miss] = ust[inv], ulb[inv], ulf[inv]
+            # store each distinct new row once (not those whose hash collides with a stored row)
+            first = np.full(len(uniq), -1, dtype=np.int64)
+            first[inv[::-1]] = miss[::-1]
+            new = np.nonzero(slots[first] == -1)[0]
+            new = new[np.unique(uh[new], return_index=True)[1]]  # one row per hash
             if len(new):
                 n0 = t[5]
                 n1 = n0 + len(new)
@@ -237,34 +230,44 @@ class _MotionMemo:
                         grown = np.empty((cap,) + t[q].shape[1:], dtype=t[q].dtype)
                         grown[:n0] = t[q][:n0]
                         t[q] = grown
-                t[1][n0:n1], t[2][n0:n1], t[3][n0:n1], t[4][n0:n1] = uniq[new], st[new], lb[new], lf[new]
-                t[0].add(hashes[new], np.arange(n0, n1, dtype=np.int64))
+                t[1][n0:n1], t[2][n0:n1], t[3][n0:n1], t[4][n0:n1] = uniq[new], ust[new], ulb[new], ulf[new]
+                t[0].add(uh[new], np.arange(n0, n1, dtype=np.int64))
                 t[5] = n1
                 self.size += len(new)
         return st, lb, lf
 
 
 def _batch(checker: PairChecker, kinds: np.ndarray, regions: np.ndarray, report_tol: float,
-           memo: _MotionMemo | None = None):
+           memo: _MotionMemo | None = None, build=None, tag=None):
     """Check regions, each distinct (kind, region) once, and each once per ``memo`` (pair motions already checked).
 
     A region's result depends on the region, the design and the margin only, so
-    reusing a memoised result gives the same bits as checking it again.
+    reusing a memoised result gives the same bits as checking it again.  With
+    ``build``, ``regions`` holds rows of parameters (n, w) instead, and
+    ``build(rows)`` makes the regions (m, k, 2) of the distinct ones not yet
+    memoised under ``tag`` (a deterministic function of its rows: equal rows,
+    equal regions, so the same results).
     """
     if len(kinds) == 0:
         return None
     # + 0.0 turns -0.0 into 0.0: rows equal as numbers are equal as bits
     key = np.concatenate([kinds[:, None].astype(float), regions.reshape(len(kinds), -1)], axis=1) + 0.0
-    uniq, inv, hashes = _unique_rows(key)
 
     def check(rows):
-        res = checker.check(rows[:, 0].astype(np.int64), rows[:, 1:].reshape(len(rows), -1, 2),
-                            tol=math.inf, report_tol=report_tol)
-        codes = np.array([_STATUS_CODE[v] for v in res.status], dtype=np.int8)
+        reg = rows[:, 1:].reshape(len(rows), -1, 2) if build is None else build(rows[:, 1:])
+        res = checker.check(rows[:, 0].astype(np.int64), reg, tol=math.inf, report_tol=report_tol)
+        codes = np.full(len(rows), -1, dtype=np.int8)
+        for name, code in _STATUS_CODE.items():
+            codes[res.status == name] = code
+        if np.any(codes < 0):
+            raise ValueError(f"the region search returned a status outside {list(_STATUS_CODE)}")
         return codes, res.lower_bound, res.least_found
 
-    st, lb, lf = check(uniq) if memo is None else memo.results(uniq, hashes, check)
-    return _Batch(_STATUS_NAMES[st], lb, lf), inv
+    if memo is None:
+        uniq, inv, _ = _unique_rows(key)
+        st, lb, lf = check(uniq)
+        return _Batch(st[inv], lb[inv], lf[inv])
+    return _Batch(*memo.results(key, _row_hashes(key), check, tag=tag))
 
 
 def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairChecker, *,
@@ -305,6 +308,25 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     (0, 0)
     """
     settings = settings or NAMED_SWEEP
+    out, ctx, requests = _plan_sweep(lattice, design, checker, settings, transition)
+    results = []
+    for kk, reg, build, tag in requests:
+        br = _batch(checker, kk, reg, settings.report_tol, memo, build=build, tag=tag)
+        results.append((br.status, br.lower_bound))
+    return _finish_sweep(out, ctx, results, refine, design, checker)
+
+
+def _plan_sweep(lattice: Lattice, design: TailDesign, checker: PairChecker, settings: SweepSettings,
+                transition: str):
+    """The first half of :func:`sweep_configuration`: the regions to check.
+
+    Returns ``(out, ctx, requests)``: the result without its pair kinds, what
+    :func:`_finish_sweep` needs to name each region, and per motion (cycle,
+    jump, jump_other) a request ``(kinds, rows, build, tag)`` for
+    :func:`_batch` (``rows`` (n, w): the regions' vertices flattened, or with
+    ``build`` the parameters they are built from).  ``requests`` is empty
+    when the configuration has no pair to check.
+    """
     if transition not in TRANSITIONS:
         raise ValueError(f"transition={transition!r} is unknown; use one of {list(TRANSITIONS)}")
     lattice.check_controllable()
@@ -321,7 +343,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
     out = {"name": lattice.label, "ascii": lattice.to_ascii(), "n_boats": lattice.n,
            "commands": m, "pairs": len(rows), "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
     if not rows:
-        return out
+        return out, None, []
     npair = len(rows)
 
     # cycles: segment from the cos(wt) = -1 point to the boundary point, per command and pair
@@ -362,7 +384,34 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
         # two triangles per jump (transition_path), stacked as rows 2 r and 2 r + 1 of jump r
         jump_regions["equal-speed"] = _equal_speed_triangles(pa, pb, qa, qb)
     if "phase-locked" in (transition, other):
-        jump_regions["phase-locked"] = _phase_locked_bands(design, pa, pb, qa, qb)
+        # the bands are built only for jumps not memoised yet: rows (pa, pb, qa, qb, t), t the band of the two
+        jump_regions["phase-locked"] = _PhaseLockedRows(design, pa, pb, qa, qb)
+
+    ctx = {"lattice": lattice, "transition": transition, "other": other, "kc": kc, "rows": rows,
+           "npair": npair, "wr": wr, "phi0": phi0, "amp": amp, "f_row": f_row, "t_row": t_row,
+           "jlabels": jlabels, "per": per, "m": m, "motions": []}
+    requests = []
+    for motion, model in (("cycle", None), ("jump", transition), ("jump_other", other)):
+        regions = cyc if model is None else jump_regions[model]
+        nrep = regions.shape[0]
+        per_jump = 2 if model in ("equal-speed", "phase-locked") else 1
+        kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
+        if isinstance(regions, _PhaseLockedRows):
+            reg, build, tag = regions.rows, regions.build, regions.tag
+        else:
+            reg, build, tag = regions.reshape(nrep * npair, -1), None, None
+        ctx["motions"].append((motion, kk, reg, build, per_jump))
+        requests.append((kk, reg, build, tag))
+    return out, ctx, requests
+
+
+def _finish_sweep(out: dict, ctx, results, refine: bool, design: TailDesign, checker: PairChecker) -> dict:
+    """The second half of :func:`sweep_configuration`: per motion, ``results`` (status codes, lower bounds) per region."""
+    if ctx is None:
+        return out
+    lattice, transition, other = ctx["lattice"], ctx["transition"], ctx["other"]
+    kc, rows, npair, wr, phi0, amp = ctx["kc"], ctx["rows"], ctx["npair"], ctx["wr"], ctx["phi0"], ctx["amp"]
+    f_row, t_row, jlabels, per, m = ctx["f_row"], ctx["t_row"], ctx["jlabels"], ctx["per"], ctx["m"]
 
     def describe_cmd(src, idx):
         if src == "stop":
@@ -372,24 +421,17 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
                 "boats": [{"id": b, "phi0": float(phi0[idx, k]), "amplitude": float(amp[idx, k])}
                           for k, b in enumerate(lattice.ids)]}
 
-    for motion, model in (("cycle", None), ("jump", transition), ("jump_other", other)):
-        regions = cyc if model is None else jump_regions[model]
-        nrep = regions.shape[0]
-        per_jump = 2 if model in ("equal-speed", "phase-locked") else 1
-        kk = np.broadcast_to(kc, (nrep, npair)).reshape(-1)
-        reg = regions.reshape(nrep * npair, regions.shape[2], 2)
-        br, inv = _batch(checker, kk, reg, settings.report_tol, memo)
-        lb = br.lower_bound[inv]
-        st = br.status[inv]
-        out["unsafe"][motion] = int(np.sum(st != "safe"))
+    for (motion, kk, reg, build, per_jump), (st, lb) in zip(ctx["motions"], results):
+        out["unsafe"][motion] = int(np.count_nonzero(st))  # code 0 is safe
         for code in np.unique(kc):
             sel = np.nonzero(kk == code)[0]
             j = sel[np.argmin(lb[sel])]
             rep, p = divmod(int(j), npair)
             rep //= per_jump
             kind, a_id, b_id = rows[p][0], lattice.ids[rows[p][1]], lattice.ids[rows[p][2]]
+            region = build(reg[j:j + 1])[0] if build is not None else reg[j].reshape(-1, 2)
             ce = {"configuration": out["name"], "ascii": out["ascii"], "pair": [kind, a_id, b_id],
-                  "region_rad": reg[j].tolist()}
+                  "region_rad": region.tolist()}
             if motion == "cycle":
                 ce["command"] = describe_cmd("cmd", rep)
             else:
@@ -403,7 +445,7 @@ def sweep_configuration(lattice: Lattice, design: TailDesign, checker: PairCheck
             entry[motion] = {
                 "lower_bound_m": float(lb[j]),
                 "least_found_m": None,
-                "unsafe": int(np.sum(st[sel] != "safe")),
+                "unsafe": int(np.count_nonzero(st[sel])),
                 "counterexample": ce,
             }
             if refine:
@@ -439,29 +481,65 @@ def _phase_locked_bands(design: TailDesign, pa, pb, qa, qb) -> np.ndarray:
 
     Returns (2 nj, npair, 8, 2) like :func:`_equal_speed_triangles` (each
     band padded to 8 vertices by repeating its last one; the hull is the same).
-    Jumps that repeat are built once.
+    Jumps that repeat are built once, by the compiled twin of
+    ``transition_path`` (:mod:`modboat_verify.kernel._bands_kernel`: the same
+    floating-point steps, so the same vertices).
     """
+    from ..kernel._bands_kernel import BAND_VERTICES
     from ..kernel.bands import skew_widths
-    from ..kernel.checker import transition_path
 
     band = skew_widths(design, design.start_skew_s or 0.0, design.clock_offset_s or 0.0)
     nj, npair = pa.shape
-    out = np.empty((nj, 2, npair, 8, 2))
-    seen: dict = {}
-    for r in range(nj):
-        for k in range(npair):
-            key = (pa[r, k], pb[r, k], qa[r, k], qb[r, k])
-            got = seen.get(key)
-            if got is None:
-                got = []
-                for poly in transition_path((key[0], key[1]), (key[2], key[3]), "phase-locked", band=band):
-                    pad = np.empty((8, 2))
-                    pad[: len(poly)] = poly
-                    pad[len(poly):] = poly[-1]
-                    got.append(pad)
-                seen[key] = got
-            out[r, 0, k], out[r, 1, k] = got
-    return out.reshape(2 * nj, npair, 8, 2)
+    # + 0.0: -0.0 and 0.0 are one jump (transition_path gives them the same bands, as numbers)
+    key = np.stack([pa, pb, qa, qb], axis=-1).reshape(-1, 4) + 0.0
+    uniq, inv, _ = _unique_rows(key)
+    out = _build_bands(band, uniq)[inv].reshape(nj, npair, 2, BAND_VERTICES, 2).transpose(0, 2, 1, 3, 4)
+    return np.ascontiguousarray(out).reshape(2 * nj, npair, BAND_VERTICES, 2)
+
+
+class _PhaseLockedRows:
+    """The phase-locked jump regions of a sweep as rows ``(pa, pb, qa, qb, t)``, built on demand.
+
+    Row ``(2 r + t) npair + k`` is band ``t`` (0: from the start to the
+    corner, 1: from the corner to the end) of jump ``r`` of pair ``k``, the
+    row order of :func:`_phase_locked_bands`; :meth:`build` makes the bands of
+    given rows with the same bits.
+    """
+
+    def __init__(self, design: TailDesign, pa, pb, qa, qb):
+        from ..kernel.bands import skew_widths
+
+        self.band = tuple(float(v) for v in skew_widths(design, design.start_skew_s or 0.0,
+                                                         design.clock_offset_s or 0.0))
+        self.tag = ("phase-locked",) + self.band
+        nj, npair = pa.shape
+        rows = np.empty((nj, 2, npair, 5))
+        for c, v in enumerate((pa, pb, qa, qb)):
+            rows[:, :, :, c] = v[:, None, :]
+        rows[:, 0, :, 4] = 0.0
+        rows[:, 1, :, 4] = 1.0
+        self.shape = (2 * nj, npair)
+        self.rows = rows.reshape(-1, 5)
+
+    def build(self, rows: np.ndarray) -> np.ndarray:
+        """The bands (m, 8, 2) of rows ``(pa, pb, qa, qb, t)`` (m, 5)."""
+        bands = _build_bands(self.band, rows[:, :4])
+        return bands[np.arange(len(rows)), rows[:, 4].astype(np.int64)]
+
+
+def _build_bands(band, jumps: np.ndarray) -> np.ndarray:
+    """Both bands (m, 2, 8, 2) of jumps ``(pa, pb, qa, qb)`` (m, 4), as ``transition_path`` builds them."""
+    from ..kernel._bands_kernel import BAND_VERTICES, phase_locked_bands_many
+    from ..kernel.checker import transition_path
+
+    built = np.empty((len(jumps), 2, BAND_VERTICES, 2))
+    cols = [np.ascontiguousarray(jumps[:, c], dtype=float) for c in range(4)]
+    bad = phase_locked_bands_many(*cols, float(band[0]), float(band[1]), built)
+    if bad >= 0:  # an empty band or one with too many vertices: transition_path says what is wrong
+        polys = transition_path(tuple(jumps[bad, :2]), tuple(jumps[bad, 2:]), "phase-locked", band=band)
+        raise ValueError(f"the phase-locked band of the jump {jumps[bad].tolist()} has "
+                         f"{[len(p) for p in polys]} vertices (1 to {BAND_VERTICES} allowed)")
+    return built
 
 
 def refine_entry(design: TailDesign, entry: dict, margin: float, tol: float = 1e-6) -> dict:
@@ -484,16 +562,56 @@ def refine_entry(design: TailDesign, entry: dict, margin: float, tol: float = 1e
 
 def _negation_index(wr: np.ndarray) -> np.ndarray:
     """For each sampled wrench, the index of its negation among the samples (itself if absent)."""
-    idx = {tuple(w.tolist()): i for i, w in enumerate(wr)}
-    out = np.arange(len(wr))
-    for i, w in enumerate(wr):
-        j = idx.get(tuple((-w).tolist()))
-        if j is not None:
-            out[i] = j
-    return out
+    # the last j with wr[j] == -wr[i] (as numbers: -0.0 == 0.0), as a dict of the rows would find it
+    eq = np.all(wr[:, None, :] == -wr[None, :, :], axis=2)
+    n = len(wr)
+    last = n - 1 - np.argmax(eq[:, ::-1], axis=1)
+    return np.where(eq.any(axis=1), last, np.arange(n))
 
 
 _MEMOS: dict = {}  # per process: pair motions already checked, per (design, margin, settings, transition)
+
+
+#: polyominoes whose regions are checked in one batch (a few tens of MB of rows at 12 boats)
+_GROUP = 50
+
+
+def _sweep_group(cells_list, design, checker, settings, transition, memo):
+    """:func:`sweep_configuration` (no refinement) of each polyomino, None for one column, checked in batches.
+
+    The regions of up to :data:`_GROUP` polyominoes go to :func:`_batch`
+    together, one call per kind of row; a region's result does not depend on
+    the batch it is checked in, so the results are those of one
+    ``sweep_configuration`` call per polyomino, bit for bit.
+    """
+    for g in range(0, len(cells_list), _GROUP):
+        plans = []
+        for cells in cells_list[g:g + _GROUP]:
+            lat = Lattice.from_cells([tuple(c) for c in cells], design=design)
+            plans.append(_plan_sweep(lat, design, checker, settings, transition) if lat.controllable else None)
+        # one batch per (tag, row width): its requests, concatenated
+        groups: dict = {}
+        for i, plan in enumerate(plans):
+            if plan is None:
+                continue
+            for q, (kk, reg, build, tag) in enumerate(plan[2]):
+                groups.setdefault((tag, reg.shape[1]), []).append((i, q, kk, reg, build))
+        results: dict = {}
+        for (tag, _w), reqs in groups.items():
+            kk = np.concatenate([r[2] for r in reqs])
+            reg = np.concatenate([r[3] for r in reqs])
+            br = _batch(checker, kk, reg, settings.report_tol, memo, build=reqs[0][4], tag=tag)
+            st, lb = br.status, br.lower_bound
+            at = 0
+            for i, q, k, _reg, _b in reqs:
+                results[(i, q)] = (st[at:at + len(k)], lb[at:at + len(k)])
+                at += len(k)
+        for i, plan in enumerate(plans):
+            if plan is None:
+                yield None
+                continue
+            out, ctx, requests = plan
+            yield _finish_sweep(out, ctx, [results[(i, q)] for q in range(len(requests))], False, design, checker)
 
 
 def sweep_polyomino_chunk(task: dict) -> dict:
@@ -530,13 +648,10 @@ def sweep_polyomino_chunk(task: dict) -> dict:
              "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
     best: dict = {}
     swept = one_column = 0
-    for cells in task["cells"]:
-        lat = Lattice.from_cells([tuple(c) for c in cells], design=design)
-        if not lat.controllable:
+    for s in _sweep_group(task["cells"], design, checker, settings, task["transition"], memo):
+        if s is None:
             one_column += 1
             continue
-        s = sweep_configuration(lat, design, checker, settings=settings, transition=task["transition"],
-                                refine=False, memo=memo)
         swept += 1
         total["commands"] += s["commands"]
         for m in total["unsafe"]:
