@@ -405,8 +405,14 @@ def _plan_sweep(lattice: Lattice, design: TailDesign, checker: PairChecker, sett
     return out, ctx, requests
 
 
-def _finish_sweep(out: dict, ctx, results, refine: bool, design: TailDesign, checker: PairChecker) -> dict:
-    """The second half of :func:`sweep_configuration`: per motion, ``results`` (status codes, lower bounds) per region."""
+def _finish_sweep(out: dict, ctx, results, refine: bool, design: TailDesign, checker: PairChecker,
+                  keep=None) -> dict:
+    """The second half of :func:`sweep_configuration`: per motion, ``results`` (status codes, lower bounds) per region.
+
+    ``keep(kind, motion, lower_bound, unsafe)``, when given, says whether an
+    entry will be kept: the counterexample of one that will not is left out
+    (None), as it is the one costly part of an entry.
+    """
     if ctx is None:
         return out
     lattice, transition, other = ctx["lattice"], ctx["transition"], ctx["other"]
@@ -429,6 +435,11 @@ def _finish_sweep(out: dict, ctx, results, refine: bool, design: TailDesign, che
             rep, p = divmod(int(j), npair)
             rep //= per_jump
             kind, a_id, b_id = rows[p][0], lattice.ids[rows[p][1]], lattice.ids[rows[p][2]]
+            n_unsafe = int(np.count_nonzero(st[sel]))
+            if keep is not None and not keep(kind, motion, float(lb[j]), n_unsafe):
+                out["kinds"].setdefault(kind, {})[motion] = {"lower_bound_m": float(lb[j]), "least_found_m": None,
+                                                             "unsafe": n_unsafe, "counterexample": None}
+                continue
             region = build(reg[j:j + 1])[0] if build is not None else reg[j].reshape(-1, 2)
             ce = {"configuration": out["name"], "ascii": out["ascii"], "pair": [kind, a_id, b_id],
                   "region_rad": region.tolist()}
@@ -445,7 +456,7 @@ def _finish_sweep(out: dict, ctx, results, refine: bool, design: TailDesign, che
             entry[motion] = {
                 "lower_bound_m": float(lb[j]),
                 "least_found_m": None,
-                "unsafe": int(np.count_nonzero(st[sel])),
+                "unsafe": n_unsafe,
                 "counterexample": ce,
             }
             if refine:
@@ -576,13 +587,15 @@ _MEMOS: dict = {}  # per process: pair motions already checked, per (design, mar
 _GROUP = 50
 
 
-def _sweep_group(cells_list, design, checker, settings, transition, memo):
+def _sweep_group(cells_list, design, checker, settings, transition, memo, keep=None):
     """:func:`sweep_configuration` (no refinement) of each polyomino, None for one column, checked in batches.
 
     The regions of up to :data:`_GROUP` polyominoes go to :func:`_batch`
     together, one call per kind of row; a region's result does not depend on
     the batch it is checked in, so the results are those of one
-    ``sweep_configuration`` call per polyomino, bit for bit.
+    ``sweep_configuration`` call per polyomino, bit for bit.  ``keep`` is
+    passed to :func:`_finish_sweep` (each result is made when the caller asks
+    for it, after it has taken the previous one).
     """
     for g in range(0, len(cells_list), _GROUP):
         plans = []
@@ -611,7 +624,8 @@ def _sweep_group(cells_list, design, checker, settings, transition, memo):
                 yield None
                 continue
             out, ctx, requests = plan
-            yield _finish_sweep(out, ctx, [results[(i, q)] for q in range(len(requests))], False, design, checker)
+            yield _finish_sweep(out, ctx, [results[(i, q)] for q in range(len(requests))], False, design, checker,
+                                keep=keep)
 
 
 def sweep_polyomino_chunk(task: dict) -> dict:
@@ -648,7 +662,13 @@ def sweep_polyomino_chunk(task: dict) -> dict:
              "unsafe": {"cycle": 0, "jump": 0, "jump_other": 0}, "kinds": {}}
     best: dict = {}
     swept = one_column = 0
-    for s in _sweep_group(task["cells"], design, checker, settings, task["transition"], memo):
+
+    def keep(kind, motion, lower_bound, unsafe):  # would the entry replace a best one (the test below)?
+        return any(ok and ((kind, motion, which) not in best
+                           or lower_bound < best[(kind, motion, which)][0]["lower_bound_m"])
+                   for which, ok in (("least", True), ("least_unsafe", unsafe > 0)))
+
+    for s in _sweep_group(task["cells"], design, checker, settings, task["transition"], memo, keep=keep):
         if s is None:
             one_column += 1
             continue
