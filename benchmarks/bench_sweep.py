@@ -67,12 +67,20 @@ def _boundary(workers: int) -> None:
         print(f"no change of verdict on the grid; {dt:.1f} s", flush=True)
 
 
+def _timed_chunk(task):
+    """sweep_polyomino_chunk and the CPU time (s) the worker spent on it (a shared machine's wall time is not)."""
+    from modboat_verify.proof.configurations import sweep_polyomino_chunk
+
+    t = time.process_time()
+    out = sweep_polyomino_chunk(task)
+    return out, time.process_time() - t
+
+
 def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: int = 1) -> float:
     """Sweep every fixed polyomino up to max_boats boats on an executor; return polyominoes per second."""
     from modboat_verify.model.design import TailDesign
-    from modboat_verify.model.lattice import fixed_polyominoes
     from modboat_verify.proof import certification
-    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, sweep_polyomino_chunk
+    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, pack_polyominoes, sweep_polyomino_chunk
     from modboat_verify.proof.executor import make_executor
 
     design = TailDesign.modboat()
@@ -80,10 +88,8 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
             "settings": POLYOMINO_SWEEP.to_dict(), "transition": design.assumed_motor_model}
     t0 = time.perf_counter()
     tasks = []
-    for n in range(1, max_boats + 1):
-        polys = [[list(map(int, c)) for c in cells] for cells in fixed_polyominoes(n)]
-        for i in range(0, len(polys), certification._CHUNK):
-            tasks.append({**base, "cells": polys[i:i + certification._CHUNK]})
+    for n in range(1, max_boats + 1):  # packed as certify packs them
+        tasks += [{**base, "packed_cells": p} for p in pack_polyominoes(n, certification._CHUNK)]
     tasks = tasks[::sample]
     t_enum = time.perf_counter() - t0
     load = _load()
@@ -91,13 +97,17 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
         # the workers' start-up (imports, numba's cache, clearance fields) is not part of the throughput
         ex.map(sweep_polyomino_chunk, [{**base, "cells": [[[0, 0], [1, 0]]]}] * ex.workers)
         t = time.perf_counter()
-        out = ex.map(sweep_polyomino_chunk, tasks, progress=f"polyominoes <= {max_boats} on {ex.name}")
+        timed = ex.map(_timed_chunk, tasks, progress=f"polyominoes <= {max_boats} on {ex.name}")
         dt = time.perf_counter() - t
+    out = [c for c, _ in timed]
+    cpu = sum(s for _, s in timed)
     count = sum(c["swept"] + c["one_column"] for c in out)
     swept = sum(c["swept"] for c in out)
     note = "" if sample == 1 else f" (every {sample}th chunk)"
     print(f"polyominoes up to {max_boats} boats{note} on {ex.name}: {count} ({swept} swept) in {dt:.1f} s "
-          f"+ {t_enum:.1f} s enumeration ({load}): {count / dt:.0f} polyominoes/s", flush=True)
+          f"+ {t_enum:.1f} s enumeration ({load} at the start, {_load()} at the end): {count / dt:.0f} "
+          f"polyominoes/s wall; {count / cpu:.0f} per CPU-second of the workers ({cpu:.1f} s), "
+          f"{ex.workers * count / cpu:.0f}/s on {ex.workers} idle cores", flush=True)
     return count / dt
 
 

@@ -145,8 +145,8 @@ PAPER_CONFIGS = (
 #: Embedded configurations beyond the tables: the six-boat raft of the paper's Figs. 1 and 6.
 FIGURE_CONFIGS = ("six",)
 
-#: Number of fixed polyominoes with n cells (OEIS A001168), n = 1..10.
-POLYOMINO_COUNTS = (1, 2, 6, 19, 63, 216, 760, 2725, 9910, 36446)
+#: Number of fixed polyominoes with n cells (OEIS A001168), n = 1..12 (691,277 in all).
+POLYOMINO_COUNTS = (1, 2, 6, 19, 63, 216, 760, 2725, 9910, 36446, 135268, 505861)
 
 
 def config_names() -> tuple[str, ...]:

@@ -30,6 +30,7 @@ What is proven and what is sampled
 
 from __future__ import annotations
 
+import itertools
 import math
 import time
 from collections.abc import Callable, Iterable
@@ -41,7 +42,7 @@ from ..errors import DesignError, LatticeError
 from ..kernel.checker import TRANSITIONS, PairChecker, clearance_field
 from ..kernel.clearance import _check_margin, kernel_error_bound
 from ..model.design import TailDesign
-from ..model.lattice import PAPER_CONFIGS, Lattice, fixed_polyominoes
+from ..model.lattice import PAPER_CONFIGS, POLYOMINO_COUNTS, Lattice, fixed_polyominoes
 from .executor import Executor
 from .gamma import obligation_b
 from .obligations import _other_model, obligation_a, obligation_d, obligation_h, obligation_k, obligation_r, obligation_v, obligation_x
@@ -223,7 +224,7 @@ def certify(
     timings: dict[str, float] = {}
     steps = [0, 1 + len(OBLIGATION_IDS) + len(lattices)]
     if max_boats is not None:
-        steps[1] += sum(sum(1 for _ in fixed_polyominoes(n)) for n in range(1, int(max_boats) + 1))
+        steps[1] += sum(POLYOMINO_COUNTS[: int(max_boats)])  # max_boats <= 12: every count is tabled
 
     def step():
         steps[0] += 1
@@ -400,7 +401,7 @@ def _polyomino_sweep(design, margin, max_boats, settings, transition, executor, 
     the worst entries and counterexamples are picked as for named
     configurations), the count by size, the one-column count and the number swept.
     """
-    from .configurations import sweep_polyomino_chunk
+    from .configurations import pack_polyominoes, sweep_polyomino_chunk
     from .executor import SerialExecutor
 
     ex = executor or SerialExecutor()
@@ -408,10 +409,11 @@ def _polyomino_sweep(design, margin, max_boats, settings, transition, executor, 
     base = {"design": design.to_sections(), "name": design.name, "margin_m": margin,
             "settings": settings.to_dict(), "transition": transition}
     for n in range(1, max_boats + 1):
-        polys = [[list(map(int, c)) for c in cells] for cells in fixed_polyominoes(n)]
-        by_size[str(n)] = len(polys)
-        for i in range(0, len(polys), _CHUNK):
-            tasks.append({**base, "cells": polys[i:i + _CHUNK]})
+        count = 0
+        for packed in pack_polyominoes(n, _CHUNK):
+            tasks.append({**base, "packed_cells": packed})
+            count += len(packed["cells"]) // (2 * n)
+        by_size[str(n)] = count
     say(f"polyominoes: {sum(by_size.values())} in {len(tasks)} chunks on {ex.name}")
 
     def done(i, r):
@@ -434,9 +436,9 @@ def _sample_polyominoes(max_boats, design, per_size: int = 40) -> list[Lattice]:
         return []
     out = []
     for n in range(2, int(max_boats) + 1):
-        polys = list(fixed_polyominoes(n))
-        step = max(1, len(polys) // per_size)
-        for cells in polys[::step]:
+        # every step-th of the enumeration, streamed (max_boats <= 12: the counts are tabled)
+        step = max(1, POLYOMINO_COUNTS[n - 1] // per_size)
+        for cells in itertools.islice(fixed_polyominoes(n), 0, None, step):
             lat = Lattice.from_cells(cells, design=design)
             if lat.controllable:
                 out.append(lat)

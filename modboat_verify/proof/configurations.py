@@ -600,7 +600,7 @@ def _sweep_group(cells_list, design, checker, settings, transition, memo, keep=N
     for g in range(0, len(cells_list), _GROUP):
         plans = []
         for cells in cells_list[g:g + _GROUP]:
-            lat = Lattice.from_cells([tuple(c) for c in cells], design=design)
+            lat = Lattice.from_cells(cells, design=design)
             plans.append(_plan_sweep(lat, design, checker, settings, transition) if lat.controllable else None)
         # one batch per (tag, row width): its requests, concatenated
         groups: dict = {}
@@ -628,6 +628,49 @@ def _sweep_group(cells_list, design, checker, settings, transition, memo, keep=N
                                 keep=keep)
 
 
+def pack_polyominoes(n: int, chunk: int):
+    """Every fixed polyomino of ``n`` cells, ``chunk`` at a time, packed for :func:`sweep_polyomino_chunk`.
+
+    Yields ``{"boats": n, "cells": [col0, row0, col1, row1, ...]}``: the
+    polyominoes' cells one after the other, ``2 n`` integers each, in the
+    order of :func:`~modboat_verify.model.lattice.fixed_polyominoes`.  A flat
+    list of small integers holds a chunk in about a tenth of the memory (and
+    of the pickle) of a list of ``[col, row]`` lists: the 691,277 polyominoes
+    of up to 12 boats take about 130 MB.
+    """
+    from ..model.lattice import fixed_polyominoes
+
+    if isinstance(chunk, bool) or not isinstance(chunk, int) or chunk < 1:
+        raise ValueError(f"chunk={chunk!r} must be a positive integer (polyominoes per chunk)")
+    flat: list[int] = []
+    k = 0
+    for cells in fixed_polyominoes(n):
+        for c, r in cells:
+            flat.append(c)
+            flat.append(r)
+        k += 1
+        if k == chunk:
+            yield {"boats": int(n), "cells": flat}
+            flat, k = [], 0
+    if k:
+        yield {"boats": int(n), "cells": flat}
+
+
+def _unpack_cells(task: dict) -> list:
+    """A chunk's polyominoes as lists of ``(col, row)``, from ``cells`` or ``packed_cells``."""
+    if "packed_cells" not in task:
+        return [[tuple(c) for c in cells] for cells in task["cells"]]
+    packed = task["packed_cells"]
+    n = packed.get("boats") if isinstance(packed, dict) else None
+    flat = packed.get("cells") if isinstance(packed, dict) else None
+    if isinstance(n, bool) or not isinstance(n, int) or n < 1 or not isinstance(flat, list) or len(flat) % (2 * n):
+        raise ValueError(f"packed_cells must be {{'boats': n >= 1, 'cells': a list of 2 n k integers}}; got boats="
+                         f"{n!r} and {type(flat).__name__} of length {len(flat) if isinstance(flat, list) else '?'}")
+    it = iter(flat)
+    pairs = list(zip(it, it))
+    return [pairs[i:i + n] for i in range(0, len(pairs), n)]
+
+
 def sweep_polyomino_chunk(task: dict) -> dict:
     """Sweep a chunk of polyominoes (lower bounds only) and reduce it to what the certificate keeps.
 
@@ -635,8 +678,9 @@ def sweep_polyomino_chunk(task: dict) -> dict:
     ----------
     task : dict
         ``design`` (sections), ``name``, ``margin_m``, ``settings`` (a
-        :class:`SweepSettings` as a dict), ``transition``, ``cells`` (a list of
-        polyominoes, each a list of ``[col, row]``).
+        :class:`SweepSettings` as a dict), ``transition``, and ``cells`` (a
+        list of polyominoes, each a list of ``[col, row]``) or ``packed_cells``
+        (one of :func:`pack_polyominoes`' chunks).
 
     Returns
     -------
@@ -668,7 +712,7 @@ def sweep_polyomino_chunk(task: dict) -> dict:
                            or lower_bound < best[(kind, motion, which)][0]["lower_bound_m"])
                    for which, ok in (("least", True), ("least_unsafe", unsafe > 0)))
 
-    for s in _sweep_group(task["cells"], design, checker, settings, task["transition"], memo, keep=keep):
+    for s in _sweep_group(_unpack_cells(task), design, checker, settings, task["transition"], memo, keep=keep):
         if s is None:
             one_column += 1
             continue
