@@ -10,7 +10,7 @@ from __future__ import annotations
 import numpy as np
 from numba import njit
 
-__all__ = ["hash_get", "hash_insert"]
+__all__ = ["hash_get", "hash_insert", "hash_get_rows"]
 
 
 @njit(cache=True)
@@ -38,3 +38,26 @@ def hash_insert(keys, slots, mask, h, new_slots):
             pos = (pos + np.uint64(1)) & mask
         keys[pos] = h[i]
         slots[pos] = new_slots[i]
+
+
+@njit(cache=True)
+def hash_get_rows(keys, slots, mask, h, stored, rows, out):
+    """As :func:`hash_get`, then the stored row compared with ``rows[i]``: -2 where they differ (a collision)."""
+    w = rows.shape[1]
+    for i in range(len(h)):
+        pos = h[i] & mask
+        s = -1
+        while True:
+            c = slots[pos]
+            if c < 0:
+                break
+            if keys[pos] == h[i]:
+                s = c
+                break
+            pos = (pos + np.uint64(1)) & mask
+        if s >= 0:
+            for j in range(w):
+                if stored[s, j] != rows[i, j]:
+                    s = -2
+                    break
+        out[i] = s

@@ -144,6 +144,15 @@ class _HashIndex:
         hash_get(self.keys, self.slots, self.mask, np.ascontiguousarray(h, dtype=np.uint64), out)
         return out
 
+    def get_rows(self, h: np.ndarray, stored: np.ndarray, rows: np.ndarray) -> np.ndarray:
+        """As :meth:`get`, -2 where the row stored at the slot (``stored[slot]``) is not ``rows[i]``."""
+        from ._hash_kernel import hash_get_rows
+
+        out = np.empty(len(h), dtype=np.int64)
+        hash_get_rows(self.keys, self.slots, self.mask, np.ascontiguousarray(h, dtype=np.uint64),
+                      stored, np.ascontiguousarray(rows, dtype=float), out)
+        return out
+
     def add(self, h: np.ndarray, slots: np.ndarray) -> None:
         """Add hashes not added before (distinct among themselves) with their slots."""
         if 2 * (self.n + len(h)) > len(self.keys):
@@ -199,13 +208,10 @@ class _MotionMemo:
         if t is None:
             t = self.tables[(tag, width)] = [_HashIndex(), np.empty((1024, width)), np.empty(1024, np.int8),
                                              np.empty(1024), np.empty(1024), 0]
-        slots = t[0].get(hashes)
+        # the slot of each row's hash, -2 where the stored row differs (a colliding hash: check the row, do not
+        # store it), -1 where the hash is new
+        slots = t[0].get_rows(hashes, t[1], rows)
         hit = slots >= 0
-        if hit.any():
-            same = np.all(t[1][slots[hit]] == rows[hit], axis=1)
-            if not same.all():
-                slots[np.nonzero(hit)[0][~same]] = -2  # a colliding hash: check the row, do not store it
-                hit = slots >= 0
         m = len(rows)
         st = np.empty(m, np.int8)
         lb = np.empty(m)
