@@ -94,7 +94,6 @@ class _Batch:
         self.status, self.lower_bound, self.least_found = status, lower_bound, least_found
 
 
-_STATUS_NAMES = np.array(["safe", "unsafe", "undecided"], dtype=object)
 _STATUS_CODE = {"safe": 0, "unsafe": 1, "undecided": 2}
 _HASH_MUL = np.uint64(0x9E3779B97F4A7C15)
 
@@ -380,12 +379,17 @@ def _plan_sweep(lattice: Lattice, design: TailDesign, checker: PairChecker, sett
     per = len(jlabels)
     pa, pb = both[f_row][:, ia], both[f_row][:, ib]
     qa, qb = both[t_row][:, ia], both[t_row][:, ib]
-    seg = np.stack([np.stack([pa, pb], -1), np.stack([qa, qb], -1)], axis=2)  # (nj, npair, 2, 2)
-    x0, x1 = np.minimum(pa, qa), np.maximum(pa, qa)
-    y0, y1 = np.minimum(pb, qb), np.maximum(pb, qb)
-    box = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1), np.stack([x1, y1], -1),
-                    np.stack([x0, y1], -1)], axis=2)  # (nj, npair, 4, 2)
-    jump_regions = {"synchronized": seg, "independent": box}
+    jump_regions = {}
+    if "synchronized" in (transition, other):
+        seg = np.empty(pa.shape + (2, 2))  # (nj, npair, 2, 2)
+        seg[:, :, 0, 0], seg[:, :, 0, 1], seg[:, :, 1, 0], seg[:, :, 1, 1] = pa, pb, qa, qb
+        jump_regions["synchronized"] = seg
+    if "independent" in (transition, other):
+        x0, x1 = np.minimum(pa, qa), np.maximum(pa, qa)
+        y0, y1 = np.minimum(pb, qb), np.maximum(pb, qb)
+        jump_regions["independent"] = np.stack([np.stack([x0, y0], -1), np.stack([x1, y0], -1),
+                                                np.stack([x1, y1], -1), np.stack([x0, y1], -1)],
+                                               axis=2)  # (nj, npair, 4, 2)
     if "equal-speed" in (transition, other):
         # two triangles per jump (transition_path), stacked as rows 2 r and 2 r + 1 of jump r
         jump_regions["equal-speed"] = _equal_speed_triangles(pa, pb, qa, qb)
