@@ -6,10 +6,12 @@ The four goals of the design tools, on the 2-core project machine:
 - poly: every fixed polyomino up to 10 boats (certify --max-boats 10 --workers 2): <= 5 min;
 - cluster: the same up to 12 boats on a Dask LocalCluster of 2 workers: the throughput, and the speed-up
   from 1 worker to 2 (every K-th chunk of 400 polyominoes, --cluster-sample K; the throughput is per
-  polyomino swept).
+  polyomino swept), in wall time and per CPU-second of the workers;
+- chunks (not in the default set): consecutive chunks of one size in this process, CPU time per chunk,
+  the rate a worker keeps with a warm memo (--chunk-boats 12 --chunk-first 500 --chunks 5).
 
-Usage: python benchmarks/bench_sweep.py [--only map,boundary,poly,cluster] [--map-n 16] [--max-boats 10]
-       [--cluster-boats 12] [--cluster-sample K] [--workers 2]
+Usage: python benchmarks/bench_sweep.py [--only map,boundary,poly,cluster,chunks] [--map-n 16] [--max-boats 10]
+       [--cluster-boats 12] [--cluster-sample K] [--workers 2] [--chunk-boats N --chunk-first I --chunks K]
 
 Prints one line per goal as it finishes, then the table of all of them.
 """
@@ -111,6 +113,39 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
     return count / dt
 
 
+def _chunks(boats: int, first: int, count: int) -> None:
+    """Consecutive chunks of 400 polyominoes of ``boats`` cells in this process, as a worker runs them: CPU time each.
+
+    Chunk ``first`` is swept once to warm the process (numba, fields, memo),
+    then ``count`` chunks after it, each timed on its own.
+    """
+    import itertools
+
+    from modboat_verify.model.design import TailDesign
+    from modboat_verify.proof import certification
+    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, pack_polyominoes, sweep_polyomino_chunk
+
+    design = TailDesign.modboat()
+    base = {"design": design.to_sections(), "name": design.name, "margin_m": 0.0,
+            "settings": POLYOMINO_SWEEP.to_dict(), "transition": design.assumed_motor_model}
+    packs = list(itertools.islice(pack_polyominoes(boats, certification._CHUNK), first, first + count + 1))
+    sweep_polyomino_chunk({**base, "packed_cells": packs[0]})
+    load = _load()
+    rates, cpu_all, n_all = [], 0.0, 0
+    for p in packs[1:]:
+        t = time.process_time()
+        out = sweep_polyomino_chunk({**base, "packed_cells": p})
+        cpu = time.process_time() - t
+        n = out["swept"] + out["one_column"]
+        rates.append(n / cpu)
+        cpu_all += cpu
+        n_all += n
+    line = (f"{n_all} polyominoes in {cpu_all:.1f} CPU-s: {n_all / cpu_all:.0f} per CPU-second "
+            f"(chunks {min(rates):.0f}-{max(rates):.0f}); {load} at the start, {_load()} at the end")
+    print(f"{boats}-boat chunks {first + 1}-{first + count} of 400 in one process: {line}", flush=True)
+    ROWS.append((f"{boats}-boat chunks {first + 1}-{first + count} in one process (CPU time)", line, "per core"))
+
+
 def _certify_poly(max_boats: int, workers: int) -> None:
     from modboat_verify.proof.certification import certify
     from modboat_verify.proof.executor import make_executor
@@ -137,6 +172,9 @@ def main() -> int:
     ap.add_argument("--cluster-boats", type=int, default=12)
     ap.add_argument("--cluster-sample", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--chunk-boats", type=int, default=12)
+    ap.add_argument("--chunk-first", type=int, default=500)
+    ap.add_argument("--chunks", type=int, default=5)
     args = ap.parse_args()
     only = set(args.only.split(","))
     if "map" in only:
@@ -145,6 +183,8 @@ def main() -> int:
         _boundary(args.workers)
     if "poly" in only:
         _certify_poly(args.max_boats, args.workers)
+    if "chunks" in only:
+        _chunks(args.chunk_boats, args.chunk_first, args.chunks)
     if "cluster" in only:
         try:
             import distributed  # noqa: F401
