@@ -81,4 +81,5 @@ def test_tabled_counts_agree_with_the_enumeration_to_eleven_cells():
     # the first and the last chunk of 12 cells are whole polyominoes of 12 cells
     first = next(conf.pack_polyominoes(12, 400))
     assert len(first["cells"]) == 2 * 12 * 400
-    assert [list(c) for c in itertools.islice(fixed_polyominoes(12), 3)] == conf._unpack_cells({"packed_cells": first})[:3]
+    head = [list(c) for c in itertools.islice(fixed_polyominoes(12), 3)]
+    assert head == conf._unpack_cells({"packed_cells": first})[:3]

@@ -664,8 +664,8 @@ class PairChecker:
             the field's best at no kernel cost).
         """
         try:
-            if isinstance(kinds, np.ndarray) and kinds.ndim == 1 and kinds.dtype.kind in "iu":  # codes: no Python per region
-                codes = kinds.astype(np.int64).reshape(-1)
+            if isinstance(kinds, np.ndarray) and kinds.ndim == 1 and kinds.dtype.kind in "iu":
+                codes = kinds.astype(np.int64)  # codes already: no Python per region
             else:
                 codes = np.array([self.codes[k] if isinstance(k, str) else int(k) for k in kinds], dtype=np.int64)
         except KeyError as exc:

@@ -186,7 +186,8 @@ class _MotionMemo:
 
     def __init__(self, max_rows: int = 4_000_000):
         self.max_rows = max_rows
-        self.tables: dict[tuple, list] = {}  # (tag, row width) -> [index, rows, status codes, lower bounds, least found, n]
+        # (tag, row width) -> [index, rows, status codes, lower bounds, least found, n]
+        self.tables: dict[tuple, list] = {}
         self.size = 0
 
     def __len__(self) -> int:
