@@ -6,10 +6,12 @@ The four goals of the design tools, on the 2-core project machine:
 - poly: every fixed polyomino up to 10 boats (certify --max-boats 10 --workers 2): <= 5 min;
 - cluster: the same up to 12 boats on a Dask LocalCluster of 2 workers: the throughput, and the speed-up
   from 1 worker to 2 (every K-th chunk of 400 polyominoes, --cluster-sample K; the throughput is per
-  polyomino swept).
+  polyomino swept), in wall time and per CPU-second of the workers;
+- chunks (not in the default set): consecutive chunks of one size in this process, CPU time per chunk,
+  the rate a worker keeps with a warm memo (--chunk-boats 12 --chunk-first 500 --chunks 5).
 
-Usage: python benchmarks/bench_sweep.py [--only map,boundary,poly,cluster] [--map-n 16] [--max-boats 10]
-       [--cluster-boats 12] [--cluster-sample K] [--workers 2]
+Usage: python benchmarks/bench_sweep.py [--only map,boundary,poly,cluster,chunks] [--map-n 16] [--max-boats 10]
+       [--cluster-boats 12] [--cluster-sample K] [--workers 2] [--chunk-boats N --chunk-first I --chunks K]
 
 Prints one line per goal as it finishes, then the table of all of them.
 """
@@ -67,12 +69,20 @@ def _boundary(workers: int) -> None:
         print(f"no change of verdict on the grid; {dt:.1f} s", flush=True)
 
 
+def _timed_chunk(task):
+    """sweep_polyomino_chunk and the CPU time (s) the worker spent on it (a shared machine's wall time is not)."""
+    from modboat_verify.proof.configurations import sweep_polyomino_chunk
+
+    t = time.process_time()
+    out = sweep_polyomino_chunk(task)
+    return out, time.process_time() - t
+
+
 def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: int = 1) -> float:
     """Sweep every fixed polyomino up to max_boats boats on an executor; return polyominoes per second."""
     from modboat_verify.model.design import TailDesign
-    from modboat_verify.model.lattice import fixed_polyominoes
     from modboat_verify.proof import certification
-    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, sweep_polyomino_chunk
+    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, pack_polyominoes, sweep_polyomino_chunk
     from modboat_verify.proof.executor import make_executor
 
     design = TailDesign.modboat()
@@ -80,10 +90,8 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
             "settings": POLYOMINO_SWEEP.to_dict(), "transition": design.assumed_motor_model}
     t0 = time.perf_counter()
     tasks = []
-    for n in range(1, max_boats + 1):
-        polys = [[list(map(int, c)) for c in cells] for cells in fixed_polyominoes(n)]
-        for i in range(0, len(polys), certification._CHUNK):
-            tasks.append({**base, "cells": polys[i:i + certification._CHUNK]})
+    for n in range(1, max_boats + 1):  # packed as certify packs them
+        tasks += [{**base, "packed_cells": p} for p in pack_polyominoes(n, certification._CHUNK)]
     tasks = tasks[::sample]
     t_enum = time.perf_counter() - t0
     load = _load()
@@ -91,14 +99,51 @@ def _poly(max_boats: int, scheduler: str | None, workers: int | None, sample: in
         # the workers' start-up (imports, numba's cache, clearance fields) is not part of the throughput
         ex.map(sweep_polyomino_chunk, [{**base, "cells": [[[0, 0], [1, 0]]]}] * ex.workers)
         t = time.perf_counter()
-        out = ex.map(sweep_polyomino_chunk, tasks, progress=f"polyominoes <= {max_boats} on {ex.name}")
+        timed = ex.map(_timed_chunk, tasks, progress=f"polyominoes <= {max_boats} on {ex.name}")
         dt = time.perf_counter() - t
+    out = [c for c, _ in timed]
+    cpu = sum(s for _, s in timed)
     count = sum(c["swept"] + c["one_column"] for c in out)
     swept = sum(c["swept"] for c in out)
     note = "" if sample == 1 else f" (every {sample}th chunk)"
     print(f"polyominoes up to {max_boats} boats{note} on {ex.name}: {count} ({swept} swept) in {dt:.1f} s "
-          f"+ {t_enum:.1f} s enumeration ({load}): {count / dt:.0f} polyominoes/s", flush=True)
+          f"+ {t_enum:.1f} s enumeration ({load} at the start, {_load()} at the end): {count / dt:.0f} "
+          f"polyominoes/s wall; {count / cpu:.0f} per CPU-second of the workers ({cpu:.1f} s), "
+          f"{ex.workers * count / cpu:.0f}/s on {ex.workers} idle cores", flush=True)
     return count / dt
+
+
+def _chunks(boats: int, first: int, count: int) -> None:
+    """Consecutive chunks of 400 polyominoes of ``boats`` cells in this process, as a worker runs them: CPU time each.
+
+    Chunk ``first`` is swept once to warm the process (numba, fields, memo),
+    then ``count`` chunks after it, each timed on its own.
+    """
+    import itertools
+
+    from modboat_verify.model.design import TailDesign
+    from modboat_verify.proof import certification
+    from modboat_verify.proof.configurations import POLYOMINO_SWEEP, pack_polyominoes, sweep_polyomino_chunk
+
+    design = TailDesign.modboat()
+    base = {"design": design.to_sections(), "name": design.name, "margin_m": 0.0,
+            "settings": POLYOMINO_SWEEP.to_dict(), "transition": design.assumed_motor_model}
+    packs = list(itertools.islice(pack_polyominoes(boats, certification._CHUNK), first, first + count + 1))
+    sweep_polyomino_chunk({**base, "packed_cells": packs[0]})
+    load = _load()
+    rates, cpu_all, n_all = [], 0.0, 0
+    for p in packs[1:]:
+        t = time.process_time()
+        out = sweep_polyomino_chunk({**base, "packed_cells": p})
+        cpu = time.process_time() - t
+        n = out["swept"] + out["one_column"]
+        rates.append(n / cpu)
+        cpu_all += cpu
+        n_all += n
+    line = (f"{n_all} polyominoes in {cpu_all:.1f} CPU-s: {n_all / cpu_all:.0f} per CPU-second "
+            f"(chunks {min(rates):.0f}-{max(rates):.0f}); {load} at the start, {_load()} at the end")
+    print(f"{boats}-boat chunks {first + 1}-{first + count} of 400 in one process: {line}", flush=True)
+    ROWS.append((f"{boats}-boat chunks {first + 1}-{first + count} in one process (CPU time)", line, "per core"))
 
 
 def _certify_poly(max_boats: int, workers: int) -> None:
@@ -127,6 +172,9 @@ def main() -> int:
     ap.add_argument("--cluster-boats", type=int, default=12)
     ap.add_argument("--cluster-sample", type=int, default=20)
     ap.add_argument("--workers", type=int, default=2)
+    ap.add_argument("--chunk-boats", type=int, default=12)
+    ap.add_argument("--chunk-first", type=int, default=500)
+    ap.add_argument("--chunks", type=int, default=5)
     args = ap.parse_args()
     only = set(args.only.split(","))
     if "map" in only:
@@ -135,6 +183,8 @@ def main() -> int:
         _boundary(args.workers)
     if "poly" in only:
         _certify_poly(args.max_boats, args.workers)
+    if "chunks" in only:
+        _chunks(args.chunk_boats, args.chunk_first, args.chunks)
     if "cluster" in only:
         try:
             import distributed  # noqa: F401
