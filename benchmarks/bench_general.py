@@ -32,28 +32,113 @@ from modboat_verify.kernel.curve import CurveChecker, curve_min
 DESIGN = TailDesign.modboat()
 
 
-def _outline_xy(phi, centre, n_verts):
-    """(m, n, 2) vertices of the true outline (r linear in the polar angle between knots) at each angle."""
+def _outline_body(n_verts):
+    """Polar angles (rad) and radii (m) of the true outline's vertices: ``n_verts`` even angles and the knots."""
     d = np.array([k[0] for k in DESIGN.knots] + [DESIGN.knots[0][0] + 2 * math.pi])
     r = np.array([k[1] for k in DESIGN.knots] + [DESIGN.knots[0][1]])
     delta = np.unique(np.r_[np.linspace(-math.pi, math.pi, n_verts, endpoint=False),
                             [k[0] for k in DESIGN.knots if k[0] < math.pi]])
-    rr = np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
+    return delta, np.interp(d[0] + np.mod(delta - d[0], 2 * math.pi), d, r)
+
+
+def _place(delta, rr, phi, centre):
+    """(m, n, 2) vertices of the outline ``(delta, rr)`` turned to each angle of ``phi`` about ``centre``."""
     th = delta[None, :] + np.asarray(phi)[:, None] - math.pi / 2
     return np.stack([centre[0] + rr * np.cos(th), centre[1] + rr * np.sin(th)], axis=-1)
 
 
-def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,)):
-    """Least shapely distance along the cycle, over each shift (rad of ``w t``) of boat b's clock."""
+def _outline_xy(phi, centre, n_verts):
+    """(m, n, 2) vertices of the true outline (r linear in the polar angle between knots) at each angle."""
+    return _place(*_outline_body(n_verts), phi, centre)
+
+
+_COARSE = {}
+
+
+def _coarse_body(n_verts, n_coarse):
+    """A star polygon of about ``n_coarse`` vertices that contains the ``n_verts``-vertex outline.
+
+    Its vertices are every k-th vertex ``P_k`` of the fine outline (and the knots), each pushed out from
+    the boat's centre by the larger of its two sectors' factors ``s >= 1``, a sector's factor being the
+    least that puts every fine vertex of the sector under the sector's chord.  Sound: the fine outline is
+    star-shaped about the centre (radii > 0, polar angles increasing by < pi), so it is the union of its
+    fan triangles (centre, v_j, v_j+1); each of those lies in the convex triangle (centre, s_k P_k,
+    s_k P_k+1) of its sector, since its three corners do, and that triangle lies in the coarse one
+    (centre, t_k P_k, t_k+1 P_k+1) with t >= s; so the fine outline lies in the coarse one, and at every
+    instant (both turned by the same angle about the same centre) the coarse pair's distance is a lower
+    bound of the fine pair's.  Each factor carries a relative 1e-9 more than needed: the float rotation
+    moves a vertex by ~1e-17 m, far less than the >= 1e-11 m that leaves between the two outlines.
+    """
+    key = (n_verts, n_coarse)
+    if key not in _COARSE:
+        delta, rr = _outline_body(n_verts)
+        n = len(delta)
+        knots = [int(np.argmin(np.abs(delta - k[0]))) for k in DESIGN.knots if k[0] < math.pi]
+        idx = np.unique(np.r_[np.linspace(0, n, n_coarse, endpoint=False).astype(int), knots])
+        xy = np.stack([rr * np.cos(delta), rr * np.sin(delta)], axis=-1)
+        fac = []
+        for k0, k1 in zip(idx, np.r_[idx[1:], idx[0] + n]):
+            p0, p1 = xy[k0], xy[k1 % n]
+            nrm = np.array([p1[1] - p0[1], p0[0] - p1[0]])  # outward normal of the chord (vertices run CCW)
+            c = float(nrm @ p0)
+            if not c > 0.0 or not (delta[k1 % n] - delta[k0]) % (2 * math.pi) < math.pi:
+                raise ValueError(f"coarse outline: sector {k0}-{k1} is not a proper fan (chord offset {c})")
+            fac.append(max(1.0, float(np.max(xy[np.arange(k0, k1 + 1) % n] @ nrm)) / c) * (1.0 + 1e-9))
+        fac = np.array(fac)
+        _COARSE[key] = (delta[idx], rr[idx] * np.maximum(fac, np.roll(fac, 1)))  # P_k ends sectors k-1 and k
+    return _COARSE[key]
+
+
+def _pair_angles(kind, wa, wb, samples, shifts):
     p = DESIGN.pitch
     off = {"vertical": (0.0, -p), "horizontal": (p, 0.0)}[kind]
     th = np.linspace(0.0, 2 * math.pi, samples, endpoint=False)
     a = wa[0] + wa[1] * np.cos(th + wa[2])
+    b = [wb[0] + wb[1] * np.cos(th + s + wb[2]) for s in shifts]
+    return off, a, b
+
+
+def reference_min_brute(kind, wa, wb, samples, n_verts=720, shifts=(0.0,)):
+    """Least shapely distance along the cycle, over each shift (rad of ``w t``) of boat b's clock: every
+    instant measured (the reference as first built; ``reference_min`` gives the same figure faster)."""
+    off, a, bs = _pair_angles(kind, wa, wb, samples, shifts)
     pa = shapely.polygons(_outline_xy(a, (0.0, 0.0), n_verts))
     best = math.inf
-    for s in shifts:
-        b = wb[0] + wb[1] * np.cos(th + s + wb[2])
+    for b in bs:
         best = min(best, float(np.min(shapely.distance(pa, shapely.polygons(_outline_xy(b, off, n_verts))))))
+    return best
+
+
+def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,), n_coarse=48, batch=8, stats=None):
+    """Least shapely distance along the cycle, over each shift (rad of ``w t``) of boat b's clock.
+
+    The same figure as ``reference_min_brute`` (the fine outlines at every instant), by best-first search:
+    the distance of the coarse containing outlines (``_coarse_body``) at every instant and shift is a lower
+    bound of the fine distance there; the fine distance is measured in the order of that bound, ``batch``
+    instants at a time, until the least bound left exceeds the least fine distance found (or that is 0).
+    An instant left unmeasured has a fine distance >= its bound > the minimum, so the minimum is the one
+    the brute force finds (up to shapely's rounding, ~1e-16 m).  ``stats``: a dict that receives the
+    number of instants and of fine measurements.
+    """
+    off, a, bs = _pair_angles(kind, wa, wb, samples, shifts)
+    phi_a, phi_b = np.tile(a, len(bs)), np.concatenate(bs)
+    cd, cr = _coarse_body(n_verts, n_coarse)
+    lb = shapely.distance(shapely.polygons(_place(cd, cr, phi_a, (0.0, 0.0))),
+                          shapely.polygons(_place(cd, cr, phi_b, off)))
+    fd, fr = _outline_body(n_verts)
+    order = np.argsort(lb, kind="stable")
+    best, pos, fine = math.inf, 0, 0
+    while pos < len(order) and best > 0.0 and lb[order[pos]] <= best:
+        sel = order[pos:pos + batch]
+        sel = sel[lb[sel] <= best]
+        d = shapely.distance(shapely.polygons(_place(fd, fr, phi_a[sel], (0.0, 0.0))),
+                             shapely.polygons(_place(fd, fr, phi_b[sel], off)))
+        best = min(best, float(np.min(d)))
+        fine += len(sel)
+        pos += batch
+    if stats is not None:
+        stats["instants"] = stats.get("instants", 0) + len(order)
+        stats["fine"] = stats.get("fine", 0) + fine
     return best
 
 
@@ -124,52 +209,118 @@ def bench_guard(n_cmds, seed):
             "passed": verdicts.count("pass"), "commands": n_cmds}
 
 
-def bench_reference(n_cmds, samples, seed, progress=False, start=0, clock_offset_s=0.0):
-    """Verdicts against the dense reference; with a clock offset, the check stops at the first contact (as the
-    guard does) and the reference takes the least distance over 5 clock shifts across the band."""
-    e = 2 * math.pi / 1.5 * clock_offset_s
-    shifts = tuple(np.linspace(-e, e, 5)) if clock_offset_s > 0 else (0.0,)
+def reference_commands(n_cmds, seed):
+    """The reference run's one-pair commands ``(i, kind, wa, wb)``: columns and side-by-side pairs in turn,
+    every other two of them near-step; the same stream whatever part of it a run judges."""
     rng = np.random.default_rng(seed + 1)
-    t_start = time.perf_counter()
-    false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
-    worst = []
-    t_check = []
+    out = []
     for i in range(n_cmds):
         kind = ("vertical", "horizontal")[i % 2]
         phi0, amp, phase = _random_general(rng, 2, near_step=(i % 4 >= 2))
-        if i < start:  # drawn and skipped: runs over disjoint stretches of one seed's commands add up
-            continue
-        wa, wb = (phi0[0], amp[0], phase[0]), (phi0[1], amp[1], phase[1])
+        out.append((i, kind, (float(phi0[0]), float(amp[0]), float(phase[0])),
+                    (float(phi0[1]), float(amp[1]), float(phase[1]))))
+    return out
+
+
+def _shifts(clock_offset_s):
+    e = 2 * math.pi / 1.5 * clock_offset_s
+    return tuple(float(x) for x in np.linspace(-e, e, 5)) if clock_offset_s > 0 else (0.0,)
+
+
+def _judge_chunk(job):
+    """Check and reference for a chunk of commands (one worker's share): a row per command."""
+    cmds, samples, clock_offset_s = job
+    shifts = _shifts(clock_offset_s)
+    rows = []
+    for i, kind, wa, wb in cmds:
         t0 = time.perf_counter()
         if clock_offset_s > 0:
             r = curve_min(DESIGN, kind, wa, wb, clock_offset_s=clock_offset_s, stop_at_witness=True)
         else:
             r = curve_min(DESIGN, kind, wa, wb)
-        t_check.append(time.perf_counter() - t0)
+        t1 = time.perf_counter()
         ref = reference_min(kind, wa, wb, samples, shifts=shifts)
-        passed += r.safe
-        if ref <= 0.0:
-            unsafe_ref += 1
-            if r.safe:
-                false_pass += 1
-                worst.append((kind, wa, wb, ref))
-        if ref >= 1e-3:
-            safe_1mm += 1
-            passed_1mm += r.safe
-        if progress and ((i + 1) % 100 == 0 or i + 1 == n_cmds):
-            el = time.perf_counter() - t_start
-            done = i + 1 - start
-            print(f"reference {i + 1}/{n_cmds} (from {start})  {el:.0f} s elapsed, about "
-                  f"{el / done * (n_cmds - i - 1):.0f} s "
-                  f"left; false passes {false_pass}, safe by 1 mm {safe_1mm}, of those passed {passed_1mm}",
-                  file=sys.stderr, flush=True)
-    return {"commands": n_cmds - start, "from_command": start, "clock_offset_s": clock_offset_s,
-            "reference_samples_per_cycle": samples, "passed": passed,
-            "reference_in_contact": unsafe_ref, "false_passes": false_pass,
-            "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
-            "pass_rate_safe_by_1mm": passed_1mm / safe_1mm if safe_1mm else math.nan,
-            "check_p50_ms": float(np.percentile(np.array(t_check) * 1e3, 50)),
-            "false_pass_examples": [str(w) for w in worst[:5]]}
+        rows.append((i, kind, wa, wb, bool(r.safe), ref, t1 - t0, time.perf_counter() - t1))
+    return rows
+
+
+def bench_reference(n_cmds, samples, seed, progress=False, start=0, clock_offset_s=0.0, workers=1, raw=None,
+                    chunk=20):
+    """Verdicts against the dense reference; with a clock offset, the check stops at the first contact (as the
+    guard does) and the reference takes the least distance over 5 clock shifts across the band.  ``workers``
+    processes share the commands (in chunks of ``chunk``); ``raw``: a path for the per-command rows (JSON)."""
+    cmds = reference_commands(n_cmds, seed)[start:]  # drawn and skipped: disjoint stretches of one seed add up
+    jobs = [(cmds[k:k + chunk], samples, clock_offset_s) for k in range(0, len(cmds), chunk)]
+    t_start = time.perf_counter()
+    false_pass, safe_1mm, passed_1mm, passed, unsafe_ref = 0, 0, 0, 0, 0
+    worst, t_check, t_ref, rows = [], [], [], []
+    if workers > 1:
+        import concurrent.futures
+        import multiprocessing
+
+        pool = concurrent.futures.ProcessPoolExecutor(workers, mp_context=multiprocessing.get_context("spawn"))
+        results = pool.map(_judge_chunk, jobs)
+    else:
+        pool, results = None, map(_judge_chunk, jobs)
+    try:
+        for chunk_rows in results:
+            for i, kind, wa, wb, safe, ref, tc, tr in chunk_rows:
+                rows.append((i, kind, safe, ref))
+                t_check.append(tc)
+                t_ref.append(tr)
+                passed += safe
+                if ref <= 0.0:
+                    unsafe_ref += 1
+                    if safe:
+                        false_pass += 1
+                        worst.append((i, kind, wa, wb, ref))
+                if ref >= 1e-3:
+                    safe_1mm += 1
+                    passed_1mm += safe
+            done = len(rows)
+            if progress and (done % 100 < chunk or done == len(cmds)):
+                el = time.perf_counter() - t_start
+                print(f"reference {start + done}/{n_cmds} (from {start})  {el:.0f} s elapsed, about "
+                      f"{el / done * (len(cmds) - done):.0f} s "
+                      f"left; false passes {false_pass}, safe by 1 mm {safe_1mm}, of those passed {passed_1mm}",
+                      file=sys.stderr, flush=True)
+    finally:
+        if pool is not None:
+            pool.shutdown(cancel_futures=True)
+    wall = time.perf_counter() - t_start
+    res = {"commands": len(cmds), "from_command": start, "seed": seed, "clock_offset_s": clock_offset_s,
+           "reference_samples_per_cycle": samples, "reference_vertices": 720, "workers": workers,
+           "passed": passed, "reference_in_contact": unsafe_ref, "false_passes": false_pass,
+           "reference_safe_by_1mm": safe_1mm, "of_those_passed": passed_1mm,
+           "pass_rate_safe_by_1mm": passed_1mm / safe_1mm if safe_1mm else math.nan,
+           "check_p50_ms": float(np.percentile(np.array(t_check) * 1e3, 50)) if t_check else math.nan,
+           "reference_p50_ms": float(np.percentile(np.array(t_ref) * 1e3, 50)) if t_ref else math.nan,
+           "wall_s": wall, "false_pass_examples": [str(w) for w in worst[:5]]}
+    if raw:
+        with open(raw, "w") as f:
+            json.dump({"summary": res, "columns": ["command", "kind", "passed", "reference_min_m"],
+                       "rows": [[i, k[0], int(s), ref] for i, k, s, ref in rows]}, f, separators=(",", ":"))
+    return res
+
+
+def check_brute(n_cmds, samples, seed, clock_offset_s=0.0, n_verts=720):
+    """The fast reference against the brute force on the first ``n_cmds`` reference commands: the largest
+    difference of their least distances (m), the verdicts (in contact, safe by 1 mm) that differ, the times."""
+    shifts = _shifts(clock_offset_s)
+    worst, differ, tf, tb = 0.0, [], 0.0, 0.0
+    for i, kind, wa, wb in reference_commands(n_cmds, seed):
+        t0 = time.perf_counter()
+        f = reference_min(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
+        t1 = time.perf_counter()
+        b = reference_min_brute(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
+        tb += time.perf_counter() - t1
+        tf += t1 - t0
+        worst = max(worst, abs(f - b))
+        if (f <= 0.0) != (b <= 0.0) or (f >= 1e-3) != (b >= 1e-3):
+            differ.append((i, kind, wa, wb, f, b))
+    return {"commands": n_cmds, "max_abs_diff_m": worst, "verdicts_differ": len(differ),
+            "examples": [str(d) for d in differ[:5]], "fast_mean_ms": tf / n_cmds * 1e3,
+            "brute_mean_ms": tb / n_cmds * 1e3}
 
 
 def main(argv=None):
@@ -184,8 +335,22 @@ def main(argv=None):
     ap.add_argument("--only", choices=("timing", "guard", "reference"), action="append",
                     help="run only this part (repeatable; default: all three)")
     ap.add_argument("--progress", action="store_true", help="a progress line on stderr every 100 reference commands")
+    ap.add_argument("--workers", type=int, default=1, help="processes that share the reference commands")
+    ap.add_argument("--raw", metavar="PATH", help="write the reference run's per-command rows (JSON) to PATH")
+    ap.add_argument("--check-brute", type=int, default=0, metavar="N",
+                    help="compare the fast reference with the brute force on the first N reference commands")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
+    if a.workers < 1 or a.pairs < 0 or a.samples < 1 or a.check_brute < 0 or not 0 <= a.start <= a.pairs:
+        ap.error(f"--workers {a.workers}, --pairs {a.pairs}, --samples {a.samples}, --start {a.start}, "
+                 f"--check-brute {a.check_brute}: need workers >= 1, samples >= 1, 0 <= start <= pairs")
+    if a.check_brute:
+        r = check_brute(a.check_brute, a.samples, a.seed, clock_offset_s=a.clock_offset_ms * 1e-3)
+        print(json.dumps(r, indent=2) if a.json else
+              f"fast reference against brute force, {r['commands']} commands: largest difference "
+              f"{r['max_abs_diff_m']:.3g} m, verdicts that differ {r['verdicts_differ']}; mean "
+              f"{r['fast_mean_ms']:.1f} ms against {r['brute_mean_ms']:.1f} ms per command")
+        return 0 if r["verdicts_differ"] == 0 and r["max_abs_diff_m"] <= 1e-9 else 1
     parts = set(a.only or ("timing", "guard", "reference"))
     res = {}
     if "timing" in parts:
@@ -194,7 +359,7 @@ def main(argv=None):
         res["guard_3x3"] = bench_guard(a.timing // 4, a.seed)
     if "reference" in parts:
         res["reference"] = bench_reference(a.pairs, a.samples, a.seed, progress=a.progress, start=a.start,
-                                           clock_offset_s=a.clock_offset_ms * 1e-3)
+                                           clock_offset_s=a.clock_offset_ms * 1e-3, workers=a.workers, raw=a.raw)
     if a.json:
         print(json.dumps(res, indent=2))
         return 0 if res.get("reference", {}).get("false_passes", 0) == 0 else 1
@@ -216,7 +381,8 @@ def main(argv=None):
     print(f"  passed {r['passed']}, reference in contact {r['reference_in_contact']}, "
           f"false passes {r['false_passes']} (goal 0)")
     print(f"  safe by >= 1 mm: {r['reference_safe_by_1mm']}, passed {r['of_those_passed']} "
-          f"({100 * r['pass_rate_safe_by_1mm']:.1f} %, goal >= 90 %); check p50 {r['check_p50_ms']:.3f} ms")
+          f"({100 * r['pass_rate_safe_by_1mm']:.1f} %, goal >= 90 %); check p50 {r['check_p50_ms']:.3f} ms, "
+          f"reference p50 {r['reference_p50_ms']:.1f} ms; wall {r['wall_s']:.0f} s on {r['workers']} process(es)")
     for w in r["false_pass_examples"]:
         print("  false pass:", w)
     return 0 if r["false_passes"] == 0 else 1
