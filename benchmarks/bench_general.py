@@ -109,36 +109,53 @@ def reference_min_brute(kind, wa, wb, samples, n_verts=720, shifts=(0.0,)):
     return best
 
 
-def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,), n_coarse=48, batch=8, stats=None):
+def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,), n_coarse=(12, 32, 96), batch=8, stats=None):
     """Least shapely distance along the cycle, over each shift (rad of ``w t``) of boat b's clock.
 
-    The same figure as ``reference_min_brute`` (the fine outlines at every instant), by best-first search:
-    the distance of the coarse containing outlines (``_coarse_body``) at every instant and shift is a lower
-    bound of the fine distance there; the fine distance is measured in the order of that bound, ``batch``
-    instants at a time, until the least bound left exceeds the least fine distance found (or that is 0).
-    An instant left unmeasured has a fine distance >= its bound > the minimum, so the minimum is the one
-    the brute force finds (up to shapely's rounding, ~1e-16 m).  ``stats``: a dict that receives the
-    number of instants and of fine measurements.
+    The same figure as ``reference_min_brute`` (the fine outlines at every instant), by best-first search.
+    The distance of coarse containing outlines (``_coarse_body``; ``n_coarse``: their vertex counts,
+    coarsest first) at an instant and shift is a lower bound of the fine distance there.  Each level
+    bounds the instants still live, measures the fine distance at the one of least bound (an upper bound
+    of the minimum) and drops every instant whose bound exceeds the least fine distance found; on the
+    last level's bounds the fine distance is measured in their order, ``batch`` instants at a time, until
+    the least bound left exceeds the least fine distance found (or that is 0).  An instant dropped or left
+    unmeasured has a fine distance >= its bound > the minimum, so the minimum is the one the brute force
+    finds (up to shapely's rounding, ~1e-16 m).  ``stats``: a dict that receives the number of instants,
+    of coarse and of fine measurements.
     """
     off, a, bs = _pair_angles(kind, wa, wb, samples, shifts)
     phi_a, phi_b = np.tile(a, len(bs)), np.concatenate(bs)
-    cd, cr = _coarse_body(n_verts, n_coarse)
-    lb = shapely.distance(shapely.polygons(_place(cd, cr, phi_a, (0.0, 0.0))),
-                          shapely.polygons(_place(cd, cr, phi_b, off)))
     fd, fr = _outline_body(n_verts)
+    levels = (n_coarse,) if isinstance(n_coarse, int) else tuple(n_coarse)
+    counts = {"instants": len(phi_a), "coarse": 0, "fine": 0}
+
+    def fine_at(sel):
+        counts["fine"] += len(sel)
+        return float(np.min(shapely.distance(shapely.polygons(_place(fd, fr, phi_a[sel], (0.0, 0.0))),
+                                             shapely.polygons(_place(fd, fr, phi_b[sel], off)))))
+
+    live, best = np.arange(len(phi_a)), math.inf
+    for level, nc in enumerate(levels):
+        cd, cr = _coarse_body(n_verts, nc)
+        lb = shapely.distance(shapely.polygons(_place(cd, cr, phi_a[live], (0.0, 0.0))),
+                              shapely.polygons(_place(cd, cr, phi_b[live], off)))
+        counts["coarse"] += len(live)
+        if level < len(levels) - 1:
+            best = min(best, fine_at(live[[int(np.argmin(lb))]]))
+        keep = lb <= best
+        live, lb = live[keep], lb[keep]
+        if best <= 0.0:
+            break
     order = np.argsort(lb, kind="stable")
-    best, pos, fine = math.inf, 0, 0
+    pos = 0
     while pos < len(order) and best > 0.0 and lb[order[pos]] <= best:
         sel = order[pos:pos + batch]
         sel = sel[lb[sel] <= best]
-        d = shapely.distance(shapely.polygons(_place(fd, fr, phi_a[sel], (0.0, 0.0))),
-                             shapely.polygons(_place(fd, fr, phi_b[sel], off)))
-        best = min(best, float(np.min(d)))
-        fine += len(sel)
+        best = min(best, fine_at(live[sel]))
         pos += batch
     if stats is not None:
-        stats["instants"] = stats.get("instants", 0) + len(order)
-        stats["fine"] = stats.get("fine", 0) + fine
+        for k, v in counts.items():
+            stats[k] = stats.get(k, 0) + v
     return best
 
 

@@ -13,6 +13,7 @@ and 720 instants costs 1-2 s a command); the slow tier at the benchmark's.
 
 from __future__ import annotations
 
+import functools
 import math
 import pathlib
 import sys
@@ -29,11 +30,16 @@ import bench_general as bg  # noqa: E402
 TOL = 1e-9  # m: fast against brute force
 
 
-def _compare(cmds, samples, n_verts, shifts=(0.0,), n_coarse=48):
+@functools.lru_cache(maxsize=None)
+def _brute(kind, wa, wb, samples, n_verts, shifts):
+    return bg.reference_min_brute(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
+
+
+def _compare(cmds, samples, n_verts, shifts=(0.0,), **kw):
     worst, differ = 0.0, []
     for i, kind, wa, wb in cmds:
-        f = bg.reference_min(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts, n_coarse=n_coarse)
-        b = bg.reference_min_brute(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
+        f = bg.reference_min(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts, **kw)
+        b = _brute(kind, wa, wb, samples, n_verts, tuple(shifts))
         worst = max(worst, abs(f - b))
         if (f <= 0.0) != (b <= 0.0) or (f >= 1e-3) != (b >= 1e-3):
             differ.append((i, f, b))
@@ -91,9 +97,10 @@ def test_brute_force_is_the_reference_as_first_built():
     assert r.max() == pytest.approx(bg.DESIGN.r_max, rel=1e-12)
 
 
-def test_fast_reference_equals_brute_force_reduced_density():
+@pytest.mark.parametrize("levels", [(12, 32, 96), 48])
+def test_fast_reference_equals_brute_force_reduced_density(levels):
     cmds = bg.reference_commands(60, 0) + _near_contact(30, 3)
-    worst, differ = _compare(cmds, samples=72, n_verts=90)
+    worst, differ = _compare(cmds, samples=72, n_verts=90, n_coarse=levels)
     assert differ == [] and worst <= TOL
 
 
@@ -103,7 +110,8 @@ def test_fast_reference_equals_brute_force_with_clock_shifts():
     assert differ == [] and worst <= TOL
 
 
-def test_planted_unsound_coarse_outline_is_caught(monkeypatch):
+@pytest.mark.parametrize("levels", [(12, 24), 24])
+def test_planted_unsound_coarse_outline_is_caught(monkeypatch, levels):
     # the chords not pushed out: the coarse outline cuts inside the fine one, its distance is no bound, and the
     # search skips instants nearer than the minimum it reports
     def chords(n_verts, n_coarse):
@@ -113,7 +121,7 @@ def test_planted_unsound_coarse_outline_is_caught(monkeypatch):
 
     monkeypatch.setattr(bg, "_coarse_body", chords)
     worst, differ = _compare(bg.reference_commands(60, 0) + _near_contact(30, 3), samples=72, n_verts=90,
-                             n_coarse=24)
+                             n_coarse=levels)
     assert worst > TOL
 
 
