@@ -6,12 +6,16 @@ instants of the cycle, built here, independent of the checker) and at least 90 %
 reference finds safe by 1 mm or more passed.
 
 Run: ``python benchmarks/bench_general.py [--timing N] [--pairs N] [--samples S] [--seed K] [--only PART]
-[--progress] [--start K] [--clock-offset-ms MS] [--json]`` (``--only reference --pairs 10000 --progress``: the reference run alone, with a
-progress line on stderr every 100 commands).
+[--progress] [--start K] [--clock-offset-ms MS] [--workers W] [--raw PATH] [--check-brute N] [--json]``
+(``--only reference --pairs 10000 --progress --workers 2``: the reference run alone over two processes, with
+a progress line on stderr every 100 commands; ``--check-brute N``: the fast reference against the brute
+force on the run's first N commands).
 Timings are warm wall clock of ``CurveChecker.check`` (one numba call for every pair of the raft), and the
 thread's CPU time beside it (on a shared machine the wall clock's tail is the scheduler's);
 the reference's commands are one pair each (a column or a side-by-side pair, uniform centrelines,
-amplitudes and phases), since the reference costs tens of milliseconds per command.
+amplitudes and phases).  The reference finds the least distance of the 720-vertex outlines over the 720
+instants by a best-first search over coarse containing outlines (``reference_min``): the same figure as
+measuring every instant (``reference_min_brute``, 1-2 s a command) in tens of milliseconds.
 """
 
 from __future__ import annotations
@@ -125,6 +129,7 @@ def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,), n_coarse=(1
     """
     off, a, bs = _pair_angles(kind, wa, wb, samples, shifts)
     phi_a, phi_b = np.tile(a, len(bs)), np.concatenate(bs)
+    ia = np.tile(np.arange(len(a)), len(bs))  # boat a's instant of each (shift, instant): one polygon each
     fd, fr = _outline_body(n_verts)
     levels = (n_coarse,) if isinstance(n_coarse, int) else tuple(n_coarse)
     counts = {"instants": len(phi_a), "coarse": 0, "fine": 0}
@@ -137,7 +142,8 @@ def reference_min(kind, wa, wb, samples, n_verts=720, shifts=(0.0,), n_coarse=(1
     live, best = np.arange(len(phi_a)), math.inf
     for level, nc in enumerate(levels):
         cd, cr = _coarse_body(n_verts, nc)
-        lb = shapely.distance(shapely.polygons(_place(cd, cr, phi_a[live], (0.0, 0.0))),
+        ua, inv = np.unique(ia[live], return_inverse=True)
+        lb = shapely.distance(shapely.polygons(_place(cd, cr, a[ua], (0.0, 0.0)))[inv],
                               shapely.polygons(_place(cd, cr, phi_b[live], off)))
         counts["coarse"] += len(live)
         if level < len(levels) - 1:
