@@ -326,24 +326,62 @@ def bench_reference(n_cmds, samples, seed, progress=False, start=0, clock_offset
     return res
 
 
-def check_brute(n_cmds, samples, seed, clock_offset_s=0.0, n_verts=720):
-    """The fast reference against the brute force on the first ``n_cmds`` reference commands: the largest
-    difference of their least distances (m), the verdicts (in contact, safe by 1 mm) that differ, the times."""
+def check_brute(n_cmds, samples, seed, clock_offset_s=0.0, n_verts=720, start=0, progress=False):
+    """The fast reference against the brute force on reference commands ``start`` to ``n_cmds - 1``: the
+    largest difference of their least distances (m), the verdicts (in contact, safe by 1 mm) that differ, the
+    times."""
     shifts = _shifts(clock_offset_s)
-    worst, differ, tf, tb = 0.0, [], 0.0, 0.0
-    for i, kind, wa, wb in reference_commands(n_cmds, seed):
+    worst, differ, tf, tb, n = 0.0, [], 0.0, 0.0, 0
+    for i, kind, wa, wb in reference_commands(n_cmds, seed)[start:]:
         t0 = time.perf_counter()
         f = reference_min(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
         t1 = time.perf_counter()
         b = reference_min_brute(kind, wa, wb, samples, n_verts=n_verts, shifts=shifts)
         tb += time.perf_counter() - t1
         tf += t1 - t0
+        n += 1
         worst = max(worst, abs(f - b))
         if (f <= 0.0) != (b <= 0.0) or (f >= 1e-3) != (b >= 1e-3):
             differ.append((i, kind, wa, wb, f, b))
-    return {"commands": n_cmds, "max_abs_diff_m": worst, "verdicts_differ": len(differ),
-            "examples": [str(d) for d in differ[:5]], "fast_mean_ms": tf / n_cmds * 1e3,
-            "brute_mean_ms": tb / n_cmds * 1e3}
+        if progress and (n % 20 == 0 or i + 1 == n_cmds):
+            print(f"brute force {i + 1}/{n_cmds} (from {start}): largest difference {worst:.3g} m, verdicts that "
+                  f"differ {len(differ)}", file=sys.stderr, flush=True)
+    return {"commands": n, "from_command": start, "max_abs_diff_m": worst, "verdicts_differ": len(differ),
+            "examples": [str(d) for d in differ[:5]], "fast_mean_ms": tf / max(n, 1) * 1e3,
+            "brute_mean_ms": tb / max(n, 1) * 1e3}
+
+
+def refine_near(raw, below_m, n_verts=2880, steps=400):
+    """The commands of a ``--raw`` run (no clock offset) the reference put within ``below_m`` (m) of contact and
+    the check passed, measured again in continuous time: about every local minimum of the 720 instants under
+    0.5 mm, the instants one either side at ``steps`` sub-steps, with ``n_verts``-vertex outlines.  That
+    distance is an upper bound of the true least distance (instants and inscribed vertices, up to the outline's
+    chord error), so a check's certified lower bound above it, or a pass where it is 0, would be unsound."""
+    with open(raw) as f:
+        data = json.load(f)
+    summ = data["summary"]
+    if summ["clock_offset_s"] != 0.0:
+        raise ValueError(f"{raw}: clock_offset_s={summ['clock_offset_s']!r}; refine_near takes runs without offset")
+    near = sorted((ref, i) for i, _, ok, ref in data["rows"] if ok and 0.0 < ref < below_m)
+    cmds = reference_commands(max(i for _, i in near) + 1 if near else 0, summ["seed"])
+    fd, fr = _outline_body(720)
+    gd, gr = _outline_body(n_verts)
+    out = []
+    for ref, i in near:
+        _, kind, wa, wb = cmds[i]
+        off, a, (b,) = _pair_angles(kind, wa, wb, 720, (0.0,))
+        d = shapely.distance(shapely.polygons(_place(fd, fr, a, (0.0, 0.0))), shapely.polygons(_place(fd, fr, b, off)))
+        best = math.inf
+        for k in np.flatnonzero((d <= np.roll(d, 1)) & (d <= np.roll(d, -1)) & (d < 5e-4)):
+            th = 2 * math.pi * (k + np.linspace(-1.0, 1.0, steps + 1)) / 720
+            pa, pb = wa[0] + wa[1] * np.cos(th + wa[2]), wb[0] + wb[1] * np.cos(th + wb[2])
+            best = min(best, float(np.min(shapely.distance(shapely.polygons(_place(gd, gr, pa, (0.0, 0.0))),
+                                                           shapely.polygons(_place(gd, gr, pb, off))))))
+        r = curve_min(DESIGN, kind, wa, wb, tol=1e-7)
+        out.append({"command": i, "kind": kind, "reference_m": ref, "refined_m": best, "check": r.status,
+                    "check_lower_bound_m": r.lower_bound, "check_least_found_m": r.least_found,
+                    "unsound": bool(r.lower_bound > best or (best <= 0.0 and r.safe))})
+    return out
 
 
 def main(argv=None):
@@ -360,15 +398,32 @@ def main(argv=None):
     ap.add_argument("--progress", action="store_true", help="a progress line on stderr every 100 reference commands")
     ap.add_argument("--workers", type=int, default=1, help="processes that share the reference commands")
     ap.add_argument("--raw", metavar="PATH", help="write the reference run's per-command rows (JSON) to PATH")
+    ap.add_argument("--refine-near", type=float, default=0.0, metavar="M",
+                    help="with --raw of a finished run: measure again, in continuous time, its passed commands "
+                         "within M metres of contact")
     ap.add_argument("--check-brute", type=int, default=0, metavar="N",
                     help="compare the fast reference with the brute force on the first N reference commands")
     ap.add_argument("--json", action="store_true")
     a = ap.parse_args(argv)
-    if a.workers < 1 or a.pairs < 0 or a.samples < 1 or a.check_brute < 0 or not 0 <= a.start <= a.pairs:
+    if a.workers < 1 or a.pairs < 0 or a.samples < 1 or a.check_brute < 0 or not (
+            a.check_brute or 0 <= a.start <= a.pairs):
         ap.error(f"--workers {a.workers}, --pairs {a.pairs}, --samples {a.samples}, --start {a.start}, "
                  f"--check-brute {a.check_brute}: need workers >= 1, samples >= 1, 0 <= start <= pairs")
+    if a.refine_near:
+        if not a.raw:
+            ap.error("--refine-near needs --raw PATH (a finished run's per-command rows)")
+        rows = refine_near(a.raw, a.refine_near)
+        for r in rows:
+            print(json.dumps(r) if a.json else
+                  f"command {r['command']} ({r['kind']}): reference {r['reference_m']:.3e} m, refined "
+                  f"{r['refined_m']:.3e} m; check {r['check']}, lower bound {r['check_lower_bound_m']:.3e} m, "
+                  f"least found {r['check_least_found_m']:.3e} m{'  UNSOUND' if r['unsound'] else ''}")
+        return 1 if any(r["unsound"] for r in rows) else 0
     if a.check_brute:
-        r = check_brute(a.check_brute, a.samples, a.seed, clock_offset_s=a.clock_offset_ms * 1e-3)
+        if not 0 <= a.start <= a.check_brute:
+            ap.error(f"--start {a.start}, --check-brute {a.check_brute}: need 0 <= start <= N")
+        r = check_brute(a.check_brute, a.samples, a.seed, clock_offset_s=a.clock_offset_ms * 1e-3, start=a.start,
+                        progress=a.progress)
         print(json.dumps(r, indent=2) if a.json else
               f"fast reference against brute force, {r['commands']} commands: largest difference "
               f"{r['max_abs_diff_m']:.3g} m, verdicts that differ {r['verdicts_differ']}; mean "
