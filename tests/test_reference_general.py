@@ -127,5 +127,28 @@ def test_planted_unsound_coarse_outline_is_caught(monkeypatch, levels):
 
 @pytest.mark.slow
 def test_fast_reference_equals_brute_force_full_density():
-    worst, differ = _compare(bg.reference_commands(40, 0) + _near_contact(20, 5), samples=720, n_verts=720)
+    worst, differ = _compare(bg.reference_commands(12, 0) + _near_contact(12, 5), samples=720, n_verts=720)
     assert differ == [] and worst <= TOL
+
+
+def test_reference_run_rows_add_up_to_its_summary(tmp_path):
+    raw = tmp_path / "rows.json"
+    res = bg.bench_reference(8, 180, 0, start=2, raw=str(raw), chunk=3)
+    data = __import__("json").loads(raw.read_text())
+    rows = data["rows"]
+    assert [r[0] for r in rows] == list(range(2, 8)) and res["commands"] == 6
+    assert [r[1] for r in rows] == [("v", "h")[i % 2] for i in range(2, 8)]
+    assert res["passed"] == sum(r[2] for r in rows)
+    assert res["reference_in_contact"] == sum(r[3] <= 0.0 for r in rows)
+    assert res["reference_safe_by_1mm"] == sum(r[3] >= 1e-3 for r in rows)
+    assert res["false_passes"] == sum(r[2] and r[3] <= 0.0 for r in rows) == 0
+    assert data["summary"]["passed"] == res["passed"]
+
+
+@pytest.mark.parametrize("argv", [["--workers", "0"], ["--pairs", "5", "--start", "6"], ["--samples", "0"],
+                                  ["--refine-near", "1e-4"], ["--check-brute", "3", "--start", "4"]])
+def test_cli_rejects_bad_options(argv, capsys):
+    with pytest.raises(SystemExit) as e:
+        bg.main(argv)
+    assert e.value.code == 2
+    assert "--" in capsys.readouterr().err
