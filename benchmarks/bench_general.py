@@ -114,14 +114,19 @@ def bench_guard(n_cmds, seed):
                                            for i, p, a, f in zip(lat.ids, phi0, amp, phase)]}
 
     g.check(cmd())
-    times, verdicts = [], []
+    times, cpu, verdicts = [], [], []
     for _ in range(n_cmds):
-        d = g.check(cmd())
+        c = cmd()
+        c0 = time.thread_time()
+        d = g.check(c)
+        cpu.append(time.thread_time() - c0)
         times.append(d.check_time_s)
         verdicts.append(d.verdict)
     t = np.array(times) * 1e3
+    c = np.array(cpu) * 1e3
     return {"p50_ms": float(np.percentile(t, 50)), "p99_ms": float(np.percentile(t, 99)),
-            "passed": verdicts.count("pass"), "commands": n_cmds}
+            "cpu_p50_ms": float(np.percentile(c, 50)), "cpu_p99_ms": float(np.percentile(c, 99)),
+            "max_ms": float(t.max()), "passed": verdicts.count("pass"), "commands": n_cmds}
 
 
 def bench_reference(n_cmds, samples, seed, progress=False, start=0, clock_offset_s=0.0):
@@ -207,7 +212,9 @@ def main(argv=None):
     if "guard_3x3" in res:
         r = res["guard_3x3"]
         print(f"general guard decision, 3 x 3, phase-locked motors (cycle, cycle change, stop plan), near-step commands: "
-              f"p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  passed {r['passed']}/{r['commands']}")
+              f"p50 {r['p50_ms']:.3f} ms  p99 {r['p99_ms']:.3f} ms  max {r['max_ms']:.3f} ms  (CPU p50 "
+              f"{r['cpu_p50_ms']:.3f} ms  p99 {r['cpu_p99_ms']:.3f} ms)  passed {r['passed']}/{r['commands']}   "
+              f"(goal p99 <= 2 ms)")
     if "reference" not in res:
         return 0
     r = res["reference"]

@@ -3,43 +3,67 @@
 Boat ``a`` follows ``phi_a(theta) = p_a + A_a cos(theta + f_a)`` with
 ``theta = w t`` over one turn ``[0, 2 pi)``, and boat ``b`` likewise; the pair
 traces the closed curve ``(phi_a(theta), phi_b(theta))``.  The least clearance
-along it is bracketed by branch and bound over ``theta``:
+along it is bracketed by branch and bound over boxes of the two boats'
+arguments ``(theta_a, theta_b)``:
 
-- an interval of half-width ``h`` about ``theta_m`` keeps each angle within
-  ``d_i = A_i min(h, |sin(theta_m + f_i)| h + h^2 / 2)`` of its value at
-  ``theta_m`` (``|cos(x + s) - cos(x)| <= |sin x| |s| + s^2 / 2``, and ``<= |s|``);
-- a boat's clock may run up to ``e`` (rad of ``theta``) off the other's
-  (the phase-locked motors' clock offset, ``w delta``): the pair visits
-  ``(phi_a(theta), phi_b(theta + d))`` for ``|d| <= e``, so the search runs
-  over boxes of ``(theta, d)``; over a box of half-widths ``(h, h_d)`` boat
-  ``b``'s argument moves at most ``h + h_d`` (``d`` is split when it is the
-  wider side);
-- so the clearance over the interval is at least the kernel's value at
-  ``theta_m`` minus the kernel's error bound ``eps``, minus ``r_max`` times
-  the sum of the two angle deviations (the clearance is Lipschitz with
-  constant ``r_max`` in each angle, docs/conventions.md §3), minus a
-  rounding allowance;
+- without a clock offset the arguments are one, ``theta_a = theta_b``, and a
+  box is an interval of ``theta``;
+- a boat's clock may run up to ``e`` (rad of ``theta``) off the other's (the
+  phase-locked motors' clock offset, ``w delta``): the pair visits
+  ``(phi_a(theta_a), phi_b(theta_b))`` for every ``|theta_b - theta_a| <= e``,
+  so a box is a rectangle of the two arguments, clipped to that band (the
+  clip keeps the box's corners ``(a0, b0)``, ``(a1, b1)`` and so its centre in
+  the band), and it is split along the argument whose angle moves more over
+  it (in step, both together);
+- over a box of half-width ``h_i`` about ``theta_i`` each angle stays within
+  ``d_i = A_i min(h_i, |sin(theta_i + f_i)| h_i + h_i^2 / 2)`` of its value at
+  the centre (``|cos(x + s) - cos(x)| <= |sin x| |s| + s^2 / 2``, and ``<= |s|``);
+- so the clearance over the box is at least the kernel's value at the
+  centre minus the kernel's error bound ``eps``, minus ``r_max (d_a + d_b)``
+  (the clearance is Lipschitz with constant ``r_max`` in each angle,
+  docs/conventions.md §3), minus a rounding allowance; call the three terms
+  the box's ``need``;
 - or at least the least cell bound of the clearance field's min-pyramid
   over the box those deviations span (no kernel work);
 - a kernel value ``<= margin`` at a point of the curve is a witness.
 
-Intervals are split until decided, down to a half-width of ``_MIN_H`` rad or
+Boxes are split until decided, down to a half-width of ``_MIN_H`` rad or
 the evaluation budget (then ``undecided``, never ``safe``).  A point whose
 kernel value is above the margin by less than ``eps`` (plus the caller's
-resolution ``res``) is never proven: its interval is not split further
+resolution ``res``) is never proven: its box is not split further
 (``undecided`` unless a witness turns up).
+
+Quick decisions (with ``tol = inf``, the guard's and the batch's use; they
+change no leaf bound that matters).  The kernel's yes/no form (``_pair`` mode
+1, which stops as soon as it knows whether the clearance exceeds a threshold,
+docs/kernel.md) stands in for its value where that is all the search uses:
+
+- a box whose parent's sample predicts a proof is asked whether the
+  clearance at its centre exceeds ``claim + need``, ``claim`` the least leaf
+  bound so far (or just above the margin when that is lower); a yes proves
+  it with the bound ``claim``, which leaves the least bound reported as it
+  is; a no costs the value after it;
+- a box whose freshly evaluated parent was split is asked whether it exceeds
+  ``margin + res + eps`` plus the allowance (the threshold below which a box
+  is hopeless); a yes means it is neither a witness nor hopeless, and it is
+  split without its value;
+- the contact scan asks whether each point exceeds the margin (or the least
+  witness found so far): only a no costs the value.
+
+Every threshold is raised by GJK's stopping gap (``1e-12`` m), within which
+the yes/no form may disagree with the value.
 
 Order of the search (no bound depends on it): seed intervals the field proves
 whole are leaves at once; the others are scanned for a contact (in step and,
 with a clock offset, at the offsets ``+-e``) before any proof work; stopping
-at the first contact, a pair also ends at its first interval that cannot be
+at the first contact, a pair also ends at its first box that cannot be
 proven, and the batch scans every pair before proving any (docs/general.md).
 
 Rounding.  The evaluated point differs from the exact curve point at the
-float ``theta_m`` by a few float steps of the angles, the interval ends and
-the closing of the turn (``2 pi`` as a float) by a few steps of ``theta``;
-each bound subtracts ``r_max (A_a + A_b + 2) 1e-12`` m (0.4 pm for the
-paper's design), far above those steps, plus the region kernel's own
+float centre by a few float steps of the angles, the box ends, the band's
+clip and the closing of the turn (``2 pi`` as a float) by a few steps of
+``theta``; each bound subtracts ``r_max (A_a + A_b + 2) 1e-12`` m (0.4 pm for
+the paper's design), far above those steps, plus the region kernel's own
 allowance for grid nodes (``_region``).
 """
 
@@ -60,6 +84,8 @@ _MIN_H = 1e-10  # rad of theta: intervals narrower than this are not split
 _ROUND_ABS = 1e-12  # rad: rounding allowance of the curve's points (see the module docstring)
 _STACK = 512
 _SEEDS = 32  # initial intervals over one turn
+_CLAIM = 1e-15  # m: a box the quick decision proves is claimed at least this far above the margin
+_GJK_GAP = 1e-12  # m: the quick decision's threshold is raised by GJK's stopping gap (docs/kernel.md)
 UNCHECKED = 3  # batch status of a pair left out after an earlier pair's witness
 
 
@@ -92,6 +118,120 @@ def _field_bound(pyr, pyr_off, pyr_n, x0, x1, y0, y1):
 
 
 @njit(cache=True)
+def _deviation(amp, x, h):
+    """Bound on ``|amp cos(x + s) - amp cos(x)|`` over ``|s| <= h`` (rad): ``amp min(h, |sin x| h + h^2 / 2)``."""
+    return amp * min(h, abs(math.sin(x)) * h + 0.5 * h * h)
+
+
+@njit(cache=True)
+def _box(pa, aa, fa, pb, ab, fb, a0, a1, b0, b1):
+    """A box of the two boats' arguments ``theta_a in [a0, a1]``, ``theta_b in [b0, b1]``: its centre, the
+    curve's angles there, and bounds on how far each angle moves over the box.
+
+    Returns ``(am, bm, qa, qb, da, db)``: over the box ``|phi_a - qa| <= da`` and ``|phi_b - qb| <= db``.
+    """
+    am = 0.5 * (a0 + a1)
+    bm = 0.5 * (b0 + b1)
+    ha = max(a1 - am, am - a0)
+    hb = max(b1 - bm, bm - b0)
+    xa = am + fa
+    xb = bm + fb
+    return (am, bm, pa + aa * math.cos(xa), pb + ab * math.cos(xb), _deviation(aa, xa, ha),
+            _deviation(ab, xb, hb))
+
+
+@njit(cache=True)
+def _seed(k, nseed, e):
+    """Seed ``k`` of ``nseed`` over one turn: ``theta_a in [t0, t1]``, ``theta_b in [t0 - e, t1 + e]``."""
+    hs = _TWO_PI / nseed
+    t0 = k * hs
+    t1 = _TWO_PI if k + 1 == nseed else (k + 1) * hs
+    return t0, t1, t0 - e, t1 + e
+
+
+@njit(cache=True)
+def _seed_field_bound(pyr, pyr_off, pyr_n, pa, aa, fa, pb, ab, fb, k, nseed, e, slack):
+    """The field's lower bound (m) over seed ``k`` (``-inf`` without a field)."""
+    if pyr_n == 0:
+        return -np.inf
+    a0, a1, b0, b1 = _seed(k, nseed, e)
+    _, _, qa, qb, da, db = _box(pa, aa, fa, pb, ab, fb, a0, a1, b0, b1)
+    return _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
+
+
+@njit(cache=True)
+def _scan_point(k, nseed, q, nscan, pa, aa, fa, pb, ab, fb, e):
+    """Scan point ``q`` of seed ``k``: the midpoint of either half, in step or at the offset ``+-e``.
+
+    Returns ``(theta_a, phi_a, phi_b)``.
+    """
+    t0, t1, _, _ = _seed(k, nseed, e)
+    tm = t0 + (q // nscan + 0.5) * (0.5 * (t1 - t0))
+    sk = 0.0 if q % nscan == 0 else (e if q % nscan == 1 else -e)
+    return tm, pa + aa * math.cos(tm + fa), pb + ab * math.cos(tm + sk + fb)
+
+
+@njit(cache=True)
+def _slack(lip, aa, ab):
+    """Rounding allowance (m) of every bound (see the module docstring)."""
+    return lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
+
+
+@njit(cache=True)
+def _leaf(leaves, nleaf, t0, t1):
+    """Record a leaf's ``theta`` interval; the new count (``-1`` once the record overflows)."""
+    if leaves.shape[0] == 0 or nleaf < 0:
+        return nleaf
+    if nleaf >= leaves.shape[0]:
+        return -1
+    leaves[nleaf, 0] = t0
+    leaves[nleaf, 1] = t1
+    return nleaf + 1
+
+
+@njit(cache=True)
+def _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, above, quick, ws, wi):
+    """``(above, value, calls)``: the kernel's clearance (m) at ``(qa, qb)`` and the kernel calls spent.
+
+    With ``quick``, the kernel's yes/no decision comes first (it stops as soon
+    as the answer is known): where it finds the clearance above ``above``,
+    ``(True, nan, 1)`` without the value; otherwise ``(False, value, 2)``.
+    Without ``quick``: ``(False, value, 1)``.
+    """
+    if quick:
+        if _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 1, above, ws, wi) == 0.0:
+            return True, np.nan, 1
+        return False, _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi), 2
+    return False, _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi), 1
+
+
+@njit(cache=True)
+def _push(st, sp, a0, a1, b0, b1, v, fresh):
+    """Push a box on the stack, with the sample of its nearest ancestor evaluated and whether that is its
+    parent; the new depth."""
+    st[sp, 0] = a0
+    st[sp, 1] = a1
+    st[sp, 2] = b0
+    st[sp, 3] = b1
+    st[sp, 4] = v
+    st[sp, 5] = 1.0 if fresh else 0.0
+    return sp + 1
+
+
+@njit(cache=True)
+def _fill(out, status, lb, ub, wt, wa, wb, evals, visited, nleaf):
+    out[0] = status
+    out[1] = lb
+    out[2] = ub
+    out[3] = wt
+    out[4] = wa
+    out[5] = wb
+    out[6] = evals
+    out[7] = visited
+    out[8] = nleaf
+
+
+@njit(cache=True)
 def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
                pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves):
     """Bracket the least clearance along one general cycle of one pair.
@@ -104,18 +244,10 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
     """
     mag = max(abs(pa) + aa, abs(pb) + ab)
     if not mag <= _ANGLE_LIMIT or not (aa >= 0.0 and ab >= 0.0 and e >= 0.0):
-        out[0] = UNDECIDED
-        out[1] = -np.inf
-        out[2] = np.inf
-        out[3] = np.nan
-        out[4] = np.nan
-        out[5] = np.nan
-        out[6] = 0
-        out[7] = 0
-        out[8] = 0
+        _fill(out, UNDECIDED, -np.inf, np.inf, np.nan, np.nan, np.nan, 0, 0, 0)
         return
     nleaf = 0
-    slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
+    slack = _slack(lip, aa, ab)
     ub = np.inf
     wt = np.nan
     wa = np.nan
@@ -138,136 +270,121 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
     nscan = 0
     if nseed > 1 and (stop_at_witness or e > 0.0):
         nscan = 1 if e == 0.0 else 3
-    hs = _TWO_PI / nseed
     for k in range(nseed - 1, -1, -1):
-        t0 = k * hs
-        t1 = _TWO_PI if k + 1 == nseed else (k + 1) * hs
-        if pyr_n > 0:
-            tm = 0.5 * (t0 + t1)
-            h = max(t1 - tm, tm - t0)
-            xa = tm + fa
-            xb = tm + fb
-            hb = h + e
-            qa = pa + aa * math.cos(xa)
-            qb = pb + ab * math.cos(xb)
-            da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
-            db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
-            lb = _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
-            if lb > margin and not lb < ub - tol:
-                visited += 1
-                lbg = min(lbg, lb)
-                if leaves.shape[0] > 0 and nleaf >= 0:
-                    if nleaf < leaves.shape[0]:
-                        leaves[nleaf, 0] = t0
-                        leaves[nleaf, 1] = t1
-                        nleaf += 1
-                    else:
-                        nleaf = -1
-                continue
-        st[sp, 0] = t0
-        st[sp, 1] = t1
-        st[sp, 2] = -e
-        st[sp, 3] = e
-        sp += 1
+        a0, a1, b0, b1 = _seed(k, nseed, e)
+        lb = _seed_field_bound(pyr, pyr_off, pyr_n, pa, aa, fa, pb, ab, fb, k, nseed, e, slack)
+        if lb > margin and not lb < ub - tol:
+            visited += 1
+            lbg = min(lbg, lb)
+            nleaf = _leaf(leaves, nleaf, a0, a1)
+            continue
+        sp = _push(st, sp, a0, a1, b0, b1, np.nan, False)
         for q in range(2 * nscan):
-            tm = t0 + (q // nscan + 0.5) * (0.5 * (t1 - t0))
-            sk = 0.0 if q % nscan == 0 else (e if q % nscan == 1 else -e)
-            qa = pa + aa * math.cos(tm + fa)
-            qb = pb + ab * math.cos(tm + sk + fb)
-            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
-            evals += 1
+            tm, qa, qb = _scan_point(k, nseed, q, nscan, pa, aa, fa, pb, ab, fb, e)
+            # the value only where it is a witness or below the least found (a witness's) so far
+            _, v, n = _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, min(margin, ub), tol == np.inf,
+                              ws, wi)
+            evals += n
             if v < ub:
                 ub = v
                 wt = tm
                 wa = qa
                 wb = qb
             if v <= margin and stop_at_witness:
-                out[0] = UNSAFE
-                out[1] = -np.inf
-                out[2] = ub
-                out[3] = wt
-                out[4] = wa
-                out[5] = wb
-                out[6] = evals
-                out[7] = visited
-                out[8] = 0
+                _fill(out, UNSAFE, -np.inf, ub, wt, wa, wb, evals, visited, 0)
                 return
     while sp > 0:
         sp -= 1
-        t0 = st[sp, 0]
-        t1 = st[sp, 1]
-        s0 = st[sp, 2]
-        s1 = st[sp, 3]
-        tm = 0.5 * (t0 + t1)
-        h = max(t1 - tm, tm - t0)
-        sm = 0.5 * (s0 + s1)
-        hd = max(s1 - sm, sm - s0)
+        a0 = st[sp, 0]
+        a1 = st[sp, 1]
+        b0 = st[sp, 2]
+        b1 = st[sp, 3]
+        vr = st[sp, 4]  # the sample of the nearest ancestor evaluated (NaN for a seed)
+        parent = st[sp, 5] == 1.0  # and that ancestor is the parent
+        if e > 0.0:
+            # the pair visits (theta_a, theta_b) with |theta_b - theta_a| <= e only: clip the box to that band
+            # (its corners (a0, b0) and (a1, b1), and so its centre, then lie in the band); a clip that rounding
+            # inverts is not applied (the unclipped box holds it)
+            c0 = max(b0, a0 - e)
+            c1 = min(b1, a1 + e)
+            g0 = max(a0, c0 - e)
+            g1 = min(a1, c1 + e)
+            if c0 <= c1 and g0 <= g1:
+                a0 = g0
+                a1 = g1
+                b0 = c0
+                b1 = c1
         visited += 1
-        xa = tm + fa
-        xb = tm + sm + fb  # boat b's clock runs sm (rad of w t) off boat a's
-        qa = pa + aa * math.cos(xa)
-        qb = pb + ab * math.cos(xb)
-        hb = h + hd
-        da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
-        db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
+        am, bm, qa, qb, da, db = _box(pa, aa, fa, pb, ab, fb, a0, a1, b0, b1)
+        # split boat b's argument alone where its angle moves more over the box (with a clock offset the two
+        # arguments are independent within the band), else both (without one they are the same)
+        split_b = e > 0.0 and db > da
+        if split_b:
+            small = max(b1 - bm, bm - b0) < _MIN_H
+        else:
+            small = max(a1 - am, am - a0) < _MIN_H or (aa == 0.0 and ab == 0.0)
         lb = _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack
         hopeless = False
+        v = vr
+        fresh = False
         if not lb > margin or lb < ub - tol:
-            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
-            evals += 1
-            if v < ub:
-                ub = v
-                wt = tm
-                wa = qa
-                wb = qb
-            lb = max(lb, v - eps - lip * (da + db) - slack)
-            # no box around this point is ever proven (or, with a resolution res > 0, none wider than the
-            # resolution asks for): splitting cannot decide it
-            hopeless = v - eps - slack <= margin + res
+            need = eps + lip * (da + db) + slack  # the box's bound is its sample minus this
+            # the quick decisions of the module docstring, where the ancestor's sample predicts the outcome
+            claim = max(lbg, margin + _CLAIM)
+            quick = tol == np.inf and vr == vr and ub > margin and claim > margin
+            outcome = 0  # 0: the value is known, 1: proven above the claim, 2: to be split
+            if quick and lbg < np.inf and vr > claim + need:
+                above, v, n = _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb,
+                                      claim + need + _GJK_GAP, True, ws, wi)
+                outcome = 1 if above else 0
+            elif (quick and parent and not small and evals + 2 < max_evals and visited < 4 * max_evals
+                  and sp + 2 <= _STACK):
+                above, v, n = _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb,
+                                      margin + res + eps + slack + _GJK_GAP, True, ws, wi)
+                outcome = 2 if above else 0
+            else:
+                _, v, n = _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0.0, False, ws, wi)
+            evals += n
+            fresh = outcome == 0
+            if outcome == 1:
+                lb = max(lb, claim)
+                v = vr
+            elif outcome == 2:
+                v = vr  # lb <= margin: it is split
+            else:
+                if v < ub:
+                    ub = v
+                    wt = am
+                    wa = qa
+                    wb = qb
+                lb = max(lb, v - need)
+                # no box around this point is ever proven (or, with a resolution res > 0, none wider than the
+                # resolution asks for): splitting cannot decide it
+                hopeless = v - eps - slack <= margin + res
         if stop_at_witness and ub <= margin:
             stopped = True
             break
         decide = lb <= margin and ub > margin
         precise = lb < ub - tol and 2 * evals < max_evals
         refine = (decide and not hopeless) or precise
-        small = max(h, hd) < _MIN_H or (aa == 0.0 and ab == 0.0)
         if not refine or small or evals >= max_evals or visited >= 4 * max_evals or sp + 2 > _STACK:
             if decide:
                 undecided = True
                 if stop_at_witness:
                     break  # the pair cannot be proven: the caller rejects at the first pair not proven
             lbg = min(lbg, lb)
-            if leaves.shape[0] > 0 and nleaf >= 0:
-                if nleaf < leaves.shape[0]:
-                    leaves[nleaf, 0] = t0
-                    leaves[nleaf, 1] = t1
-                    nleaf += 1
-                else:
-                    nleaf = -1
-            continue
-        if hd > h:  # split the clock offset
-            st[sp, 0] = t0
-            st[sp, 1] = t1
-            st[sp, 2] = sm
-            st[sp, 3] = s1
-            sp += 1
-            st[sp, 0] = t0
-            st[sp, 1] = t1
-            st[sp, 2] = s0
-            st[sp, 3] = sm
-            sp += 1
+            nleaf = _leaf(leaves, nleaf, a0, a1)
             continue
         # the lower half on top: the curve is explored in the order of theta
-        st[sp, 0] = tm
-        st[sp, 1] = t1
-        st[sp, 2] = s0
-        st[sp, 3] = s1
-        sp += 1
-        st[sp, 0] = t0
-        st[sp, 1] = tm
-        st[sp, 2] = s0
-        st[sp, 3] = s1
-        sp += 1
+        if split_b:
+            sp = _push(st, sp, a0, a1, bm, b1, v, fresh)
+            sp = _push(st, sp, a0, a1, b0, bm, v, fresh)
+        elif e > 0.0:
+            sp = _push(st, sp, am, a1, b0, b1, v, fresh)
+            sp = _push(st, sp, a0, am, b0, b1, v, fresh)
+        else:
+            sp = _push(st, sp, am, a1, am, a1, v, fresh)
+            sp = _push(st, sp, a0, am, a0, am, v, fresh)
     if stopped or (undecided and stop_at_witness):
         lbg = -np.inf  # the search ended early: no bound for the rest of the cycle
     if ub <= margin:
@@ -276,15 +393,7 @@ def _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off,
         status = SAFE
     else:
         status = UNDECIDED
-    out[0] = status
-    out[1] = min(lbg, ub)
-    out[2] = ub
-    out[3] = wt
-    out[4] = wa
-    out[5] = wb
-    out[6] = evals
-    out[7] = visited
-    out[8] = nleaf
+    _fill(out, status, min(lbg, ub), ub, wt, wa, wb, evals, visited, nleaf)
 
 
 @njit(cache=True)
@@ -292,7 +401,7 @@ def curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, 
               pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, leaves):
     """One pair's general cycle (see :func:`_curve_min`)."""
     ws, wi = _scratch(sec)
-    st = np.empty((_STACK, 4))
+    st = np.empty((_STACK, 6))
     _curve_min(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, eps, lip, pyr, pyr_off, pyr_n,
                pa, aa, fa, pb, ab, fb, e, margin, res, tol, stop_at_witness, max_evals, out, ws, wi, st, leaves)
 
@@ -307,42 +416,18 @@ def _scan(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, lip, pyr, pyr_off, pyr_n, pa
     row[6] = 0
     if aa == 0.0 and ab == 0.0:
         return
-    slack = lip * (_ROUND * (_ANGLE_LIMIT + 2.0 * _PI) + (aa + ab + 2.0) * _ROUND_ABS)
+    slack = _slack(lip, aa, ab)
     nscan = 1 if e == 0.0 else 3
-    hs = _TWO_PI / _SEEDS
     evals = 0
     for k in range(_SEEDS):
-        t0 = k * hs
-        t1 = _TWO_PI if k + 1 == _SEEDS else (k + 1) * hs
-        if pyr_n > 0:
-            tm = 0.5 * (t0 + t1)
-            h = max(t1 - tm, tm - t0)
-            xa = tm + fa
-            xb = tm + fb
-            hb = h + e
-            qa = pa + aa * math.cos(xa)
-            qb = pb + ab * math.cos(xb)
-            da = aa * min(h, abs(math.sin(xa)) * h + 0.5 * h * h)
-            db = ab * min(hb, abs(math.sin(xb)) * hb + 0.5 * hb * hb)
-            if _field_bound(pyr, pyr_off, pyr_n, qa - da, qa + da, qb - db, qb + db) - slack > margin:
-                continue
+        if _seed_field_bound(pyr, pyr_off, pyr_n, pa, aa, fa, pb, ab, fb, k, _SEEDS, e, slack) > margin:
+            continue
         for q in range(2 * nscan):
-            tm = t0 + (q // nscan + 0.5) * (0.5 * (t1 - t0))
-            sk = 0.0 if q % nscan == 0 else (e if q % nscan == 1 else -e)
-            qa = pa + aa * math.cos(tm + fa)
-            qb = pb + ab * math.cos(tm + sk + fb)
-            v = _pair(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, 0, 0.0, ws, wi)
-            evals += 1
+            tm, qa, qb = _scan_point(k, _SEEDS, q, nscan, pa, aa, fa, pb, ab, fb, e)
+            _, v, n = _sample(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, qa, qb, margin, True, ws, wi)
+            evals += n
             if v <= margin:
-                row[0] = UNSAFE
-                row[1] = -np.inf
-                row[2] = v
-                row[3] = tm
-                row[4] = qa
-                row[5] = qb
-                row[6] = evals
-                row[7] = 0
-                row[8] = 0
+                _fill(row, UNSAFE, -np.inf, v, tm, qa, qb, evals, 0, 0)
                 return
     row[6] = evals
 
@@ -362,7 +447,7 @@ def batch_curve_min(vx, vy, pq, bk, sc, sec, bc, sup, offs, eps, lip, pyr, pyr_o
     checked.  Returns whether every pair is safe.
     """
     ws, wi = _scratch(sec)
-    st = np.empty((_STACK, 4))
+    st = np.empty((_STACK, 6))
     row = np.empty(9)
     noleaves = np.empty((0, 2))
     if stop_at_witness:

@@ -18,10 +18,14 @@ commands (``waveform="paper"``, the default) are untouched.
        segment, rectangle, equal-speed triangles or their legs swept by the
        band box, :mod:`._general_kernels`).  For
        ``phase-locked`` motors the band about the equal-speed path is widened
-       for general phases: a boat whose clock runs ``delta`` off meets its
-       boundary up to ``A_max w_max delta`` away (first order: a general
-       waveform is not at a turning point at the boundary), where the paper's
-       commands, at ``cos(w t) = 1``, have only ``A_max (1 - cos(w_max delta))``;
+       for general phases: a boat whose clock runs up to ``delta`` late is
+       still on the cycle it leaves, ``w t`` up to ``x = w delta`` short of a
+       whole turn, so within ``A min(x, |sin(phase)| x + x^2 / 2, 2)`` of its
+       boundary angle ``phi0 + A cos(phase)`` (its own amplitude, phase and
+       ``w`` of that cycle, :func:`._general_kernels.clock_term`; a general
+       waveform is not at a turning point there), where the paper's commands,
+       at ``cos(w t) = 1``, have only ``A (1 - cos(w delta))``; the start
+       skew's ``slew_rate start_skew_s`` is added along the longer move;
     3. recoverability: a stop plan exists from the new state: a ramp of at
        most ``stop_steps`` commands with the same centrelines and phases and
        amplitudes ``A (K - k) / K``, the last at amplitude 0, each cycle and
@@ -89,7 +93,8 @@ class GeneralDecision(Decision):
 
 
 def general_band(design, transition: str) -> tuple[float, float] | None:
-    """``(long, short)`` half-widths (rad) of the phase-locked band for general phases; None otherwise."""
+    """``(long, short)`` half-widths (rad) of the phase-locked band for any general phases of the design's
+    amplitudes and periods (``A_max w_max delta`` for the clock); None otherwise."""
     if transition != "phase-locked":
         return None
     w_max = 2.0 * math.pi / design.period_min_s
@@ -118,7 +123,6 @@ class GeneralCycles:
         clock = float(self.design.clock_offset_s or 0.0) if guard.transition == "phase-locked" else 0.0
         self.curves = CurveChecker(guard.checker, [(k, index[a], index[b]) for k, a, b in self.pairs],
                                    clock_offset_s=clock)
-        self.band = general_band(self.design, guard.transition)
         p = len(self.pairs)
         self._kbuf = np.zeros(2 * p, dtype=np.int64)
         self._rxbuf = np.zeros((2 * p, 8))
@@ -164,14 +168,25 @@ class GeneralCycles:
         return self.curves.check(phi0, amp, phase, period, stop_at_witness=True,
                                  max_evaluations=max_evaluations or self.guard.max_evaluations)
 
-    def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None):
-        """Whether every pair's jump from boundary angles ``start`` to ``end`` is proven; least bound per pair."""
+    def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None, *, leaving=None):
+        """Whether every pair's jump from boundary angles ``start`` to ``end`` is proven; least bound per pair.
+
+        ``leaving``: the state whose cycle ends at ``start`` (None: the
+        present state); under ``phase-locked`` motors its waveforms set each
+        boat's clock term (the module docstring).
+        """
         g = self.guard
         lb = np.empty(len(self.pairs))
-        wl, ws = self.band if self.band is not None else (0.0, 0.0)
+        period, _, amp, phase = self.state if leaving is None else leaving
+        skew = x = 0.0
+        if g.transition == "phase-locked":
+            skew = float(self.design.slew_rate) * float(self.design.start_skew_s or 0.0)
+            x = 2.0 * math.pi / float(period) * float(self.design.clock_offset_s or 0.0)
         ok = _general_kernels.jumps(g._kargs, g._codes, g._ia, g._ib, g._settled,
                                     np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float),
-                                    _guard_kernels.MODEL_CODES[g.transition], float(wl), float(ws), g.margin,
+                                    _guard_kernels.MODEL_CODES[g.transition], skew, x,
+                                    np.ascontiguousarray(amp, dtype=float), np.ascontiguousarray(phase, dtype=float),
+                                    g.margin,
                                     int(max_evaluations or g.max_evaluations), self._kbuf, self._rxbuf, self._rybuf,
                                     self._nvbuf, self._rowmap, self._rbuf, lb)
         return bool(ok), lb
@@ -180,14 +195,14 @@ class GeneralCycles:
         """The shortest proven amplitude ramp to a stop from ``state`` (at most ``stop_steps`` commands), or None."""
         period, phi0, amp, phase = state
         for k in range(1, self.guard.stop_steps + 1):
-            plan, prev = [], self.boundary(state)
+            plan, prev, leaving = [], self.boundary(state), state
             for j in range(1, k + 1):
                 step = (period, phi0.copy(), amp * ((k - j) / k), phase.copy())
                 nxt = self.boundary(step)
-                if not self.cycle(step)[0] or not self.jump(prev, nxt)[0]:
+                if not self.cycle(step)[0] or not self.jump(prev, nxt, leaving=leaving)[0]:
                     break
                 plan.append(step)
-                prev = nxt
+                prev, leaving = nxt, step
             else:
                 return plan
         return None
