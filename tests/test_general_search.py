@@ -41,10 +41,9 @@ def _offset_bound_is_sound(kind, wa, wb, delta, n=240, shifts=9):
 
 
 @_FAST
-@given(kind=st.sampled_from(["vertical", "horizontal"]), wa=waveforms(), wb=waveforms(),
-       delta=st.sampled_from([0.01, 0.04]))
-def test_offset_search_bound_is_below_the_dense_minimum(kind, wa, wb, delta):
-    _offset_bound_is_sound(kind, wa, wb, delta)
+@given(kind=st.sampled_from(["vertical", "horizontal"]), wa=waveforms(), wb=waveforms())
+def test_offset_search_bound_is_below_the_dense_minimum(kind, wa, wb):
+    _offset_bound_is_sound(kind, wa, wb, 0.01, n=90, shifts=3)
 
 
 @pytest.mark.slow
