@@ -21,8 +21,11 @@ time.
 
 A bounded clock offset between the two boats (the phase-locked motor model's
 ``clock_offset_s``, docs/model.md) is covered too: the pair then visits
-``(phi_a(t), phi_b(t + d))`` for every ``|d| <= delta``, and the search runs
-over boxes of ``(t, d)``.
+``(phi_a(t_a), phi_b(t_b))`` for every ``|t_b - t_a| <= delta``, and the
+search runs over boxes of the two boats' times, clipped to that band and
+split along the one whose angle moves more.  Where the search needs only
+whether the clearance exceeds a threshold, the kernel's yes/no form stands in
+for its value (docs/general.md, "Quick decisions"); no bound depends on it.
 
 :class:`CurveChecker` checks every pair of a raft in one numba call (the
 guard's general waveform, :mod:`modboat_verify.runtime.general`).
@@ -74,8 +77,9 @@ class CurveResult:
     lower_bound : float, m
         Certified lower bound of the clearance along the whole cycle.
     least_found : float, m
-        Least kernel clearance at a sampled instant (``inf`` when the field
-        decided every interval without a kernel call).
+        Least kernel clearance at a sampled instant whose value was computed
+        (``inf`` when the field decided every interval without a kernel call,
+        or quick decisions every sample).
     witness_t : float, s
         The instant of ``least_found`` in ``[0, period_s)``.
     witness : (float, float), rad
