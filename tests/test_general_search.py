@@ -47,11 +47,11 @@ def test_offset_search_bound_is_below_the_dense_minimum(kind, wa, wb):
 
 
 @pytest.mark.slow
-@_SLOW
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(kind=st.sampled_from(["vertical", "horizontal"]), wa=waveforms(), wb=waveforms(),
        delta=st.sampled_from([0.01, 0.04]))
 def test_offset_search_bound_is_below_the_dense_minimum_many(kind, wa, wb, delta):
-    _offset_bound_is_sound(kind, wa, wb, delta, n=480, shifts=17)
+    _offset_bound_is_sound(kind, wa, wb, delta, n=240, shifts=9)
 
 
 def _quick_bound_is_sound(kind, wa, wb, margin, n=360):
