@@ -234,3 +234,42 @@ def test_a_jump_band_with_the_turning_point_term_misses_a_late_general_boat():
     assert _covers(_jump_cover(p, q, old, rate * sigma, w * delta), pts)
     paper = lambda amp, phase, x: amp * (1.0 - math.cos(x)) + 1e-12  # noqa: E731
     assert not _covers(_jump_cover(p, q, old, rate * sigma, w * delta, clock=paper), pts)
+
+
+def _guard_cover(p, q, skew, x):
+    """The regions the general guard proves for the jump p -> q, with the band its ``clock_args`` gives."""
+    from modboat_verify.runtime.general import clock_args
+
+    _s, _x, amp, phase = clock_args(DESIGN, "phase-locked", 2)
+    clock = lambda a, ph, xx: _general_kernels.clock_term(amp[0], phase[0], xx)  # noqa: E731
+    return _jump_cover(p, q, ((0.0, 0.0, 0.0), (0.0, 0.0, 0.0)), skew, x, clock=clock)
+
+
+@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(old=waveforms(max_amp=0.0), new=waveforms(max_amp=DESIGN.amplitude_max), b_end=st.floats(-2.5, 2.5),
+       period=st.floats(DESIGN.period_min_s, 3.0), f=st.floats(0.0, 1.0))
+def test_general_jump_band_holds_an_early_boat_on_the_cycle_it_enters(old, new, b_end, period, f):
+    """A boat whose clock runs early starts the cycle it enters up to ``w delta`` before a late neighbour has
+    left its end point: the guard's band must hold those angles too, not only the late boat's on the cycle it
+    leaves (here the cycle left is at rest, so a band from the left cycle alone would be about zero wide)."""
+    sigma, delta, rate = DESIGN.start_skew_s, DESIGN.clock_offset_s, DESIGN.slew_rate
+    w = 2 * math.pi / period
+    p = (old[0], b_end)
+    q = (new[0] + new[1] * math.cos(new[2]), b_end)
+    cover = _guard_cover(p, q, rate * sigma, 2 * math.pi / DESIGN.period_min_s * delta)
+    s = w * delta * f
+    pts = [(new[0] + new[1] * math.cos(u + new[2]), b_end) for u in np.linspace(0.0, s, 9)]
+    assert _covers(cover, pts), (p, q, new, s)
+
+
+def test_a_band_from_the_cycle_left_alone_misses_an_early_boat():
+    """Planted bug: with the clock term of the cycle it leaves (at rest: zero), the band misses an early boat
+    already on a phase-pi/2 cycle it enters; the guard's band holds it (the test above has teeth)."""
+    delta = DESIGN.clock_offset_s
+    w = 2 * math.pi / DESIGN.period_min_s
+    new = (0.2, 1.0, 0.5 * math.pi)
+    p, q = (0.2, 0.4), (new[0] + new[1] * math.cos(new[2]), 0.4)
+    pts = [(new[0] + new[1] * math.cos(u + new[2]), 0.4) for u in np.linspace(0.0, w * delta, 9)]
+    assert _covers(_guard_cover(p, q, 0.0, w * delta), pts)
+    left_only = _jump_cover(p, q, ((0.2, 0.0, 0.0), (0.4, 0.0, 0.0)), 0.0, w * delta)
+    assert not _covers(left_only, pts)

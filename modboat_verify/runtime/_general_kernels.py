@@ -4,7 +4,7 @@ The regions are the paper guard's own (:mod:`._guard_kernels`): the segment
 (``synchronized``), the rectangle (``independent``), the two equal-speed
 triangles (``equal-speed``) and their legs swept by the band box
 (``phase-locked``: per pair, the start skew's shift along the longer move plus
-each boat's own clock term, :func:`~.general.clock_terms`); every decision is
+each boat's clock term along its own axis, :func:`~.general.clock_args`); every decision is
 the shared checker's batched region kernel.
 """
 

@@ -19,13 +19,14 @@ commands (``waveform="paper"``, the default) are untouched.
        band box, :mod:`._general_kernels`).  For
        ``phase-locked`` motors the band about the equal-speed path is widened
        for general phases: a boat whose clock runs up to ``delta`` late is
-       still on the cycle it leaves, ``w t`` up to ``x = w delta`` short of a
-       whole turn, so within ``A min(x, |sin(phase)| x + x^2 / 2, 2)`` of its
-       boundary angle ``phi0 + A cos(phase)`` (its own amplitude, phase and
-       ``w`` of that cycle, :func:`._general_kernels.clock_term`; a general
-       waveform is not at a turning point there), where the paper's commands,
-       at ``cos(w t) = 1``, have only ``A (1 - cos(w delta))``; the start
-       skew's ``slew_rate start_skew_s`` is added along the longer move;
+       still on the cycle it leaves, and one whose clock runs early is
+       already on the cycle it enters, ``w t`` up to ``x = w delta`` from the
+       boundary; a general waveform is not at a turning point there, so the
+       boat stands up to ``A_max min(w_max delta, 2)`` from its boundary angle
+       ``phi0 + A cos(phase)`` (:func:`clock_args`, the design-wide bound of
+       :func:`._general_kernels.clock_term`), where the paper's commands, at
+       ``cos(w t) = 1``, have only ``A (1 - cos(w delta))``; the start skew's
+       ``slew_rate start_skew_s`` is added along the longer move;
     3. recoverability: a stop plan exists from the new state: a ramp of at
        most ``stop_steps`` commands with the same centrelines and phases and
        amplitudes ``A (K - k) / K``, the last at amplitude 0, each cycle and
@@ -109,6 +110,22 @@ def general_band(design, transition: str) -> tuple[float, float] | None:
     return design.slew_rate * float(design.start_skew_s) + d, d
 
 
+def clock_args(design, transition: str, n: int):
+    """``(skew, x, amp, phase)`` for :func:`._general_kernels.jumps`: the band of :func:`general_band` for all
+    ``n`` boats.
+
+    Every boat gets the design-wide clock term, ``clock_term(A_max, pi/2, w_max delta) = A_max min(w_max delta,
+    2)``: it bounds a late boat still on the cycle it leaves and an early boat already on the cycle it enters,
+    whatever their amplitudes, phases and periods.  (A term from each boat's own cycles is tighter, but must
+    cover both the cycle left and the cycle entered, and the independent checker rebuilds the design-wide band.)
+    """
+    if transition != "phase-locked":
+        return 0.0, 0.0, np.zeros(n), np.zeros(n)
+    skew = float(design.slew_rate) * float(design.start_skew_s or 0.0)
+    x = 2.0 * math.pi / float(design.period_min_s) * float(design.clock_offset_s or 0.0)
+    return skew, x, np.full(n, float(design.amplitude_max)), np.full(n, 0.5 * math.pi)
+
+
 class GeneralCycles:
     """The general-waveform decisions of one :class:`~modboat_verify.runtime.guard.Guard` (see the module docstring).
 
@@ -175,20 +192,15 @@ class GeneralCycles:
         return self.curves.check(phi0, amp, phase, period, stop_at_witness=True,
                                  max_evaluations=max_evaluations or self.guard.max_evaluations)
 
-    def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None, *, leaving=None):
+    def jump(self, start: np.ndarray, end: np.ndarray, max_evaluations=None):
         """Whether every pair's jump from boundary angles ``start`` to ``end`` is proven; least bound per pair.
 
-        ``leaving``: the state whose cycle ends at ``start`` (None: the
-        present state); under ``phase-locked`` motors its waveforms set each
-        boat's clock term (the module docstring).
+        Under ``phase-locked`` motors every boat gets the design-wide clock
+        term (:func:`clock_args`), the band the independent checker rebuilds.
         """
         g = self.guard
         lb = np.empty(len(self.pairs))
-        period, _, amp, phase = self.state if leaving is None else leaving
-        skew = x = 0.0
-        if g.transition == "phase-locked":
-            skew = float(self.design.slew_rate) * float(self.design.start_skew_s or 0.0)
-            x = 2.0 * math.pi / float(period) * float(self.design.clock_offset_s or 0.0)
+        skew, x, amp, phase = clock_args(self.design, g.transition, len(self.boundary(self.state)))
         ok = _general_kernels.jumps(g._kargs, g._codes, g._ia, g._ib, g._settled,
                                     np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float),
                                     _guard_kernels.MODEL_CODES[g.transition], skew, x,
@@ -202,14 +214,14 @@ class GeneralCycles:
         """The shortest proven amplitude ramp to a stop from ``state`` (at most ``stop_steps`` commands), or None."""
         period, phi0, amp, phase = state
         for k in range(1, self.guard.stop_steps + 1):
-            plan, prev, leaving = [], self.boundary(state), state
+            plan, prev = [], self.boundary(state)
             for j in range(1, k + 1):
                 step = (period, phi0.copy(), amp * ((k - j) / k), phase.copy())
                 nxt = self.boundary(step)
-                if not self.cycle(step)[0] or not self.jump(prev, nxt, leaving=leaving)[0]:
+                if not self.cycle(step)[0] or not self.jump(prev, nxt)[0]:
                     break
                 plan.append(step)
-                prev, leaving = nxt, step
+                prev = nxt
             else:
                 return plan
         return None

@@ -235,14 +235,14 @@ def _present_boundary(guard) -> np.ndarray:
 def _jump(guard, start, end):
     """Every pair's jump from ``start`` to ``end`` (boundary angles) proven as the general waveform proves it."""
     from . import _general_kernels, _guard_kernels
-    from .general import general_band
+    from .general import clock_args
 
     p = len(guard.pairs)
-    wl, ws = general_band(guard.design, guard.transition) or (0.0, 0.0)
+    skew, x, amp, phase = clock_args(guard.design, guard.transition, len(start))
     lb = np.empty(p)
     ok = _general_kernels.jumps(guard._kargs, guard._codes, guard._ia, guard._ib, guard._settled,
                                 np.ascontiguousarray(start, dtype=float), np.ascontiguousarray(end, dtype=float),
-                                _guard_kernels.MODEL_CODES[guard.transition], float(wl), float(ws), guard.margin,
+                                _guard_kernels.MODEL_CODES[guard.transition], skew, x, amp, phase, guard.margin,
                                 int(guard.max_evaluations), np.zeros(2 * p, dtype=np.int64), np.zeros((2 * p, 8)),
                                 np.zeros((2 * p, 8)), np.zeros(2 * p, dtype=np.int64), np.zeros(2 * p, dtype=np.int64),
                                 np.zeros((2 * p, 7)), lb)
