@@ -59,7 +59,7 @@ def test_json_round_trips_non_finite_floats():
 
 # ------------------------------------------------------------------ campaigns
 def test_builtin_targets_are_registered():
-    assert {"allocation", "kernel", "guard", "controller"} <= set(target_names())
+    assert {"allocation", "kernel", "guard", "controller", "general"} <= set(target_names())
 
 
 def test_campaign_is_seeded_and_shrinks(tmp_path):
@@ -72,12 +72,45 @@ def test_campaign_is_seeded_and_shrinks(tmp_path):
     assert data["format"] == COUNTEREXAMPLE_FORMAT and data["seed"] == 7 and data["input"] == cx.input
 
 
-@pytest.mark.parametrize("target", ["allocation", "kernel", "guard", "controller"])
+@pytest.mark.parametrize("target", ["allocation", "kernel", "guard", "controller", "general"])
 def test_real_targets_find_nothing_in_a_short_campaign(target):
     """Our own code, briefly: a counterexample here is a finding to fix, reported with its input."""
     res = run_campaign(target, seconds=1.5, seed=11)
     assert res.per_target[target]["examples"] > 0
     assert res.counterexamples == [], [c.to_dict()["message"] for c in res.counterexamples]
+
+
+class _PassEverything:
+    """Planted bug: a general guard that releases every well-formed command unchecked."""
+
+    def __init__(self, lattice, design, *, margin, transition):
+        from modboat_verify.runtime.guard import Guard
+
+        self.real = Guard(lattice, design, margin=margin, transition=transition, waveform="general")
+        self.lattice, self.design = lattice, design
+
+    def check(self, cmd):
+        from types import SimpleNamespace
+
+        from modboat_verify.errors import CommandError
+        from modboat_verify.model.general import GeneralCommand
+
+        try:
+            rel = GeneralCommand.from_dict(cmd, design=self.design, lattice=self.lattice)
+        except CommandError:
+            return self.real.check(cmd)
+        return SimpleNamespace(verdict="pass", released_command=rel)
+
+    def check_trajectory(self, *args, **kwargs):
+        return self.real.check_trajectory(*args, **kwargs)
+
+
+@pytest.mark.slow
+def test_the_general_target_catches_a_guard_that_passes_everything():
+    res = run_campaign("general", seconds=4.0, seed=5, hooks={"general_guard_factory": _PassEverything},
+                       hypothesis_share=0.0)
+    assert res.counterexamples, "a guard that checks nothing went unnoticed"
+    assert res.counterexamples[0].violation.property == "general-emitted-collision"
 
 
 def test_bad_campaign_arguments():

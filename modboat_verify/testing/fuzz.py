@@ -27,6 +27,14 @@ time budget.  Built-in targets:
     :class:`~modboat_verify.model.controller.CollectiveController`: every command
     must parse as a valid :class:`~modboat_verify.model.command.CycleCommand` for
     the lattice and design, and boats of one column must share a centreline.
+``general``
+    Episodes of general waveform commands (random centrelines, amplitudes
+    and phases, near-paper ones, malformed ones) and sampled trajectories
+    through ``Guard(..., waveform="general")``: every released command is
+    sampled over its cycle at the allowed clock offsets and over its jump,
+    every trajectory called safe along its samples' straight motion, each
+    sampled contact confirmed by the shapely reference; malformed input must
+    be rejected.
 ``all``
     Every registered target, the budget split evenly.
 
