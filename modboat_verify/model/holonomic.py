@@ -99,7 +99,7 @@ import dataclasses
 import math
 import time
 import warnings
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from typing import Any
 
 import numpy as np
@@ -632,7 +632,7 @@ class HolonomicController:
         return self._forces(self._matrix(phi), fmax, bs, iterations=80)
 
     # ------------------------------------------------------------------ solve
-    def solve(self, wrench: ArrayLike, *, screen=None) -> GeneralCommand:
+    def solve(self, wrench: ArrayLike, *, screen: Callable[[GeneralCommand], bool] | None = None) -> GeneralCommand:
         """The command whose cycle-averaged wrench is nearest ``wrench`` within the admissible sets.
 
         Parameters
@@ -928,7 +928,8 @@ class HolonomicController:
             yaw = self.drag.c_r * abs(om_d) * om_d + lat.inertia * self.k_omega * (om_d - om)
         return np.array([surge, sway, yaw])
 
-    def step(self, observation: HolonomicObservation, setpoint: HolonomicSetpoint, *, screen=None) -> GeneralCommand:
+    def step(self, observation: HolonomicObservation, setpoint: HolonomicSetpoint, *,
+             screen: Callable[[GeneralCommand], bool] | None = None) -> GeneralCommand:
         """One cycle: loops -> wrench -> :meth:`solve` (``screen`` as there).
 
         Raises
