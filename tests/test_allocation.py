@@ -184,6 +184,7 @@ def test_planted_pinv_allocation_breaks_column_sign_sharing(monkeypatch):
     assert broken_bits > 0 and broken_sign > 0
 
 
+@pytest.mark.slow  # about 8-10 s
 def test_pinv_property_fails_under_hypothesis(monkeypatch):
     """Run the column-sharing property itself against the planted pinv: Hypothesis must find a counterexample."""
     from hypothesis import find

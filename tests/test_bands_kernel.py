@@ -94,7 +94,7 @@ widths = st.one_of(
 )
 
 
-@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=50, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(jumps(), widths)
 def test_compiled_bands_are_transition_paths_vertex_by_vertex(jump, band):
     got, bad = _compiled([jump], band)

@@ -154,6 +154,7 @@ def test_invalid_inputs_raise():
 
 
 # ---------------------------------------------------------------------- CLI
+@pytest.mark.slow  # about 8-10 s
 def test_cli_exit_1_when_an_obligation_fails(capsys):
     assert main(["certify", "--config", "square", "--gamma", "1", "3.2", "1.07", "--quiet", "--no-hints"]) == 1
 

@@ -190,6 +190,7 @@ def _planted_judgement(design, pair, fn, tab):
     _judge(design, pair, pa, pb, values, "planted")
 
 
+@pytest.mark.slow  # about 8-10 s
 def test_the_planted_harness_passes_the_real_kernel_as_python():
     design = DESIGNS["modboat"]
     _planted_judgement(design, "vertical", _planted(), _garbage_table(design, "vertical", 1))
