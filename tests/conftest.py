@@ -58,6 +58,43 @@ def pytest_configure(config):
 
     if config.getoption("hypothesis_profile", None) is None:  # the command line wins
         settings.load_profile(_profile())
+    _fill_kernel_cache(config)
+
+
+def _fill_kernel_cache(config) -> None:
+    """Under xdist, compile the kernels into numba's cache once, in two processes side by side, before the
+    workers start; each worker's warm-up then only loads them.  Without this every worker compiles every
+    kernel itself, and two workers spend both cores compiling the same code (about 95 s on a fresh clone).
+    A process that fails only costs the workers their own compilation: the run goes on."""
+    import subprocess
+    import sys
+    import time
+
+    if hasattr(config, "workerinput") or config.getoption("dist", "no") == "no":
+        return
+    if config.getoption("collectonly", False):
+        return
+    from modboat_verify.kernel.warmup import WARMUP_PARTS
+
+    t0 = time.perf_counter()
+    procs = [subprocess.Popen([sys.executable, "-c", f"from modboat_verify.kernel.warmup import warmup; "
+                               f"warmup({part!r})"], stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+             for part in WARMUP_PARTS]
+    failed = []
+    for part, proc in zip(WARMUP_PARTS, procs):
+        _, err = proc.communicate()
+        if proc.returncode:
+            failed.append(f"{part}: exit {proc.returncode}: {err.decode(errors='replace').strip()[-300:]}")
+    config._modboat_kernel_cache = (time.perf_counter() - t0, len(procs), failed)
+
+
+def pytest_report_header(config):
+    filled = getattr(config, "_modboat_kernel_cache", None)
+    if filled is None:
+        return None
+    seconds, n, failed = filled
+    line = f"modboat-verify tests: numba's cache filled in {seconds:.1f} s by {n} processes before the workers"
+    return [line] + [f"  warm-up process failed (workers compile for themselves): {f}" for f in failed]
 
 
 @pytest.fixture(scope="session", autouse=True)

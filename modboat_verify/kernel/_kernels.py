@@ -628,7 +628,7 @@ def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
     n = len(pa)
     if n >= _WARM_BATCH_BUILD:
         # a batch this large pays for its own warm-start table (the wrappers keep theirs)
-        g = _WARM_GRID
+        g = np.int64(_WARM_GRID)  # not a literal: one compiled form of warm_table for every caller
         wk = np.empty(g * g, dtype=np.int16)
         wu = np.empty((g * g, 2), dtype=np.float32)
         warm_table(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, g, wk, wu)
@@ -640,7 +640,7 @@ def clearance_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, out):
     th = math.atan2(dy, dx)
     nch = (n + _CHUNK - 1) // _CHUNK
     if nch <= 1:
-        _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, out, 0, n)
+        _clearance_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, out, np.int64(0), n)
         return
     for c in prange(nch):
         lo = c * _CHUNK
@@ -656,7 +656,7 @@ def collides_many(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, pa, pb, margin, out)
     th = math.atan2(dy, dx)
     nch = (n + _CHUNK - 1) // _CHUNK
     if nch <= 1:
-        _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, 0, n)
+        _collides_chunk(vx, vy, pq, bk, sc, sec, bc, sup, dx, dy, dist, th, pa, pb, margin, out, np.int64(0), n)
         return
     for c in prange(nch):
         lo = c * _CHUNK
@@ -1187,7 +1187,7 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, phi_a, phi_b
     n01 = ia * g + ib1
     n11 = ia1 * g + ib1
     nn = (ia1 if ra >= 0.5 else ia) * g + (ib1 if rb >= 0.5 else ib)
-    k0 = wk[nn]
+    k0 = np.int64(wk[nn])  # int64 from here on: one compiled form of the callees, whatever the table dtype
     best = np.inf
     depth = 0.0
     overlap = False
@@ -1354,7 +1354,7 @@ def clearance_many_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, wk, wu, pa, p
     th = math.atan2(dy, dx)
     nch = (n + _CHUNK - 1) // _CHUNK
     if nch <= 1:
-        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, g, wk, wu, pa, pb, out, 0, n)
+        _clearance_warm_chunk(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, g, wk, wu, pa, pb, out, np.int64(0), n)
         return
     for c in prange(nch):
         lo = c * _CHUNK

@@ -174,8 +174,8 @@ def _warm_table(design: TailDesign, dx: float, dy: float, build: bool):
         _kernels.warm_table(*args, dx, dy, g, wk, wu)
         supc = np.empty((len(args[5]) - 1, _kernels._COARSE_SAMPLES))
         _kernels.coarse_support(args[0], args[1], args[5], supc)
-        for a in (wk, wu, supc):
-            a.flags.writeable = False
+        # the kernels never write them; left writable so that every caller, the compiled batch path
+        # included, shares one compiled form of the kernels (numba compiles read-only arrays apart)
         _WARM[key] = (wk, wu, supc)
         while len(_WARM) > _WARM_KEEP:
             _WARM.popitem(last=False)
