@@ -128,7 +128,7 @@ def test_sweep_reports_a_reachable_least_clearance():
     assert s["unsafe"] == {"cycle": 0, "jump": 0, "jump_other": 0}
 
 
-@pytest.mark.parametrize("n", [4, pytest.param(5, marks=pytest.mark.slow)])
+@pytest.mark.parametrize("n", [3, pytest.param(4, marks=pytest.mark.slow), pytest.param(5, marks=pytest.mark.slow)])
 def test_polyomino_counts_and_controllable_subset(n):
     cert = certify(configurations=[], max_boats=n, polyomino_sweep=COARSE, tol=1e-4, precision=1e-2,
                    transition="synchronized")

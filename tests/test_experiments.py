@@ -103,6 +103,7 @@ def test_yaw_step_of_pi_counts_a_turn_either_way():
     assert math.isfinite(r.metrics["rise_s"]) and r.metrics["yaw_rms_rad"] < math.pi
 
 
+@pytest.mark.slow
 def test_run_experiments_tables_have_the_paper_layout():
     out = run_experiments(repeats=1, configs=("parallel-2", "L"), variants=False)
     rows = out["tables"]["rms"]["rows"]

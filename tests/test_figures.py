@@ -77,6 +77,7 @@ def test_map_figures(pair, captured, tmp_path):
     assert ("claim D" in title) == pair.startswith("diagonal")
 
 
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 def test_map_and_certificate_share_one_window(cert, captured, tmp_path):
     """Catches a map drawn over (-pi, pi] while the certificate shows [-pi, 2 pi): the two would not overlay."""
     plot_map(collision_map(None, "vertical", n=128), tmp_path / "m.png")
@@ -161,6 +162,7 @@ def test_save_figure_checks_its_arguments(tmp_path):
     plt.close(fig)
 
 
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 def test_report_figures_follow_the_format(cert, tmp_path):
     written = report.write_report(cert, tmp_path, fmt="svg", dpi=60)
     svgs = [p for p in written if p.suffix == ".svg"]
@@ -178,6 +180,7 @@ def test_every_figure_command_takes_dpi(argv):
 
 
 # ---------------------------------------------------------------------- what a newcomer reads off a figure
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 @pytest.mark.parametrize("kind, claims", [("vertical", ["V holds", "B holds", "R holds"]),
                                           ("horizontal", ["H holds"]), ("diagonal-left", ["D holds"])])
 def test_every_certificate_figure_states_the_verdict(cert, kind, claims, captured, tmp_path):
@@ -198,6 +201,7 @@ def _bands_in_picture(fig):
     return labels, seen
 
 
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 @pytest.mark.parametrize("margin_mm", [0.0, 2.0])
 def test_every_colour_bar_band_appears_in_the_map(cert, margin_mm, captured, tmp_path):
     """Catches a band of the colour bar that no pixel can take (the old '0 (touching)' band at margin 0)."""
@@ -210,6 +214,7 @@ def test_every_colour_bar_band_appears_in_the_map(cert, margin_mm, captured, tmp
     assert not any("touching" in t for t in labels)
 
 
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 @pytest.mark.parametrize("kind", ["diagonal-right", "diagonal-left"])
 def test_diagonal_figures_name_claim_d(cert, kind, captured, tmp_path):
     report.collision_figure(cert, kind, tmp_path / f"{kind}.png", n=64)
@@ -218,6 +223,7 @@ def test_diagonal_figures_name_claim_d(cert, kind, captured, tmp_path):
     assert adm.endswith("(D)"), adm
 
 
+@pytest.mark.slow  # the module's certificate takes about 15 s to make
 def test_the_x_witness_is_drawn_inside_the_jump_that_reaches_it(cert, captured, tmp_path):
     from matplotlib.patches import Polygon
 

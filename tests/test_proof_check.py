@@ -238,6 +238,7 @@ def _lone_leaf(meta, arr, oid="H", kind=None):
 
 
 # ---------------------------------------------------------------------- verified
+@pytest.mark.slow
 def test_fresh_proof_verifies_and_counts_its_leaves(small):
     res = check_proof(small)
     assert res.verified, res.problems
@@ -385,6 +386,7 @@ def test_dropping_r_leaves_is_found(small, tmp_path):
 
 
 # ---------------------------------------------------------------------- tampered
+@pytest.mark.slow
 def test_dropping_a_leaf_leaves_a_gap(h_only):
     def drop(meta, arr):
         i = _lone_leaf(meta, arr)
@@ -409,6 +411,7 @@ def test_shifting_a_box_is_found(h_only):
     assert any("not covered" in p for p in res.problems), res.problems
 
 
+@pytest.mark.slow
 def test_lowering_a_value_is_found(h_only):
     def lower(meta, arr):
         arr["value"][_h_leaves(meta, arr)[5]] -= 1e-3
@@ -457,10 +460,10 @@ def test_a_claim_without_leaves_fails(h_only):
     assert not res.verified and res.obligations["H"]["status"] == "failed"
 
 
-def test_unreadable_inputs_exit_2(small, tmp_path, capsys):
+def test_unreadable_inputs_exit_2(tmp_path, capsys):
     assert main(["check-proof", str(tmp_path / "missing.json")]) == 2
     bad = tmp_path / "b.json"
-    bad.write_text(small.read_text())
+    bad.write_text(COMMITTED.read_text())
     (tmp_path / "b.proof.npz").write_bytes(b"not a zip")
     assert main(["check-proof", str(bad)]) == 2
     deep = tmp_path / "d.json"
@@ -572,13 +575,13 @@ def test_equal_speed_proof_verifies_and_a_wrong_model_does_not(tmp_path):
 
 
 @pytest.mark.parametrize("bracket", [[1e308, None], [True, 2.0], [0.5, 0.6], ["2", 3.0], [2.0], None])
-def test_malformed_b_brackets_are_input_errors(small, tmp_path, capsys, bracket):
+def test_malformed_b_brackets_are_input_errors(tmp_path, capsys, bracket):
     """A certificate whose gamma_max bracket is not two ratios in range is refused (exit 2), naming the field."""
-    cj = json.loads(small.read_text())
+    cj = json.loads(COMMITTED.read_text())
     next(o for o in cj["obligations"] if o["id"] == "B")["details"]["capped"]["bracket"] = bracket
     dst = tmp_path / "m.json"
     dst.write_text(json.dumps(cj))
-    shutil.copy(small.with_name("small.proof.npz"), tmp_path / "m.proof.npz")
+    shutil.copy(COMMITTED.with_name("modboat.proof.npz"), tmp_path / "m.proof.npz")
     assert main(["check-proof", str(dst)]) == 2
     assert "details.capped.bracket" in capsys.readouterr().err
 

@@ -292,6 +292,7 @@ def test_sigkill_mid_run_leaves_a_complete_log(boats, controller, tmp_path):
     assert c.records[-1]["type"] != "close"  # killed: no clean close
 
 
+@pytest.mark.slow
 def test_sigterm_sends_stop_and_closes_log(boats, controller, tmp_path):
     p, port, log, lines = _spawn(tmp_path, boats, "--observe")
     try:

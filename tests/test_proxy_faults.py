@@ -504,6 +504,7 @@ def test_resume_checks_the_first_command_from_every_combination(column, controll
     assert d[0]["verdict"] == "rejected" and "uncertain" in d[0]["reasons"][0] and d[1]["verdict"] == "pass"
 
 
+@pytest.mark.slow
 def test_resumed_process_stages_through_the_stop(column, controller, tmp_path):
     log = _killed_after_b(tmp_path)
     p, port, _, _ = _spawn(tmp_path, column, "--resume-from-log", lattice_text="#\n#\n", log=log)

@@ -267,7 +267,8 @@ def c_cycle(boats):
     return [m["cycle"] for _, m in boats[2].got if m["amplitude"] == C_AMPS[1]][0]
 
 
-@pytest.mark.parametrize("path", ["watchdog", "rejection", "shutdown"])
+@pytest.mark.parametrize("path", [pytest.param("watchdog", marks=pytest.mark.slow), "rejection",
+                                  pytest.param("shutdown", marks=pytest.mark.slow)])
 def test_state_c_over_loopback_every_stop_path_sends_the_plan(l_boats, tmp_path, path):
     g = Guard(L, transition=MOTORS, audit_log=tmp_path / "p.jsonl")
     px = GuardProxy(g, {i: b.address for i, b in l_boats.items()}, watchdog_periods=0.2)

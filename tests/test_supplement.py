@@ -125,6 +125,7 @@ def test_a_reduced_run_says_no_mark_could_be_tested():
     assert "reproduces 0" not in text and "none of the paper's 4 marks could be tested" in text
 
 
+@pytest.mark.slow
 def test_no_wake_experiment_is_paired_and_printed():
     out = no_wake_experiment(repeats=1)
     assert out["with wake"]["runs"] == out["no wake"]["runs"] == 2

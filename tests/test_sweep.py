@@ -143,6 +143,7 @@ def test_small_sweep_verdicts(serial_result):
     assert [p["verdict"] for p in serial_result.points] == ["safe", "unsafe", "invalid", "unsafe"]
 
 
+@pytest.mark.slow
 def test_process_pool_gives_the_same_bits(serial_result, tmp_path):
     with ProcessExecutor(2) as ex:
         res = run_sweep(PAPER, out=tmp_path, executor=ex, **SMALL)
