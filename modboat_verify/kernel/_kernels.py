@@ -698,6 +698,15 @@ _WARM_BATCH_BUILD = 2 * _WARM_GRID * _WARM_GRID  # clearance_many builds its own
 
 #: most K edges a depth walk adds on each side of the deepest edge before it hands over to EPA
 _CHAIN_MAX = 64
+#: a depth walk's certificate polygon: K's supports at the deepest edge's normal turned by these (rad)
+#: and by 2 pi / 3, either side; the chain of K's edges only has to reach the chord to the first
+_FAR_TURN1 = 0.06
+_CHAIN_SHORT = 8  # chain steps towards the far points alone before the nearer supports are added
+_FAR_TURN2 = 0.4
+_FAR_C1 = math.cos(_FAR_TURN1)
+_FAR_S1 = math.sin(_FAR_TURN1)
+_FAR_C2 = math.cos(_FAR_TURN2)
+_FAR_S2 = math.sin(_FAR_TURN2)
 
 
 @njit(cache=True)
@@ -755,6 +764,14 @@ def _line_dist(px, py, qx, qy):
 
 
 @njit(cache=True)
+def _chord(px, py, qx, qy):
+    """:func:`_line_dist` of the chord p -> q of a certificate polygon; inf when p and q coincide (no edge)."""
+    if px == qx and py == qy:
+        return np.inf
+    return _line_dist(px, py, qx, qy)
+
+
+@njit(cache=True)
 def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy, qx, qy):
     """Penetration depth of sector i of A and sector j of B by a walk on K's boundary, certified by an inner polygon.
 
@@ -762,7 +779,8 @@ def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb
     From the support of K along ``-q`` the walk follows K's boundary to the edge ``e`` whose line
     is nearest the origin (a local minimum), at distance ``h``.  The certificate is a polygon of
     points of K: the edges of K on either side of ``e`` (a chain, lengthened as needed, at most
-    ``_CHAIN_MAX`` each side) closed through K's supports at the normal turned by +-2 pi / 3.  When
+    ``_CHAIN_MAX`` each side) closed through K's supports at the normal turned by +-_FAR_TURN1,
+    +-_FAR_TURN2 and +-2 pi / 3 (a closed path of points of K that winds once around the origin).  When
     the origin lies left of every edge of that closed polygon, at least ``lb`` from each line,
     the disc of radius ``lb`` about the origin lies in the polygon's hull and so in K: the depth
     is at least ``lb``.  A support of K along e's normal bounds it from above.  Returns
@@ -820,7 +838,9 @@ def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb
     ln = math.sqrt(ex * ex + ey * ey)
     nx = ey / ln
     ny = -ex / ln
-    # far points: K's supports at the normal turned by +-2 pi / 3 (true supports, so points of K)
+    # far points: K's supports (true supports, so points of K) at the normal turned by +-2 pi / 3; once the
+    # chain is _CHAIN_SHORT long, more at the normal turned by +-_FAR_TURN2 and +-_FAR_TURN1, so that a
+    # short chain reaches a chord that clears the deepest edge's line
     c3 = -0.5
     s3 = 0.8660254037844386
     w1x, w1y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
@@ -838,9 +858,32 @@ def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb
     lpx = spx
     lpy = spy
     ok = False
-    for _ in range(2 * _CHAIN_MAX + 1):
-        dr = _line_dist(rpx, rpy, w1x, w1y)
-        dl = _line_dist(w2x, w2y, lpx, lpy)
+    okr = False
+    okl = False
+    for it in range(2 * _CHAIN_MAX + 1):
+        if it == _CHAIN_SHORT:
+            # a long chain: on each side still short of its chord, chords from the far point to supports
+            # nearer the deepest edge, which the chain then only has to reach
+            if not okr:
+                m1x, m1y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                                   _FAR_C2 * nx - _FAR_S2 * ny, _FAR_S2 * nx + _FAR_C2 * ny)
+                f1x, f1y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                                   _FAR_C1 * nx - _FAR_S1 * ny, _FAR_S1 * nx + _FAR_C1 * ny)
+                lb = min(lb, _chord(m1x, m1y, w1x, w1y), _chord(f1x, f1y, m1x, m1y))
+                w1x = f1x
+                w1y = f1y
+            if not okl:
+                m2x, m2y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                                   _FAR_C2 * nx + _FAR_S2 * ny, -_FAR_S2 * nx + _FAR_C2 * ny)
+                f2x, f2y = _supp_k(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb, sb, dx, dy,
+                                   _FAR_C1 * nx + _FAR_S1 * ny, -_FAR_S1 * nx + _FAR_C1 * ny)
+                lb = min(lb, _chord(w2x, w2y, m2x, m2y), _chord(m2x, m2y, f2x, f2y))
+                w2x = f2x
+                w2y = f2y
+            if lb < h - _EPA_TOL:
+                return False, 0.0, nx, ny  # the far chords alone come closer than the depth
+        dr = _chord(rpx, rpy, w1x, w1y)
+        dl = _chord(w2x, w2y, lpx, lpy)
         okr = dr >= h
         okl = dl >= h
         if okr and okl:
@@ -879,23 +922,61 @@ def _depth_walk(vx, vy, pq, bk, i, oi, ei, ci, si, j, oj, ej, cj, sj, ca, sa, cb
 
 
 @njit(cache=True)
-def coarse_support(vx, vy, sec, out):
-    """Upper bounds on each sector polygon's support function at ``T = out.shape[1]`` tip-frame angles.
+def _coarse_dir(t, nt):
+    """Direction of coarse sample ``t`` of ``nt``: the vector of pseudo-angle ``4 t / nt`` with ``|x| + |y| = 1``.
 
-    ``out[s, t] >= h_s(theta)`` for every theta within ``pi / T`` of ``2 pi t / T``: the sampled
-    support plus ``R_s pi / T`` (a support function is Lipschitz with the largest vertex radius
-    ``R_s``), with a relative allowance for rounding; like ``OutlineTable.sup``, coarser, so it stays in cache.
+    Not a unit vector; its coordinates are exact (``nt`` a power of two), and two neighbouring
+    samples' cross product is exactly ``4 / nt``.
+    """
+    p = 4.0 * t / nt
+    q = int(p)
+    r = p - q
+    if q == 0:
+        return 1.0 - r, r
+    if q == 1:
+        return -r, 1.0 - r
+    if q == 2:
+        return r - 1.0, -r
+    return r, r - 1.0
+
+
+@njit(cache=True)
+def _coarse_cell(x, y, nt):
+    """The coarse samples either side of direction ``(x, y)``: ``(t0, t1, w0, w1)`` with ``(x, y) = w0 u_t0 + w1 u_t1``.
+
+    ``u_t`` from :func:`_coarse_dir`; ``w0, w1 >= 0`` (clamped: rounding may leave either a few ulp
+    below zero).  A support function is sublinear, so ``h(x, y) <= w0 h(u_t0) + w1 h(u_t1)``.
+    """
+    s = nt * 0.25
+    t0 = int(pseudo_angle(x, y) * s)
+    if t0 >= nt:
+        t0 = nt - 1
+    t1 = t0 + 1 if t0 + 1 < nt else 0
+    u0x, u0y = _coarse_dir(t0, nt)
+    u1x, u1y = _coarse_dir(t1, nt)
+    w0 = (x * u1y - y * u1x) * s
+    w1 = (u0x * y - u0y * x) * s
+    return t0, t1, max(w0, 0.0), max(w1, 0.0)
+
+
+@njit(cache=True)
+def coarse_support(vx, vy, sec, out):
+    """Upper bounds on each sector polygon's support function at the ``T = out.shape[1]`` directions of :func:`_coarse_dir`.
+
+    ``out[s, t] >= max over the vertices v of sector s of u_t . v`` (tip frame), with an allowance
+    for rounding (``1e-12 R_s``, ``R_s`` the sector's largest vertex radius) that also covers the
+    rounding of the interpolation :func:`_coarse_cell` allows: for a unit direction between two
+    samples the two weighted samples bound the support from above (a support function is
+    sublinear).  ``T`` a power of two; 12 kB for three sectors at 512 samples, so it stays in cache.
     """
     nt = out.shape[1]
     for s in range(len(sec) - 1):
         rs = 0.0
         for m in range(sec[s], sec[s + 1]):
             rs = max(rs, math.sqrt(vx[m] * vx[m] + vy[m] * vy[m]))
-        slack = rs * math.pi / nt * (1.0 + 1e-9) + 1e-15
+        slack = rs * 1e-12 + 1e-15
         for t in range(nt):
-            a = _TWO_PI * t / nt
-            c = math.cos(a)
-            sn = math.sin(a)
+            c, sn = _coarse_dir(t, nt)
             h = -np.inf
             for m in range(sec[s], sec[s + 1]):
                 h = max(h, c * vx[m] + sn * vy[m])
@@ -1233,25 +1314,34 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, phi_a, phi_b
         cj = cb * sc[j, 0] - sb * sc[j, 1]
         sj = sb * sc[j, 0] + cb * sc[j, 1]
         nv = math.sqrt(v0x * v0x + v0y * v0y)
+        ok = False
         dok = False
-        if k0 >= 0 and nv > 0.0:  # apart at the node: walk
-            ok, val, gx, gy = _walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
-                                    ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv, np.inf)
-        elif nv > 0.0:  # overlapping at the node: the depth walk
-            ok = False
-            val = 0.0
-            dok, dep, gx, gy = _depth_walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1],
-                                           cj, sj, ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv)
-        else:
-            ok = False
-            val = 0.0
+        val = 0.0
+        dep = 0.0
+        gx = v0x
+        gy = v0y
+        if nv > 0.0:
+            # the walk when the node is apart, the depth walk when it overlaps; near contact a pair can
+            # lie on the other side of contact from its node, so when the first fails without proving
+            # the pair apart the other one follows (each certifies its own answer)
+            for attempt in range(2):
+                if (k0 >= 0) == (attempt == 0):
+                    ok, val, gx, gy = _walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1],
+                                            cj, sj, ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv, np.inf)
+                    if ok or val > 0.0:
+                        break
+                else:
+                    dok, dep, nx_, ny_ = _depth_walk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j],
+                                                     sec[j + 1], cj, sj, ca, sa, cb, sb, dx, dy, v0x / nv, v0y / nv)
+                    if dok:
+                        break
         if ok:
             st = _APART
         elif dok:
             st = _OVERLAP
             val = dep
         else:
-            if k0 < 0 or not val > 0.0:  # overlapping, or not proven apart: GJK from the table's direction
+            if not val > 0.0:  # not proven apart by a walk: GJK from the table's direction
                 gx = v0x
                 gy = v0y
             st, val, gx, gy = _gjk(vx, vy, pq, bk, i, sec[i], sec[i + 1], ci, si, j, sec[j], sec[j + 1], cj, sj,
@@ -1275,18 +1365,17 @@ def _pair_warm(vx, vy, pq, bk, sc, sec, bc, supc, dx, dy, dist, th, phi_a, phi_b
     else:
         ux = -dx / dist
         uy = -dy / dist
-    tu = math.atan2(uy, ux)
+    # -u in A's tip frame, u in B's, each between two coarse samples
     nt = supc.shape[1]
-    scale = nt / _TWO_PI
-    ta = int(math.floor(((tu + math.pi - psi_a) % _TWO_PI) * scale + 0.5)) % nt
-    tb = int(math.floor(((tu - psi_b) % _TWO_PI) * scale + 0.5)) % nt
+    ta, ta1, wa0, wa1 = _coarse_cell(-(ca * ux + sa * uy), -(ca * uy - sa * ux), nt)
+    tb, tb1, wb0, wb1 = _coarse_cell(cb * ux + sb * uy, cb * uy - sb * ux, nt)
     base = -(ux * dx + uy * dy)
     for k in range(ns * ns):
         if k == k0:
             continue
         i = k // ns
         j = k - i * ns
-        lb = base - supc[i, ta] - supc[j, tb]
+        lb = base - (wa0 * supc[i, ta] + wa1 * supc[i, ta1]) - (wb0 * supc[j, tb] + wb1 * supc[j, tb1])
         if overlap:
             if lb >= 0.0:
                 continue

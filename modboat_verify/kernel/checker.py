@@ -70,7 +70,7 @@ _BASE_KIND = {
     "diagonal-right": ("diagonal-right", 0),
     "diagonal-left": ("diagonal-right", 1),  # diagonal-left(a, b) = diagonal-right(a + pi/2, b + pi/2)
 }
-_KERNEL_VERSION = "gjk-sectors-4-warm"  # bump with every change of the kernel: cached fields are keyed by it
+_KERNEL_VERSION = "gjk-sectors-5-warm"  # bump with every change of the kernel: cached fields are keyed by it
 
 
 @dataclasses.dataclass(frozen=True)
