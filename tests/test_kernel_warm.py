@@ -259,3 +259,13 @@ def test_warm_batch_keeps_nan_and_agrees_with_the_plain_start():
     _kernels.clearance_many(*clearance._table_args(d), 0.0, -d.pitch, pa, pb, plain)
     # both stop within their tolerances of the polygons' exact answer: GJK's where apart, EPA's where overlapping
     assert np.max(np.abs(w[ok] - plain[ok])) <= 2 * _kernels._EPA_TOL
+
+
+def test_warmup_refuses_an_unknown_part():
+    """The half-warm-up that the test run starts in two processes names the bad part and the valid ones."""
+    from modboat_verify.kernel.warmup import WARMUP_PARTS, warmup
+
+    assert WARMUP_PARTS == ("clearance", "search")
+    for bad in ("Clearance", "", 1):
+        with pytest.raises(ValueError, match="part=.*clearance, search"):
+            warmup(bad)

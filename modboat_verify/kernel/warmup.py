@@ -51,9 +51,9 @@ def warmup(part: str | None = None) -> None:
         from ..kernel import checker, curve
 
         checker.region_min(d, "vertical", [(0.0, 0.0), (0.1, 0.1)], field=False, tol=1e-3)
-        checker.PairChecker(d, field_n=None).check(["vertical"], [[(0.0, 0.0), (0.1, 0.1)]], tol=1e-3)
-        curve.curve_min(d, "vertical", (0.0, 0.1, 0.0), (0.0, 0.1, 0.5), field=False)
         pc = checker.PairChecker(d, field_n=None)
-        curve.CurveChecker(pc, [("vertical", 0, 1)]).check(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5)
-        curve.CurveChecker(pc, [("vertical", 0, 1)]).leaves(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5,
-                                                            max_leaves=64)
+        pc.check(["vertical"], [[(0.0, 0.0), (0.1, 0.1)]], tol=1e-3)
+        curve.curve_min(d, "vertical", (0.0, 0.1, 0.0), (0.0, 0.1, 0.5), field=False)
+        cc = curve.CurveChecker(pc, [("vertical", 0, 1)])
+        cc.check(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5)
+        cc.leaves(np.zeros(2), np.full(2, 0.1), np.zeros(2), 1.5, max_leaves=64)
